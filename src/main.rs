@@ -1,0 +1,46 @@
+//! `cairn`: the command line. Parses and dispatches; every subcommand lives in `command/`.
+
+mod command;
+
+use clap::{Parser, Subcommand};
+use std::process::ExitCode;
+
+/// Behaviour-tree orchestration of an autonomous excavator building dry-stone walls.
+#[derive(Parser)]
+#[command(name = "cairn", version, about)]
+struct Cli {
+    #[command(subcommand)]
+    command: Command,
+}
+
+#[derive(Subcommand)]
+enum Command {
+    /// Inspect stone meshes: units, size, repairs, mass.
+    Stones(command::stones::Args),
+    /// Generate a seeded scene (dump area and wall course) and write its files.
+    Scene(command::scene::Args),
+    /// Check catalog, wall plan, scenario and machine files; exit 1 on any error.
+    Check(command::check::Args),
+    /// Print the JSON Schema of a file format.
+    Schema(command::schema::Args),
+    /// Show the machine description and its forward kinematics.
+    Machine(command::machine::Args),
+}
+
+fn main() -> ExitCode {
+    let cli = Cli::parse();
+    let result = match cli.command {
+        Command::Stones(a) => command::stones::run(a),
+        Command::Scene(a) => command::scene::run(a),
+        Command::Check(a) => command::check::run(a),
+        Command::Schema(a) => command::schema::run(a),
+        Command::Machine(a) => command::machine::run(a),
+    };
+    match result {
+        Ok(code) => code,
+        Err(e) => {
+            eprintln!("error: {e:#}");
+            ExitCode::FAILURE
+        }
+    }
+}
