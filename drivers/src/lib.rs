@@ -18,7 +18,7 @@
 //! use cairn_drivers::machine::MachineDescription;
 //! use cairn_drivers::stone::procedural::{boulder, BoulderParams};
 //!
-//! let heap = MachineDescription::heap();
+//! let heap = MachineDescription::heap().unwrap();
 //! let fk = heap.kinematics().unwrap();
 //! let q = fk.zero_state();
 //! let t_world_tcp = fk.tcp_pose(&q).unwrap();

@@ -43,7 +43,12 @@ fn parse_units(s: &str) -> Result<Units, String> {
 
 /// Runs `cairn stones`.
 pub fn run(args: Args) -> Result<ExitCode> {
-    let Action::Inspect { files, units, size, density } = args.action;
+    let Action::Inspect {
+        files,
+        units,
+        size,
+        density,
+    } = args.action;
     let mut failed = 0;
     for f in &files {
         match inspect(f, units, size, density) {
@@ -55,10 +60,19 @@ pub fn run(args: Args) -> Result<ExitCode> {
         }
     }
     println!("{} of {} meshes usable", files.len() - failed, files.len());
-    Ok(if failed == 0 { ExitCode::SUCCESS } else { ExitCode::FAILURE })
+    Ok(if failed == 0 {
+        ExitCode::SUCCESS
+    } else {
+        ExitCode::FAILURE
+    })
 }
 
-fn inspect(path: &std::path::Path, units: Option<Units>, size: Option<f64>, density: f64) -> Result<String> {
+fn inspect(
+    path: &std::path::Path,
+    units: Option<Units>,
+    size: Option<f64>,
+    density: f64,
+) -> Result<String> {
     let raw = mesh::read(path)?;
     let (fixed, report) = repair::repair(&raw, &repair::RepairOptions::default())?;
     let longest = fixed.longest_side();
@@ -68,7 +82,17 @@ fn inspect(path: &std::path::Path, units: Option<Units>, size: Option<f64>, dens
     };
     let scale = size.map_or(u.to_metres(), |s| s / longest);
     let id = path.file_stem().and_then(|s| s.to_str()).unwrap_or("stone");
-    let id = id.chars().map(|c| if c.is_ascii_alphanumeric() || "-_.".contains(c) { c } else { '_' }).take(64).collect::<String>();
+    let id = id
+        .chars()
+        .map(|c| {
+            if c.is_ascii_alphanumeric() || "-_.".contains(c) {
+                c
+            } else {
+                '_'
+            }
+        })
+        .take(64)
+        .collect::<String>();
     let (stone, _) = Stone::from_mesh(id.parse()?, fixed.scaled(scale), density)?;
     let e = stone.extents();
     let m = stone.mass_properties();
@@ -76,7 +100,9 @@ fn inspect(path: &std::path::Path, units: Option<Units>, size: Option<f64>, dens
         "{}:\n{report}\n  units: {u} ({how}); longest side {longest:.4} {u} → ×{scale:.5} → {:.3} m\n  size: {:.3} × {:.3} × {:.3} m; volume {:.4} m³ (equivalent diameter {:.3} m); mass {:.0} kg at {density} kg/m³ ({:?})\n",
         path.display(),
         longest * scale,
-        e.x, e.y, e.z,
+        e.x,
+        e.y,
+        e.z,
         stone.volume(),
         m.equivalent_diameter(),
         stone.mass(),

@@ -102,7 +102,13 @@ pub struct Physics {
 
 impl Default for Physics {
     fn default() -> Self {
-        Physics { gravity: 9.81, friction: 0.6, restitution: 0.0, step_hz: 240.0, solver_iterations: 4 }
+        Physics {
+            gravity: 9.81,
+            friction: 0.6,
+            restitution: 0.0,
+            step_hz: 240.0,
+            solver_iterations: 4,
+        }
     }
 }
 
@@ -118,7 +124,10 @@ pub struct SensorNoise {
 
 impl Default for SensorNoise {
     fn default() -> Self {
-        SensorNoise { range_sigma: 0.01, dropout: 0.02 }
+        SensorNoise {
+            range_sigma: 0.01,
+            dropout: 0.02,
+        }
     }
 }
 
@@ -208,34 +217,71 @@ impl Scenario {
         let mut seen = HashSet::new();
         for (i, s) in self.world.stones.iter().enumerate() {
             if !seen.insert(s.id.value.clone()) {
-                c.error(&s.id, format!("world.stones[{i}].id"), format!("stone `{}` is in the world twice", s.id.value));
+                c.error(
+                    &s.id,
+                    format!("world.stones[{i}].id"),
+                    format!("stone `{}` is in the world twice", s.id.value),
+                );
             }
             s.pose.check(c, &format!("world.stones[{i}].pose"));
         }
-        if let Terrain::Heightfield { spacing, heights, .. } = &self.world.terrain {
+        if let Terrain::Heightfield {
+            spacing, heights, ..
+        } = &self.world.terrain
+        {
             if !(spacing.value > 0.0) {
-                c.error(spacing, "world.terrain.heightfield.spacing", "spacing must be positive");
+                c.error(
+                    spacing,
+                    "world.terrain.heightfield.spacing",
+                    "spacing must be positive",
+                );
             }
             let cols = heights.first().map_or(0, Vec::len);
             if heights.len() < 2 || cols < 2 || heights.iter().any(|r| r.len() != cols) {
-                c.error(heights, "world.terrain.heightfield.heights", "need at least 2×2 samples, every row the same length");
+                c.error(
+                    heights,
+                    "world.terrain.heightfield.heights",
+                    "need at least 2×2 samples, every row the same length",
+                );
             } else if heights.iter().flatten().any(|h| !h.is_finite()) {
-                c.error(heights, "world.terrain.heightfield.heights", "heights must be finite");
+                c.error(
+                    heights,
+                    "world.terrain.heightfield.heights",
+                    "heights must be finite",
+                );
             }
         }
         let p = &self.world.physics;
-        if !(p.gravity >= 0.0 && p.friction >= 0.0 && p.restitution >= 0.0 && p.step_hz > 0.0 && p.solver_iterations > 0) {
-            c.error_at(0, 0, "world.physics", "gravity, friction, restitution must be >= 0; step_hz, solver_iterations > 0");
+        if !(p.gravity >= 0.0
+            && p.friction >= 0.0
+            && p.restitution >= 0.0
+            && p.step_hz > 0.0
+            && p.solver_iterations > 0)
+        {
+            c.error_at(
+                0,
+                0,
+                "world.physics",
+                "gravity, friction, restitution must be >= 0; step_hz, solver_iterations > 0",
+            );
         }
         let n = &self.world.sensor_noise;
         if !(n.range_sigma >= 0.0 && (0.0..=1.0).contains(&n.dropout)) {
-            c.error_at(0, 0, "world.sensor_noise", "range_sigma must be >= 0 and dropout in [0, 1]");
+            c.error_at(
+                0,
+                0,
+                "world.sensor_noise",
+                "range_sigma must be >= 0 and dropout in [0, 1]",
+            );
         }
-        for (name, a) in [("task.dump_area", Some(&self.task.dump_area)), ("task.flipping_area", self.task.flipping_area.as_ref())] {
-            if let Some(a) = a {
-                if !(a.min.value[0] < a.max[0] && a.min.value[1] < a.max[1]) {
-                    c.error(&a.min, name, "min must be below max in x and y");
-                }
+        for (name, a) in [
+            ("task.dump_area", Some(&self.task.dump_area)),
+            ("task.flipping_area", self.task.flipping_area.as_ref()),
+        ] {
+            if let Some(a) = a
+                && !(a.min.value[0] < a.max[0] && a.min.value[1] < a.max[1])
+            {
+                c.error(&a.min, name, "min must be below max in x and y");
             }
         }
         if let Source::Inline(m) = &self.task.catalog {
@@ -259,9 +305,17 @@ impl Scenario {
             Source::File(f) => {
                 let p = base.join(&f.value);
                 match CatalogManifest::read(&p) {
-                    Ok(m) => (Some(m), p.parent().unwrap_or(Path::new(".")).to_path_buf(), p.display().to_string()),
+                    Ok(m) => (
+                        Some(m),
+                        p.parent().unwrap_or(Path::new(".")).to_path_buf(),
+                        p.display().to_string(),
+                    ),
                     Err(e) => {
-                        c.error(f, "task.catalog.file", format!("cannot load the catalog: {e}"));
+                        c.error(
+                            f,
+                            "task.catalog.file",
+                            format!("cannot load the catalog: {e}"),
+                        );
                         (None, base.to_path_buf(), file.clone())
                     }
                 }
@@ -282,34 +336,61 @@ impl Scenario {
             Source::File(f) => match WallPlan::read(&base.join(&f.value)) {
                 Ok(p) => Some(p),
                 Err(e) => {
-                    c.error(f, "task.wall_plan.file", format!("cannot load the wall plan: {e}"));
+                    c.error(
+                        f,
+                        "task.wall_plan.file",
+                        format!("cannot load the wall plan: {e}"),
+                    );
                     None
                 }
             },
         };
         let (Some(catalog), Some(plan)) = (catalog, plan) else {
-            return Err(c.finish(()).err().unwrap_or(FormatError::Invalid(Vec::new())));
+            return Err(c
+                .finish(())
+                .err()
+                .unwrap_or(FormatError::Invalid(Vec::new())));
         };
         let world: HashSet<&StoneId> = scenario.world.stones.iter().map(|s| &s.id.value).collect();
         let planned: HashSet<&StoneId> = plan.stones.iter().map(|s| &s.id.value).collect();
         for (i, s) in scenario.world.stones.iter().enumerate() {
             if catalog.get(&s.id).is_none() {
-                c.error(&s.id, format!("world.stones[{i}].id"), format!("stone `{}` is not in the catalog", s.id.value));
+                c.error(
+                    &s.id,
+                    format!("world.stones[{i}].id"),
+                    format!("stone `{}` is not in the catalog", s.id.value),
+                );
             }
         }
         for (i, s) in plan.stones.iter().enumerate() {
             if catalog.get(&s.id).is_none() {
-                c.error(&s.id, format!("task.wall_plan.stones[{i}].id"), format!("stone `{}` is not in the catalog", s.id.value));
+                c.error(
+                    &s.id,
+                    format!("task.wall_plan.stones[{i}].id"),
+                    format!("stone `{}` is not in the catalog", s.id.value),
+                );
             }
             if !world.contains(&s.id.value) {
-                c.error(&s.id, format!("task.wall_plan.stones[{i}].id"), format!("stone `{}` is not in the world", s.id.value));
+                c.error(
+                    &s.id,
+                    format!("task.wall_plan.stones[{i}].id"),
+                    format!("stone `{}` is not in the world", s.id.value),
+                );
             }
         }
         for (i, b) in scenario.task.built.iter().enumerate() {
             if !planned.contains(&b.value) {
-                c.error(b, format!("task.built[{i}]"), format!("stone `{}` is not in the wall plan", b.value));
+                c.error(
+                    b,
+                    format!("task.built[{i}]"),
+                    format!("stone `{}` is not in the wall plan", b.value),
+                );
             }
         }
-        c.finish(LoadedScenario { scenario, catalog, plan })
+        c.finish(LoadedScenario {
+            scenario,
+            catalog,
+            plan,
+        })
     }
 }

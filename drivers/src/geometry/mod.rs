@@ -38,7 +38,10 @@ impl Aabb {
     pub fn around<'a>(points: impl IntoIterator<Item = &'a Point>) -> Option<Aabb> {
         let mut it = points.into_iter();
         let first = *it.next()?;
-        let mut b = Aabb { min: first, max: first };
+        let mut b = Aabb {
+            min: first,
+            max: first,
+        };
         for p in it {
             b.min = b.min.inf(p);
             b.max = b.max.sup(p);

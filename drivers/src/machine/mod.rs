@@ -173,20 +173,33 @@ impl GripperDesc {
     /// Opening between the jaw tips' inner faces at jaw angle `theta` (rad, outward positive).
     pub fn aperture_at(&self, theta: f64) -> f64 {
         let j = &self.jaw;
-        2.0 * (self.pivot_separation / 2.0 + j.length * theta.sin() - j.thickness / 2.0 * theta.cos())
+        2.0 * (self.pivot_separation / 2.0 + j.length * theta.sin()
+            - j.thickness / 2.0 * theta.cos())
     }
 
     /// The jaw angle giving `aperture` (bisection over the limits; monotonic there), or `None`
     /// when the aperture is outside what the jaws and `max_aperture` allow.
     pub fn angle_for_aperture(&self, aperture: f64) -> Option<f64> {
         let [lo, hi] = self.jaw_angle_limits.value;
-        let (mut a, mut b) = (lo.max(-std::f64::consts::FRAC_PI_2), hi.min(std::f64::consts::FRAC_PI_2));
-        if !(aperture.is_finite() && aperture >= 0.0 && aperture <= self.max_aperture.value && aperture >= self.aperture_at(a) && aperture <= self.aperture_at(b)) {
+        let (mut a, mut b) = (
+            lo.max(-std::f64::consts::FRAC_PI_2),
+            hi.min(std::f64::consts::FRAC_PI_2),
+        );
+        if !(aperture.is_finite()
+            && aperture >= 0.0
+            && aperture <= self.max_aperture.value
+            && aperture >= self.aperture_at(a)
+            && aperture <= self.aperture_at(b))
+        {
             return None;
         }
         for _ in 0..60 {
             let m = 0.5 * (a + b);
-            if self.aperture_at(m) < aperture { a = m } else { b = m }
+            if self.aperture_at(m) < aperture {
+                a = m
+            } else {
+                b = m
+            }
         }
         Some(0.5 * (a + b))
     }
@@ -282,7 +295,11 @@ impl MachineDescription {
         let g = &self.gripper;
         let [lo, hi] = g.jaw_angle_limits.value;
         if !(lo < hi) {
-            c.error(&g.jaw_angle_limits, "gripper.jaw_angle_limits", "lower limit must be below upper");
+            c.error(
+                &g.jaw_angle_limits,
+                "gripper.jaw_angle_limits",
+                "lower limit must be below upper",
+            );
         }
         let widest = g.aperture_at(hi.min(std::f64::consts::FRAC_PI_2));
         if !(g.max_aperture.value > 0.0) || g.max_aperture.value > widest + 1e-9 {
@@ -293,7 +310,11 @@ impl MachineDescription {
             );
         }
         if !(g.clamp_force.default > 0.0 && g.clamp_force.default <= g.clamp_force.max) {
-            c.error(&g.max_aperture, "gripper.clamp_force", "need 0 < default <= max");
+            c.error(
+                &g.max_aperture,
+                "gripper.clamp_force",
+                "need 0 < default <= max",
+            );
         }
         if !(self.payload_max > 0.0) {
             c.error_at(0, 0, "payload_max", "must be positive");

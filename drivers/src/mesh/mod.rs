@@ -78,7 +78,10 @@ impl TriMesh {
                 triangles[t]
             )));
         }
-        Ok(TriMesh { vertices, triangles })
+        Ok(TriMesh {
+            vertices,
+            triangles,
+        })
     }
 
     /// The vertices.
@@ -104,7 +107,11 @@ impl TriMesh {
     /// The three corners of triangle `i`.
     pub fn corners(&self, i: usize) -> [Point; 3] {
         let [a, b, c] = self.triangles[i];
-        [self.vertices[a as usize], self.vertices[b as usize], self.vertices[c as usize]]
+        [
+            self.vertices[a as usize],
+            self.vertices[b as usize],
+            self.vertices[c as usize],
+        ]
     }
 
     /// The area-weighted normal of triangle `i` (length = twice its area).
@@ -115,7 +122,9 @@ impl TriMesh {
 
     /// Total surface area, m².
     pub fn area(&self) -> f64 {
-        (0..self.triangles.len()).map(|i| 0.5 * self.scaled_normal(i).norm()).sum()
+        (0..self.triangles.len())
+            .map(|i| 0.5 * self.scaled_normal(i).norm())
+            .sum()
     }
 
     /// The bounding box, `None` for a mesh without vertices.
@@ -130,12 +139,18 @@ impl TriMesh {
 
     /// The mesh with every vertex mapped by `t` (`t_a_b` takes a mesh in b to a).
     pub fn transformed(&self, t: &Pose) -> TriMesh {
-        TriMesh { vertices: self.vertices.iter().map(|p| t * p).collect(), triangles: self.triangles.clone() }
+        TriMesh {
+            vertices: self.vertices.iter().map(|p| t * p).collect(),
+            triangles: self.triangles.clone(),
+        }
     }
 
     /// The mesh scaled by `s` about the origin.
     pub fn scaled(&self, s: f64) -> TriMesh {
-        TriMesh { vertices: self.vertices.iter().map(|p| p * s).collect(), triangles: self.triangles.clone() }
+        TriMesh {
+            vertices: self.vertices.iter().map(|p| p * s).collect(),
+            triangles: self.triangles.clone(),
+        }
     }
 
     /// The mesh with every triangle's winding reversed (normals flipped).
@@ -157,7 +172,9 @@ impl TriMesh {
 }
 
 /// Length units a mesh file may be written in.
-#[derive(Debug, Clone, Copy, PartialEq, Eq, serde::Serialize, serde::Deserialize, schemars::JsonSchema)]
+#[derive(
+    Debug, Clone, Copy, PartialEq, Eq, serde::Serialize, serde::Deserialize, schemars::JsonSchema,
+)]
 #[serde(rename_all = "lowercase")]
 pub enum Units {
     /// Metres.
@@ -203,11 +220,20 @@ impl std::fmt::Display for Units {
 /// Reads an OBJ or PLY file, chosen by extension.
 pub fn read(path: &Path) -> Result<TriMesh, MeshError> {
     let file = path.display().to_string();
-    let ext = path.extension().and_then(|e| e.to_str()).map(str::to_ascii_lowercase);
-    let io = |e: std::io::Error| MeshError::Io { file: file.clone(), message: e.to_string() };
+    let ext = path
+        .extension()
+        .and_then(|e| e.to_str())
+        .map(str::to_ascii_lowercase);
+    let io = |e: std::io::Error| MeshError::Io {
+        file: file.clone(),
+        message: e.to_string(),
+    };
     let len = std::fs::metadata(path).map_err(io)?.len();
     if len > crate::format::MAX_FILE_BYTES {
-        return Err(MeshError::Io { file, message: format!("file is {len} bytes, more than a loader reads") });
+        return Err(MeshError::Io {
+            file,
+            message: format!("file is {len} bytes, more than a loader reads"),
+        });
     }
     match ext.as_deref() {
         Some("obj") => {
@@ -225,13 +251,19 @@ pub fn read(path: &Path) -> Result<TriMesh, MeshError> {
 /// Writes an OBJ (text) or PLY (binary little-endian) file, chosen by extension.
 pub fn write(path: &Path, mesh: &TriMesh) -> Result<(), MeshError> {
     let file = path.display().to_string();
-    let ext = path.extension().and_then(|e| e.to_str()).map(str::to_ascii_lowercase);
+    let ext = path
+        .extension()
+        .and_then(|e| e.to_str())
+        .map(str::to_ascii_lowercase);
     let bytes = match ext.as_deref() {
         Some("obj") => obj::write(mesh).into_bytes(),
         Some("ply") => ply::write_binary(mesh),
         _ => return Err(MeshError::UnknownFormat(file)),
     };
-    std::fs::write(path, bytes).map_err(|e| MeshError::Io { file, message: e.to_string() })
+    std::fs::write(path, bytes).map_err(|e| MeshError::Io {
+        file,
+        message: e.to_string(),
+    })
 }
 
 /// A closed, outward-oriented axis-aligned box mesh of edge lengths `size` centred at the
@@ -248,14 +280,23 @@ pub fn box_mesh(size: [f64; 3]) -> TriMesh {
         })
         .collect();
     let triangles = vec![
-        [0, 2, 1], [1, 2, 3], // z-
-        [4, 5, 6], [5, 7, 6], // z+
-        [0, 1, 4], [1, 5, 4], // y-
-        [2, 6, 3], [3, 6, 7], // y+
-        [0, 4, 2], [2, 4, 6], // x-
-        [1, 3, 5], [3, 7, 5], // x+
+        [0, 2, 1],
+        [1, 2, 3], // z-
+        [4, 5, 6],
+        [5, 7, 6], // z+
+        [0, 1, 4],
+        [1, 5, 4], // y-
+        [2, 6, 3],
+        [3, 6, 7], // y+
+        [0, 4, 2],
+        [2, 4, 6], // x-
+        [1, 3, 5],
+        [3, 7, 5], // x+
     ];
-    TriMesh { vertices, triangles }
+    TriMesh {
+        vertices,
+        triangles,
+    }
 }
 
 #[cfg(test)]

@@ -49,9 +49,16 @@ pub fn boulder(id: StoneId, seed: u64, params: &BoulderParams) -> Result<Stone, 
 }
 
 /// A boulder for `seed` with a given mass (kg).
-pub fn boulder_with_mass(id: StoneId, seed: u64, mass: f64, params: &BoulderParams) -> Result<Stone, MeshError> {
+pub fn boulder_with_mass(
+    id: StoneId,
+    seed: u64,
+    mass: f64,
+    params: &BoulderParams,
+) -> Result<Stone, MeshError> {
     if !(mass > 0.0 && mass.is_finite()) {
-        return Err(MeshError::Invalid(format!("boulder mass {mass} kg must be positive")));
+        return Err(MeshError::Invalid(format!(
+            "boulder mass {mass} kg must be positive"
+        )));
     }
     let mut rng = ChaCha8Rng::seed_from_u64(seed);
     let _ = draw_mass(&mut rng, params); // keep the shape stream the same as `boulder`'s
@@ -75,7 +82,11 @@ fn draw_mass(rng: &mut ChaCha8Rng, p: &BoulderParams) -> f64 {
 
 fn random_unit(rng: &mut ChaCha8Rng) -> Vector {
     loop {
-        let v = Vector::new(rng.random_range(-1.0..1.0), rng.random_range(-1.0..1.0), rng.random_range(-1.0..1.0));
+        let v = Vector::new(
+            rng.random_range(-1.0..1.0),
+            rng.random_range(-1.0..1.0),
+            rng.random_range(-1.0..1.0),
+        );
         let n = v.norm();
         if n > 1e-3 && n <= 1.0 {
             return v / n;
@@ -83,11 +94,23 @@ fn random_unit(rng: &mut ChaCha8Rng) -> Vector {
     }
 }
 
-fn boulder_shape(id: StoneId, rng: &mut ChaCha8Rng, mass: f64, p: &BoulderParams) -> Result<Stone, MeshError> {
+fn boulder_shape(
+    id: StoneId,
+    rng: &mut ChaCha8Rng,
+    mass: f64,
+    p: &BoulderParams,
+) -> Result<Stone, MeshError> {
     let (dirs, triangles) = icosphere(p.subdivisions.min(6));
     // Ellipsoid, randomly oriented.
-    let axes = Vector::new(1.0, rng.random_range(0.65..0.95), rng.random_range(0.45..0.8));
-    let orient = Rotation::from_axis_angle(&UnitVector::new_normalize(random_unit(rng)), rng.random_range(0.0..std::f64::consts::TAU));
+    let axes = Vector::new(
+        1.0,
+        rng.random_range(0.65..0.95),
+        rng.random_range(0.45..0.8),
+    );
+    let orient = Rotation::from_axis_angle(
+        &UnitVector::new_normalize(random_unit(rng)),
+        rng.random_range(0.0..std::f64::consts::TAU),
+    );
     let ellipsoid = |u: &Vector| {
         let l = orient.inverse() * u;
         1.0 / ((l.x / axes.x).powi(2) + (l.y / axes.y).powi(2) + (l.z / axes.z).powi(2)).sqrt()
@@ -95,11 +118,19 @@ fn boulder_shape(id: StoneId, rng: &mut ChaCha8Rng, mass: f64, p: &BoulderParams
     // Bumps and dents: (direction, amplitude, angular width). At least three real dents.
     let mut bumps: Vec<(Vector, f64, f64)> = Vec::new();
     for k in 0..10 {
-        let amp = if k < 3 { rng.random_range(-0.2..-0.1) } else { rng.random_range(-0.08..0.10) };
+        let amp = if k < 3 {
+            rng.random_range(-0.2..-0.1)
+        } else {
+            rng.random_range(-0.08..0.10)
+        };
         bumps.push((random_unit(rng), amp, rng.random_range(0.35..0.8)));
     }
     for _ in 0..24 {
-        bumps.push((random_unit(rng), rng.random_range(-0.025..0.025), rng.random_range(0.12..0.25)));
+        bumps.push((
+            random_unit(rng),
+            rng.random_range(-0.025..0.025),
+            rng.random_range(0.12..0.25),
+        ));
     }
     // Cleavage planes: unit normal and offset as a fraction of the ellipsoid radius there.
     let n_planes = rng.random_range(3..7);
@@ -138,7 +169,9 @@ fn boulder_shape(id: StoneId, rng: &mut ChaCha8Rng, mass: f64, p: &BoulderParams
     let mesh = TriMesh::new(vertices, triangles)?;
     let volume = signed_volume(&mesh);
     if !(volume > 0.0) {
-        return Err(MeshError::Rejected("generated boulder has no volume".into()));
+        return Err(MeshError::Rejected(
+            "generated boulder has no volume".into(),
+        ));
     }
     let scale = (mass / p.density / volume).cbrt();
     let (stone, _) = Stone::from_mesh(id, mesh.scaled(scale), p.density)?;
@@ -149,18 +182,43 @@ fn boulder_shape(id: StoneId, rng: &mut ChaCha8Rng, mass: f64, p: &BoulderParams
 fn icosphere(subdivisions: u32) -> (Vec<Vector>, Vec<[u32; 3]>) {
     let t = (1.0 + 5f64.sqrt()) / 2.0;
     let mut v: Vec<Vector> = [
-        (-1.0, t, 0.0), (1.0, t, 0.0), (-1.0, -t, 0.0), (1.0, -t, 0.0),
-        (0.0, -1.0, t), (0.0, 1.0, t), (0.0, -1.0, -t), (0.0, 1.0, -t),
-        (t, 0.0, -1.0), (t, 0.0, 1.0), (-t, 0.0, -1.0), (-t, 0.0, 1.0),
+        (-1.0, t, 0.0),
+        (1.0, t, 0.0),
+        (-1.0, -t, 0.0),
+        (1.0, -t, 0.0),
+        (0.0, -1.0, t),
+        (0.0, 1.0, t),
+        (0.0, -1.0, -t),
+        (0.0, 1.0, -t),
+        (t, 0.0, -1.0),
+        (t, 0.0, 1.0),
+        (-t, 0.0, -1.0),
+        (-t, 0.0, 1.0),
     ]
     .iter()
     .map(|&(x, y, z)| Vector::new(x, y, z).normalize())
     .collect();
     let mut f: Vec<[u32; 3]> = vec![
-        [0, 11, 5], [0, 5, 1], [0, 1, 7], [0, 7, 10], [0, 10, 11],
-        [1, 5, 9], [5, 11, 4], [11, 10, 2], [10, 7, 6], [7, 1, 8],
-        [3, 9, 4], [3, 4, 2], [3, 2, 6], [3, 6, 8], [3, 8, 9],
-        [4, 9, 5], [2, 4, 11], [6, 2, 10], [8, 6, 7], [9, 8, 1],
+        [0, 11, 5],
+        [0, 5, 1],
+        [0, 1, 7],
+        [0, 7, 10],
+        [0, 10, 11],
+        [1, 5, 9],
+        [5, 11, 4],
+        [11, 10, 2],
+        [10, 7, 6],
+        [7, 1, 8],
+        [3, 9, 4],
+        [3, 4, 2],
+        [3, 2, 6],
+        [3, 6, 8],
+        [3, 8, 9],
+        [4, 9, 5],
+        [2, 4, 11],
+        [6, 2, 10],
+        [8, 6, 7],
+        [9, 8, 1],
     ];
     for _ in 0..subdivisions {
         let mut mid: HashMap<(u32, u32), u32> = HashMap::new();
@@ -211,7 +269,10 @@ mod tests {
             let depth = concavity_depth(a.mesh());
             assert!(depth > 0.01, "seed {seed}: deepest concavity {depth} m");
         }
-        assert_ne!(boulder(id(), 1, &BoulderParams::default()).unwrap(), boulder(id(), 2, &BoulderParams::default()).unwrap());
+        assert_ne!(
+            boulder(id(), 1, &BoulderParams::default()).unwrap(),
+            boulder(id(), 2, &BoulderParams::default()).unwrap()
+        );
     }
 
     /// How far the deepest vertex lies inside the convex hull's surface, m.
@@ -227,7 +288,12 @@ mod tests {
             .collect();
         m.vertices()
             .iter()
-            .map(|p| planes.iter().map(|(n, d)| d - n.dot(&p.coords)).fold(f64::INFINITY, f64::min))
+            .map(|p| {
+                planes
+                    .iter()
+                    .map(|(n, d)| d - n.dot(&p.coords))
+                    .fold(f64::INFINITY, f64::min)
+            })
             .fold(0.0, f64::max)
     }
 

@@ -1,0 +1,94 @@
+//! The command line, run as a user would.
+
+use crate::{fixture, real_stones};
+use std::process::Command;
+
+fn cairn(args: &[&str]) -> (bool, String, String) {
+    let out = Command::new(env!("CARGO_BIN_EXE_cairn"))
+        .args(args)
+        .output()
+        .unwrap();
+    (
+        out.status.success(),
+        String::from_utf8_lossy(&out.stdout).into_owned(),
+        String::from_utf8_lossy(&out.stderr).into_owned(),
+    )
+}
+
+#[test]
+fn stones_inspect_prints_the_repair_report() {
+    let files = real_stones();
+    let args: Vec<&str> = ["stones", "inspect"]
+        .into_iter()
+        .chain(files.iter().take(3).map(|p| p.to_str().unwrap()))
+        .collect();
+    let (ok, out, err) = cairn(&args);
+    assert!(ok, "{err}");
+    assert!(out.contains("vertices welded"), "{out}");
+    assert!(out.contains("units: cm (detected)"), "{out}");
+    assert!(out.contains("3 of 3 meshes usable"), "{out}");
+}
+
+#[test]
+fn stones_inspect_rejects_bad_meshes_with_position() {
+    let t = fixture("meshes/truncated.obj");
+    let n = fixture("meshes/nan.obj");
+    let (ok, out, _) = cairn(&[
+        "stones",
+        "inspect",
+        t.to_str().unwrap(),
+        n.to_str().unwrap(),
+    ]);
+    assert!(!ok);
+    assert!(
+        out.contains("truncated.obj:8:1: face needs at least 3 vertices, found 2"),
+        "{out}"
+    );
+    assert!(
+        out.contains("nan.obj:3:5: vertex coordinate `NaN` is not finite"),
+        "{out}"
+    );
+}
+
+#[test]
+fn check_reports_every_error_and_exits_1() {
+    let good = fixture("formats/valid-scenario.yaml");
+    let bad = fixture("formats/invalid-plan-quaternion.yaml");
+    let (ok, out, _) = cairn(&["check", good.to_str().unwrap()]);
+    assert!(ok, "{out}");
+    let (ok, _, err) = cairn(&["check", bad.to_str().unwrap()]);
+    assert!(!ok);
+    assert!(
+        err.contains(
+            "invalid-plan-quaternion.yaml:8:17: stones[1].pose.rotation: quaternion is not unit"
+        ),
+        "{err}"
+    );
+}
+
+#[test]
+fn scene_writes_files_that_load_back() {
+    let dir = std::env::temp_dir().join(format!("cairn-scene-{}", std::process::id()));
+    let (ok, out, err) = cairn(&["scene", "--seed", "4", "--out", dir.to_str().unwrap()]);
+    assert!(ok, "{err}");
+    assert!(out.contains("to place:"), "{out}");
+    let loaded =
+        cairn_drivers::format::scenario::Scenario::load(&dir.join("scenario.yaml")).unwrap();
+    assert_eq!(loaded.scenario.world.stones.len(), 6);
+    let (ok, _, err) = cairn(&["check", dir.join("scenario.yaml").to_str().unwrap()]);
+    assert!(ok, "{err}");
+    let _ = std::fs::remove_dir_all(&dir);
+}
+
+#[test]
+fn schema_and_machine_commands_work() {
+    let (ok, out, _) = cairn(&["schema", "scenario"]);
+    assert!(ok && out.contains("\"$schema\""));
+    let (ok, _, err) = cairn(&["schema", "nope"]);
+    assert!(!ok && err.contains("unknown kind"));
+    let (ok, out, err) = cairn(&["machine", "--joints", "0,-0.5,1.2,0.5,1.0,0,0"]);
+    assert!(ok, "{err}");
+    assert!(out.contains("tcp"), "{out}");
+    let (ok, _, err) = cairn(&["machine", "--joints", "0,1.0,1.2,0.5,1.0,0,0"]);
+    assert!(!ok && err.contains("outside its limits"), "{err}");
+}
