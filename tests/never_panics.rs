@@ -8,13 +8,38 @@ use cairn_drivers::machine::MachineDescription;
 use cairn_drivers::mesh::repair::{RepairOptions, repair};
 use cairn_drivers::mesh::{TriMesh, obj, ply};
 use proptest::prelude::*;
+use proptest::test_runner::FileFailurePersistence;
 
 fn valid_plan() -> String {
     std::fs::read_to_string(crate::fixture("formats/valid-plan.yaml")).unwrap()
 }
 
+/// `base` with `cut` bytes at `pos` replaced by `insert`, on character boundaries.
+fn splice(base: &str, pos: prop::sample::Index, cut: usize, insert: &str) -> String {
+    let i = pos.index(base.len() + 1);
+    let i = (0..=i)
+        .rev()
+        .find(|&k| base.is_char_boundary(k))
+        .unwrap_or(0);
+    let j = (i + cut).min(base.len());
+    let j = (j..=base.len())
+        .find(|&k| base.is_char_boundary(k))
+        .unwrap_or(base.len());
+    format!("{}{}{}", &base[..i], insert, &base[j..])
+}
+
+fn config() -> ProptestConfig {
+    ProptestConfig {
+        cases: ProptestConfig::default().cases.max(512), // PROPTEST_CASES raises it
+        failure_persistence: Some(Box::new(FileFailurePersistence::Direct(
+            "tests/proptest-regressions/never_panics.txt",
+        ))),
+        ..ProptestConfig::default()
+    }
+}
+
 proptest! {
-    #![proptest_config(ProptestConfig { cases: 512, ..ProptestConfig::default() })]
+    #![proptest_config(config())]
 
     #[test]
     fn mesh_readers_never_panic(bytes in proptest::collection::vec(any::<u8>(), 0..2048)) {
@@ -46,16 +71,9 @@ proptest! {
 
     #[test]
     fn yaml_loaders_never_panic_on_mutated_documents(pos in any::<prop::sample::Index>(), cut in 0usize..40, insert in "[-:{}\\[\\],&*!0-9a-z \n]{0,8}") {
-        let base = valid_plan();
-        let i = pos.index(base.len());
-        let i = (0..=i).rev().find(|&k| base.is_char_boundary(k)).unwrap_or(0);
-        let j = (i + cut).min(base.len());
-        let j = (j..=base.len()).find(|&k| base.is_char_boundary(k)).unwrap_or(base.len());
-        let text = format!("{}{}{}", &base[..i], insert, &base[j..]);
+        let text = splice(&valid_plan(), pos, cut, &insert);
         let _ = WallPlan::from_yaml(&text, "x.yaml");
-        let heap = cairn_drivers::machine::HEAP_YAML;
-        let i = pos.index(heap.len());
-        let text = format!("{}{}{}", &heap[..i], insert, &heap[(i + cut).min(heap.len())..]);
+        let text = splice(cairn_drivers::machine::HEAP_YAML, pos, cut, &insert);
         let _ = MachineDescription::from_yaml(&text, "x.yaml");
     }
 
