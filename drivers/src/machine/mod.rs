@@ -27,7 +27,7 @@ pub struct MachineDescription {
     /// Height of the base frame's origin above flat ground, m.
     pub base_height: f64,
     /// Largest payload, kg.
-    pub payload_max: f64,
+    pub payload_max: At<f64>,
     /// Joints, parent before child.
     pub joints: Vec<JointDesc>,
     /// Links: masses and collision boxes.
@@ -140,7 +140,7 @@ pub struct JawDesc {
 #[serde(deny_unknown_fields)]
 pub struct ClampForce {
     /// Used when a command gives none.
-    pub default: f64,
+    pub default: At<f64>,
     /// The largest the machine can apply.
     pub max: f64,
 }
@@ -309,15 +309,16 @@ impl MachineDescription {
                 format!("must be positive and at most the {widest:.3} m the jaws open to"),
             );
         }
-        if !(g.clamp_force.default > 0.0 && g.clamp_force.default <= g.clamp_force.max) {
+        let clamp = &g.clamp_force;
+        if !(clamp.default.value > 0.0 && clamp.default.value <= clamp.max) {
             c.error(
-                &g.max_aperture,
-                "gripper.clamp_force",
+                &clamp.default,
+                "gripper.clamp_force.default",
                 "need 0 < default <= max",
             );
         }
-        if !(self.payload_max > 0.0) {
-            c.error_at(0, 0, "payload_max", "must be positive");
+        if !(self.payload_max.value > 0.0) {
+            c.error(&self.payload_max, "payload_max", "must be positive");
         }
         let s = &self.flipping_zone.size;
         if !(s.value[0] > 0.0 && s.value[1] > 0.0) {
