@@ -25,6 +25,10 @@ enum Command {
     Schema(command::schema::Args),
     /// Show the machine description and its forward kinematics.
     Machine(command::machine::Args),
+    /// Check behaviour-tree files; exit 1 with every error.
+    Validate(command::validate::Args),
+    /// Run a tree with the built-in and test nodes (no machine).
+    Tick(command::tick::Args),
 }
 
 fn main() -> ExitCode {
@@ -35,6 +39,8 @@ fn main() -> ExitCode {
         Command::Check(a) => command::check::run(a),
         Command::Schema(a) => command::schema::run(a),
         Command::Machine(a) => command::machine::run(a),
+        Command::Validate(a) => command::validate::run(a),
+        Command::Tick(a) => command::tick::run(a),
     };
     match result {
         Ok(code) => code,

@@ -1,41 +1,62 @@
 //! # cairn-bt: the behaviour-tree engine
 //!
-//! Knows nothing of excavators. The engine itself (YAML trees, the BehaviorTree.CPP 4 node
-//! set, async actions, `validate` and `tick`) is built by the behaviour-tree issues; this
-//! crate holds its place in the workspace so that the dependency direction
-//! `cairn → skills → drivers, bt` is fixed from the start.
+//! Trees in YAML, the node set of BehaviorTree.CPP 4 tick for tick, exact load errors
+//! (file, line, column, node path, all at once), async actions, and a tick that allocates
+//! nothing. It knows nothing of excavators: skills register their leaves in a [`Registry`].
+//!
+//! ```
+//! use cairn_bt::{Registry, TreeFile, WallClock, Status};
+//! use std::sync::Arc;
+//!
+//! let yaml = r#"
+//! trees:
+//!   Main:
+//!     root:
+//!       Sequence:
+//!         - TestCondition: {results: [success]}
+//!         - RetryUntilSuccessful:
+//!             num_attempts: 3
+//!             child: {TestAction: {results: [failure, success]}}
+//! "#;
+//! let reg = Registry::new();
+//! let file = TreeFile::parse(yaml, "example.yaml", &reg).unwrap();
+//! let mut tree = file.build(&reg, None, Arc::new(WallClock::default())).unwrap();
+//! let mut status = tree.tick_once().unwrap();
+//! while status == Status::Running {
+//!     status = tree.tick_once().unwrap();
+//! }
+//! assert_eq!(status, Status::Success);
+//! ```
+//!
+//! Layout: [`tree`] is the engine; `control/` and `decorator/` hold one file per built-in
+//! node type; [`action`] the built-in leaves and the worker and future adapters; [`load`]
+//! the YAML loader and validator; [`runner`] ticks a tree on wake-ups or at a period of its
+//! [`Clock`]; [`trace`] writes the JSON-lines transition log.
 
-/// The status a node returns when ticked, as in BehaviorTree.CPP 4.
-#[derive(Debug, Clone, Copy, PartialEq, Eq, Hash)]
-pub enum Status {
-    /// Not started, or reset after finishing or being halted.
-    Idle,
-    /// Started and not yet finished.
-    Running,
-    /// Finished and succeeded.
-    Success,
-    /// Finished and failed.
-    Failure,
-    /// Not executed because a precondition said so.
-    Skipped,
-}
+pub mod action;
+pub mod blackboard;
+pub mod clock;
+mod control;
+mod decorator;
+pub mod load;
+pub mod node;
+pub mod port;
+pub mod registry;
+pub mod runner;
+pub mod status;
+pub mod trace;
+pub mod tree;
+pub mod value;
+pub mod wake;
+pub mod yaml;
 
-impl Status {
-    /// Whether the status is Success or Failure.
-    pub fn is_completed(self) -> bool {
-        matches!(self, Status::Success | Status::Failure)
-    }
-}
-
-#[cfg(test)]
-mod tests {
-    use super::*;
-
-    #[test]
-    fn completed_statuses() {
-        assert!(Status::Success.is_completed());
-        assert!(Status::Failure.is_completed());
-        assert!(!Status::Running.is_completed());
-        assert!(!Status::Skipped.is_completed());
-    }
-}
+pub use blackboard::{Blackboard, Entry};
+pub use clock::{Clock, ManualClock, WallClock};
+pub use load::{Diagnostic, LoadError, TreeFile};
+pub use node::{Ctx, Leaf, NodeError, NodeResult, StatefulAction, SyncAction};
+pub use port::{Input, Output, PortDir, PortSpec};
+pub use registry::{Build, Category, NodeTypeInfo, Registry, Resources};
+pub use status::Status;
+pub use tree::{NodeInfo, Observer, RuntimeError, Transition, Tree};
+pub use value::{FromValue, IntoValue, PortType, Value};
+pub use wake::WakeSignal;

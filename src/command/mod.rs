@@ -5,3 +5,25 @@ pub mod machine;
 pub mod scene;
 pub mod schema;
 pub mod stones;
+pub mod tick;
+pub mod validate;
+
+/// The registry the command line builds trees with: the engine's built-ins and test nodes.
+/// (The skills' nodes join it when they land.)
+pub fn registry() -> cairn_bt::Registry {
+    cairn_bt::Registry::new()
+}
+
+/// A command-line value as YAML would read a scalar: bool, integer, float, else string.
+pub fn parse_scalar(s: &str) -> cairn_bt::Value {
+    use cairn_bt::Value;
+    match s {
+        "true" => Value::Bool(true),
+        "false" => Value::Bool(false),
+        _ => s
+            .parse::<i64>()
+            .map(Value::Int)
+            .or_else(|_| s.parse::<f64>().map(Value::Float))
+            .unwrap_or_else(|_| Value::str(s)),
+    }
+}
