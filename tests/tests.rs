@@ -8,6 +8,7 @@ mod kinematics;
 mod never_panics;
 mod schemas;
 mod stones;
+mod trees;
 
 use std::path::{Path, PathBuf};
 

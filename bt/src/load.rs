@@ -1195,7 +1195,6 @@ impl Builder<'_> {
                 return id;
             }
         };
-        let info = reg.info(&n.kind).cloned();
         self.slots.push(Slot {
             status: crate::status::Status::Idle,
             kind: Kind::SubTree,
@@ -1250,15 +1249,15 @@ impl Builder<'_> {
                 ids.push(self.node(def, root, sub, path.clone(), depth + 1) as u32);
             }
         } else {
-            let info = info.unwrap_or_else(|| {
-                crate::registry::NodeTypeInfo::new("?", crate::registry::Category::Action, "")
-            });
-            let bindings: Vec<(PortSpec, Binding)> = info
+            let Some(info) = reg.info(&n.kind) else {
+                return id;
+            };
+            let bindings: Vec<(&PortSpec, Binding)> = info
                 .ports
                 .iter()
                 .map(|p| {
                     let arg = n.args.iter().find(|a| a.name == p.name);
-                    (p.clone(), self.binding(scope, p, arg))
+                    (p, self.binding(scope, p, arg))
                 })
                 .collect();
             let build = Build {

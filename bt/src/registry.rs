@@ -98,12 +98,12 @@ impl Resources {
 
 /// What a factory sees: the node's port bindings and the resources.
 pub struct Build<'a> {
-    pub(crate) ports: &'a [(PortSpec, Binding)],
+    pub(crate) ports: &'a [(&'a PortSpec, Binding)],
     pub(crate) resources: &'a Resources,
 }
 
-impl Build<'_> {
-    fn binding(&self, name: &str) -> Result<&(PortSpec, Binding), String> {
+impl<'a> Build<'a> {
+    fn binding(&self, name: &str) -> Result<&(&'a PortSpec, Binding), String> {
         self.ports
             .iter()
             .find(|(p, _)| p.name == name)

@@ -190,6 +190,7 @@ pub fn parse(text: &str) -> Result<Node, ParseError> {
     options.budget = Some(budget);
     // YAML 1.2 booleans only: `n`, `no`, `on`, `y` stay strings (no "Norway problem").
     options.strict_booleans = true;
+    options.with_snippet = false; // we render our own messages; skip snippet bookkeeping
     match serde_saphyr::from_str_with_options::<Spanned<Yaml>>(text, options) {
         Ok(s) => Ok(node(s)),
         Err(e) => {

@@ -14,9 +14,16 @@ fn tree(yaml: &str) -> cairn_bt::Tree {
 #[test]
 fn ticking_allocates_nothing() {
     let mut trees = vec![
-        tree(&format!("trees:\n  T:\n    root:\n      Sequence:\n{}", "        - AlwaysSuccess\n".repeat(1000))),
-        tree("trees:\n  T:\n    root:\n      ReactiveSequence:\n        - TestCondition: {results: [success]}\n        - Parallel:\n            - TestAction: {results: [running]}\n            - Retry: {num_attempts: -1, child: AlwaysFailure}\n            - Timeout: {seconds: 1000, child: {TestAction: {results: [running]}}}\n            - Repeat: {num_cycles: -1, child: {Sleep: {seconds: 0.0}}}\n"),
-        tree("trees:\n  T:\n    root:\n      Parallel:\n        success_count: -1\n        children:\n          - SequenceWithMemory: [AlwaysSuccess, AlwaysSuccess]\n          - Fallback: [AlwaysFailure, AlwaysSuccess]\n          - Delay: {seconds: 0.5, child: AlwaysSuccess}\n          - RunOnce: {child: AlwaysSuccess}\n          - Inverter: [AlwaysFailure]\n"),
+        tree(&format!(
+            "trees:\n  T:\n    root:\n      Sequence:\n{}",
+            "        - AlwaysSuccess\n".repeat(1000)
+        )),
+        tree(
+            "trees:\n  T:\n    root:\n      ReactiveSequence:\n        - TestCondition: {results: [success]}\n        - Parallel:\n            - TestAction: {results: [running]}\n            - Retry: {num_attempts: -1, child: AlwaysFailure}\n            - Timeout: {seconds: 1000, child: {TestAction: {results: [running]}}}\n            - Repeat: {num_cycles: -1, child: {Sleep: {seconds: 0.0}}}\n",
+        ),
+        tree(
+            "trees:\n  T:\n    root:\n      Parallel:\n        success_count: -1\n        children:\n          - SequenceWithMemory: [AlwaysSuccess, AlwaysSuccess]\n          - Fallback: [AlwaysFailure, AlwaysSuccess]\n          - Delay: {seconds: 0.5, child: AlwaysSuccess}\n          - RunOnce: {child: AlwaysSuccess}\n          - Inverter: [AlwaysFailure]\n",
+        ),
     ];
     for t in &mut trees {
         for _ in 0..3 {

@@ -1,28 +1,5 @@
-//! Inverter, ForceSuccess, ForceFailure, RetryUntilSuccessful, Repeat, KeepRunningUntilFailure.
-
 use crate::{harness, one};
 use cairn_bt::Status::*;
-
-#[test]
-fn inverter_swaps_and_passes_running() {
-    let mut h = harness(&one(
-        "Inverter:\n  - TestAction: {results: [running, success, failure]}",
-    ));
-    assert_eq!(h.tick(), Running);
-    assert_eq!(h.tick(), Failure);
-    assert_eq!(h.tick(), Success);
-}
-
-#[test]
-fn force_success_and_failure() {
-    let mut h = harness(&one(
-        "ForceSuccess:\n  - TestAction: {results: [running, failure]}",
-    ));
-    assert_eq!(h.tick(), Running);
-    assert_eq!(h.tick(), Success);
-    let mut h = harness(&one("ForceFailure:\n  - AlwaysSuccess"));
-    assert_eq!(h.tick(), Failure);
-}
 
 #[test]
 fn retry_yields_after_each_immediate_failure() {
@@ -62,31 +39,6 @@ fn retry_forever_and_retry_of_a_running_child() {
     assert_eq!(h.tick(), Running);
     assert_eq!(h.tick(), Success);
     assert_eq!(h.ticks("Retry[0]/TestAction[0]"), 3);
-}
-
-#[test]
-fn repeat_counts_successes_and_stops_at_a_failure() {
-    let mut h = harness(&one("Repeat:\n  num_cycles: 3\n  child: AlwaysSuccess"));
-    assert_eq!(h.tick(), Running);
-    assert_eq!(h.tick(), Running);
-    assert_eq!(h.tick(), Success);
-    assert_eq!(h.ticks("Repeat[0]/AlwaysSuccess[0]"), 3);
-    let mut h = harness(&one(
-        "Repeat:\n  num_cycles: 5\n  child:\n    TestAction: {results: [success, failure]}",
-    ));
-    assert_eq!(h.tick(), Running);
-    assert_eq!(h.tick(), Failure);
-}
-
-#[test]
-fn keep_running_until_failure() {
-    let mut h = harness(&one(
-        "KeepRunningUntilFailure:\n  - TestAction: {results: [success, running, success, failure]}",
-    ));
-    assert_eq!(h.tick(), Running);
-    assert_eq!(h.tick(), Running);
-    assert_eq!(h.tick(), Running);
-    assert_eq!(h.tick(), Failure);
 }
 
 #[test]

@@ -1,0 +1,6 @@
+# expect: 6:33: mismatched bracket
+trees:
+  Main:
+    root:
+      Sequence:
+        - TestAction: {results: [running, success}
