@@ -1,6 +1,7 @@
 //! File formats: round trips, and bad input named by file, line, column and field.
 
 use crate::fixture;
+use cairn_drivers::format::Document;
 use cairn_drivers::format::FormatError;
 use cairn_drivers::format::catalog::CatalogManifest;
 use cairn_drivers::format::plan::{PlannedStone, WallPlan};

@@ -1,5 +1,6 @@
 //! Property tests: no reader panics on any input, and geometric invariants hold.
 
+use cairn_drivers::format::Document;
 use cairn_drivers::format::catalog::CatalogManifest;
 use cairn_drivers::format::plan::WallPlan;
 use cairn_drivers::format::scenario::Scenario;

@@ -9,7 +9,7 @@
 use crate::blackboard::{Blackboard, Entry};
 use crate::clock::Clock;
 use crate::port::{Binding, PortDir, PortSpec};
-use crate::registry::{Build, Maker, Registry, closest};
+use crate::registry::{Build, Maker, Registry, closest, did_you_mean};
 use crate::tree::{Kind, Slot, Tree, builtin_kind, children_allowed};
 use crate::value::{PortType, Value};
 use crate::yaml::{self, Key, Node, Yaml};
@@ -256,7 +256,7 @@ impl Loader<'_> {
                 },
                 other => {
                     let hint = closest(other, ["main", "include", "trees"])
-                        .map_or(String::new(), |s| format!(" (did you mean `{s}`?)"));
+                        .map_or(String::new(), did_you_mean);
                     self.err(
                         f,
                         k.line,
@@ -313,7 +313,7 @@ impl Loader<'_> {
                 "root" => def.root = self.node(f, &def.name, v, "", 0),
                 other => {
                     let hint = closest(other, ["inputs", "outputs", "root"])
-                        .map_or(String::new(), |s| format!(" (did you mean `{s}`?)"));
+                        .map_or(String::new(), did_you_mean);
                     self.err(
                         f,
                         k.line,
@@ -660,8 +660,7 @@ impl TreeFile {
             }
         };
         let Some(def) = self.tree(name) else {
-            let hint = closest(name, self.tree_names())
-                .map_or(String::new(), |s| format!(" (did you mean `{s}`?)"));
+            let hint = closest(name, self.tree_names()).map_or(String::new(), did_you_mean);
             return Err(self.top_error(format!("no tree named `{name}`{hint}")));
         };
         let mut b = Builder {
@@ -711,12 +710,22 @@ impl TreeFile {
 }
 
 impl Loader<'_> {
+    fn node_err(
+        &mut self,
+        t: &TreeDef,
+        n: &NodeDef,
+        (line, column): (u64, u64),
+        message: impl Into<String>,
+    ) {
+        self.err(t.file, line, column, Some(&t.name), Some(&n.path), message);
+    }
+
     fn finish(mut self) -> Result<TreeFile, LoadError> {
         if let Some(m) = &self.main
             && !self.trees.iter().any(|t| &t.name == m)
         {
             let hint = closest(m, self.trees.iter().map(|t| t.name.as_str()))
-                .map_or(String::new(), |s| format!(" (did you mean `{s}`?)"));
+                .map_or(String::new(), did_you_mean);
             let msg = format!("`main` names no tree: `{m}`{hint}");
             self.err(0, 0, 0, None, None, msg);
         }
@@ -798,18 +807,13 @@ impl Loader<'_> {
     }
 
     fn check_node(&mut self, trees: &[TreeDef], t: &TreeDef, n: &NodeDef, flow: &mut Flow) {
-        let f = t.file;
         let reg = self.reg;
         let Some(info) = reg.info(&n.kind) else {
-            let hint = reg
-                .suggest(&n.kind)
-                .map_or(String::new(), |s| format!(" (did you mean `{s}`?)"));
-            self.err(
-                f,
-                n.line,
-                n.column,
-                Some(&t.name),
-                Some(&n.path),
+            let hint = reg.suggest(&n.kind).map_or(String::new(), did_you_mean);
+            self.node_err(
+                t,
+                n,
+                (n.line, n.column),
                 format!("unknown node type `{}`{hint}", n.kind),
             );
             for c in &n.children {
@@ -825,12 +829,10 @@ impl Loader<'_> {
                 (1, 1) => "exactly one child".to_owned(),
                 _ => "at least one child".to_owned(),
             };
-            self.err(
-                f,
-                n.line,
-                n.column,
-                Some(&t.name),
-                Some(&n.path),
+            self.node_err(
+                t,
+                n,
+                (n.line, n.column),
                 format!(
                     "`{}` is a {} and takes {want}, found {got}",
                     n.kind,
@@ -844,7 +846,7 @@ impl Loader<'_> {
             for a in &n.args {
                 let Some(spec) = info.find_port(&a.name) else {
                     let hint = closest(&a.name, info.ports.iter().map(|p| p.name))
-                        .map_or(String::new(), |s| format!(" (did you mean `{s}`?)"));
+                        .map_or(String::new(), did_you_mean);
                     let known = if info.ports.is_empty() {
                         " (it has no ports)".to_owned()
                     } else {
@@ -857,12 +859,10 @@ impl Loader<'_> {
                                 .join(", ")
                         )
                     };
-                    self.err(
-                        f,
-                        a.line,
-                        a.column,
-                        Some(&t.name),
-                        Some(&n.path),
+                    self.node_err(
+                        t,
+                        n,
+                        (a.line, a.column),
                         format!(
                             "`{}` has no port `{}`{hint}{}",
                             n.kind,
@@ -880,12 +880,10 @@ impl Loader<'_> {
             }
             for p in &info.ports {
                 if p.required && !n.args.iter().any(|a| a.name == p.name) {
-                    self.err(
-                        f,
-                        n.line,
-                        n.column,
-                        Some(&t.name),
-                        Some(&n.path),
+                    self.node_err(
+                        t,
+                        n,
+                        (n.line, n.column),
                         format!(
                             "`{}` needs port `{}` ({}: {})",
                             n.kind,
@@ -916,12 +914,10 @@ impl Loader<'_> {
         match &a.value {
             ArgValue::Lit(v) => {
                 if dir == PortDir::Out || dir == PortDir::InOut {
-                    self.err(
-                        t.file,
-                        a.line,
-                        a.column,
-                        Some(&t.name),
-                        Some(&n.path),
+                    self.node_err(
+                        t,
+                        n,
+                        (a.line, a.column),
                         format!(
                             "port `{}` is an output: give a blackboard key such as `${}`",
                             a.name, a.name
@@ -932,24 +928,17 @@ impl Loader<'_> {
                 match ty.convert(v.clone()) {
                     Ok(v) => {
                         if let Some(Err(m)) = check.map(|c| c(&v)) {
-                            self.err(
-                                t.file,
-                                a.line,
-                                a.column,
-                                Some(&t.name),
-                                Some(&n.path),
+                            self.node_err(
+                                t,
+                                n,
+                                (a.line, a.column),
                                 format!("port `{}`: {m}", a.name),
                             );
                         }
                     }
-                    Err(m) => self.err(
-                        t.file,
-                        a.line,
-                        a.column,
-                        Some(&t.name),
-                        Some(&n.path),
-                        format!("port `{}`: {m}", a.name),
-                    ),
+                    Err(m) => {
+                        self.node_err(t, n, (a.line, a.column), format!("port `{}`: {m}", a.name))
+                    }
                 }
             }
             ArgValue::Ref { root, key } => {
@@ -978,39 +967,22 @@ impl Loader<'_> {
                 ("tree", ArgValue::Lit(Value::Str(s))) => {
                     target = Some((s.to_string(), a.line, a.column))
                 }
-                ("tree", _) => self.err(
-                    f,
-                    a.line,
-                    a.column,
-                    Some(&t.name),
-                    Some(&n.path),
-                    "`tree` names a tree (a literal)",
-                ),
+                ("tree", _) => {
+                    self.node_err(t, n, (a.line, a.column), "`tree` names a tree (a literal)")
+                }
                 ("autoremap", ArgValue::Lit(Value::Bool(b))) => autoremap = *b,
-                ("autoremap", _) => self.err(
-                    f,
-                    a.line,
-                    a.column,
-                    Some(&t.name),
-                    Some(&n.path),
-                    "`autoremap` is true or false",
-                ),
+                ("autoremap", _) => {
+                    self.node_err(t, n, (a.line, a.column), "`autoremap` is true or false")
+                }
                 _ => {}
             }
         }
         let Some((target, tl, tc)) = target else {
-            return self.err(
-                f,
-                n.line,
-                n.column,
-                Some(&t.name),
-                Some(&n.path),
-                "`SubTree` needs `tree: Name`",
-            );
+            return self.node_err(t, n, (n.line, n.column), "`SubTree` needs `tree: Name`");
         };
         let Some(def) = trees.iter().find(|d| d.name == target) else {
             let hint = closest(&target, trees.iter().map(|d| d.name.as_str()))
-                .map_or(String::new(), |s| format!(" (did you mean `{s}`?)"));
+                .map_or(String::new(), did_you_mean);
             return self.err(
                 f,
                 tl,
@@ -1040,14 +1012,12 @@ impl Loader<'_> {
                         .chain(&def.outputs)
                         .map(|d| d.name.as_str())
                         .collect();
-                    let hint = closest(&a.name, names.iter().copied())
-                        .map_or(String::new(), |s| format!(" (did you mean `{s}`?)"));
-                    self.err(
-                        f,
-                        a.line,
-                        a.column,
-                        Some(&t.name),
-                        Some(&n.path),
+                    let hint =
+                        closest(&a.name, names.iter().copied()).map_or(String::new(), did_you_mean);
+                    self.node_err(
+                        t,
+                        n,
+                        (a.line, a.column),
                         format!("tree `{target}` declares no port `{}`{hint}", a.name),
                     );
                 }
@@ -1061,12 +1031,10 @@ impl Loader<'_> {
                 flow.reads
                     .push((d.name.clone(), false, n.line, n.column, n.path.clone()));
             } else {
-                self.err(
-                    f,
-                    n.line,
-                    n.column,
-                    Some(&t.name),
-                    Some(&n.path),
+                self.node_err(
+                    t,
+                    n,
+                    (n.line, n.column),
                     format!(
                         "tree `{target}` needs input `{}`: give `{}: $key` or `autoremap: true`",
                         d.name, d.name
@@ -1100,7 +1068,7 @@ impl Loader<'_> {
                     let chain = format!("{} → {target}", stack.join(" → "));
                     if stack.len() == 1 || stack[0] == target {
                         let msg = format!("recursive subtree: {chain}");
-                        self.err(t.file, n.line, n.column, Some(&t.name), Some(&n.path), msg);
+                        self.node_err(t, n, (n.line, n.column), msg);
                     }
                     return;
                 }

@@ -254,6 +254,11 @@ pub fn closest<'a>(word: &str, candidates: impl IntoIterator<Item = &'a str>) ->
         .map(|(_, c)| c)
 }
 
+/// ` (did you mean `x`?)`, for appending to an error message.
+pub fn did_you_mean(suggestion: &str) -> String {
+    format!(" (did you mean `{suggestion}`?)")
+}
+
 /// Convenience for manifests: an input port spec.
 pub fn input<T: FromValue>(name: &'static str, description: &'static str) -> PortSpec {
     PortSpec::input::<T>(name, description)

@@ -151,7 +151,7 @@ pub fn generate(p: &SceneParams) -> Result<Scene, MeshError> {
     let mut dump_max = [x0, y0];
     let mut dump_min = [x0, y0];
     for (i, s) in loose.iter().enumerate() {
-        let axis = UnitVector::new_normalize(random_unit(&mut rng));
+        let axis = UnitVector::new_normalize(crate::geometry::random_unit_vector(&mut rng));
         let r = Rotation::from_axis_angle(&axis, rng.random_range(0.0..std::f64::consts::TAU));
         let (cx, cy) = (
             x0 + pitch * (i % cols) as f64 + pitch / 2.0,
@@ -192,20 +192,6 @@ pub fn generate(p: &SceneParams) -> Result<Scene, MeshError> {
     })
 }
 
-fn random_unit(rng: &mut ChaCha8Rng) -> Vector {
-    loop {
-        let v = Vector::new(
-            rng.random_range(-1.0..1.0),
-            rng.random_range(-1.0..1.0),
-            rng.random_range(-1.0..1.0),
-        );
-        let n = v.norm();
-        if n > 1e-3 && n <= 1.0 {
-            return v / n;
-        }
-    }
-}
-
 /// A rotation that lays the stone flat (its axis of largest inertia, the shortest, vertical)
 /// and then turns it by `yaw` about z.
 fn lying_flat(s: &Stone, yaw: f64) -> Rotation {
@@ -236,6 +222,7 @@ fn rotated_extent(s: &Stone, r: &Rotation, axis: usize) -> f64 {
 #[cfg(test)]
 mod tests {
     use super::*;
+    use crate::format::Document;
 
     #[test]
     fn scenes_are_deterministic_and_consistent() {

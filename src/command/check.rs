@@ -3,6 +3,7 @@
 //! file, line, column and field.
 
 use anyhow::Result;
+use cairn_drivers::format::Document;
 use cairn_drivers::format::plan::WallPlan;
 use cairn_drivers::format::scenario::Scenario;
 use cairn_drivers::format::{FormatError, read_text};

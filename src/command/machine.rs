@@ -2,6 +2,7 @@
 //! world pose of every link, sensor and the tool centre point at a joint state.
 
 use anyhow::{Context, Result};
+use cairn_drivers::format::Document;
 use cairn_drivers::machine::{JointState, MachineDescription};
 use std::path::PathBuf;
 use std::process::ExitCode;

@@ -3,6 +3,7 @@
 //! wall build lands, this is the main job.
 
 use anyhow::{Context, Result};
+use cairn_drivers::format::Document;
 use cairn_drivers::format::scenario::{Scenario, Source};
 use cairn_drivers::machine::MachineDescription;
 use cairn_drivers::mesh;

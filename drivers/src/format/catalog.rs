@@ -13,13 +13,12 @@
 //!     procedural: {seed: 7}  # optionally `mass: 1200`
 //! ```
 
-use super::{At, Checker, FormatError, check_version, parse_yaml, read_text};
+use super::{At, Checker, Document, check_version};
 use crate::mesh::Units;
 use crate::stone::StoneId;
 use schemars::JsonSchema;
 use serde::{Deserialize, Serialize};
 use std::collections::HashSet;
-use std::path::Path;
 
 /// A catalog manifest file.
 #[derive(Debug, Clone, PartialEq, Serialize, Deserialize, JsonSchema)]
@@ -122,28 +121,11 @@ impl CatalogManifest {
             stones,
         }
     }
+}
 
-    /// Parses and validates a manifest (not the files it names: [`crate::stone::catalog`]
-    /// loads those); `file` names it in errors.
-    pub fn from_yaml(text: &str, file: &str) -> Result<Self, FormatError> {
-        let m: CatalogManifest = parse_yaml(text, file)?;
-        let mut c = Checker::new(file);
-        m.check(&mut c);
-        c.finish(m)
-    }
-
-    /// Reads and validates a manifest file.
-    pub fn read(path: &Path) -> Result<Self, FormatError> {
-        Self::from_yaml(&read_text(path)?, &path.display().to_string())
-    }
-
-    /// The manifest as YAML.
-    pub fn to_yaml(&self) -> String {
-        super::to_yaml(self)
-    }
-
+impl Document for CatalogManifest {
     /// Records every problem of the manifest in `c`.
-    pub fn check(&self, c: &mut Checker<'_>) {
+    fn check(&self, c: &mut Checker<'_>) {
         check_version(c, &self.version);
         positive(c, &self.density, "density".into(), "density");
         let mut seen = HashSet::new();

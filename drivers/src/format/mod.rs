@@ -268,6 +268,31 @@ impl<'a> Checker<'a> {
     }
 }
 
+/// A file format: parsed, checked (every problem with its position), read and written the
+/// same way for every kind.
+pub trait Document: Serialize + DeserializeOwned {
+    /// Records every problem of the document in `c`.
+    fn check(&self, c: &mut Checker<'_>);
+
+    /// Parses and checks YAML text; `file` names it in errors.
+    fn from_yaml(text: &str, file: &str) -> Result<Self, FormatError> {
+        let doc: Self = parse_yaml(text, file)?;
+        let mut c = Checker::new(file);
+        doc.check(&mut c);
+        c.finish(doc)
+    }
+
+    /// Reads and checks a file.
+    fn read(path: &Path) -> Result<Self, FormatError> {
+        Self::from_yaml(&read_text(path)?, &path.display().to_string())
+    }
+
+    /// The document as YAML.
+    fn to_yaml(&self) -> String {
+        to_yaml(self)
+    }
+}
+
 /// Checks a document's `version` field.
 pub fn check_version(c: &mut Checker<'_>, version: &At<u32>) {
     if version.value != FORMAT_VERSION {

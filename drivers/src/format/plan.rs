@@ -13,13 +13,12 @@
 //! ```
 
 use super::pose::{PoseDoc, check_direction};
-use super::{At, Checker, FormatError, check_version, parse_yaml, read_text};
+use super::{At, Checker, Document, check_version};
 use crate::geometry::{Pose, UnitVector};
 use crate::stone::StoneId;
 use schemars::JsonSchema;
 use serde::{Deserialize, Serialize};
 use std::collections::HashSet;
-use std::path::Path;
 
 /// A wall plan file.
 #[derive(Debug, Clone, PartialEq, Serialize, Deserialize, JsonSchema)]
@@ -75,27 +74,11 @@ impl WallPlan {
             stones,
         }
     }
+}
 
-    /// Parses and validates a plan; `file` names it in errors.
-    pub fn from_yaml(text: &str, file: &str) -> Result<Self, FormatError> {
-        let plan: WallPlan = parse_yaml(text, file)?;
-        let mut c = Checker::new(file);
-        plan.check(&mut c);
-        c.finish(plan)
-    }
-
-    /// Reads and validates a plan file.
-    pub fn read(path: &Path) -> Result<Self, FormatError> {
-        Self::from_yaml(&read_text(path)?, &path.display().to_string())
-    }
-
-    /// The plan as YAML.
-    pub fn to_yaml(&self) -> String {
-        super::to_yaml(self)
-    }
-
+impl Document for WallPlan {
     /// Records every problem of the plan in `c`.
-    pub fn check(&self, c: &mut Checker<'_>) {
+    fn check(&self, c: &mut Checker<'_>) {
         check_version(c, &self.version);
         let mut seen = HashSet::new();
         for (i, s) in self.stones.iter().enumerate() {

@@ -19,7 +19,7 @@
 use super::catalog::CatalogManifest;
 use super::plan::WallPlan;
 use super::pose::PoseDoc;
-use super::{At, Checker, FormatError, check_version, parse_yaml, read_text};
+use super::{At, Checker, Document, FormatError, check_version, read_text};
 use crate::stone::StoneId;
 use crate::stone::catalog::Catalog;
 use schemars::JsonSchema;
@@ -198,100 +198,6 @@ pub struct LoadedScenario {
 }
 
 impl Scenario {
-    /// Parses and validates a scenario's own fields; `file` names it in errors.
-    pub fn from_yaml(text: &str, file: &str) -> Result<Self, FormatError> {
-        let s: Scenario = parse_yaml(text, file)?;
-        let mut c = Checker::new(file);
-        s.check(&mut c);
-        c.finish(s)
-    }
-
-    /// The scenario as YAML.
-    pub fn to_yaml(&self) -> String {
-        super::to_yaml(self)
-    }
-
-    /// Records the problems visible in the scenario alone (inline parts included).
-    pub fn check(&self, c: &mut Checker<'_>) {
-        check_version(c, &self.version);
-        let mut seen = HashSet::new();
-        for (i, s) in self.world.stones.iter().enumerate() {
-            if !seen.insert(s.id.value.clone()) {
-                c.error(
-                    &s.id,
-                    format!("world.stones[{i}].id"),
-                    format!("stone `{}` is in the world twice", s.id.value),
-                );
-            }
-            s.pose.check(c, &format!("world.stones[{i}].pose"));
-        }
-        if let Terrain::Heightfield {
-            spacing, heights, ..
-        } = &self.world.terrain
-        {
-            if !(spacing.value > 0.0) {
-                c.error(
-                    spacing,
-                    "world.terrain.heightfield.spacing",
-                    "spacing must be positive",
-                );
-            }
-            let cols = heights.first().map_or(0, Vec::len);
-            if heights.len() < 2 || cols < 2 || heights.iter().any(|r| r.len() != cols) {
-                c.error(
-                    heights,
-                    "world.terrain.heightfield.heights",
-                    "need at least 2×2 samples, every row the same length",
-                );
-            } else if heights.iter().flatten().any(|h| !h.is_finite()) {
-                c.error(
-                    heights,
-                    "world.terrain.heightfield.heights",
-                    "heights must be finite",
-                );
-            }
-        }
-        let p = &self.world.physics;
-        if !(p.gravity >= 0.0
-            && p.friction >= 0.0
-            && p.restitution >= 0.0
-            && p.step_hz > 0.0
-            && p.solver_iterations > 0)
-        {
-            c.error_at(
-                0,
-                0,
-                "world.physics",
-                "gravity, friction, restitution must be >= 0; step_hz, solver_iterations > 0",
-            );
-        }
-        let n = &self.world.sensor_noise;
-        if !(n.range_sigma >= 0.0 && (0.0..=1.0).contains(&n.dropout)) {
-            c.error_at(
-                0,
-                0,
-                "world.sensor_noise",
-                "range_sigma must be >= 0 and dropout in [0, 1]",
-            );
-        }
-        for (name, a) in [
-            ("task.dump_area", Some(&self.task.dump_area)),
-            ("task.flipping_area", self.task.flipping_area.as_ref()),
-        ] {
-            if let Some(a) = a
-                && !(a.min.value[0] < a.max[0] && a.min.value[1] < a.max[1])
-            {
-                c.error(&a.min, name, "min must be below max in x and y");
-            }
-        }
-        if let Source::Inline(m) = &self.task.catalog {
-            m.check(c);
-        }
-        if let Source::Inline(p) = &self.task.wall_plan {
-            p.check(c);
-        }
-    }
-
     /// Reads a scenario file with the catalog and plan it names, and checks that they agree:
     /// every stone of the world and plan is in the catalog, every plan stone is in the world,
     /// built stones are plan stones.
@@ -392,5 +298,88 @@ impl Scenario {
             catalog,
             plan,
         })
+    }
+}
+
+impl Document for Scenario {
+    /// Records the problems visible in the scenario alone (inline parts included).
+    fn check(&self, c: &mut Checker<'_>) {
+        check_version(c, &self.version);
+        let mut seen = HashSet::new();
+        for (i, s) in self.world.stones.iter().enumerate() {
+            if !seen.insert(s.id.value.clone()) {
+                c.error(
+                    &s.id,
+                    format!("world.stones[{i}].id"),
+                    format!("stone `{}` is in the world twice", s.id.value),
+                );
+            }
+            s.pose.check(c, &format!("world.stones[{i}].pose"));
+        }
+        if let Terrain::Heightfield {
+            spacing, heights, ..
+        } = &self.world.terrain
+        {
+            if !(spacing.value > 0.0) {
+                c.error(
+                    spacing,
+                    "world.terrain.heightfield.spacing",
+                    "spacing must be positive",
+                );
+            }
+            let cols = heights.first().map_or(0, Vec::len);
+            if heights.len() < 2 || cols < 2 || heights.iter().any(|r| r.len() != cols) {
+                c.error(
+                    heights,
+                    "world.terrain.heightfield.heights",
+                    "need at least 2×2 samples, every row the same length",
+                );
+            } else if heights.iter().flatten().any(|h| !h.is_finite()) {
+                c.error(
+                    heights,
+                    "world.terrain.heightfield.heights",
+                    "heights must be finite",
+                );
+            }
+        }
+        let p = &self.world.physics;
+        if !(p.gravity >= 0.0
+            && p.friction >= 0.0
+            && p.restitution >= 0.0
+            && p.step_hz > 0.0
+            && p.solver_iterations > 0)
+        {
+            c.error_at(
+                0,
+                0,
+                "world.physics",
+                "gravity, friction, restitution must be >= 0; step_hz, solver_iterations > 0",
+            );
+        }
+        let n = &self.world.sensor_noise;
+        if !(n.range_sigma >= 0.0 && (0.0..=1.0).contains(&n.dropout)) {
+            c.error_at(
+                0,
+                0,
+                "world.sensor_noise",
+                "range_sigma must be >= 0 and dropout in [0, 1]",
+            );
+        }
+        for (name, a) in [
+            ("task.dump_area", Some(&self.task.dump_area)),
+            ("task.flipping_area", self.task.flipping_area.as_ref()),
+        ] {
+            if let Some(a) = a
+                && !(a.min.value[0] < a.max[0] && a.min.value[1] < a.max[1])
+            {
+                c.error(&a.min, name, "min must be below max in x and y");
+            }
+        }
+        if let Source::Inline(m) = &self.task.catalog {
+            m.check(c);
+        }
+        if let Source::Inline(p) = &self.task.wall_plan {
+            p.check(c);
+        }
     }
 }

@@ -74,6 +74,21 @@ pub fn pose_xyz_rpy(xyz: [f64; 3], rpy: [f64; 3]) -> Pose {
     )
 }
 
+/// A direction drawn uniformly on the unit sphere (rejection sampling in the unit ball).
+pub fn random_unit_vector(rng: &mut impl rand::Rng) -> Vector {
+    loop {
+        let v = Vector::new(
+            rng.random_range(-1.0..1.0),
+            rng.random_range(-1.0..1.0),
+            rng.random_range(-1.0..1.0),
+        );
+        let n = v.norm();
+        if n > 1e-3 && n <= 1.0 {
+            return v / n;
+        }
+    }
+}
+
 /// Whether every coordinate of `p` is finite.
 pub fn is_finite_point(p: &Point) -> bool {
     p.coords.iter().all(|c| c.is_finite())

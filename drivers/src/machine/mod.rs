@@ -7,11 +7,10 @@ pub mod kinematics;
 
 pub use kinematics::{JointState, Kinematics, KinematicsError};
 
-use crate::format::{At, Checker, FormatError, check_version, parse_yaml, read_text};
+use crate::format::{At, Checker, Document, FormatError, check_version};
 use crate::geometry::{Pose, pose_xyz_rpy};
 use schemars::JsonSchema;
 use serde::{Deserialize, Serialize};
-use std::path::Path;
 
 /// HEAP's description, as shipped.
 pub const HEAP_YAML: &str = include_str!("../../machines/heap.yaml");
@@ -265,31 +264,15 @@ impl MachineDescription {
         Self::from_yaml(HEAP_YAML, "drivers/machines/heap.yaml")
     }
 
-    /// Parses and validates a description; `file` names it in errors.
-    pub fn from_yaml(text: &str, file: &str) -> Result<Self, FormatError> {
-        let m: MachineDescription = parse_yaml(text, file)?;
-        let mut c = Checker::new(file);
-        m.check(&mut c);
-        c.finish(m)
-    }
-
-    /// Reads and validates a description file.
-    pub fn read(path: &Path) -> Result<Self, FormatError> {
-        Self::from_yaml(&read_text(path)?, &path.display().to_string())
-    }
-
-    /// The description as YAML (without the comments of the shipped file).
-    pub fn to_yaml(&self) -> String {
-        crate::format::to_yaml(self)
-    }
-
     /// Forward kinematics over this description.
     pub fn kinematics(&self) -> Result<Kinematics, KinematicsError> {
         Kinematics::new(self)
     }
+}
 
+impl Document for MachineDescription {
     /// Records every problem of the description in `c`.
-    pub fn check(&self, c: &mut Checker<'_>) {
+    fn check(&self, c: &mut Checker<'_>) {
         check_version(c, &self.version);
         kinematics::check_structure(self, c);
         let g = &self.gripper;

@@ -5,7 +5,7 @@
 use super::procedural::{BoulderParams, boulder, boulder_with_mass};
 use super::{Stone, StoneId};
 use crate::format::catalog::{CatalogEntry, CatalogManifest};
-use crate::format::{Checker, FormatError};
+use crate::format::{Checker, Document, FormatError};
 use crate::mesh::repair::{RepairOptions, RepairReport, repair};
 use crate::mesh::{self, Units};
 use std::collections::BTreeMap;

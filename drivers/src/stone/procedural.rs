@@ -80,20 +80,6 @@ fn draw_mass(rng: &mut ChaCha8Rng, p: &BoulderParams) -> f64 {
     p.median_mass.clamp(lo, hi)
 }
 
-fn random_unit(rng: &mut ChaCha8Rng) -> Vector {
-    loop {
-        let v = Vector::new(
-            rng.random_range(-1.0..1.0),
-            rng.random_range(-1.0..1.0),
-            rng.random_range(-1.0..1.0),
-        );
-        let n = v.norm();
-        if n > 1e-3 && n <= 1.0 {
-            return v / n;
-        }
-    }
-}
-
 fn boulder_shape(
     id: StoneId,
     rng: &mut ChaCha8Rng,
@@ -108,7 +94,7 @@ fn boulder_shape(
         rng.random_range(0.45..0.8),
     );
     let orient = Rotation::from_axis_angle(
-        &UnitVector::new_normalize(random_unit(rng)),
+        &UnitVector::new_normalize(crate::geometry::random_unit_vector(rng)),
         rng.random_range(0.0..std::f64::consts::TAU),
     );
     let ellipsoid = |u: &Vector| {
@@ -123,11 +109,15 @@ fn boulder_shape(
         } else {
             rng.random_range(-0.08..0.10)
         };
-        bumps.push((random_unit(rng), amp, rng.random_range(0.35..0.8)));
+        bumps.push((
+            crate::geometry::random_unit_vector(rng),
+            amp,
+            rng.random_range(0.35..0.8),
+        ));
     }
     for _ in 0..24 {
         bumps.push((
-            random_unit(rng),
+            crate::geometry::random_unit_vector(rng),
             rng.random_range(-0.025..0.025),
             rng.random_range(0.12..0.25),
         ));
@@ -136,7 +126,7 @@ fn boulder_shape(
     let n_planes = rng.random_range(3..7);
     let planes: Vec<(Vector, f64)> = (0..n_planes)
         .map(|_| {
-            let n = random_unit(rng);
+            let n = crate::geometry::random_unit_vector(rng);
             (n, rng.random_range(0.72..0.92) * ellipsoid(&n))
         })
         .collect();
