@@ -4,10 +4,7 @@ use crate::{fixture, real_stones};
 use std::process::Command;
 
 fn cairn(args: &[&str]) -> (bool, String, String) {
-    let out = Command::new(env!("CARGO_BIN_EXE_cairn"))
-        .args(args)
-        .output()
-        .unwrap();
+    let out = Command::new(env!("CARGO_BIN_EXE_cairn")).args(args).output().unwrap();
     (
         out.status.success(),
         String::from_utf8_lossy(&out.stdout).into_owned(),
@@ -18,10 +15,8 @@ fn cairn(args: &[&str]) -> (bool, String, String) {
 #[test]
 fn stones_inspect_prints_the_repair_report() {
     let files = real_stones();
-    let args: Vec<&str> = ["stones", "inspect"]
-        .into_iter()
-        .chain(files.iter().take(3).map(|p| p.to_str().unwrap()))
-        .collect();
+    let args: Vec<&str> =
+        ["stones", "inspect"].into_iter().chain(files.iter().take(3).map(|p| p.to_str().unwrap())).collect();
     let (ok, out, err) = cairn(&args);
     assert!(ok, "{err}");
     assert!(out.contains("vertices welded"), "{out}");
@@ -33,21 +28,10 @@ fn stones_inspect_prints_the_repair_report() {
 fn stones_inspect_rejects_bad_meshes_with_position() {
     let t = fixture("meshes/truncated.obj");
     let n = fixture("meshes/nan.obj");
-    let (ok, out, _) = cairn(&[
-        "stones",
-        "inspect",
-        t.to_str().unwrap(),
-        n.to_str().unwrap(),
-    ]);
+    let (ok, out, _) = cairn(&["stones", "inspect", t.to_str().unwrap(), n.to_str().unwrap()]);
     assert!(!ok);
-    assert!(
-        out.contains("truncated.obj:8:1: face needs at least 3 vertices, found 2"),
-        "{out}"
-    );
-    assert!(
-        out.contains("nan.obj:3:5: vertex coordinate `NaN` is not finite"),
-        "{out}"
-    );
+    assert!(out.contains("truncated.obj:8:1: face needs at least 3 vertices, found 2"), "{out}");
+    assert!(out.contains("nan.obj:3:5: vertex coordinate `NaN` is not finite"), "{out}");
 }
 
 #[test]
@@ -59,9 +43,7 @@ fn check_reports_every_error_and_exits_1() {
     let (ok, _, err) = cairn(&["check", bad.to_str().unwrap()]);
     assert!(!ok);
     assert!(
-        err.contains(
-            "invalid-plan-quaternion.yaml:8:17: stones[1].pose.rotation: quaternion is not unit"
-        ),
+        err.contains("invalid-plan-quaternion.yaml:8:17: stones[1].pose.rotation: quaternion is not unit"),
         "{err}"
     );
 }
@@ -72,8 +54,7 @@ fn scene_writes_files_that_load_back() {
     let (ok, out, err) = cairn(&["scene", "--seed", "4", "--out", dir.to_str().unwrap()]);
     assert!(ok, "{err}");
     assert!(out.contains("to place:"), "{out}");
-    let loaded =
-        cairn_drivers::format::scenario::Scenario::load(&dir.join("scenario.yaml")).unwrap();
+    let loaded = cairn_drivers::format::scenario::Scenario::load(&dir.join("scenario.yaml")).unwrap();
     assert_eq!(loaded.scenario.world.stones.len(), 6);
     let (ok, _, err) = cairn(&["check", dir.join("scenario.yaml").to_str().unwrap()]);
     assert!(ok, "{err}");

@@ -12,20 +12,13 @@ use cairn_drivers::scene::{SceneParams, generate};
 use cairn_drivers::stone::catalog::Catalog;
 
 fn first(e: &FormatError) -> String {
-    e.diagnostics()
-        .first()
-        .map(ToString::to_string)
-        .unwrap_or_else(|| e.to_string())
+    e.diagnostics().first().map(ToString::to_string).unwrap_or_else(|| e.to_string())
 }
 
 #[test]
 fn wall_plan_round_trips_equal() {
     let plan = WallPlan::new(vec![
-        PlannedStone::new(
-            "a".parse().unwrap(),
-            &pose_xyz_rpy([6.0, -1.0, 0.4], [0.1, 0.2, 0.3]),
-            None,
-        ),
+        PlannedStone::new("a".parse().unwrap(), &pose_xyz_rpy([6.0, -1.0, 0.4], [0.1, 0.2, 0.3]), None),
         PlannedStone::new(
             "b".parse().unwrap(),
             &pose_xyz_rpy([6.0, 0.1, 0.5], [3.0, -1.2, 0.3]),
@@ -35,34 +28,18 @@ fn wall_plan_round_trips_equal() {
     let back = WallPlan::from_yaml(&plan.to_yaml(), "p.yaml").unwrap();
     assert_eq!(back, plan);
     // Poses survive exactly: the writer uses shortest round-trip floats.
-    assert_eq!(
-        back.stones[1].t_world_stone(),
-        plan.stones[1].t_world_stone()
-    );
+    assert_eq!(back.stones[1].t_world_stone(), plan.stones[1].t_world_stone());
 }
 
 #[test]
 fn scenario_catalog_and_machine_round_trip_equal() {
-    let scene = generate(&SceneParams {
-        seed: 9,
-        ..SceneParams::default()
-    })
-    .unwrap();
+    let scene = generate(&SceneParams { seed: 9, ..SceneParams::default() }).unwrap();
     let text = scene.scenario.to_yaml();
-    assert_eq!(
-        Scenario::from_yaml(&text, "s.yaml").unwrap(),
-        scene.scenario
-    );
+    assert_eq!(Scenario::from_yaml(&text, "s.yaml").unwrap(), scene.scenario);
     let m = CatalogManifest::read(&fixture("formats/valid-catalog.yaml")).unwrap();
-    assert_eq!(
-        CatalogManifest::from_yaml(&m.to_yaml(), "c.yaml").unwrap(),
-        m
-    );
+    assert_eq!(CatalogManifest::from_yaml(&m.to_yaml(), "c.yaml").unwrap(), m);
     let heap = MachineDescription::heap().unwrap();
-    assert_eq!(
-        MachineDescription::from_yaml(&heap.to_yaml(), "m.yaml").unwrap(),
-        heap
-    );
+    assert_eq!(MachineDescription::from_yaml(&heap.to_yaml(), "m.yaml").unwrap(), heap);
 }
 
 #[test]
@@ -123,33 +100,20 @@ fn every_problem_of_a_file_is_reported_together() {
 fn scenario_references_are_checked() {
     let e = Scenario::load(&fixture("formats/invalid-scenario-refs.yaml")).unwrap_err();
     let text = e.to_string();
-    assert!(
-        text.contains("world.stones[1].id: stone `ghost` is not in the catalog"),
-        "{text}"
-    );
-    assert!(
-        text.contains("task.wall_plan.stones[1].id: stone `b002` is not in the world"),
-        "{text}"
-    );
-    assert!(
-        text.contains("task.built[0]: stone `tetra` is not in the wall plan"),
-        "{text}"
-    );
+    assert!(text.contains("world.stones[1].id: stone `ghost` is not in the catalog"), "{text}");
+    assert!(text.contains("task.wall_plan.stones[1].id: stone `b002` is not in the world"), "{text}");
+    assert!(text.contains("task.built[0]: stone `tetra` is not in the wall plan"), "{text}");
 }
 
 #[test]
 fn unsupported_version_is_refused() {
     let e = WallPlan::from_yaml("version: 2\nstones: []\n", "v.yaml").unwrap_err();
-    assert_eq!(
-        first(&e),
-        "v.yaml:1:10: version: unsupported version 2 (this release reads version 1)"
-    );
+    assert_eq!(first(&e), "v.yaml:1:10: version: unsupported version 2 (this release reads version 1)");
 }
 
 #[test]
 fn malformed_machine_descriptions_are_typed_errors() {
-    let bad = cairn_drivers::machine::HEAP_YAML
-        .replace("parent: boom, child: dipper", "parent: bom, child: dipper");
+    let bad = cairn_drivers::machine::HEAP_YAML.replace("parent: boom, child: dipper", "parent: bom, child: dipper");
     let e = MachineDescription::from_yaml(&bad, "m.yaml").unwrap_err();
     let s = first(&e);
     assert!(s.starts_with("m.yaml:"), "{s}");

@@ -29,12 +29,7 @@ fn tcp_by_hand(turn: f64, boom: f64, dipper: f64, tele: f64, pitch: f64) -> Poin
 fn tcp_matches_hand_computed_poses() {
     let heap = MachineDescription::heap().unwrap();
     let fk = heap.kinematics().unwrap();
-    assert_eq!(
-        fk.joint_names(),
-        [
-            "turn", "boom", "dipper", "tele", "ee_pitch", "ee_roll", "ee_yaw"
-        ]
-    );
+    assert_eq!(fk.joint_names(), ["turn", "boom", "dipper", "tele", "ee_pitch", "ee_roll", "ee_yaw"]);
     for q in [
         [0.0, 0.0, 0.58, 0.0, 0.0],
         [0.7, -0.5, 1.2, 0.9, 1.0],
@@ -45,10 +40,7 @@ fn tcp_matches_hand_computed_poses() {
         fk.check_limits(&state).unwrap();
         let t = fk.tcp_pose(&state).unwrap();
         let want = tcp_by_hand(q[0], q[1], q[2], q[3], q[4]);
-        assert!(
-            (Point::from(t.translation.vector) - want).norm() < 1e-9,
-            "{q:?}: {t} vs {want}"
-        );
+        assert!((Point::from(t.translation.vector) - want).norm() < 1e-9, "{q:?}: {t} vs {want}");
     }
 }
 
@@ -76,14 +68,9 @@ fn tilt_and_rotator_turn_about_their_axes() {
     let z0 = roto0.rotation * nalgebra::Vector3::z();
     assert!((roto.rotation * nalgebra::Vector3::z() - z0).norm() < 1e-12);
     // The rotator turns the end-effector about its x, which stays the roto's x.
-    assert!(
-        (ee.rotation * nalgebra::Vector3::x() - roto.rotation * nalgebra::Vector3::x()).norm()
-            < 1e-12
-    );
+    assert!((ee.rotation * nalgebra::Vector3::x() - roto.rotation * nalgebra::Vector3::x()).norm() < 1e-12);
     let t_roto_ee: Pose = roto.inverse() * ee;
-    assert!(
-        (t_roto_ee.translation.vector - nalgebra::Vector3::new(0.147, 0.0, 0.0)).norm() < 1e-12
-    );
+    assert!((t_roto_ee.translation.vector - nalgebra::Vector3::new(0.147, 0.0, 0.0)).norm() < 1e-12);
     assert!((t_roto_ee.rotation.angle() - 1.3).abs() < 1e-12);
 }
 
@@ -94,32 +81,18 @@ fn arm_lidar_rides_on_the_telescope() {
     let tele = fk.link_pose(&q, "tele").unwrap();
     let lidar = fk.sensor_pose(&q, "arm").unwrap();
     let t_tele_lidar = tele.inverse() * lidar;
-    assert!(
-        (t_tele_lidar.translation.vector - nalgebra::Vector3::new(1.57, -0.245, -0.07)).norm()
-            < 1e-12
-    );
+    assert!((t_tele_lidar.translation.vector - nalgebra::Vector3::new(1.57, -0.245, -0.07)).norm() < 1e-12);
     assert!((t_tele_lidar.rotation.angle() - 2.88).abs() < 1e-12);
 }
 
 #[test]
 fn bad_states_are_typed_errors() {
     let fk = MachineDescription::heap().unwrap().kinematics().unwrap();
-    assert_eq!(
-        fk.tcp_pose(&JointState(vec![0.0; 3])).unwrap_err(),
-        KinematicsError::WrongLength { got: 3, want: 7 }
-    );
+    assert_eq!(fk.tcp_pose(&JointState(vec![0.0; 3])).unwrap_err(), KinematicsError::WrongLength { got: 3, want: 7 });
     let mut q = fk.zero_state();
     q.0[1] = f64::NAN;
-    assert_eq!(
-        fk.tcp_pose(&q).unwrap_err(),
-        KinematicsError::NonFinite("boom".into())
-    );
+    assert_eq!(fk.tcp_pose(&q).unwrap_err(), KinematicsError::NonFinite("boom".into()));
     q.0[1] = 1.0;
-    assert!(
-        matches!(fk.check_limits(&q), Err(KinematicsError::OutOfLimits { joint, .. }) if joint == "boom")
-    );
-    assert!(matches!(
-        fk.sensor_pose(&fk.zero_state(), "nope"),
-        Err(KinematicsError::Unknown(_))
-    ));
+    assert!(matches!(fk.check_limits(&q), Err(KinematicsError::OutOfLimits { joint, .. }) if joint == "boom"));
+    assert!(matches!(fk.sensor_pose(&fk.zero_state(), "nope"), Err(KinematicsError::Unknown(_))));
 }

@@ -18,14 +18,9 @@ fn valid_plan() -> String {
 /// `base` with `cut` bytes at `pos` replaced by `insert`, on character boundaries.
 fn splice(base: &str, pos: prop::sample::Index, cut: usize, insert: &str) -> String {
     let i = pos.index(base.len() + 1);
-    let i = (0..=i)
-        .rev()
-        .find(|&k| base.is_char_boundary(k))
-        .unwrap_or(0);
+    let i = (0..=i).rev().find(|&k| base.is_char_boundary(k)).unwrap_or(0);
     let j = (i + cut).min(base.len());
-    let j = (j..=base.len())
-        .find(|&k| base.is_char_boundary(k))
-        .unwrap_or(base.len());
+    let j = (j..=base.len()).find(|&k| base.is_char_boundary(k)).unwrap_or(base.len());
     format!("{}{}{}", &base[..i], insert, &base[j..])
 }
 

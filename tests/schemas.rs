@@ -7,15 +7,10 @@ use std::path::Path;
 #[test]
 fn committed_schemas_are_current() {
     for kind in SCHEMA_KINDS {
-        let path =
-            Path::new(env!("CARGO_MANIFEST_DIR")).join(format!("docs/schemas/{kind}.schema.json"));
+        let path = Path::new(env!("CARGO_MANIFEST_DIR")).join(format!("docs/schemas/{kind}.schema.json"));
         let committed = std::fs::read_to_string(&path).unwrap_or_default();
         let generated = schema_for_kind(kind).unwrap();
-        assert!(
-            committed == generated,
-            "{} is stale: run scripts/update-schemas",
-            path.display()
-        );
+        assert!(committed == generated, "{} is stale: run scripts/update-schemas", path.display());
     }
 }
 

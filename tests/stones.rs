@@ -13,11 +13,7 @@ fn procedural_masses_fall_in_the_paper_band_on_1000_seeds() {
     let mut masses = Vec::with_capacity(1000);
     for seed in 0..1000u64 {
         let s = boulder(format!("s{seed}").parse().unwrap(), seed, &p).unwrap();
-        assert!(
-            (445.0..=2425.0).contains(&s.mass()),
-            "seed {seed}: {} kg",
-            s.mass()
-        );
+        assert!((445.0..=2425.0).contains(&s.mass()), "seed {seed}: {} kg", s.mass());
         assert!(topology(s.mesh()).is_closed(), "seed {seed}");
         assert_eq!(s.mass_properties().method, MassMethod::Exact);
         let d = s.mass_properties().equivalent_diameter();
@@ -44,24 +40,13 @@ fn real_scans_load_repair_and_scale() {
         let units = Units::detect(fixed.longest_side());
         let name = f.file_name().unwrap().to_str().unwrap();
         // StonePacking-3D: 174–178 in metres, the rest in centimetres.
-        let want = if ["174", "175", "176", "177", "178"]
-            .iter()
-            .any(|n| name.contains(n))
-        {
-            Units::M
-        } else {
-            Units::Cm
-        };
+        let want =
+            if ["174", "175", "176", "177", "178"].iter().any(|n| name.contains(n)) { Units::M } else { Units::Cm };
         assert_eq!(units, want, "{name}");
         let scale = 1.1 / fixed.longest_side();
-        let (stone, _) =
-            Stone::from_mesh("s".parse().unwrap(), fixed.scaled(scale), GRANITE_DENSITY).unwrap();
+        let (stone, _) = Stone::from_mesh("s".parse().unwrap(), fixed.scaled(scale), GRANITE_DENSITY).unwrap();
         assert_eq!(stone.mass_properties().method, MassMethod::Exact);
-        assert!(
-            (200.0..3000.0).contains(&stone.mass()),
-            "{name}: {} kg",
-            stone.mass()
-        );
+        assert!((200.0..3000.0).contains(&stone.mass()), "{name}: {} kg", stone.mass());
         // The repaired solid agrees with the raw one's convex hull from below.
         let hull = cairn_drivers::mesh::mass::mass_properties(&raw.scaled(scale)).unwrap();
         assert!(stone.volume() <= hull.volume * 1.0001, "{name}");

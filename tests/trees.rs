@@ -12,9 +12,7 @@ fn fixtures(prefix: &str) -> Vec<PathBuf> {
         .unwrap()
         .filter_map(|e| e.ok().map(|e| e.path()))
         .filter(|p| {
-            p.file_name()
-                .and_then(|n| n.to_str())
-                .is_some_and(|n| n.starts_with(prefix) && n.ends_with(".yaml"))
+            p.file_name().and_then(|n| n.to_str()).is_some_and(|n| n.starts_with(prefix) && n.ends_with(".yaml"))
         })
         .collect();
     v.sort();
@@ -33,10 +31,7 @@ fn shipped(dir: &Path, out: &mut Vec<PathBuf>) {
 }
 
 fn cairn(args: &[&str]) -> (i32, String, String) {
-    let out = Command::new(env!("CARGO_BIN_EXE_cairn"))
-        .args(args)
-        .output()
-        .unwrap();
+    let out = Command::new(env!("CARGO_BIN_EXE_cairn")).args(args).output().unwrap();
     (
         out.status.code().unwrap_or(-1),
         String::from_utf8_lossy(&out.stdout).into_owned(),
@@ -48,19 +43,14 @@ fn cairn(args: &[&str]) -> (i32, String, String) {
 fn valid_fixtures_and_shipped_trees_validate() {
     let reg = Registry::new();
     let mut files = fixtures("valid-");
-    shipped(
-        &Path::new(env!("CARGO_MANIFEST_DIR")).join("trees"),
-        &mut files,
-    );
+    shipped(&Path::new(env!("CARGO_MANIFEST_DIR")).join("trees"), &mut files);
     assert!(files.len() >= 5, "{files:?}");
     for f in &files {
         if let Err(e) = TreeFile::load(f, &reg) {
             panic!("{}:\n{e}", f.display());
         }
     }
-    let args: Vec<&str> = std::iter::once("validate")
-        .chain(files.iter().map(|p| p.to_str().unwrap()))
-        .collect();
+    let args: Vec<&str> = std::iter::once("validate").chain(files.iter().map(|p| p.to_str().unwrap())).collect();
     let (code, out, err) = cairn(&args);
     assert_eq!(code, 0, "{out}{err}");
 }
@@ -72,20 +62,11 @@ fn invalid_fixtures_give_exactly_the_expected_errors() {
     assert!(files.len() >= 5);
     for f in &files {
         let text = std::fs::read_to_string(f).unwrap();
-        let want: Vec<&str> = text
-            .lines()
-            .filter_map(|l| l.strip_prefix("# expect: "))
-            .collect();
+        let want: Vec<&str> = text.lines().filter_map(|l| l.strip_prefix("# expect: ")).collect();
         assert!(!want.is_empty(), "{} lists no `# expect:`", f.display());
         let err = TreeFile::load(f, &reg).expect_err(&f.display().to_string());
         let got: Vec<String> = err.0.iter().map(|d| d.to_string()).collect();
-        assert_eq!(
-            got.len(),
-            want.len(),
-            "{}:\n{}",
-            f.display(),
-            got.join("\n")
-        );
+        assert_eq!(got.len(), want.len(), "{}:\n{}", f.display(), got.join("\n"));
         for (g, w) in got.iter().zip(&want) {
             let prefix = format!("{}:{w}", f.display());
             assert!(g.starts_with(&prefix), "\n got: {g}\nwant: {prefix}");
@@ -102,10 +83,7 @@ fn tick_writes_the_documented_trace() {
     let (code, out, err) = cairn(&["tick", f.to_str().unwrap(), "--trace", "-", "--counts"]);
     assert_eq!(code, 0, "{err}");
     let lines: Vec<&str> = out.lines().collect();
-    assert_eq!(
-        lines[0],
-        r#"{"tick":1,"node":"main","from":"idle","to":"running"}"#
-    );
+    assert_eq!(lines[0], r#"{"tick":1,"node":"main","from":"idle","to":"running"}"#);
     assert_eq!(*lines.last().unwrap(), r#"{"tick":5,"result":"success"}"#);
     let ends: Vec<serde_json::Value> = lines
         .iter()
@@ -136,15 +114,10 @@ fn tick_counts_a_requested_retick_as_the_next_tick_and_marks_halts() {
     // Tick 1: the child succeeds, Repeat yields; tick 2 (the re-tick, same clock time): the
     // child runs; at 0.06 s the Timeout halts it.
     assert!(
-        out.contains(
-            r#"{"tick":2,"node":"Timeout[0]/Repeat[0]/TestAction[0]","from":"idle","to":"running"}"#
-        ),
+        out.contains(r#"{"tick":2,"node":"Timeout[0]/Repeat[0]/TestAction[0]","from":"idle","to":"running"}"#),
         "{out}"
     );
-    assert!(
-        out.contains(r#""from":"running","to":"idle","halted":true"#),
-        "{out}"
-    );
+    assert!(out.contains(r#""from":"running","to":"idle","halted":true"#), "{out}");
     assert!(out.trim_end().ends_with(r#""result":"failure"}"#), "{out}");
     let (code, out, _) = cairn(&["tick", f.to_str().unwrap(), "--max-ticks", "2"]);
     assert_eq!(code, 2, "{out}");

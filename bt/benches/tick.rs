@@ -12,8 +12,7 @@ use std::sync::Arc;
 
 fn build(yaml: &str, reg: &Registry) -> Tree {
     let f = TreeFile::parse(yaml, "bench.yaml", reg).unwrap_or_else(|e| panic!("{e}"));
-    f.build(reg, None, Arc::new(ManualClock::at(0.0)))
-        .unwrap_or_else(|e| panic!("{e}"))
+    f.build(reg, None, Arc::new(ManualClock::at(0.0))).unwrap_or_else(|e| panic!("{e}"))
 }
 
 /// A Sequence of `n` synchronous always-success actions.
@@ -33,19 +32,15 @@ pub fn reactive_nest_yaml(depth: usize) -> String {
             return "TestAction: {results: [running]}\n".to_owned();
         }
         let pad = " ".repeat(indent + 2);
-        format!(
-            "ReactiveSequence:\n{pad}- AlwaysSuccess\n{pad}- {}",
-            nest(depth - 1, indent + 4)
-        )
+        format!("ReactiveSequence:\n{pad}- AlwaysSuccess\n{pad}- {}", nest(depth - 1, indent + 4))
     }
     format!("trees:\n  T:\n    root:\n      {}", nest(depth, 6))
 }
 
 /// A Parallel (success_count -1) of `n` synchronous always-success actions.
 pub fn parallel_yaml(n: usize) -> String {
-    let mut y = String::from(
-        "trees:\n  T:\n    root:\n      Parallel:\n        success_count: -1\n        children:\n",
-    );
+    let mut y =
+        String::from("trees:\n  T:\n    root:\n      Parallel:\n        success_count: -1\n        children:\n");
     for _ in 0..n {
         y += "          - AlwaysSuccess\n";
     }
@@ -55,18 +50,8 @@ pub fn parallel_yaml(n: usize) -> String {
 fn ticks(c: &mut Criterion) {
     let reg = Registry::new();
     let cases = [
-        (
-            "sequence_1000",
-            sequence_yaml(1000),
-            1001u64,
-            Status::Success,
-        ),
-        (
-            "reactive_nest_10",
-            reactive_nest_yaml(10),
-            21,
-            Status::Running,
-        ),
+        ("sequence_1000", sequence_yaml(1000), 1001u64, Status::Success),
+        ("reactive_nest_10", reactive_nest_yaml(10), 21, Status::Running),
         ("parallel_100", parallel_yaml(100), 101, Status::Success),
     ];
     let mut g = c.benchmark_group("node_tick");
@@ -88,8 +73,7 @@ fn load(c: &mut Criterion) {
     c.bench_function("load_validate_build_1000_nodes", |b| {
         b.iter(|| {
             let f = TreeFile::parse(black_box(&yaml), "bench.yaml", &reg).ok();
-            f.and_then(|f| f.build(&reg, None, Arc::new(ManualClock::at(0.0))).ok())
-                .map(|t| t.len())
+            f.and_then(|f| f.build(&reg, None, Arc::new(ManualClock::at(0.0))).ok()).map(|t| t.len())
         })
     });
 }
@@ -98,19 +82,13 @@ fn parse_only(c: &mut Criterion) {
     let reg = Registry::new();
     let yaml = sequence_yaml(999);
     c.bench_function("load_validate_1000_nodes", |b| {
-        b.iter(|| {
-            TreeFile::parse(black_box(&yaml), "bench.yaml", &reg)
-                .map(|f| f.node_count())
-                .ok()
-        })
+        b.iter(|| TreeFile::parse(black_box(&yaml), "bench.yaml", &reg).map(|f| f.node_count()).ok())
     });
 }
 
 fn yaml_only(c: &mut Criterion) {
     let yaml = sequence_yaml(999);
-    c.bench_function("load_yaml_only_1000_nodes", |b| {
-        b.iter(|| cairn_bt::yaml::parse(black_box(&yaml)).is_ok())
-    });
+    c.bench_function("load_yaml_only_1000_nodes", |b| b.iter(|| cairn_bt::yaml::parse(black_box(&yaml)).is_ok()));
     c.bench_function("load_granit_events_1000_nodes", |b| {
         b.iter(|| serde_saphyr::granit_parser::Parser::new_from_str(black_box(&yaml)).count())
     });

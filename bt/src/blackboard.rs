@@ -50,17 +50,11 @@ impl Blackboard {
 
     /// The entry named `name` in the root scope (keys without `/`).
     pub fn root_entry(&self, name: &str) -> Option<Entry> {
-        self.names
-            .iter()
-            .position(|n| n == name)
-            .map(|i| Entry(i as u32))
+        self.names.iter().position(|n| n == name).map(|i| Entry(i as u32))
     }
 
     /// Every (name, value) that is set, in creation order.
     pub fn iter(&self) -> impl Iterator<Item = (&str, &Value)> {
-        self.names
-            .iter()
-            .zip(&self.values)
-            .filter_map(|(n, v)| v.as_ref().map(|v| (n.as_str(), v)))
+        self.names.iter().zip(&self.values).filter_map(|(n, v)| v.as_ref().map(|v| (n.as_str(), v)))
     }
 }

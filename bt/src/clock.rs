@@ -21,9 +21,7 @@ pub struct WallClock {
 
 impl Default for WallClock {
     fn default() -> Self {
-        WallClock {
-            start: Instant::now(),
-        }
+        WallClock { start: Instant::now() }
     }
 }
 

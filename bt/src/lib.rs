@@ -43,6 +43,7 @@ pub mod node;
 pub mod port;
 pub mod registry;
 pub mod runner;
+pub mod script;
 pub mod status;
 pub mod trace;
 pub mod tree;

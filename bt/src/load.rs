@@ -75,7 +75,21 @@ struct Arg {
     name: String,
     line: u64,
     column: u64,
+    /// Where the value starts (for positions inside scripts).
+    at: (u64, u64),
     value: ArgValue,
+}
+
+/// Condition attributes any node may carry, in evaluation order (BT.CPP's `_skipIf`, `_while`, `_onSuccess`, ...).
+pub const CONDITIONS: [&str; 8] =
+    ["failure_if", "success_if", "skip_if", "while", "on_success", "on_failure", "on_halted", "post"];
+
+#[derive(Debug, Clone)]
+struct CondDef {
+    /// Index into [`CONDITIONS`].
+    kind: usize,
+    code: String,
+    at: (u64, u64),
 }
 
 #[derive(Debug, Clone)]
@@ -87,6 +101,7 @@ struct NodeDef {
     column: u64,
     path: String,
     args: Vec<Arg>,
+    conds: Vec<CondDef>,
     children: Vec<NodeDef>,
 }
 
@@ -119,6 +134,7 @@ const MAX_FILES: usize = 256;
 struct Loader<'r> {
     reg: &'r Registry,
     files: Vec<String>,
+    texts: Vec<String>,
     trees: Vec<TreeDef>,
     main: Option<String>,
     errors: Vec<Diagnostic>,
@@ -152,36 +168,22 @@ impl Loader<'_> {
         }
         if self.files.len() >= MAX_FILES {
             if let Some((f, l, c)) = from {
-                self.err(
-                    f,
-                    l,
-                    c,
-                    None,
-                    None,
-                    format!("more than {MAX_FILES} files included"),
-                );
+                self.err(f, l, c, None, None, format!("more than {MAX_FILES} files included"));
             }
             return;
         }
         match std::fs::read_to_string(path) {
-            Ok(text) => self.load_text(
-                &text,
-                path.display().to_string(),
-                path.parent().map(Path::to_path_buf),
-                from.is_none(),
-            ),
+            Ok(text) => {
+                self.load_text(&text, path.display().to_string(), path.parent().map(Path::to_path_buf), from.is_none())
+            }
             Err(e) => {
                 self.files.push(path.display().to_string());
+                self.texts.push(String::new());
                 let me = self.files.len() - 1;
                 match from {
-                    Some((f, l, c)) => self.err(
-                        f,
-                        l,
-                        c,
-                        None,
-                        None,
-                        format!("cannot include `{}`: {e}", path.display()),
-                    ),
+                    Some((f, l, c)) => {
+                        self.err(f, l, c, None, None, format!("cannot include `{}`: {e}", path.display()))
+                    }
                     None => self.err(me, 0, 0, None, None, e.to_string()),
                 }
             }
@@ -190,6 +192,7 @@ impl Loader<'_> {
 
     fn load_text(&mut self, text: &str, name: String, dir: Option<PathBuf>, top: bool) {
         self.files.push(name);
+        self.texts.push(text.to_owned());
         let f = self.files.len() - 1;
         let doc = match yaml::parse(text) {
             Ok(d) => d,
@@ -218,26 +221,12 @@ impl Loader<'_> {
                         for i in items {
                             match i.value {
                                 Yaml::Str(s) => includes.push((s, i.line, i.column)),
-                                _ => self.err(
-                                    f,
-                                    i.line,
-                                    i.column,
-                                    None,
-                                    None,
-                                    "an include is a file path",
-                                ),
+                                _ => self.err(f, i.line, i.column, None, None, "an include is a file path"),
                             }
                         }
                     }
                     Yaml::Str(s) => includes.push((s, v.line, v.column)),
-                    _ => self.err(
-                        f,
-                        v.line,
-                        v.column,
-                        None,
-                        None,
-                        "`include` is a list of file paths",
-                    ),
+                    _ => self.err(f, v.line, v.column, None, None, "`include` is a list of file paths"),
                 },
                 "trees" => match v.value {
                     Yaml::Map(trees) => {
@@ -245,26 +234,11 @@ impl Loader<'_> {
                             self.tree(f, name, body);
                         }
                     }
-                    _ => self.err(
-                        f,
-                        v.line,
-                        v.column,
-                        None,
-                        None,
-                        "`trees` maps tree names to trees",
-                    ),
+                    _ => self.err(f, v.line, v.column, None, None, "`trees` maps tree names to trees"),
                 },
                 other => {
-                    let hint = closest(other, ["main", "include", "trees"])
-                        .map_or(String::new(), did_you_mean);
-                    self.err(
-                        f,
-                        k.line,
-                        k.column,
-                        None,
-                        None,
-                        format!("unknown key `{other}`{hint}"),
-                    );
+                    let hint = closest(other, ["main", "include", "trees"]).map_or(String::new(), did_you_mean);
+                    self.err(f, k.line, k.column, None, None, format!("unknown key `{other}`{hint}"));
                 }
             }
         }
@@ -312,28 +286,13 @@ impl Loader<'_> {
                 "outputs" => def.outputs = self.decls(f, &def.name, v),
                 "root" => def.root = self.node(f, &def.name, v, "", 0),
                 other => {
-                    let hint = closest(other, ["inputs", "outputs", "root"])
-                        .map_or(String::new(), did_you_mean);
-                    self.err(
-                        f,
-                        k.line,
-                        k.column,
-                        Some(&def.name),
-                        None,
-                        format!("unknown key `{other}`{hint}"),
-                    );
+                    let hint = closest(other, ["inputs", "outputs", "root"]).map_or(String::new(), did_you_mean);
+                    self.err(f, k.line, k.column, Some(&def.name), None, format!("unknown key `{other}`{hint}"));
                 }
             }
         }
         if def.root.is_none() {
-            self.err(
-                f,
-                name.line,
-                name.column,
-                Some(&def.name),
-                None,
-                "the tree has no `root:`",
-            );
+            self.err(f, name.line, name.column, Some(&def.name), None, "the tree has no `root:`");
         }
         self.trees.push(def);
     }
@@ -358,32 +317,28 @@ impl Loader<'_> {
                 _ => None,
             };
             if out.iter().any(|d| d.name == k.text) {
-                self.err(
-                    f,
-                    k.line,
-                    k.column,
-                    Some(tree),
-                    None,
-                    format!("port `{}` is declared twice", k.text),
-                );
+                self.err(f, k.line, k.column, Some(tree), None, format!("port `{}` is declared twice", k.text));
                 continue;
             }
             match ty {
                 Some(ty) => out.push(PortDecl { name: k.text, ty }),
-                None => self.err(f, t.line, t.column, Some(tree), None, format!("port `{}`: unknown type (bool, int, float, string, list, any or a registered type)", k.text)),
+                None => self.err(
+                    f,
+                    t.line,
+                    t.column,
+                    Some(tree),
+                    None,
+                    format!(
+                        "port `{}`: unknown type (bool, int, float, string, list, any or a registered type)",
+                        k.text
+                    ),
+                ),
             }
         }
         out
     }
 
-    fn node(
-        &mut self,
-        f: usize,
-        tree: &str,
-        v: Node,
-        parent: &str,
-        index: usize,
-    ) -> Option<NodeDef> {
+    fn node(&mut self, f: usize, tree: &str, v: Node, parent: &str, index: usize) -> Option<NodeDef> {
         let (kind, kl, kc, body) = match v.value {
             Yaml::Str(s) => (s, v.line, v.column, None),
             Yaml::Map(mut m) if m.len() == 1 => {
@@ -405,16 +360,14 @@ impl Loader<'_> {
                     v.column,
                     Some(tree),
                     Some(parent),
-                    format!(
-                        "expected a node (a type name, or `Type: {{ports}}`), found {}",
-                        other.kind()
-                    ),
+                    format!("expected a node (a type name, or `Type: {{ports}}`), found {}", other.kind()),
                 );
                 return None;
             }
         };
         let mut name = None;
         let mut args = Vec::new();
+        let mut conds = Vec::new();
         let mut child_nodes = Vec::new();
         match body.map(|b| (b.line, b.column, b.value)) {
             None | Some((_, _, Yaml::Null)) => {}
@@ -445,21 +398,28 @@ impl Loader<'_> {
                             ),
                         },
                         "child" => child_nodes.push(val),
-                        _ => match arg_value(&k.text, val) {
-                            Ok(value) => args.push(Arg {
-                                name: k.text,
-                                line: k.line,
-                                column: k.column,
-                                value,
+                        c if CONDITIONS.contains(&c) => match val.value {
+                            Yaml::Str(code) => conds.push(CondDef {
+                                kind: CONDITIONS.iter().position(|x| *x == c).unwrap_or(0),
+                                code,
+                                at: (val.line, val.column),
                             }),
-                            Err((l, c, m)) => self.err(
+                            _ => self.err(
                                 f,
-                                l,
-                                c,
+                                val.line,
+                                val.column,
                                 Some(tree),
                                 Some(parent),
-                                format!("port `{}`: {m}", k.text),
+                                format!("`{c}` is a script"),
                             ),
+                        },
+                        _ => match arg_value_at(&k.text, val) {
+                            Ok((value, at)) => {
+                                args.push(Arg { name: k.text, line: k.line, column: k.column, at, value })
+                            }
+                            Err((l, c, m)) => {
+                                self.err(f, l, c, Some(tree), Some(parent), format!("port `{}`: {m}", k.text))
+                            }
                         },
                     }
                 }
@@ -471,38 +431,25 @@ impl Loader<'_> {
                     c,
                     Some(tree),
                     Some(parent),
-                    format!(
-                        "`{kind}`: expected ports (a mapping) or children (a list), found {}",
-                        other.kind()
-                    ),
+                    format!("`{kind}`: expected ports (a mapping) or children (a list), found {}", other.kind()),
                 );
             }
         }
         let segment = name.clone().unwrap_or_else(|| format!("{kind}[{index}]"));
-        let path = if parent.is_empty() {
-            segment
-        } else {
-            format!("{parent}/{segment}")
-        };
+        let path = if parent.is_empty() { segment } else { format!("{parent}/{segment}") };
         let wanted = child_nodes.len();
-        let children: Vec<NodeDef> = child_nodes
-            .into_iter()
-            .enumerate()
-            .filter_map(|(i, c)| self.node(f, tree, c, &path, i))
-            .collect();
-        Some(NodeDef {
-            kind,
-            broken: children.len() != wanted,
-            line: kl,
-            column: kc,
-            path,
-            args,
-            children,
-        })
+        let children: Vec<NodeDef> =
+            child_nodes.into_iter().enumerate().filter_map(|(i, c)| self.node(f, tree, c, &path, i)).collect();
+        Some(NodeDef { kind, broken: children.len() != wanted, line: kl, column: kc, path, args, conds, children })
     }
 }
 
 type ArgErr = (u64, u64, String);
+
+fn arg_value_at(port: &str, v: Node) -> Result<(ArgValue, (u64, u64)), ArgErr> {
+    let at = (v.line, v.column);
+    arg_value(port, v).map(|a| (a, at))
+}
 
 fn arg_value(port: &str, v: Node) -> Result<ArgValue, ArgErr> {
     match v.value {
@@ -518,10 +465,7 @@ fn arg_value(port: &str, v: Node) -> Result<ArgValue, ArgErr> {
                 None => (false, key),
             };
             let key = if key.is_empty() { port } else { key };
-            if !key
-                .chars()
-                .all(|c| c.is_alphanumeric() || c == '_' || c == '-' || c == '.')
-            {
+            if !key.chars().all(|c| c.is_alphanumeric() || c == '_' || c == '-' || c == '.') {
                 return Err((
                     v.line,
                     v.column,
@@ -530,17 +474,10 @@ fn arg_value(port: &str, v: Node) -> Result<ArgValue, ArgErr> {
                     ),
                 ));
             }
-            Ok(ArgValue::Ref {
-                root,
-                key: key.to_owned(),
-            })
+            Ok(ArgValue::Ref { root, key: key.to_owned() })
         }
         Yaml::Null => Err((v.line, v.column, "has no value".into())),
-        Yaml::Map(_) => Err((
-            v.line,
-            v.column,
-            "a port value is a literal or `$key`, not a mapping".into(),
-        )),
+        Yaml::Map(_) => Err((v.line, v.column, "a port value is a literal or `$key`, not a mapping".into())),
         other => Ok(ArgValue::Lit(literal(other, v.line, v.column)?)),
     }
 }
@@ -553,16 +490,9 @@ fn literal(y: Yaml, line: u64, column: u64) -> Result<Value, ArgErr> {
         Yaml::Str(s) if s.starts_with('$') && !s.starts_with("$$") => {
             return Err((line, column, "references cannot appear inside lists".into()));
         }
-        Yaml::Str(s) => Value::str(
-            s.strip_prefix('$')
-                .filter(|_| s.starts_with("$$"))
-                .unwrap_or(&s),
-        ),
+        Yaml::Str(s) => Value::str(s.strip_prefix('$').filter(|_| s.starts_with("$$")).unwrap_or(&s)),
         Yaml::Seq(items) => {
-            let v: Result<Vec<Value>, ArgErr> = items
-                .into_iter()
-                .map(|n| literal(n.value, n.line, n.column))
-                .collect();
+            let v: Result<Vec<Value>, ArgErr> = items.into_iter().map(|n| literal(n.value, n.line, n.column)).collect();
             Value::List(Arc::from(v?))
         }
         Yaml::Null => return Err((line, column, "null is not a value".into())),
@@ -583,6 +513,7 @@ impl TreeFile {
         let mut l = Loader {
             reg,
             files: Vec::new(),
+            texts: Vec::new(),
             trees: Vec::new(),
             main: None,
             errors: Vec::new(),
@@ -597,6 +528,7 @@ impl TreeFile {
         let mut l = Loader {
             reg,
             files: Vec::new(),
+            texts: Vec::new(),
             trees: Vec::new(),
             main: None,
             errors: Vec::new(),
@@ -613,13 +545,7 @@ impl TreeFile {
 
     /// The tree that runs by default: `main:`, or the only tree.
     pub fn main(&self) -> Option<&str> {
-        self.main.as_deref().or_else(|| {
-            if self.trees.len() == 1 {
-                Some(self.trees[0].name.as_str())
-            } else {
-                None
-            }
-        })
+        self.main.as_deref().or_else(|| if self.trees.len() == 1 { Some(self.trees[0].name.as_str()) } else { None })
     }
 
     /// A tree definition by name.
@@ -632,30 +558,17 @@ impl TreeFile {
         fn count(n: &NodeDef) -> usize {
             1 + n.children.iter().map(count).sum::<usize>()
         }
-        self.trees
-            .iter()
-            .filter_map(|t| t.root.as_ref())
-            .map(count)
-            .sum()
+        self.trees.iter().filter_map(|t| t.root.as_ref()).map(count).sum()
     }
 
     /// Builds tree `name` (default: the main tree), calling the node factories.
-    pub fn build(
-        &self,
-        reg: &Registry,
-        name: Option<&str>,
-        clock: Arc<dyn Clock>,
-    ) -> Result<Tree, LoadError> {
+    pub fn build(&self, reg: &Registry, name: Option<&str>, clock: Arc<dyn Clock>) -> Result<Tree, LoadError> {
         let name = match name.or_else(|| self.main()) {
             Some(n) => n,
             None => {
                 return Err(self.top_error(format!(
                     "which tree? the file defines {} and names no `main:`",
-                    self.trees
-                        .iter()
-                        .map(|t| t.name.as_str())
-                        .collect::<Vec<_>>()
-                        .join(", ")
+                    self.trees.iter().map(|t| t.name.as_str()).collect::<Vec<_>>().join(", ")
                 )));
             }
         };
@@ -674,10 +587,7 @@ impl TreeFile {
             scopes: Vec::new(),
             errors: Vec::new(),
         };
-        b.scopes.push(Scope {
-            keys: HashMap::new(),
-            prefix: String::new(),
-        });
+        b.scopes.push(Scope { keys: HashMap::new(), prefix: String::new() });
         for d in def.inputs.iter().chain(&def.outputs) {
             b.entry(0, &d.name);
         }
@@ -687,14 +597,8 @@ impl TreeFile {
         if !b.errors.is_empty() {
             return Err(LoadError(b.errors));
         }
-        let root_scope: Vec<(String, Entry)> = b.scopes[0]
-            .keys
-            .iter()
-            .map(|(k, e)| (k.clone(), *e))
-            .collect();
-        Ok(Tree::from_parts(
-            b.slots, b.children, b.bb, b.paths, b.types, root_scope, clock,
-        ))
+        let root_scope: Vec<(String, Entry)> = b.scopes[0].keys.iter().map(|(k, e)| (k.clone(), *e)).collect();
+        Ok(Tree::from_parts(b.slots, b.children, b.bb, b.paths, b.types, root_scope, clock))
     }
 
     fn top_error(&self, message: String) -> LoadError {
@@ -710,13 +614,52 @@ impl TreeFile {
 }
 
 impl Loader<'_> {
-    fn node_err(
-        &mut self,
-        t: &TreeDef,
-        n: &NodeDef,
-        (line, column): (u64, u64),
-        message: impl Into<String>,
-    ) {
+    /// Where byte `offset` of a script whose YAML value starts at `at` lies in the file.
+    fn script_pos(&self, file: usize, at: (u64, u64), code: &str, offset: usize) -> (u64, u64) {
+        let offset = offset.min(code.len());
+        let text = self.texts.get(file).map_or("", String::as_str);
+        let line_text = text.lines().nth(at.0.saturating_sub(1) as usize).unwrap_or("");
+        let first = line_text.chars().nth(at.1.saturating_sub(1) as usize).unwrap_or(' ');
+        let before = code.get(..offset).unwrap_or("");
+        let newlines = before.matches('\n').count() as u64;
+        let since_nl = before.rsplit('\n').next().unwrap_or("").chars().count() as u64;
+        match first {
+            '|' | '>' => {
+                let l = at.0 + 1 + newlines;
+                let indent = text.lines().nth(l as usize - 1).map_or(0, |t| t.len() - t.trim_start().len()) as u64;
+                (l, indent + since_nl + 1)
+            }
+            '\'' | '"' if newlines == 0 => (at.0, at.1 + 1 + since_nl),
+            _ if newlines == 0 => (at.0, at.1 + since_nl),
+            // Block scalars are reported at their first content line; later lines share its indent.
+            _ => (at.0 + newlines, at.1 + since_nl),
+        }
+    }
+
+    /// Parses a script, reporting a syntax error at its place in the file, and records the
+    /// keys it reads and writes.
+    fn check_script(&mut self, t: &TreeDef, n: &NodeDef, at: (u64, u64), what: &str, code: &str, flow: &mut Flow) {
+        match crate::script::parse(code) {
+            Ok(e) => {
+                let mut reads = Vec::new();
+                let mut writes = Vec::new();
+                e.reads(&mut reads);
+                e.writes(&mut writes);
+                flow.local_writes.extend(writes);
+                for r in reads {
+                    if self.reg.enum_value(&r).is_none() {
+                        flow.reads.push((r, false, at.0, at.1, n.path.clone()));
+                    }
+                }
+            }
+            Err(e) => {
+                let pos = self.script_pos(t.file, at, code, e.offset);
+                self.node_err(t, n, pos, format!("{what}: {}", e.message));
+            }
+        }
+    }
+
+    fn node_err(&mut self, t: &TreeDef, n: &NodeDef, (line, column): (u64, u64), message: impl Into<String>) {
         self.err(t.file, line, column, Some(&t.name), Some(&n.path), message);
     }
 
@@ -724,19 +667,12 @@ impl Loader<'_> {
         if let Some(m) = &self.main
             && !self.trees.iter().any(|t| &t.name == m)
         {
-            let hint = closest(m, self.trees.iter().map(|t| t.name.as_str()))
-                .map_or(String::new(), did_you_mean);
+            let hint = closest(m, self.trees.iter().map(|t| t.name.as_str())).map_or(String::new(), did_you_mean);
             let msg = format!("`main` names no tree: `{m}`{hint}");
             self.err(0, 0, 0, None, None, msg);
         }
         let trees = std::mem::take(&mut self.trees);
-        let main_name = self.main.clone().or_else(|| {
-            if trees.len() == 1 {
-                Some(trees[0].name.clone())
-            } else {
-                None
-            }
-        });
+        let main_name = self.main.clone().or_else(|| if trees.len() == 1 { Some(trees[0].name.clone()) } else { None });
         let mut flows: Vec<Flow> = Vec::new();
         for t in &trees {
             let mut flow = Flow::default();
@@ -758,19 +694,10 @@ impl Loader<'_> {
                 root_provided.extend(t.inputs.iter().chain(&t.outputs).map(|d| d.name.clone()));
                 root_provided.extend(fl.local_writes.iter().cloned());
             }
-            root_provided.extend(
-                fl.local_writes
-                    .iter()
-                    .filter_map(|k| k.strip_prefix('/').map(str::to_owned)),
-            );
+            root_provided.extend(fl.local_writes.iter().filter_map(|k| k.strip_prefix('/').map(str::to_owned)));
         }
         for (t, fl) in trees.iter().zip(&flows) {
-            let declared: HashSet<&str> = t
-                .inputs
-                .iter()
-                .chain(&t.outputs)
-                .map(|d| d.name.as_str())
-                .collect();
+            let declared: HashSet<&str> = t.inputs.iter().chain(&t.outputs).map(|d| d.name.as_str()).collect();
             for (key, root, line, column, path) in &fl.reads {
                 let ok = if *root {
                     root_provided.contains(key)
@@ -779,9 +706,7 @@ impl Loader<'_> {
                 };
                 if !ok {
                     let msg = if *root {
-                        format!(
-                            "`$/{key}` is read here but no tree writes it and the main tree does not declare it"
-                        )
+                        format!("`$/{key}` is read here but no tree writes it and the main tree does not declare it")
                     } else {
                         format!(
                             "`${key}` is read here but nothing provides it: declare it in the tree's `inputs:` or write it first"
@@ -793,14 +718,9 @@ impl Loader<'_> {
         }
         self.trees = trees;
         if self.errors.is_empty() {
-            Ok(TreeFile {
-                files: self.files,
-                trees: self.trees,
-                main: self.main,
-            })
+            Ok(TreeFile { files: self.files, trees: self.trees, main: self.main })
         } else {
-            self.errors
-                .sort_by(|a, b| (&a.file, a.line, a.column).cmp(&(&b.file, b.line, b.column)));
+            self.errors.sort_by(|a, b| (&a.file, a.line, a.column).cmp(&(&b.file, b.line, b.column)));
             self.errors.dedup();
             Err(LoadError(self.errors))
         }
@@ -810,12 +730,7 @@ impl Loader<'_> {
         let reg = self.reg;
         let Some(info) = reg.info(&n.kind) else {
             let hint = reg.suggest(&n.kind).map_or(String::new(), did_you_mean);
-            self.node_err(
-                t,
-                n,
-                (n.line, n.column),
-                format!("unknown node type `{}`{hint}", n.kind),
-            );
+            self.node_err(t, n, (n.line, n.column), format!("unknown node type `{}`{hint}", n.kind));
             for c in &n.children {
                 self.check_node(trees, t, c, flow);
             }
@@ -833,31 +748,36 @@ impl Loader<'_> {
                 t,
                 n,
                 (n.line, n.column),
-                format!(
-                    "`{}` is a {} and takes {want}, found {got}",
-                    n.kind,
-                    info.category.as_str()
-                ),
+                format!("`{}` is a {} and takes {want}, found {got}", n.kind, info.category.as_str()),
             );
+        }
+        for c in &n.conds {
+            self.check_script(t, n, c.at, &format!("`{}`", CONDITIONS[c.kind]), &c.code, flow);
+        }
+        if info.name == "Switch"
+            && !n.broken
+            && let Some(Arg { value: ArgValue::Lit(Value::List(cases)), .. }) =
+                n.args.iter().find(|a| a.name == "cases")
+            && cases.len() + 1 != n.children.len()
+        {
+            let msg = format!(
+                "{} cases need {} children (the last is the default), found {}",
+                cases.len(),
+                cases.len() + 1,
+                n.children.len()
+            );
+            self.node_err(t, n, (n.line, n.column), msg);
         }
         if info.name == "SubTree" {
             self.check_subtree(trees, t, n, flow);
         } else {
             for a in &n.args {
                 let Some(spec) = info.find_port(&a.name) else {
-                    let hint = closest(&a.name, info.ports.iter().map(|p| p.name))
-                        .map_or(String::new(), did_you_mean);
+                    let hint = closest(&a.name, info.ports.iter().map(|p| p.name)).map_or(String::new(), did_you_mean);
                     let known = if info.ports.is_empty() {
                         " (it has no ports)".to_owned()
                     } else {
-                        format!(
-                            "; its ports: {}",
-                            info.ports
-                                .iter()
-                                .map(|p| p.name)
-                                .collect::<Vec<_>>()
-                                .join(", ")
-                        )
+                        format!("; its ports: {}", info.ports.iter().map(|p| p.name).collect::<Vec<_>>().join(", "))
                     };
                     self.node_err(
                         t,
@@ -867,11 +787,7 @@ impl Loader<'_> {
                             "`{}` has no port `{}`{hint}{}",
                             n.kind,
                             a.name,
-                            if hint.is_empty() {
-                                known
-                            } else {
-                                String::new()
-                            }
+                            if hint.is_empty() { known } else { String::new() }
                         ),
                     );
                     continue;
@@ -884,13 +800,7 @@ impl Loader<'_> {
                         t,
                         n,
                         (n.line, n.column),
-                        format!(
-                            "`{}` needs port `{}` ({}: {})",
-                            n.kind,
-                            p.name,
-                            p.ty.name(),
-                            p.description
-                        ),
+                        format!("`{}` needs port `{}` ({}: {})", n.kind, p.name, p.ty.name(), p.description),
                     );
                 }
             }
@@ -918,41 +828,31 @@ impl Loader<'_> {
                         t,
                         n,
                         (a.line, a.column),
-                        format!(
-                            "port `{}` is an output: give a blackboard key such as `${}`",
-                            a.name, a.name
-                        ),
+                        format!("port `{}` is an output: give a blackboard key such as `${}`", a.name, a.name),
                     );
+                    return;
+                }
+                if let (PortType::Script, Value::Str(code)) = (ty, v) {
+                    let code = code.to_string();
+                    self.check_script(t, n, a.at, &format!("port `{}`", a.name), &code, flow);
                     return;
                 }
                 match ty.convert(v.clone()) {
                     Ok(v) => {
                         if let Some(Err(m)) = check.map(|c| c(&v)) {
-                            self.node_err(
-                                t,
-                                n,
-                                (a.line, a.column),
-                                format!("port `{}`: {m}", a.name),
-                            );
+                            self.node_err(t, n, (a.line, a.column), format!("port `{}`: {m}", a.name));
                         }
                     }
-                    Err(m) => {
-                        self.node_err(t, n, (a.line, a.column), format!("port `{}`: {m}", a.name))
-                    }
+                    Err(m) => self.node_err(t, n, (a.line, a.column), format!("port `{}`: {m}", a.name)),
                 }
             }
             ArgValue::Ref { root, key } => {
-                let k = if *root {
-                    format!("/{key}")
-                } else {
-                    key.clone()
-                };
+                let k = if *root { format!("/{key}") } else { key.clone() };
                 if dir.writes() {
                     flow.local_writes.insert(k.clone());
                 }
                 if dir == PortDir::In {
-                    flow.reads
-                        .push((key.clone(), *root, a.line, a.column, n.path.clone()));
+                    flow.reads.push((key.clone(), *root, a.line, a.column, n.path.clone()));
                 }
             }
         }
@@ -964,16 +864,10 @@ impl Loader<'_> {
         let mut autoremap = false;
         for a in &n.args {
             match (a.name.as_str(), &a.value) {
-                ("tree", ArgValue::Lit(Value::Str(s))) => {
-                    target = Some((s.to_string(), a.line, a.column))
-                }
-                ("tree", _) => {
-                    self.node_err(t, n, (a.line, a.column), "`tree` names a tree (a literal)")
-                }
+                ("tree", ArgValue::Lit(Value::Str(s))) => target = Some((s.to_string(), a.line, a.column)),
+                ("tree", _) => self.node_err(t, n, (a.line, a.column), "`tree` names a tree (a literal)"),
                 ("autoremap", ArgValue::Lit(Value::Bool(b))) => autoremap = *b,
-                ("autoremap", _) => {
-                    self.node_err(t, n, (a.line, a.column), "`autoremap` is true or false")
-                }
+                ("autoremap", _) => self.node_err(t, n, (a.line, a.column), "`autoremap` is true or false"),
                 _ => {}
             }
         }
@@ -981,22 +875,10 @@ impl Loader<'_> {
             return self.node_err(t, n, (n.line, n.column), "`SubTree` needs `tree: Name`");
         };
         let Some(def) = trees.iter().find(|d| d.name == target) else {
-            let hint = closest(&target, trees.iter().map(|d| d.name.as_str()))
-                .map_or(String::new(), did_you_mean);
-            return self.err(
-                f,
-                tl,
-                tc,
-                Some(&t.name),
-                Some(&n.path),
-                format!("no tree named `{target}`{hint}"),
-            );
+            let hint = closest(&target, trees.iter().map(|d| d.name.as_str())).map_or(String::new(), did_you_mean);
+            return self.err(f, tl, tc, Some(&t.name), Some(&n.path), format!("no tree named `{target}`{hint}"));
         };
-        for a in n
-            .args
-            .iter()
-            .filter(|a| a.name != "tree" && a.name != "autoremap")
-        {
+        for a in n.args.iter().filter(|a| a.name != "tree" && a.name != "autoremap") {
             let decl = def
                 .inputs
                 .iter()
@@ -1006,14 +888,8 @@ impl Loader<'_> {
             match decl {
                 Some((d, dir)) => self.check_arg(t, n, a, dir, d.ty, None, flow),
                 None => {
-                    let names: Vec<&str> = def
-                        .inputs
-                        .iter()
-                        .chain(&def.outputs)
-                        .map(|d| d.name.as_str())
-                        .collect();
-                    let hint =
-                        closest(&a.name, names.iter().copied()).map_or(String::new(), did_you_mean);
+                    let names: Vec<&str> = def.inputs.iter().chain(&def.outputs).map(|d| d.name.as_str()).collect();
+                    let hint = closest(&a.name, names.iter().copied()).map_or(String::new(), did_you_mean);
                     self.node_err(
                         t,
                         n,
@@ -1028,17 +904,13 @@ impl Loader<'_> {
                 continue;
             }
             if autoremap && !d.name.starts_with('_') {
-                flow.reads
-                    .push((d.name.clone(), false, n.line, n.column, n.path.clone()));
+                flow.reads.push((d.name.clone(), false, n.line, n.column, n.path.clone()));
             } else {
                 self.node_err(
                     t,
                     n,
                     (n.line, n.column),
-                    format!(
-                        "tree `{target}` needs input `{}`: give `{}: $key` or `autoremap: true`",
-                        d.name, d.name
-                    ),
+                    format!("tree `{target}` needs input `{}`: give `{}: $key` or `autoremap: true`", d.name, d.name),
                 );
             }
         }
@@ -1051,13 +923,7 @@ impl Loader<'_> {
         }
     }
 
-    fn check_recursion(
-        &mut self,
-        trees: &[TreeDef],
-        t: &TreeDef,
-        n: &NodeDef,
-        stack: &mut Vec<String>,
-    ) {
+    fn check_recursion(&mut self, trees: &[TreeDef], t: &TreeDef, n: &NodeDef, stack: &mut Vec<String>) {
         if n.kind == "SubTree" {
             let target = n.args.iter().find_map(|a| match (&*a.name, &a.value) {
                 ("tree", ArgValue::Lit(Value::Str(s))) => Some(s.to_string()),
@@ -1085,6 +951,21 @@ impl Loader<'_> {
         for c in &n.children {
             self.check_recursion(trees, t, c, stack);
         }
+    }
+}
+
+/// Resolves script names in one blackboard scope of the tree being built.
+struct ScopeResolver<'b, 'a> {
+    b: &'b mut Builder<'a>,
+    scope: usize,
+}
+
+impl crate::script::Resolver for ScopeResolver<'_, '_> {
+    fn key(&mut self, name: &str) -> Entry {
+        self.b.entry(self.scope, name)
+    }
+    fn constant(&self, name: &str) -> Option<Value> {
+        self.b.reg.enum_value(name).map(Value::Int)
     }
 }
 
@@ -1130,31 +1011,27 @@ impl Builder<'_> {
         });
     }
 
+    fn compile(&mut self, scope: usize, code: &str) -> Option<crate::script::Compiled> {
+        let e = crate::script::parse(code).ok()?;
+        let mut r = ScopeResolver { b: self, scope };
+        Some(crate::script::Compiled::new(&e, &mut r))
+    }
+
     fn binding(&mut self, scope: usize, spec: &PortSpec, arg: Option<&Arg>) -> Binding {
+        if let (PortType::Script, Some(ArgValue::Lit(Value::Str(code)))) = (spec.ty, arg.map(|a| &a.value)) {
+            return self.compile(scope, code).map_or(Binding::None, |c| Binding::Script(Arc::new(c)));
+        }
         match arg.map(|a| &a.value) {
-            Some(ArgValue::Lit(v)) => {
-                Binding::Literal(spec.ty.convert(v.clone()).unwrap_or_else(|_| v.clone()))
-            }
+            Some(ArgValue::Lit(v)) => Binding::Literal(spec.ty.convert(v.clone()).unwrap_or_else(|_| v.clone())),
             Some(ArgValue::Ref { root, key }) => Binding::Entry(self.resolve(scope, *root, key)),
             None => spec.default.clone().map_or(Binding::None, Binding::Literal),
         }
     }
 
     /// Builds `n` (of tree `t`, in blackboard `scope`) and returns its slot index.
-    fn node(
-        &mut self,
-        t: &TreeDef,
-        n: &NodeDef,
-        scope: usize,
-        prefix: String,
-        depth: usize,
-    ) -> usize {
+    fn node(&mut self, t: &TreeDef, n: &NodeDef, scope: usize, prefix: String, depth: usize) -> usize {
         let id = self.slots.len();
-        let path = if prefix.is_empty() {
-            n.path.clone()
-        } else {
-            format!("{prefix}/{}", n.path)
-        };
+        let path = if prefix.is_empty() { n.path.clone() } else { format!("{prefix}/{}", n.path) };
         let reg = self.reg;
         let (name, maker) = match (reg.info(&n.kind), reg.maker(&n.kind)) {
             (Some(i), Some(m)) => (i.name, m),
@@ -1163,8 +1040,18 @@ impl Builder<'_> {
                 return id;
             }
         };
+        let conds = if n.conds.is_empty() {
+            None
+        } else {
+            let mut c: [Option<crate::script::Compiled>; 8] = Default::default();
+            for d in &n.conds {
+                c[d.kind] = self.compile(scope, &d.code);
+            }
+            Some(Box::new(c))
+        };
         self.slots.push(Slot {
             status: crate::status::Status::Idle,
+            conds,
             kind: Kind::SubTree,
             first: 0,
             count: 0,
@@ -1183,18 +1070,14 @@ impl Builder<'_> {
                 ("tree", ArgValue::Lit(Value::Str(s))) => Some(s.to_string()),
                 _ => None,
             });
-            let autoremap = n.args.iter().any(|a| {
-                a.name == "autoremap" && matches!(a.value, ArgValue::Lit(Value::Bool(true)))
-            });
+            let autoremap =
+                n.args.iter().any(|a| a.name == "autoremap" && matches!(a.value, ArgValue::Lit(Value::Bool(true))));
             let Some(def) = target.as_deref().and_then(|s| self.file.tree(s)) else {
                 self.fail(t, n, "SubTree names no known tree".into());
                 return id;
             };
             let sub = self.scopes.len();
-            self.scopes.push(Scope {
-                keys: HashMap::new(),
-                prefix: format!("{path}/"),
-            });
+            self.scopes.push(Scope { keys: HashMap::new(), prefix: format!("{path}/") });
             for d in def.inputs.iter().chain(&def.outputs) {
                 match n.args.iter().find(|a| a.name == d.name).map(|a| &a.value) {
                     Some(ArgValue::Ref { root, key }) => {
@@ -1203,8 +1086,7 @@ impl Builder<'_> {
                     }
                     Some(ArgValue::Lit(v)) => {
                         let e = self.entry(sub, &d.name);
-                        self.bb
-                            .set(e, d.ty.convert(v.clone()).unwrap_or_else(|_| v.clone()));
+                        self.bb.set(e, d.ty.convert(v.clone()).unwrap_or_else(|_| v.clone()));
                     }
                     None if autoremap && !d.name.starts_with('_') => {
                         let e = self.entry(scope, &d.name);
@@ -1228,10 +1110,7 @@ impl Builder<'_> {
                     (p, self.binding(scope, p, arg))
                 })
                 .collect();
-            let build = Build {
-                ports: &bindings,
-                resources: &reg.resources,
-            };
+            let build = Build { ports: &bindings, resources: &reg.resources };
             let kind = match maker {
                 Maker::Builtin(b) => builtin_kind(*b, &build),
                 Maker::Leaf(factory) => factory(&build).map(Kind::Leaf),
@@ -1253,7 +1132,5 @@ impl Builder<'_> {
 
 /// The type name to show for a node: as written when it is a known alias, else canonical.
 fn intern_kind(canonical: &'static str, written: &str, reg: &Registry) -> &'static str {
-    reg.info(written)
-        .and_then(|i| i.aliases.iter().find(|a| **a == written).copied())
-        .unwrap_or(canonical)
+    reg.info(written).and_then(|i| i.aliases.iter().find(|a| **a == written).copied()).unwrap_or(canonical)
 }

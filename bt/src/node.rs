@@ -29,18 +29,8 @@ pub struct Ctx<'a> {
 
 impl<'a> Ctx<'a> {
     /// A context over parts (for testing a leaf without a tree).
-    pub fn new(
-        bb: &'a mut Blackboard,
-        now: f64,
-        wake: &'a WakeSignal,
-        wake_at: &'a mut Option<f64>,
-    ) -> Self {
-        Ctx {
-            bb,
-            now,
-            wake,
-            wake_at,
-        }
+    pub fn new(bb: &'a mut Blackboard, now: f64, wake: &'a WakeSignal, wake_at: &'a mut Option<f64>) -> Self {
+        Ctx { bb, now, wake, wake_at }
     }
 
     /// The tree's clock reading at the start of this tick, seconds.

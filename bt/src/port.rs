@@ -62,44 +62,15 @@ pub struct PortSpec {
 impl PortSpec {
     /// A required input of Rust type `T`.
     pub fn input<T: FromValue>(name: &'static str, description: &'static str) -> Self {
-        PortSpec {
-            name,
-            dir: PortDir::In,
-            ty: T::TYPE,
-            default: None,
-            description,
-            required: true,
-            check: None,
-        }
+        PortSpec { name, dir: PortDir::In, ty: T::TYPE, default: None, description, required: true, check: None }
     }
     /// An output of Rust type `T` (optional: an unconnected output is not written).
     pub fn output<T: FromValue>(name: &'static str, description: &'static str) -> Self {
-        PortSpec {
-            name,
-            dir: PortDir::Out,
-            ty: T::TYPE,
-            default: None,
-            description,
-            required: false,
-            check: None,
-        }
+        PortSpec { name, dir: PortDir::Out, ty: T::TYPE, default: None, description, required: false, check: None }
     }
     /// An input or output of a given type (for registered Rust types).
-    pub fn typed(
-        name: &'static str,
-        dir: PortDir,
-        ty: PortType,
-        description: &'static str,
-    ) -> Self {
-        PortSpec {
-            name,
-            dir,
-            ty,
-            default: None,
-            description,
-            required: dir.reads(),
-            check: None,
-        }
+    pub fn typed(name: &'static str, dir: PortDir, ty: PortType, description: &'static str) -> Self {
+        PortSpec { name, dir, ty, default: None, description, required: dir.reads(), check: None }
     }
     /// The same port with a default value (so it is optional).
     pub fn with_default(mut self, v: impl IntoValue) -> Self {
@@ -126,6 +97,8 @@ pub enum Binding {
     Literal(Value),
     /// A blackboard entry.
     Entry(Entry),
+    /// A compiled script (ports of type script).
+    Script(std::sync::Arc<crate::script::Compiled>),
     /// Not given (an optional output).
     None,
 }
@@ -145,12 +118,7 @@ impl<T: FromValue + Clone> Input<T> {
             Binding::Literal(v) => T::from_value(v),
             _ => None,
         };
-        Input {
-            name,
-            binding,
-            cached,
-            _t: PhantomData,
-        }
+        Input { name, binding, cached, _t: PhantomData }
     }
 
     /// The port's current value.
@@ -172,10 +140,7 @@ impl<T: IntoValue> Output<T> {
             Binding::Entry(e) => Some(*e),
             _ => None,
         };
-        Output {
-            entry,
-            _t: PhantomData,
-        }
+        Output { entry, _t: PhantomData }
     }
 
     /// Writes the port (nothing happens when it is not connected).
@@ -200,11 +165,7 @@ impl<T: FromValue + Clone> Input<T> {
         match &self.binding {
             Binding::Entry(e) => {
                 let v = bb.get(*e).ok_or_else(|| {
-                    NodeError(format!(
-                        "port `{}`: blackboard key `{}` is not set",
-                        self.name,
-                        bb.name(*e)
-                    ))
+                    NodeError(format!("port `{}`: blackboard key `{}` is not set", self.name, bb.name(*e)))
                 })?;
                 T::from_value(v).ok_or_else(|| {
                     NodeError(format!(
@@ -216,12 +177,10 @@ impl<T: FromValue + Clone> Input<T> {
                     ))
                 })
             }
-            Binding::Literal(v) => Err(NodeError(format!(
-                "port `{}`: literal `{v:?}` is not {}",
-                self.name,
-                T::TYPE.name()
-            ))),
-            Binding::None => Err(NodeError(format!("port `{}` is not given", self.name))),
+            Binding::Literal(v) => {
+                Err(NodeError(format!("port `{}`: literal `{v:?}` is not {}", self.name, T::TYPE.name())))
+            }
+            Binding::Script(_) | Binding::None => Err(NodeError(format!("port `{}` is not given", self.name))),
         }
     }
 }

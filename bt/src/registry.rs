@@ -48,22 +48,23 @@ pub struct NodeTypeInfo {
     pub ports: Vec<PortSpec>,
     /// One line for people and the editor schema.
     pub description: &'static str,
+    /// Allowed number of children, when not the category's (controls: 1..; decorators: 1).
+    pub child_range: Option<(usize, usize)>,
 }
 
 impl NodeTypeInfo {
     /// A manifest.
     pub fn new(name: &'static str, category: Category, description: &'static str) -> Self {
-        NodeTypeInfo {
-            name,
-            aliases: &[],
-            category,
-            ports: Vec::new(),
-            description,
-        }
+        NodeTypeInfo { name, aliases: &[], category, ports: Vec::new(), description, child_range: None }
     }
     /// With a port.
     pub fn port(mut self, p: PortSpec) -> Self {
         self.ports.push(p);
+        self
+    }
+    /// With a number of children other than the category's.
+    pub fn children(mut self, min: usize, max: usize) -> Self {
+        self.child_range = Some((min, max));
         self
     }
     /// With aliases.
@@ -90,9 +91,7 @@ impl Resources {
     }
     /// The resource of type `R`.
     pub fn get<R: Any + Send + Sync>(&self) -> Option<Arc<R>> {
-        self.map
-            .get(&TypeId::of::<R>())
-            .and_then(|a| a.clone().downcast::<R>().ok())
+        self.map.get(&TypeId::of::<R>()).and_then(|a| a.clone().downcast::<R>().ok())
     }
 }
 
@@ -127,11 +126,17 @@ impl<'a> Build<'a> {
         Ok(&self.binding(name)?.1)
     }
 
+    /// The compiled script of a script port.
+    pub fn script(&self, name: &str) -> Result<std::sync::Arc<crate::script::Compiled>, String> {
+        match self.raw(name)? {
+            Binding::Script(c) => Ok(c.clone()),
+            _ => Err(format!("port `{name}` is not a script")),
+        }
+    }
+
     /// A shared resource, or an error naming it.
     pub fn resource<R: Any + Send + Sync>(&self) -> Result<Arc<R>, String> {
-        self.resources
-            .get::<R>()
-            .ok_or_else(|| format!("resource {} is not available", std::any::type_name::<R>()))
+        self.resources.get::<R>().ok_or_else(|| format!("resource {} is not available", std::any::type_name::<R>()))
     }
 }
 
@@ -146,6 +151,7 @@ pub(crate) enum Maker {
 pub struct Registry {
     types: Vec<(NodeTypeInfo, Maker)>,
     value_types: Vec<&'static str>,
+    enums: HashMap<String, i64>,
     index: HashMap<&'static str, usize>,
     /// Resources handed to factories.
     pub resources: Resources,
@@ -163,6 +169,7 @@ impl Registry {
         let mut r = Registry {
             types: Vec::new(),
             value_types: Vec::new(),
+            enums: HashMap::new(),
             index: HashMap::new(),
             resources: Resources::default(),
         };
@@ -195,6 +202,18 @@ impl Registry {
         self.add(info, Maker::Leaf(Box::new(factory)));
     }
 
+    /// Registers an enum: scripts and Switch read each label as its integer value.
+    pub fn register_enum(&mut self, labels: &[(&str, i64)]) {
+        for (l, v) in labels {
+            self.enums.insert((*l).to_owned(), *v);
+        }
+    }
+
+    /// The value of enum label `name`.
+    pub fn enum_value(&self, name: &str) -> Option<i64> {
+        self.enums.get(name).copied()
+    }
+
     /// Registers a Rust type by name, so that tree ports can be declared with it and values
     /// of it stored as [`crate::Value::Any`].
     pub fn register_type(&mut self, name: &'static str) {
@@ -214,6 +233,7 @@ impl Registry {
             "float" => P::Float,
             "string" => P::String,
             "list" => P::List,
+            "script" => P::Script,
             other => P::Named(self.value_types.iter().find(|t| **t == other)?),
         })
     }
@@ -243,12 +263,7 @@ pub fn closest<'a>(word: &str, candidates: impl IntoIterator<Item = &'a str>) ->
     let lower = word.to_ascii_lowercase();
     candidates
         .into_iter()
-        .map(|c| {
-            (
-                strsim::damerau_levenshtein(&lower, &c.to_ascii_lowercase()),
-                c,
-            )
-        })
+        .map(|c| (strsim::damerau_levenshtein(&lower, &c.to_ascii_lowercase()), c))
         .filter(|(d, c)| *d <= (c.len().max(3) / 3).max(2))
         .min()
         .map(|(_, c)| c)
@@ -266,18 +281,10 @@ pub fn input<T: FromValue>(name: &'static str, description: &'static str) -> Por
 
 /// Convenience for manifests: an output port spec.
 pub fn output<T: FromValue>(name: &'static str, description: &'static str) -> PortSpec {
-    PortSpec {
-        dir: PortDir::Out,
-        ..PortSpec::output::<T>(name, description)
-    }
+    PortSpec { dir: PortDir::Out, ..PortSpec::output::<T>(name, description) }
 }
 
 /// Convenience for manifests: a port of any type and direction.
-pub fn port(
-    name: &'static str,
-    dir: PortDir,
-    ty: crate::value::PortType,
-    description: &'static str,
-) -> PortSpec {
+pub fn port(name: &'static str, dir: PortDir, ty: crate::value::PortType, description: &'static str) -> PortSpec {
     PortSpec::typed(name, dir, ty, description)
 }

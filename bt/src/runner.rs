@@ -16,10 +16,7 @@ pub struct RunOptions {
 
 impl Default for RunOptions {
     fn default() -> Self {
-        RunOptions {
-            period: 0.02,
-            max_ticks: None,
-        }
+        RunOptions { period: 0.02, max_ticks: None }
     }
 }
 

@@ -25,8 +25,7 @@ impl<W: Write + Send> JsonTrace<W> {
 
 impl<W: Write + Send> Observer for JsonTrace<W> {
     fn on_transition(&mut self, t: &Transition<'_>) {
-        let mut v =
-            json!({"tick": t.tick, "node": t.path, "from": t.from.as_str(), "to": t.to.as_str()});
+        let mut v = json!({"tick": t.tick, "node": t.path, "from": t.from.as_str(), "to": t.to.as_str()});
         if t.halted {
             v["halted"] = json!(true);
         }

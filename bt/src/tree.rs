@@ -49,24 +49,23 @@ pub(crate) enum Builtin {
     Delay,
     RunOnce,
     SubTree,
+    AsyncSequence,
+    AsyncFallback,
+    IfThenElse,
+    WhileDoElse,
+    Switch,
+    Precondition,
+    Loop,
+    LoopRange,
 }
 
 pub(crate) fn register_builtins(r: &mut Registry) {
     for (info, b) in [
         (control::sequence::info(), Builtin::Sequence),
-        (
-            control::sequence_with_memory::info(),
-            Builtin::SequenceWithMemory,
-        ),
-        (
-            control::reactive_sequence::info(),
-            Builtin::ReactiveSequence,
-        ),
+        (control::sequence_with_memory::info(), Builtin::SequenceWithMemory),
+        (control::reactive_sequence::info(), Builtin::ReactiveSequence),
         (control::fallback::info(), Builtin::Fallback),
-        (
-            control::reactive_fallback::info(),
-            Builtin::ReactiveFallback,
-        ),
+        (control::reactive_fallback::info(), Builtin::ReactiveFallback),
         (control::parallel::info(), Builtin::Parallel),
         (control::parallel_all::info(), Builtin::ParallelAll),
         (decorator::inverter::info(), Builtin::Inverter),
@@ -74,14 +73,19 @@ pub(crate) fn register_builtins(r: &mut Registry) {
         (decorator::force::info_failure(), Builtin::ForceFailure),
         (decorator::retry::info(), Builtin::Retry),
         (decorator::repeat::info(), Builtin::Repeat),
-        (
-            decorator::keep_running::info(),
-            Builtin::KeepRunningUntilFailure,
-        ),
+        (decorator::keep_running::info(), Builtin::KeepRunningUntilFailure),
         (decorator::timeout::info(), Builtin::Timeout),
         (decorator::delay::info(), Builtin::Delay),
         (decorator::run_once::info(), Builtin::RunOnce),
         (decorator::subtree::info(), Builtin::SubTree),
+        (control::async_sequence::info(), Builtin::AsyncSequence),
+        (control::async_fallback::info(), Builtin::AsyncFallback),
+        (control::if_then_else::info(), Builtin::IfThenElse),
+        (control::while_do_else::info(), Builtin::WhileDoElse),
+        (control::switch::info(), Builtin::Switch),
+        (decorator::precondition::info(), Builtin::Precondition),
+        (decorator::loop_list::info(), Builtin::Loop),
+        (decorator::loop_range::info(), Builtin::LoopRange),
     ] {
         r.add(info, Maker::Builtin(b));
     }
@@ -106,11 +110,21 @@ pub(crate) enum Kind {
     Delay(decorator::delay::State),
     RunOnce(decorator::run_once::State),
     SubTree,
+    AsyncSequence(control::sequence::State),
+    AsyncFallback(control::sequence::State),
+    IfThenElse(u32),
+    WhileDoElse,
+    Switch(control::switch::State),
+    Precondition(decorator::precondition::State),
+    Loop(decorator::loop_list::State),
+    LoopRange(decorator::loop_range::State),
     Leaf(Leaf),
 }
 
 pub(crate) struct Slot {
     pub status: Status,
+    /// Condition scripts, indexed as [`crate::load::CONDITIONS`].
+    pub conds: Option<Box<[Option<crate::script::Compiled>; 8]>>,
     pub kind: Kind,
     pub first: u32,
     pub count: u32,
@@ -330,10 +344,7 @@ impl Tree {
 
     /// Reads a key of the root scope.
     pub fn get(&self, key: &str) -> Option<&Value> {
-        self.root_scope
-            .iter()
-            .find(|(k, _)| k == key)
-            .and_then(|(_, e)| self.bb.get(*e))
+        self.root_scope.iter().find(|(k, _)| k == key).and_then(|(_, e)| self.bb.get(*e))
     }
 
     // ----- engine internals ---------------------------------------------------------------
@@ -382,14 +393,71 @@ impl Tree {
     }
 
     pub(crate) fn error(&self, id: usize, message: impl Into<String>) -> RuntimeError {
-        RuntimeError {
-            path: self.paths[id].clone(),
-            message: message.into(),
-        }
+        RuntimeError { path: self.paths[id].clone(), message: message.into() }
     }
 
     /// Ticks node `id` and records its new status.
     pub(crate) fn tick_node(&mut self, id: usize) -> Result<Status, RuntimeError> {
+        if self.slots[id].conds.is_some() {
+            return self.tick_with_conditions(id);
+        }
+        self.tick_plain(id)
+    }
+
+    /// BT.CPP's pre- and post-conditions around a tick: `failure_if`, `success_if`, `skip_if`
+    /// are checked when the node starts (Idle or Skipped); `while` then too and on every tick
+    /// while it runs (false halts it: Skipped); `on_success` / `on_failure` / `post` run when
+    /// it finishes.
+    fn tick_with_conditions(&mut self, id: usize) -> Result<Status, RuntimeError> {
+        let status = self.slots[id].status;
+        let pre = self.pre_conditions(id, status)?;
+        let s = match pre {
+            Some(s) => {
+                self.slots[id].ticks += 1;
+                self.set_status(id, s);
+                s
+            }
+            None => self.tick_plain(id)?,
+        };
+        let post: &[usize] = match s {
+            Status::Success => &[4, 7],
+            Status::Failure => &[5, 7],
+            _ => &[],
+        };
+        for &k in post {
+            self.run_condition(id, k)?;
+        }
+        Ok(s)
+    }
+
+    fn run_condition(&mut self, id: usize, k: usize) -> Result<Option<bool>, RuntimeError> {
+        let Tree { slots, bb, paths, .. } = self;
+        let Some(c) = slots[id].conds.as_ref().and_then(|c| c[k].as_ref()) else { return Ok(None) };
+        let r = if k < 4 { c.eval_bool(bb).map(Some) } else { c.eval(bb).map(|_| None) };
+        r.map_err(|m| RuntimeError {
+            path: paths[id].clone(),
+            message: format!("`{}`: {m}", crate::load::CONDITIONS[k]),
+        })
+    }
+
+    fn pre_conditions(&mut self, id: usize, status: Status) -> Result<Option<Status>, RuntimeError> {
+        if matches!(status, Status::Idle | Status::Skipped) {
+            for (k, result) in [(0, Status::Failure), (1, Status::Success), (2, Status::Skipped)] {
+                if self.run_condition(id, k)? == Some(true) {
+                    return Ok(Some(result));
+                }
+            }
+            if self.run_condition(id, 3)? == Some(false) {
+                return Ok(Some(Status::Skipped));
+            }
+        } else if status == Status::Running && self.run_condition(id, 3)? == Some(false) {
+            self.halt_node(id);
+            return Ok(Some(Status::Skipped));
+        }
+        Ok(None)
+    }
+
+    fn tick_plain(&mut self, id: usize) -> Result<Status, RuntimeError> {
         self.slots[id].ticks += 1;
         let s = match &self.slots[id].kind {
             Kind::Sequence(_) => control::sequence::tick(self, id)?,
@@ -409,6 +477,14 @@ impl Tree {
             Kind::Delay(_) => decorator::delay::tick(self, id)?,
             Kind::RunOnce(_) => decorator::run_once::tick(self, id)?,
             Kind::SubTree => decorator::subtree::tick(self, id)?,
+            Kind::AsyncSequence(_) => control::async_sequence::tick(self, id)?,
+            Kind::AsyncFallback(_) => control::async_fallback::tick(self, id)?,
+            Kind::IfThenElse(_) => control::if_then_else::tick(self, id)?,
+            Kind::WhileDoElse => control::while_do_else::tick(self, id)?,
+            Kind::Switch(_) => control::switch::tick(self, id)?,
+            Kind::Precondition(_) => decorator::precondition::tick(self, id)?,
+            Kind::Loop(_) => decorator::loop_list::tick(self, id)?,
+            Kind::LoopRange(_) => decorator::loop_range::tick(self, id)?,
             Kind::Leaf(_) => self.tick_leaf(id)?,
         };
         if s == Status::Idle {
@@ -420,20 +496,8 @@ impl Tree {
 
     fn tick_leaf(&mut self, id: usize) -> Result<Status, RuntimeError> {
         let prev = self.slots[id].status;
-        let Tree {
-            slots,
-            bb,
-            wake,
-            wake_at,
-            now,
-            ..
-        } = self;
-        let mut ctx = Ctx {
-            bb,
-            now: *now,
-            wake,
-            wake_at,
-        };
+        let Tree { slots, bb, wake, wake_at, now, .. } = self;
+        let mut ctx = Ctx { bb, now: *now, wake, wake_at };
         let r = match &mut slots[id].kind {
             Kind::Leaf(Leaf::Sync(a)) => match a.tick(&mut ctx) {
                 Ok(Status::Running) => Err("a synchronous action returned Running".to_owned()),
@@ -461,33 +525,37 @@ impl Tree {
                 self.reset_children(id);
                 self.set_status(id, Status::Idle);
                 self.halting -= 1;
+                if self.slots[id].conds.is_some() {
+                    // A halt cannot fail; a broken `on_halted` script is reported by tracing.
+                    if let Err(e) = self.run_condition(id, 6) {
+                        tracing::warn!(node = %e.path, "{}", e.message);
+                    }
+                }
             }
             _ => self.set_status(id, Status::Idle),
         }
     }
 
     fn halt_kind(&mut self, id: usize) {
-        let Tree {
-            slots,
-            bb,
-            wake,
-            wake_at,
-            now,
-            done,
-            ..
-        } = self;
+        let Tree { slots, bb, wake, wake_at, now, done, .. } = self;
         let slot = &mut slots[id];
         match &mut slot.kind {
             Kind::Leaf(Leaf::Stateful(a)) => {
-                let mut ctx = Ctx {
-                    bb,
-                    now: *now,
-                    wake,
-                    wake_at,
-                };
+                let mut ctx = Ctx { bb, now: *now, wake, wake_at };
                 a.on_halted(&mut ctx);
             }
-            Kind::Sequence(s) | Kind::Fallback(s) => *s = Default::default(),
+            Kind::Sequence(s) | Kind::Fallback(s) | Kind::AsyncSequence(s) | Kind::AsyncFallback(s) => {
+                *s = Default::default()
+            }
+            Kind::IfThenElse(b) => *b = 0,
+            Kind::Switch(s) => s.running = None,
+            Kind::Precondition(s) => s.running = false,
+            Kind::Loop(s) => {
+                s.list = None;
+                s.next = 0;
+                s.child_running = false;
+            }
+            Kind::LoopRange(s) => s.at = None,
             // As in BT.CPP 4, a halted SequenceWithMemory keeps its place.
             Kind::SequenceWithMemory(_) => {}
             Kind::Parallel(s) => {
@@ -526,20 +594,12 @@ impl Tree {
     }
 
     /// Reads a built-in's integer port.
-    pub(crate) fn read_int(
-        &self,
-        id: usize,
-        input: &crate::port::Input<i64>,
-    ) -> Result<i64, RuntimeError> {
+    pub(crate) fn read_int(&self, id: usize, input: &crate::port::Input<i64>) -> Result<i64, RuntimeError> {
         input.read(&self.bb).map_err(|e| self.error(id, e.0))
     }
 
     /// Reads a built-in's float port.
-    pub(crate) fn read_float(
-        &self,
-        id: usize,
-        input: &crate::port::Input<f64>,
-    ) -> Result<f64, RuntimeError> {
+    pub(crate) fn read_float(&self, id: usize, input: &crate::port::Input<f64>) -> Result<f64, RuntimeError> {
         input.read(&self.bb).map_err(|e| self.error(id, e.0))
     }
 }
@@ -564,6 +624,14 @@ pub(crate) fn builtin_kind(b: Builtin, build: &crate::registry::Build<'_>) -> Re
         Builtin::Delay => Kind::Delay(decorator::delay::State::new(build)?),
         Builtin::RunOnce => Kind::RunOnce(decorator::run_once::State::new(build)?),
         Builtin::SubTree => Kind::SubTree,
+        Builtin::AsyncSequence => Kind::AsyncSequence(Default::default()),
+        Builtin::AsyncFallback => Kind::AsyncFallback(Default::default()),
+        Builtin::IfThenElse => Kind::IfThenElse(0),
+        Builtin::WhileDoElse => Kind::WhileDoElse,
+        Builtin::Switch => Kind::Switch(control::switch::State::new(build)?),
+        Builtin::Precondition => Kind::Precondition(decorator::precondition::State::new(build)?),
+        Builtin::Loop => Kind::Loop(decorator::loop_list::State::new(build)?),
+        Builtin::LoopRange => Kind::LoopRange(decorator::loop_range::State::new(build)?),
     })
 }
 
@@ -571,6 +639,9 @@ pub(crate) fn builtin_kind(b: Builtin, build: &crate::registry::Build<'_>) -> Re
 pub(crate) fn children_allowed(info: &NodeTypeInfo) -> (usize, usize) {
     if info.name == "SubTree" {
         return (0, 0); // its child is the tree it names
+    }
+    if let Some(r) = info.child_range {
+        return r;
     }
     match info.category {
         Category::Action | Category::Condition => (0, 0),

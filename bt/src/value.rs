@@ -44,9 +44,7 @@ impl PartialEq for Value {
             (Value::Bool(a), Value::Bool(b)) => a == b,
             (Value::Int(a), Value::Int(b)) => a == b,
             (Value::Float(a), Value::Float(b)) => a == b,
-            (Value::Int(a), Value::Float(b)) | (Value::Float(b), Value::Int(a)) => {
-                (*a as f64) == *b
-            }
+            (Value::Int(a), Value::Float(b)) | (Value::Float(b), Value::Int(a)) => (*a as f64) == *b,
             (Value::Str(a), Value::Str(b)) => a == b,
             (Value::List(a), Value::List(b)) => a == b,
             (Value::Any(_, a), Value::Any(_, b)) => Arc::ptr_eq(a, b),
@@ -98,6 +96,8 @@ pub enum PortType {
     String,
     /// List of anything.
     List,
+    /// A script (a string checked and compiled when the tree loads).
+    Script,
     /// A registered Rust type.
     Named(&'static str),
 }
@@ -112,6 +112,7 @@ impl PortType {
             PortType::Float => "float",
             PortType::String => "string",
             PortType::List => "list",
+            PortType::Script => "script",
             PortType::Named(n) => n,
         }
     }
@@ -121,12 +122,9 @@ impl PortType {
         match (self, v) {
             (PortType::Any, v) => Ok(v),
             (PortType::Float, Value::Int(i)) => Ok(Value::Float(i as f64)),
+            (PortType::Script, v @ Value::Str(_)) => Ok(v),
             (t, v) if v.type_of() == t => Ok(v),
-            (t, v) => Err(format!(
-                "expected {}, found {} `{v:?}`",
-                t.name(),
-                v.type_of().name()
-            )),
+            (t, v) => Err(format!("expected {}, found {} `{v:?}`", t.name(), v.type_of().name())),
         }
     }
 }

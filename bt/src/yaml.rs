@@ -76,19 +76,13 @@ impl<'de> Visitor<'de> for YamlVisitor {
         Ok(Yaml::Int(v))
     }
     fn visit_u64<E: de::Error>(self, v: u64) -> Result<Yaml, E> {
-        i64::try_from(v)
-            .map(Yaml::Int)
-            .map_err(|_| E::custom(format!("integer {v} is too large")))
+        i64::try_from(v).map(Yaml::Int).map_err(|_| E::custom(format!("integer {v} is too large")))
     }
     fn visit_i128<E: de::Error>(self, v: i128) -> Result<Yaml, E> {
-        i64::try_from(v)
-            .map(Yaml::Int)
-            .map_err(|_| E::custom(format!("integer {v} is too large")))
+        i64::try_from(v).map(Yaml::Int).map_err(|_| E::custom(format!("integer {v} is too large")))
     }
     fn visit_u128<E: de::Error>(self, v: u128) -> Result<Yaml, E> {
-        i64::try_from(v)
-            .map(Yaml::Int)
-            .map_err(|_| E::custom(format!("integer {v} is too large")))
+        i64::try_from(v).map(Yaml::Int).map_err(|_| E::custom(format!("integer {v} is too large")))
     }
     fn visit_f64<E>(self, v: f64) -> Result<Yaml, E> {
         Ok(Yaml::Float(v))
@@ -119,25 +113,14 @@ impl<'de> Visitor<'de> for YamlVisitor {
         let mut v = Vec::new();
         while let Some(k) = a.next_key::<Spanned<KeyText>>()? {
             let val = a.next_value::<Spanned<Yaml>>()?;
-            v.push((
-                Key {
-                    text: k.value.0,
-                    line: k.referenced.line(),
-                    column: k.referenced.column(),
-                },
-                node(val),
-            ));
+            v.push((Key { text: k.value.0, line: k.referenced.line(), column: k.referenced.column() }, node(val)));
         }
         Ok(Yaml::Map(v))
     }
 }
 
 fn node(s: Spanned<Yaml>) -> Node {
-    Node {
-        value: s.value,
-        line: s.referenced.line(),
-        column: s.referenced.column(),
-    }
+    Node { value: s.value, line: s.referenced.line(), column: s.referenced.column() }
 }
 
 /// A mapping key read as text whatever its YAML type (`1:` and `true:` are keys too).
@@ -199,11 +182,7 @@ pub fn parse(text: &str) -> Result<Node, ParseError> {
             if let Some(i) = message.rfind(" at line ") {
                 message.truncate(i);
             }
-            Err(ParseError {
-                message,
-                line,
-                column,
-            })
+            Err(ParseError { message, line, column })
         }
     }
 }

@@ -14,10 +14,7 @@ fn tree(yaml: &str) -> cairn_bt::Tree {
 #[test]
 fn ticking_allocates_nothing() {
     let mut trees = vec![
-        tree(&format!(
-            "trees:\n  T:\n    root:\n      Sequence:\n{}",
-            "        - AlwaysSuccess\n".repeat(1000)
-        )),
+        tree(&format!("trees:\n  T:\n    root:\n      Sequence:\n{}", "        - AlwaysSuccess\n".repeat(1000))),
         tree(
             "trees:\n  T:\n    root:\n      ReactiveSequence:\n        - TestCondition: {results: [success]}\n        - Parallel:\n            - TestAction: {results: [running]}\n            - Retry: {num_attempts: -1, child: AlwaysFailure}\n            - Timeout: {seconds: 1000, child: {TestAction: {results: [running]}}}\n            - Repeat: {num_cycles: -1, child: {Sleep: {seconds: 0.0}}}\n",
         ),

@@ -26,13 +26,8 @@ fn unknown_node_type_with_did_you_mean() {
 
 #[test]
 fn wrong_number_of_children() {
-    let e = one_error(
-        "trees:\n  T:\n    root:\n      Inverter:\n        - AlwaysSuccess\n        - AlwaysSuccess\n",
-    );
-    assert_eq!(
-        e,
-        "t.yaml:4:7: T: Inverter[0]: `Inverter` is a decorator and takes exactly one child, found 2"
-    );
+    let e = one_error("trees:\n  T:\n    root:\n      Inverter:\n        - AlwaysSuccess\n        - AlwaysSuccess\n");
+    assert_eq!(e, "t.yaml:4:7: T: Inverter[0]: `Inverter` is a decorator and takes exactly one child, found 2");
     let e = one_error("trees:\n  T:\n    root:\n      Sequence: {}\n");
     assert!(e.contains("takes at least one child, found 0"), "{e}");
     let e = one_error("trees:\n  T:\n    root:\n      AlwaysSuccess: [AlwaysFailure]\n");
@@ -41,34 +36,26 @@ fn wrong_number_of_children() {
 
 #[test]
 fn unknown_port_with_did_you_mean() {
-    let e =
-        errors("trees:\n  T:\n    root:\n      Retry: {num_atempts: 3, child: AlwaysSuccess}\n");
+    let e = errors("trees:\n  T:\n    root:\n      Retry: {num_atempts: 3, child: AlwaysSuccess}\n");
     let e = e.join("\n");
-    assert!(e.contains("t.yaml:4:15: T: Retry[0]: `Retry` has no port `num_atempts` (did you mean `num_attempts`?)"), "{e}");
+    assert!(
+        e.contains("t.yaml:4:15: T: Retry[0]: `Retry` has no port `num_atempts` (did you mean `num_attempts`?)"),
+        "{e}"
+    );
 }
 
 #[test]
 fn missing_required_port() {
     let e = errors("trees:\n  T:\n    root:\n      Retry: [AlwaysSuccess]\n");
-    assert!(
-        e.iter()
-            .any(|e| e.contains("t.yaml:4:7: T: Retry[0]: `Retry` needs port `num_attempts`")),
-        "{e:?}"
-    );
+    assert!(e.iter().any(|e| e.contains("t.yaml:4:7: T: Retry[0]: `Retry` needs port `num_attempts`")), "{e:?}");
 }
 
 #[test]
 fn literal_of_the_wrong_type() {
     let e = one_error("trees:\n  T:\n    root:\n      Sleep: {seconds: soon}\n");
-    assert_eq!(
-        e,
-        "t.yaml:4:15: T: Sleep[0]: port `seconds`: expected float, found string `\"soon\"`"
-    );
+    assert_eq!(e, "t.yaml:4:15: T: Sleep[0]: port `seconds`: expected float, found string `\"soon\"`");
     let e = one_error("trees:\n  T:\n    root:\n      TestAction: {results: [running, sucess]}\n");
-    assert!(
-        e.contains("`sucess` is not one of running, success, failure, skipped"),
-        "{e}"
-    );
+    assert!(e.contains("`sucess` is not one of running, success, failure, skipped"), "{e}");
     // Integers are accepted for floats.
     assert!(errors("trees:\n  T:\n    root:\n      Sleep: {seconds: 1}\n").is_empty());
 }
@@ -80,36 +67,21 @@ fn undefined_and_recursive_subtrees() {
     let e = errors(
         "main: A\ntrees:\n  A:\n    root:\n      SubTree: {tree: B}\n  B:\n    root:\n      SubTree: {tree: A}\n",
     );
-    assert!(
-        e.iter().any(|e| e.contains("recursive subtree: A → B → A")),
-        "{e:?}"
-    );
+    assert!(e.iter().any(|e| e.contains("recursive subtree: A → B → A")), "{e:?}");
 }
 
 #[test]
 fn subtree_ports_are_checked() {
-    let base =
-        "  S:\n    inputs: {goal: int}\n    outputs: {done: bool}\n    root: AlwaysSuccess\n";
-    let e = errors(&format!(
-        "main: M\ntrees:\n  M:\n    root:\n      SubTree: {{tree: S, gaol: 1}}\n{base}"
-    ));
+    let base = "  S:\n    inputs: {goal: int}\n    outputs: {done: bool}\n    root: AlwaysSuccess\n";
+    let e = errors(&format!("main: M\ntrees:\n  M:\n    root:\n      SubTree: {{tree: S, gaol: 1}}\n{base}"));
+    assert!(e.iter().any(|e| e.contains("tree `S` declares no port `gaol` (did you mean `goal`?)")), "{e:?}");
+    assert!(e.iter().any(|e| e.contains("tree `S` needs input `goal`")), "{e:?}");
+    let e = errors(&format!("main: M\ntrees:\n  M:\n    root:\n      SubTree: {{tree: S, goal: x}}\n{base}"));
+    assert!(e.iter().any(|e| e.contains("port `goal`: expected int")), "{e:?}");
     assert!(
-        e.iter()
-            .any(|e| e.contains("tree `S` declares no port `gaol` (did you mean `goal`?)")),
-        "{e:?}"
+        errors(&format!("main: M\ntrees:\n  M:\n    root:\n      SubTree: {{tree: S, goal: 3, done: $d}}\n{base}"))
+            .is_empty()
     );
-    assert!(
-        e.iter().any(|e| e.contains("tree `S` needs input `goal`")),
-        "{e:?}"
-    );
-    let e = errors(&format!(
-        "main: M\ntrees:\n  M:\n    root:\n      SubTree: {{tree: S, goal: x}}\n{base}"
-    ));
-    assert!(
-        e.iter().any(|e| e.contains("port `goal`: expected int")),
-        "{e:?}"
-    );
-    assert!(errors(&format!("main: M\ntrees:\n  M:\n    root:\n      SubTree: {{tree: S, goal: 3, done: $d}}\n{base}")).is_empty());
 }
 
 #[test]
@@ -120,12 +92,7 @@ fn an_input_no_one_provides() {
         "t.yaml:4:15: T: Sleep[0]: `$pause` is read here but nothing provides it: declare it in the tree's `inputs:` or write it first"
     );
     // Declared, or written by another node: fine.
-    assert!(
-        errors(
-            "trees:\n  T:\n    inputs: {pause: float}\n    root:\n      Sleep: {seconds: $pause}\n"
-        )
-        .is_empty()
-    );
+    assert!(errors("trees:\n  T:\n    inputs: {pause: float}\n    root:\n      Sleep: {seconds: $pause}\n").is_empty());
     assert!(errors("trees:\n  T:\n    root:\n      Sequence:\n        - SetBlackboard: {value: 1, output_key: $pause}\n        - Sleep: {seconds: $}\n").is_err_free());
 }
 
@@ -140,12 +107,8 @@ impl ErrFree for Vec<String> {
 
 #[test]
 fn outputs_need_keys() {
-    let e =
-        one_error("trees:\n  T:\n    root:\n      SetBlackboard: {value: 1, output_key: answer}\n");
-    assert!(
-        e.contains("port `output_key` is an output: give a blackboard key such as `$output_key`"),
-        "{e}"
-    );
+    let e = one_error("trees:\n  T:\n    root:\n      SetBlackboard: {value: 1, output_key: answer}\n");
+    assert!(e.contains("port `output_key` is an output: give a blackboard key such as `$output_key`"), "{e}");
 }
 
 #[test]
@@ -163,20 +126,11 @@ fn all_errors_of_a_file_come_together_in_order() {
 fn yaml_errors_and_shape_errors_have_positions() {
     let e = one_error("trees:\n  T:\n    root: [\n");
     assert!(e.starts_with("t.yaml:"), "{e}");
-    let e = one_error(
-        "trees:\n  T:\n    root:\n      Sequence:\n        - TestAction:\n          results: [success]\n",
-    );
-    assert!(
-        e.contains(
-            "a node is a mapping with one key, its type; found 2 keys (TestAction, results)"
-        ),
-        "{e}"
-    );
+    let e =
+        one_error("trees:\n  T:\n    root:\n      Sequence:\n        - TestAction:\n          results: [success]\n");
+    assert!(e.contains("a node is a mapping with one key, its type; found 2 keys (TestAction, results)"), "{e}");
     let e = one_error("tree:\n  T:\n    root: AlwaysSuccess\n");
-    assert!(
-        e.contains("unknown key `tree` (did you mean `trees`?)"),
-        "{e}"
-    );
+    assert!(e.contains("unknown key `tree` (did you mean `trees`?)"), "{e}");
 }
 
 #[test]
@@ -188,46 +142,32 @@ fn duplicate_trees_across_includes_and_relative_paths() {
         "trees:\n  Helper:\n    root: AlwaysSuccess\n  Main:\n    root: AlwaysFailure\n",
     )
     .unwrap();
-    std::fs::write(dir.join("main.yaml"), "main: Main\ninclude: [lib/common.yaml]\ntrees:\n  Main:\n    root:\n      SubTree: {tree: Helper}\n").unwrap();
-    let e = TreeFile::load(&dir.join("main.yaml"), &Registry::new()).unwrap_err();
-    let s = e.to_string();
-    assert!(
-        s.contains("common.yaml:4:3: Main: tree `Main` is already defined at"),
-        "{s}"
-    );
-    std::fs::write(
-        dir.join("lib/common.yaml"),
-        "trees:\n  Helper:\n    root: AlwaysSuccess\n",
-    )
-    .unwrap();
-    let f = TreeFile::load(&dir.join("main.yaml"), &Registry::new()).unwrap();
-    assert_eq!(f.tree_names().collect::<Vec<_>>(), ["Main", "Helper"]);
     std::fs::write(
         dir.join("main.yaml"),
-        "include: [missing.yaml]\ntrees:\n  M:\n    root: AlwaysSuccess\n",
+        "main: Main\ninclude: [lib/common.yaml]\ntrees:\n  Main:\n    root:\n      SubTree: {tree: Helper}\n",
     )
     .unwrap();
-    let e = TreeFile::load(&dir.join("main.yaml"), &Registry::new())
-        .unwrap_err()
-        .to_string();
+    let e = TreeFile::load(&dir.join("main.yaml"), &Registry::new()).unwrap_err();
+    let s = e.to_string();
+    assert!(s.contains("common.yaml:4:3: Main: tree `Main` is already defined at"), "{s}");
+    std::fs::write(dir.join("lib/common.yaml"), "trees:\n  Helper:\n    root: AlwaysSuccess\n").unwrap();
+    let f = TreeFile::load(&dir.join("main.yaml"), &Registry::new()).unwrap();
+    assert_eq!(f.tree_names().collect::<Vec<_>>(), ["Main", "Helper"]);
+    std::fs::write(dir.join("main.yaml"), "include: [missing.yaml]\ntrees:\n  M:\n    root: AlwaysSuccess\n").unwrap();
+    let e = TreeFile::load(&dir.join("main.yaml"), &Registry::new()).unwrap_err().to_string();
     assert!(e.contains("main.yaml:1:11: cannot include"), "{e}");
     let _ = std::fs::remove_dir_all(&dir);
 }
 
 #[test]
 fn deep_and_bomb_documents_are_rejected_cleanly() {
-    let deep = format!(
-        "trees:\n  T:\n    root: {}AlwaysSuccess{}\n",
-        "[".repeat(2000),
-        "]".repeat(2000)
-    );
+    let deep = format!("trees:\n  T:\n    root: {}AlwaysSuccess{}\n", "[".repeat(2000), "]".repeat(2000));
     assert!(!errors(&deep).is_empty());
     let mut bomb = String::from("a: &a [x,x,x,x,x,x,x,x,x,x]\n");
     let mut prev = 'a';
     for c in 'b'..='z' {
-        bomb += &format!(
-            "{c}: &{c} [*{prev},*{prev},*{prev},*{prev},*{prev},*{prev},*{prev},*{prev},*{prev},*{prev}]\n"
-        );
+        bomb +=
+            &format!("{c}: &{c} [*{prev},*{prev},*{prev},*{prev},*{prev},*{prev},*{prev},*{prev},*{prev},*{prev}]\n");
         prev = c;
     }
     assert!(!errors(&bomb).is_empty());

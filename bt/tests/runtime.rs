@@ -5,8 +5,8 @@ use cairn_bt::action::future::FutureAction;
 use cairn_bt::action::worker::{Cancel, Job, Worker};
 use cairn_bt::runner::{RunEnd, RunOptions, run};
 use cairn_bt::{
-    Category, Ctx, Leaf, NodeResult, NodeTypeInfo, Registry, StatefulAction, Status, TreeFile,
-    WallClock, registry::input,
+    Category, Ctx, Leaf, NodeResult, NodeTypeInfo, Registry, StatefulAction, Status, TreeFile, WallClock,
+    registry::input,
 };
 use std::sync::Arc;
 use std::sync::atomic::{AtomicUsize, Ordering};
@@ -35,19 +35,11 @@ fn on_halted_is_called_exactly_once_and_only_for_running_nodes() {
     let (starts, halts) = (Arc::new(AtomicUsize::new(0)), Arc::new(AtomicUsize::new(0)));
     let mut reg = Registry::new();
     let (s, h) = (starts.clone(), halts.clone());
-    reg.register(
-        NodeTypeInfo::new("Forever", Category::Action, "runs"),
-        move |_| {
-            Ok(Leaf::stateful(Counting {
-                starts: s.clone(),
-                halts: h.clone(),
-            }))
-        },
-    );
-    let mut t = harness_with(
-        &one("ReactiveSequence:\n  - TestCondition: {results: [success, failure]}\n  - Forever"),
-        &reg,
-    );
+    reg.register(NodeTypeInfo::new("Forever", Category::Action, "runs"), move |_| {
+        Ok(Leaf::stateful(Counting { starts: s.clone(), halts: h.clone() }))
+    });
+    let mut t =
+        harness_with(&one("ReactiveSequence:\n  - TestCondition: {results: [success, failure]}\n  - Forever"), &reg);
     assert_eq!(t.tick(), Status::Running);
     assert_eq!(t.tick(), Status::Failure); // condition fails: Forever halted
     t.tree.halt_tree(); // nothing runs: no second on_halted
@@ -59,8 +51,7 @@ fn on_halted_is_called_exactly_once_and_only_for_running_nodes() {
 fn worker_threads_run_off_the_tick_and_halts_cancel_them() {
     let mut reg = Registry::new();
     reg.register(
-        NodeTypeInfo::new("Sum", Category::Action, "sums 1..=n on a thread")
-            .port(input::<i64>("n", "how far")),
+        NodeTypeInfo::new("Sum", Category::Action, "sums 1..=n on a thread").port(input::<i64>("n", "how far")),
         |b| {
             let n = b.input::<i64>("n")?;
             Ok(Leaf::stateful(Worker::new(
@@ -81,35 +72,18 @@ fn worker_threads_run_off_the_tick_and_halts_cancel_them() {
                     });
                     Ok(job)
                 },
-                |_, s| {
-                    Ok(if s == 5050 {
-                        Status::Success
-                    } else {
-                        Status::Failure
-                    })
-                },
+                |_, s| Ok(if s == 5050 { Status::Success } else { Status::Failure }),
             )))
         },
     );
     let file = TreeFile::parse(&one("Sum: {n: 100}"), "w.yaml", &reg).unwrap();
-    let mut tree = file
-        .build(&reg, None, Arc::new(WallClock::default()))
-        .unwrap();
-    let end = run(
-        &mut tree,
-        RunOptions {
-            period: 0.5,
-            max_ticks: Some(100),
-        },
-    )
-    .unwrap();
+    let mut tree = file.build(&reg, None, Arc::new(WallClock::default())).unwrap();
+    let end = run(&mut tree, RunOptions { period: 0.5, max_ticks: Some(100) }).unwrap();
     assert_eq!(end, RunEnd::Finished(Status::Success));
     // The worker's wake-up made the tick come long before the 0.5 s period.
     assert!(tree.clock().now() < 0.4, "{}", tree.clock().now());
     let file = TreeFile::parse(&one("Sum: {n: 100000}"), "w.yaml", &reg).unwrap();
-    let mut tree = file
-        .build(&reg, None, Arc::new(WallClock::default()))
-        .unwrap();
+    let mut tree = file.build(&reg, None, Arc::new(WallClock::default())).unwrap();
     assert_eq!(tree.tick_once().unwrap(), Status::Running);
     tree.halt_tree();
     assert_eq!(tree.status(), Status::Idle);
@@ -120,10 +94,7 @@ fn futures_are_polled_per_tick_and_their_waker_asks_for_a_tick() {
     struct YieldOnce(bool);
     impl std::future::Future for YieldOnce {
         type Output = NodeResult;
-        fn poll(
-            mut self: std::pin::Pin<&mut Self>,
-            cx: &mut std::task::Context<'_>,
-        ) -> std::task::Poll<NodeResult> {
+        fn poll(mut self: std::pin::Pin<&mut Self>, cx: &mut std::task::Context<'_>) -> std::task::Poll<NodeResult> {
             if self.0 {
                 std::task::Poll::Ready(Ok(Status::Success))
             } else {
@@ -134,14 +105,9 @@ fn futures_are_polled_per_tick_and_their_waker_asks_for_a_tick() {
         }
     }
     let mut reg = Registry::new();
-    reg.register(
-        NodeTypeInfo::new("Async", Category::Action, "a future"),
-        |_| {
-            Ok(Leaf::stateful(FutureAction::new(|_| {
-                Ok(Box::pin(YieldOnce(false)))
-            })))
-        },
-    );
+    reg.register(NodeTypeInfo::new("Async", Category::Action, "a future"), |_| {
+        Ok(Leaf::stateful(FutureAction::new(|_| Ok(Box::pin(YieldOnce(false))))))
+    });
     let mut t = harness_with(&one("Async"), &reg);
     assert_eq!(t.tick(), Status::Running);
     assert!(t.tree.wake_requested());
@@ -151,62 +117,33 @@ fn futures_are_polled_per_tick_and_their_waker_asks_for_a_tick() {
 #[test]
 fn run_time_errors_name_the_node_and_halt_the_tree() {
     let mut reg = Registry::new();
-    reg.register(
-        NodeTypeInfo::new("Liar", Category::Action, "sync but says running"),
-        |_| Ok(Leaf::sync(|_: &mut Ctx<'_>| Ok(Status::Running))),
-    );
-    let mut t = harness_with(
-        &one("Sequence:\n  - TestAction: {results: [success]}\n  - Liar: {name: liar}"),
-        &reg,
-    );
+    reg.register(NodeTypeInfo::new("Liar", Category::Action, "sync but says running"), |_| {
+        Ok(Leaf::sync(|_: &mut Ctx<'_>| Ok(Status::Running)))
+    });
+    let mut t = harness_with(&one("Sequence:\n  - TestAction: {results: [success]}\n  - Liar: {name: liar}"), &reg);
     let e = t.tree.tick_once().unwrap_err();
-    assert_eq!(
-        e.to_string(),
-        "Sequence[0]/liar: a synchronous action returned Running"
-    );
+    assert_eq!(e.to_string(), "Sequence[0]/liar: a synchronous action returned Running");
     assert_eq!(t.tree.status(), Status::Idle);
     // Reading an input that was declared but never set.
-    let yaml =
-        "trees:\n  T:\n    inputs: {pause: float}\n    root:\n      Sleep: {seconds: $pause}\n";
+    let yaml = "trees:\n  T:\n    inputs: {pause: float}\n    root:\n      Sleep: {seconds: $pause}\n";
     let mut t = harness_with(yaml, &Registry::new());
     let e = t.tree.tick_once().unwrap_err();
-    assert!(
-        e.to_string().contains("blackboard key `pause` is not set"),
-        "{e}"
-    );
+    assert!(e.to_string().contains("blackboard key `pause` is not set"), "{e}");
 }
 
 #[test]
 fn the_runner_ticks_at_its_period_on_the_clock() {
     let reg = Registry::new();
     let file = TreeFile::parse(&one("Sleep: {seconds: 0.1}"), "s.yaml", &reg).unwrap();
-    let mut tree = file
-        .build(&reg, None, Arc::new(WallClock::default()))
-        .unwrap();
-    let end = run(
-        &mut tree,
-        RunOptions {
-            period: 0.02,
-            max_ticks: None,
-        },
-    )
-    .unwrap();
+    let mut tree = file.build(&reg, None, Arc::new(WallClock::default())).unwrap();
+    let end = run(&mut tree, RunOptions { period: 0.02, max_ticks: None }).unwrap();
     assert_eq!(end, RunEnd::Finished(Status::Success));
     let t = tree.clock().now();
     assert!((0.1..0.3).contains(&t), "{t}");
     assert!(tree.tick_count() <= 8, "{}", tree.tick_count());
     let file = TreeFile::parse(&one("TestAction: {results: [running]}"), "s.yaml", &reg).unwrap();
-    let mut tree = file
-        .build(&reg, None, Arc::new(WallClock::default()))
-        .unwrap();
-    let end = run(
-        &mut tree,
-        RunOptions {
-            period: 0.001,
-            max_ticks: Some(5),
-        },
-    )
-    .unwrap();
+    let mut tree = file.build(&reg, None, Arc::new(WallClock::default())).unwrap();
+    let end = run(&mut tree, RunOptions { period: 0.001, max_ticks: Some(5) }).unwrap();
     assert_eq!(end, RunEnd::TickLimit);
     assert_eq!(tree.node("TestAction[0]").unwrap().halts, 1);
 }

@@ -27,9 +27,7 @@ pub fn harness(yaml: &str) -> Harness {
 pub fn harness_with(yaml: &str, reg: &Registry) -> Harness {
     let file = TreeFile::parse(yaml, "test.yaml", reg).unwrap_or_else(|e| panic!("{e}"));
     let clock = ManualClock::at(0.0);
-    let tree = file
-        .build(reg, None, Arc::new(clock.clone()))
-        .unwrap_or_else(|e| panic!("{e}"));
+    let tree = file.build(reg, None, Arc::new(clock.clone())).unwrap_or_else(|e| panic!("{e}"));
     Harness { tree, clock }
 }
 

@@ -45,11 +45,7 @@ impl PointCloud {
         normals: Option<Vec<Vector>>,
         labels: Option<Vec<SourceLabel>>,
     ) -> Result<Self, CloudError> {
-        let c = PointCloud {
-            points,
-            normals,
-            labels,
-        };
+        let c = PointCloud { points, normals, labels };
         c.validate()?;
         Ok(c)
     }
@@ -57,11 +53,7 @@ impl PointCloud {
     /// A cloud of bare points, all labelled `label`.
     pub fn labelled(points: Vec<Point>, label: SourceLabel) -> Self {
         let labels = Some(vec![label; points.len()]);
-        PointCloud {
-            points,
-            normals: None,
-            labels,
-        }
+        PointCloud { points, normals: None, labels }
     }
 
     /// Checks lengths and finiteness.
@@ -70,20 +62,12 @@ impl PointCloud {
         if let Some(v) = &self.normals
             && v.len() != n
         {
-            return Err(CloudError::LengthMismatch {
-                points: n,
-                other: v.len(),
-                what: "normals",
-            });
+            return Err(CloudError::LengthMismatch { points: n, other: v.len(), what: "normals" });
         }
         if let Some(v) = &self.labels
             && v.len() != n
         {
-            return Err(CloudError::LengthMismatch {
-                points: n,
-                other: v.len(),
-                what: "labels",
-            });
+            return Err(CloudError::LengthMismatch { points: n, other: v.len(), what: "labels" });
         }
         if let Some(i) = self.points.iter().position(|p| !is_finite_point(p)) {
             return Err(CloudError::NonFinite(i));
@@ -105,10 +89,7 @@ impl PointCloud {
     pub fn transformed(&self, t: &Pose) -> PointCloud {
         PointCloud {
             points: self.points.iter().map(|p| t * p).collect(),
-            normals: self
-                .normals
-                .as_ref()
-                .map(|ns| ns.iter().map(|n| t.rotation * n).collect()),
+            normals: self.normals.as_ref().map(|ns| ns.iter().map(|n| t.rotation * n).collect()),
             labels: self.labels.clone(),
         }
     }
@@ -143,28 +124,17 @@ impl PointCloud {
         if self.points.is_empty() {
             return None;
         }
-        let sum = self
-            .points
-            .iter()
-            .fold(Vector::zeros(), |a, p| a + p.coords);
+        let sum = self.points.iter().fold(Vector::zeros(), |a, p| a + p.coords);
         Some(Point::from(sum / self.points.len() as f64))
     }
 
     /// The points (with their normals and labels) for which `keep` is true.
     pub fn filtered(&self, mut keep: impl FnMut(usize, &Point) -> bool) -> PointCloud {
-        let idx: Vec<usize> = (0..self.len())
-            .filter(|&i| keep(i, &self.points[i]))
-            .collect();
+        let idx: Vec<usize> = (0..self.len()).filter(|&i| keep(i, &self.points[i])).collect();
         PointCloud {
             points: idx.iter().map(|&i| self.points[i]).collect(),
-            normals: self
-                .normals
-                .as_ref()
-                .map(|v| idx.iter().map(|&i| v[i]).collect()),
-            labels: self
-                .labels
-                .as_ref()
-                .map(|v| idx.iter().map(|&i| v[i]).collect()),
+            normals: self.normals.as_ref().map(|v| idx.iter().map(|&i| v[i]).collect()),
+            labels: self.labels.as_ref().map(|v| idx.iter().map(|&i| v[i]).collect()),
         }
     }
 }
@@ -187,12 +157,7 @@ mod tests {
 
     #[test]
     fn transform_moves_points_and_turns_normals() {
-        let c = PointCloud::new(
-            vec![Point::new(1.0, 0.0, 0.0)],
-            Some(vec![Vector::x()]),
-            None,
-        )
-        .unwrap();
+        let c = PointCloud::new(vec![Point::new(1.0, 0.0, 0.0)], Some(vec![Vector::x()]), None).unwrap();
         let t = pose_xyz_rpy([0.0, 0.0, 1.0], [0.0, 0.0, std::f64::consts::FRAC_PI_2]);
         let m = c.transformed(&t);
         assert!((m.points[0] - Point::new(0.0, 1.0, 1.0)).norm() < 1e-12);
@@ -202,14 +167,8 @@ mod tests {
     #[test]
     fn extend_keeps_labels_and_filter_keeps_alignment() {
         let mut a = PointCloud::labelled(vec![Point::origin()], SourceLabel(0));
-        a.extend(&PointCloud::labelled(
-            vec![Point::new(1.0, 0.0, 0.0); 2],
-            SourceLabel(1),
-        ));
-        assert_eq!(
-            a.labels.as_ref().unwrap(),
-            &[SourceLabel(0), SourceLabel(1), SourceLabel(1)]
-        );
+        a.extend(&PointCloud::labelled(vec![Point::new(1.0, 0.0, 0.0); 2], SourceLabel(1)));
+        assert_eq!(a.labels.as_ref().unwrap(), &[SourceLabel(0), SourceLabel(1), SourceLabel(1)]);
         let f = a.filtered(|_, p| p.x > 0.5);
         assert_eq!(f.len(), 2);
         assert_eq!(f.labels.unwrap(), vec![SourceLabel(1); 2]);

@@ -11,9 +11,7 @@
 use crate::format::catalog::{CatalogEntry, CatalogManifest};
 use crate::format::plan::{PlannedStone, WallPlan};
 use crate::format::pose::PoseDoc;
-use crate::format::scenario::{
-    Area, Physics, Scenario, SensorNoise, Source, Task, Terrain, World, WorldStone,
-};
+use crate::format::scenario::{Area, Physics, Scenario, SensorNoise, Source, Task, Terrain, World, WorldStone};
 use crate::format::{At, FORMAT_VERSION};
 use crate::geometry::{Pose, Rotation, UnitVector, Vector};
 use crate::mesh::MeshError;
@@ -43,14 +41,7 @@ pub struct SceneParams {
 
 impl Default for SceneParams {
     fn default() -> Self {
-        SceneParams {
-            seed: 1,
-            course_stones: 3,
-            extra_loose: 3,
-            prebuilt: true,
-            course_x: 6.0,
-            course_gap: 0.05,
-        }
+        SceneParams { seed: 1, course_stones: 3, extra_loose: 3, prebuilt: true, course_x: 6.0, course_gap: 0.05 }
     }
 }
 
@@ -80,9 +71,7 @@ pub fn generate(p: &SceneParams) -> Result<Scene, MeshError> {
     let mut stones = Vec::with_capacity(n);
     let mut entries = Vec::with_capacity(n);
     for i in 0..n {
-        let id: StoneId = format!("b{:03}", i + 1)
-            .parse()
-            .map_err(|e| MeshError::Invalid(format!("{e}")))?;
+        let id: StoneId = format!("b{:03}", i + 1).parse().map_err(|e| MeshError::Invalid(format!("{e}")))?;
         let seed = rng.random::<u64>();
         stones.push(boulder(id.clone(), seed, &BoulderParams::default())?);
         entries.push(CatalogEntry::procedural(id, seed, None));
@@ -91,15 +80,8 @@ pub fn generate(p: &SceneParams) -> Result<Scene, MeshError> {
 
     // Wall course: lay stones flat along y, centred on y = 0, with the last one planned in the
     // middle so that it sits between neighbours.
-    let flat: Vec<Rotation> = course
-        .iter()
-        .map(|s| lying_flat(s, rng.random_range(-0.4..0.4)))
-        .collect();
-    let widths: Vec<f64> = course
-        .iter()
-        .zip(&flat)
-        .map(|(s, r)| rotated_extent(s, r, 1))
-        .collect();
+    let flat: Vec<Rotation> = course.iter().map(|s| lying_flat(s, rng.random_range(-0.4..0.4))).collect();
+    let widths: Vec<f64> = course.iter().zip(&flat).map(|(s, r)| rotated_extent(s, r, 1)).collect();
     let total: f64 = widths.iter().sum::<f64>() + p.course_gap * (course.len() as f64 - 1.0);
     let target = course.len() - 1;
     // Spatial order: neighbours on both sides of the target.
@@ -114,55 +96,28 @@ pub fn generate(p: &SceneParams) -> Result<Scene, MeshError> {
         course_pose[k] = Pose::from_parts(nalgebra::Translation3::new(p.course_x, y - lo, z), r);
         y += hi - lo + p.course_gap;
     }
-    let plan: Vec<PlannedStone> = course
-        .iter()
-        .zip(&course_pose)
-        .map(|(s, t)| PlannedStone::new(s.id().clone(), t, None))
-        .collect();
-    let built: Vec<At<StoneId>> = if p.prebuilt {
-        course
-            .iter()
-            .take(target)
-            .map(|s| At::new(s.id().clone()))
-            .collect()
-    } else {
-        Vec::new()
-    };
+    let plan: Vec<PlannedStone> =
+        course.iter().zip(&course_pose).map(|(s, t)| PlannedStone::new(s.id().clone(), t, None)).collect();
+    let built: Vec<At<StoneId>> =
+        if p.prebuilt { course.iter().take(target).map(|s| At::new(s.id().clone())).collect() } else { Vec::new() };
 
     // Dump: every stone not built, on a grid beside the machine, arbitrary orientations.
-    let loose: Vec<&Stone> = stones
-        .iter()
-        .filter(|s| !built.iter().any(|b| b.value == *s.id()))
-        .collect();
-    let pitch = 2.0
-        * loose
-            .iter()
-            .map(|s| s.bounding_radius())
-            .fold(0.0, f64::max)
-        + 0.15;
+    let loose: Vec<&Stone> = stones.iter().filter(|s| !built.iter().any(|b| b.value == *s.id())).collect();
+    let pitch = 2.0 * loose.iter().map(|s| s.bounding_radius()).fold(0.0, f64::max) + 0.15;
     let (x0, y0, cols) = (2.8, -3.2, 3usize);
     let mut world_stones = Vec::new();
     for (k, t) in course.iter().zip(&course_pose).take(built.len()) {
-        world_stones.push(WorldStone {
-            id: At::new(k.id().clone()),
-            pose: PoseDoc::from_pose(t),
-        });
+        world_stones.push(WorldStone { id: At::new(k.id().clone()), pose: PoseDoc::from_pose(t) });
     }
     let mut dump_max = [x0, y0];
     let mut dump_min = [x0, y0];
     for (i, s) in loose.iter().enumerate() {
         let axis = UnitVector::new_normalize(crate::geometry::random_unit_vector(&mut rng));
         let r = Rotation::from_axis_angle(&axis, rng.random_range(0.0..std::f64::consts::TAU));
-        let (cx, cy) = (
-            x0 + pitch * (i % cols) as f64 + pitch / 2.0,
-            y0 - pitch * (i / cols) as f64 - pitch / 2.0,
-        );
+        let (cx, cy) = (x0 + pitch * (i % cols) as f64 + pitch / 2.0, y0 - pitch * (i / cols) as f64 - pitch / 2.0);
         let z = -rotated_range(s, &r, 2).0;
         let t = Pose::from_parts(nalgebra::Translation3::new(cx, cy, z), r);
-        world_stones.push(WorldStone {
-            id: At::new(s.id().clone()),
-            pose: PoseDoc::from_pose(&t),
-        });
+        world_stones.push(WorldStone { id: At::new(s.id().clone()), pose: PoseDoc::from_pose(&t) });
         dump_max[0] = dump_max[0].max(cx + pitch / 2.0);
         dump_min[1] = dump_min[1].min(cy - pitch / 2.0);
     }
@@ -179,17 +134,11 @@ pub fn generate(p: &SceneParams) -> Result<Scene, MeshError> {
             catalog: Source::Inline(CatalogManifest::new(entries)),
             wall_plan: Source::Inline(WallPlan::new(plan)),
             built,
-            dump_area: Area {
-                min: At::new([dump_min[0], dump_min[1]]),
-                max: [dump_max[0], dump_max[1]],
-            },
+            dump_area: Area { min: At::new([dump_min[0], dump_min[1]]), max: [dump_max[0], dump_max[1]] },
             flipping_area: None,
         },
     };
-    Ok(Scene {
-        scenario,
-        catalog: Catalog::from_stones(stones),
-    })
+    Ok(Scene { scenario, catalog: Catalog::from_stones(stones) })
 }
 
 /// A rotation that lays the stone flat (its axis of largest inertia, the shortest, vertical)
@@ -205,13 +154,10 @@ fn lying_flat(s: &Stone, yaw: f64) -> Rotation {
 
 /// The range of the rotated stone's vertices along world axis `axis`.
 fn rotated_range(s: &Stone, r: &Rotation, axis: usize) -> (f64, f64) {
-    s.mesh()
-        .vertices()
-        .iter()
-        .fold((f64::INFINITY, f64::NEG_INFINITY), |(lo, hi), p| {
-            let v = (r * p)[axis];
-            (lo.min(v), hi.max(v))
-        })
+    s.mesh().vertices().iter().fold((f64::INFINITY, f64::NEG_INFINITY), |(lo, hi), p| {
+        let v = (r * p)[axis];
+        (lo.min(v), hi.max(v))
+    })
 }
 
 fn rotated_extent(s: &Stone, r: &Rotation, axis: usize) -> f64 {
@@ -239,12 +185,7 @@ mod tests {
         for ws in &a.scenario.world.stones {
             let t = ws.pose.to_pose();
             let s = a.catalog.get(&ws.id).unwrap();
-            let low = s
-                .mesh()
-                .vertices()
-                .iter()
-                .map(|p| (t * p).z)
-                .fold(f64::INFINITY, f64::min);
+            let low = s.mesh().vertices().iter().map(|p| (t * p).z).fold(f64::INFINITY, f64::min);
             assert!(low.abs() < 1e-9, "{low}");
         }
         let mut c = crate::format::Checker::new("scene");

@@ -25,17 +25,11 @@ pub fn run(args: Args) -> Result<ExitCode> {
         None => MachineDescription::heap()?,
     };
     let fk = m.kinematics()?;
-    let q = args
-        .joints
-        .map(JointState)
-        .unwrap_or_else(|| fk.zero_state());
+    let q = args.joints.map(JointState).unwrap_or_else(|| fk.zero_state());
     fk.check_limits(&q).context("joint state")?;
     println!("machine `{}`: {} moving joints", m.name, q.0.len());
     for ((name, v), lim) in fk.joint_names().iter().zip(&q.0).zip(fk.limits()) {
-        println!(
-            "  {name:<10} {v:>8.4}  limits {}",
-            lim.map_or("none".into(), |[a, b]| format!("[{a}, {b}]"))
-        );
+        println!("  {name:<10} {v:>8.4}  limits {}", lim.map_or("none".into(), |[a, b]| format!("[{a}, {b}]")));
     }
     let show = |name: &str, t: &cairn_drivers::geometry::Pose| {
         let v = t.translation.vector;
@@ -50,10 +44,7 @@ pub fn run(args: Args) -> Result<ExitCode> {
         show(name, &t);
     }
     for l in &m.lidars {
-        show(
-            &format!("lidar:{}", l.name.value),
-            &fk.sensor_pose(&q, &l.name.value)?,
-        );
+        show(&format!("lidar:{}", l.name.value), &fk.sensor_pose(&q, &l.name.value)?);
     }
     show("tcp", &fk.tcp_pose(&q)?);
     Ok(ExitCode::SUCCESS)

@@ -41,16 +41,11 @@ pub fn run(a: Args) -> Result<ExitCode> {
         ..SceneParams::default()
     };
     let scene = generate(&params)?;
-    std::fs::create_dir_all(a.out.join("stones"))
-        .with_context(|| format!("creating {}", a.out.display()))?;
+    std::fs::create_dir_all(a.out.join("stones")).with_context(|| format!("creating {}", a.out.display()))?;
     let path = a.out.join("scenario.yaml");
-    std::fs::write(&path, scene.scenario.to_yaml())
-        .with_context(|| format!("writing {}", path.display()))?;
+    std::fs::write(&path, scene.scenario.to_yaml()).with_context(|| format!("writing {}", path.display()))?;
     for s in scene.catalog.iter() {
-        mesh::write(
-            &a.out.join("stones").join(format!("{}.ply", s.id())),
-            s.mesh(),
-        )?;
+        mesh::write(&a.out.join("stones").join(format!("{}.ply", s.id())), s.mesh())?;
     }
     // Read back what we wrote, as a user's tool would.
     let loaded = Scenario::load(&path)?;
@@ -58,10 +53,7 @@ pub fn run(a: Args) -> Result<ExitCode> {
     let fk = heap.kinematics()?;
     let reach = fk.tcp_pose(&fk.zero_state())?.translation.vector;
     println!("scene seed {} → {}", a.seed, path.display());
-    println!(
-        "machine `{}`: TCP at zero state ({:.2}, {:.2}, {:.2}) m",
-        heap.name, reach.x, reach.y, reach.z
-    );
+    println!("machine `{}`: TCP at zero state ({:.2}, {:.2}, {:.2}) m", heap.name, reach.x, reach.y, reach.z);
     let built = &loaded.scenario.task.built;
     let mut total = 0.0;
     for ws in &loaded.scenario.world.stones {
@@ -69,11 +61,7 @@ pub fn run(a: Args) -> Result<ExitCode> {
         total += s.mass();
         let p = ws.pose.to_pose().translation.vector;
         let e = s.extents();
-        let role = if built.iter().any(|b| b.value == ws.id.value) {
-            "built"
-        } else {
-            "loose"
-        };
+        let role = if built.iter().any(|b| b.value == ws.id.value) { "built" } else { "loose" };
         println!(
             "  {:<5} {role:<5} {:>6.0} kg  {:.2}×{:.2}×{:.2} m  at ({:>5.2}, {:>5.2}, {:>4.2})",
             ws.id.value,
@@ -90,10 +78,7 @@ pub fn run(a: Args) -> Result<ExitCode> {
         && let Some(t) = plan.stones.last()
     {
         let p = t.t_world_stone().translation.vector;
-        println!(
-            "to place: {} at ({:.2}, {:.2}, {:.2}) between its neighbours",
-            t.id.value, p.x, p.y, p.z
-        );
+        println!("to place: {} at ({:.2}, {:.2}, {:.2}) between its neighbours", t.id.value, p.x, p.y, p.z);
     }
     println!(
         "{} stones, {:.0} kg in all, mean {:.0} kg",

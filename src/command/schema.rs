@@ -18,10 +18,6 @@ pub fn run(args: Args) -> Result<ExitCode> {
             print!("{s}");
             Ok(ExitCode::SUCCESS)
         }
-        None => bail!(
-            "unknown kind `{}`; expected one of {}",
-            args.kind,
-            SCHEMA_KINDS.join(", ")
-        ),
+        None => bail!("unknown kind `{}`; expected one of {}", args.kind, SCHEMA_KINDS.join(", ")),
     }
 }

@@ -43,12 +43,7 @@ fn parse_units(s: &str) -> Result<Units, String> {
 
 /// Runs `cairn stones`.
 pub fn run(args: Args) -> Result<ExitCode> {
-    let Action::Inspect {
-        files,
-        units,
-        size,
-        density,
-    } = args.action;
+    let Action::Inspect { files, units, size, density } = args.action;
     let mut failed = 0;
     for f in &files {
         match inspect(f, units, size, density) {
@@ -60,19 +55,10 @@ pub fn run(args: Args) -> Result<ExitCode> {
         }
     }
     println!("{} of {} meshes usable", files.len() - failed, files.len());
-    Ok(if failed == 0 {
-        ExitCode::SUCCESS
-    } else {
-        ExitCode::FAILURE
-    })
+    Ok(if failed == 0 { ExitCode::SUCCESS } else { ExitCode::FAILURE })
 }
 
-fn inspect(
-    path: &std::path::Path,
-    units: Option<Units>,
-    size: Option<f64>,
-    density: f64,
-) -> Result<String> {
+fn inspect(path: &std::path::Path, units: Option<Units>, size: Option<f64>, density: f64) -> Result<String> {
     let raw = mesh::read(path)?;
     let (fixed, report) = repair::repair(&raw, &repair::RepairOptions::default())?;
     let longest = fixed.longest_side();
@@ -84,13 +70,7 @@ fn inspect(
     let id = path.file_stem().and_then(|s| s.to_str()).unwrap_or("stone");
     let id = id
         .chars()
-        .map(|c| {
-            if c.is_ascii_alphanumeric() || "-_.".contains(c) {
-                c
-            } else {
-                '_'
-            }
-        })
+        .map(|c| if c.is_ascii_alphanumeric() || "-_.".contains(c) { c } else { '_' })
         .take(64)
         .collect::<String>();
     let (stone, _) = Stone::from_mesh(id.parse()?, fixed.scaled(scale), density)?;

@@ -54,11 +54,7 @@ pub fn run(a: Args) -> Result<ExitCode> {
         }
     };
     let manual = ManualClock::at(0.0);
-    let clock: Arc<dyn Clock> = if a.realtime {
-        Arc::new(WallClock::default())
-    } else {
-        Arc::new(manual.clone())
-    };
+    let clock: Arc<dyn Clock> = if a.realtime { Arc::new(WallClock::default()) } else { Arc::new(manual.clone()) };
     let mut tree = match file.build(&reg, a.tree.as_deref(), clock.clone()) {
         Ok(t) => t,
         Err(e) => {
@@ -67,21 +63,16 @@ pub fn run(a: Args) -> Result<ExitCode> {
         }
     };
     for kv in &a.set {
-        let (k, v) = kv
-            .split_once('=')
-            .with_context(|| format!("--set {kv}: expected KEY=VALUE"))?;
+        let (k, v) = kv.split_once('=').with_context(|| format!("--set {kv}: expected KEY=VALUE"))?;
         let value = crate::command::parse_scalar(v);
-        anyhow::ensure!(
-            tree.set(k, value),
-            "--set {k}: the main tree has no key `{k}`"
-        );
+        anyhow::ensure!(tree.set(k, value), "--set {k}: the main tree has no key `{k}`");
     }
     let mut out: Option<Box<dyn Write + Send>> = match a.trace.as_deref() {
         None => None,
         Some("-") => Some(Box::new(std::io::stdout())),
-        Some(p) => Some(Box::new(std::io::BufWriter::new(
-            std::fs::File::create(p).with_context(|| format!("creating {p}"))?,
-        ))),
+        Some(p) => {
+            Some(Box::new(std::io::BufWriter::new(std::fs::File::create(p).with_context(|| format!("creating {p}"))?)))
+        }
     };
     if let Some(w) = out.take() {
         tree.add_observer(Box::new(JsonTrace::new(w, a.counts, false)));
@@ -90,9 +81,7 @@ pub fn run(a: Args) -> Result<ExitCode> {
     for i in 0..a.max_ticks {
         if i > 0 && !tree.wake_requested() {
             let now = clock.now();
-            let next = tree
-                .next_deadline()
-                .map_or(now + a.period, |d| d.min(now + a.period).max(now));
+            let next = tree.next_deadline().map_or(now + a.period, |d| d.min(now + a.period).max(now));
             if a.realtime {
                 clock.wait_until(next, tree.wake_signal());
             } else {
@@ -128,10 +117,7 @@ pub fn run(a: Args) -> Result<ExitCode> {
             let mut f = std::fs::OpenOptions::new().append(true).open(p)?;
             writeln!(f, "{}", serde_json::json!({"tick": ticks, "result": word}))?;
         }
-        None => println!(
-            "{word} after {ticks} ticks ({:.3} s of tree time)",
-            clock.now()
-        ),
+        None => println!("{word} after {ticks} ticks ({:.3} s of tree time)", clock.now()),
     }
     Ok(ExitCode::from(code))
 }

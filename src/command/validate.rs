@@ -22,13 +22,7 @@ pub fn run(a: Args) -> Result<ExitCode> {
         match TreeFile::load(f, &reg) {
             Ok(t) => {
                 let trees: Vec<&str> = t.tree_names().collect();
-                println!(
-                    "{}: ok ({} trees: {}; {} nodes)",
-                    f.display(),
-                    trees.len(),
-                    trees.join(", "),
-                    t.node_count()
-                );
+                println!("{}: ok ({} trees: {}; {} nodes)", f.display(), trees.len(), trees.join(", "), t.node_count());
             }
             Err(e) => {
                 bad += 1;
@@ -36,9 +30,5 @@ pub fn run(a: Args) -> Result<ExitCode> {
             }
         }
     }
-    Ok(if bad == 0 {
-        ExitCode::SUCCESS
-    } else {
-        ExitCode::FAILURE
-    })
+    Ok(if bad == 0 { ExitCode::SUCCESS } else { ExitCode::FAILURE })
 }

@@ -29,13 +29,8 @@ pub struct FutureAction {
 
 impl FutureAction {
     /// An action whose run is the future `make` returns (it may read ports first).
-    pub fn new(
-        make: impl FnMut(&mut Ctx<'_>) -> Result<NodeFuture, NodeError> + Send + 'static,
-    ) -> Self {
-        FutureAction {
-            make: Box::new(make),
-            running: None,
-        }
+    pub fn new(make: impl FnMut(&mut Ctx<'_>) -> Result<NodeFuture, NodeError> + Send + 'static) -> Self {
+        FutureAction { make: Box::new(make), running: None }
     }
 
     fn poll(&mut self) -> NodeResult {

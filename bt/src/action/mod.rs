@@ -12,35 +12,16 @@ use crate::status::Status;
 use crate::value::{PortType, Value};
 
 pub(crate) fn register(r: &mut Registry) {
+    r.register(NodeTypeInfo::new("AlwaysSuccess", Category::Action, "Succeeds."), |_| {
+        Ok(Leaf::sync(|_: &mut Ctx<'_>| Ok(Status::Success)))
+    });
+    r.register(NodeTypeInfo::new("AlwaysFailure", Category::Action, "Fails."), |_| {
+        Ok(Leaf::sync(|_: &mut Ctx<'_>| Ok(Status::Failure)))
+    });
     r.register(
-        NodeTypeInfo::new("AlwaysSuccess", Category::Action, "Succeeds."),
-        |_| Ok(Leaf::sync(|_: &mut Ctx<'_>| Ok(Status::Success))),
-    );
-    r.register(
-        NodeTypeInfo::new("AlwaysFailure", Category::Action, "Fails."),
-        |_| Ok(Leaf::sync(|_: &mut Ctx<'_>| Ok(Status::Failure))),
-    );
-    r.register(
-        NodeTypeInfo::new(
-            "SetBlackboard",
-            Category::Action,
-            "Writes `value` to the key given as `output_key`.",
-        )
-        .port(port(
-            "value",
-            PortDir::In,
-            PortType::Any,
-            "The value to write (a literal or a key).",
-        ))
-        .port(
-            port(
-                "output_key",
-                PortDir::Out,
-                PortType::Any,
-                "The key to write, e.g. `$target`.",
-            )
-            .needed(),
-        ),
+        NodeTypeInfo::new("SetBlackboard", Category::Action, "Writes `value` to the key given as `output_key`.")
+            .port(port("value", PortDir::In, PortType::Any, "The value to write (a literal or a key)."))
+            .port(port("output_key", PortDir::Out, PortType::Any, "The key to write, e.g. `$target`.").needed()),
         |b| {
             let value = b.input::<Value>("value")?;
             let out = b.output::<Value>("output_key")?;
@@ -58,10 +39,45 @@ pub(crate) fn register(r: &mut Registry) {
             "Returns Running for `seconds` of the tree's clock, then succeeds.",
         )
         .port(input::<f64>("seconds", "How long, seconds.")),
+        |b| Ok(Leaf::stateful(Sleep { seconds: b.input("seconds")?, deadline: 0.0 })),
+    );
+    r.register(
+        NodeTypeInfo::new("UnsetBlackboard", Category::Action, "Removes the value of the key given as `key`.")
+            .port(port("key", PortDir::Out, PortType::Any, "The key to clear, e.g. `$target`.").needed()),
         |b| {
-            Ok(Leaf::stateful(Sleep {
-                seconds: b.input("seconds")?,
-                deadline: 0.0,
+            let key = match b.raw("key")? {
+                crate::port::Binding::Entry(e) => *e,
+                _ => return Err("`key` names a blackboard key".into()),
+            };
+            Ok(Leaf::sync(move |ctx: &mut Ctx<'_>| {
+                ctx.blackboard_mut().unset(key);
+                Ok(Status::Success)
+            }))
+        },
+    );
+    r.register(
+        NodeTypeInfo::new("Script", Category::Action, "Runs a script (assignments with `:=` and `=`); succeeds.")
+            .port(port("code", PortDir::In, PortType::Script, "The script.")),
+        |b| {
+            let code = b.script("code")?;
+            Ok(Leaf::sync(move |ctx: &mut Ctx<'_>| {
+                code.eval(ctx.blackboard_mut()).map_err(crate::node::NodeError)?;
+                Ok(Status::Success)
+            }))
+        },
+    );
+    r.register(
+        NodeTypeInfo::new(
+            "ScriptCondition",
+            Category::Condition,
+            "Succeeds when the script's value is true, else fails.",
+        )
+        .port(port("code", PortDir::In, PortType::Script, "The condition.")),
+        |b| {
+            let code = b.script("code")?;
+            Ok(Leaf::sync(move |ctx: &mut Ctx<'_>| {
+                let ok = code.eval_bool(ctx.blackboard_mut()).map_err(crate::node::NodeError)?;
+                Ok(if ok { Status::Success } else { Status::Failure })
             }))
         },
     );

@@ -26,11 +26,7 @@ fn statuses(v: &Value, allowed: &[Status]) -> Result<Vec<Status>, String> {
                 Some(st) if allowed.contains(&st) => Ok(st),
                 _ => Err(format!(
                     "`{s}` is not one of {}",
-                    allowed
-                        .iter()
-                        .map(|s| s.as_str())
-                        .collect::<Vec<_>>()
-                        .join(", ")
+                    allowed.iter().map(|s| s.as_str()).collect::<Vec<_>>().join(", ")
                 )),
             },
             other => Err(format!("`{other:?}` is not a status")),
@@ -38,12 +34,7 @@ fn statuses(v: &Value, allowed: &[Status]) -> Result<Vec<Status>, String> {
         .collect()
 }
 
-const ACTION: [Status; 4] = [
-    Status::Running,
-    Status::Success,
-    Status::Failure,
-    Status::Skipped,
-];
+const ACTION: [Status; 4] = [Status::Running, Status::Success, Status::Failure, Status::Skipped];
 const CONDITION: [Status; 3] = [Status::Success, Status::Failure, Status::Skipped];
 
 fn default_results() -> Value {
@@ -58,20 +49,13 @@ pub(crate) fn register(r: &mut Registry) {
             "Returns the scripted statuses, one per tick, the last repeated.",
         )
         .port(
-            input::<Arc<[Value]>>(
-                "results",
-                "Statuses per tick: running, success, failure, skipped.",
-            )
-            .with_default(default_results())
-            .checked(|v| statuses(v, &ACTION).map(drop)),
+            input::<Arc<[Value]>>("results", "Statuses per tick: running, success, failure, skipped.")
+                .with_default(default_results())
+                .checked(|v| statuses(v, &ACTION).map(drop)),
         ),
         |b| {
             let results = b.input::<Arc<[Value]>>("results")?;
-            Ok(Leaf::stateful(TestAction {
-                results,
-                script: Vec::new(),
-                next: 0,
-            }))
+            Ok(Leaf::stateful(TestAction { results, script: Vec::new(), next: 0 }))
         },
     );
     r.register(
@@ -87,11 +71,7 @@ pub(crate) fn register(r: &mut Registry) {
         ),
         |b| {
             let results = b.input::<Arc<[Value]>>("results")?;
-            Ok(Leaf::sync(TestCondition {
-                results,
-                script: Vec::new(),
-                next: 0,
-            }))
+            Ok(Leaf::sync(TestCondition { results, script: Vec::new(), next: 0 }))
         },
     );
 }
@@ -119,22 +99,10 @@ struct TestAction {
 
 impl StatefulAction for TestAction {
     fn on_start(&mut self, ctx: &mut Ctx<'_>) -> NodeResult {
-        next(
-            &self.results,
-            &mut self.script,
-            &mut self.next,
-            ctx,
-            &ACTION,
-        )
+        next(&self.results, &mut self.script, &mut self.next, ctx, &ACTION)
     }
     fn on_running(&mut self, ctx: &mut Ctx<'_>) -> NodeResult {
-        next(
-            &self.results,
-            &mut self.script,
-            &mut self.next,
-            ctx,
-            &ACTION,
-        )
+        next(&self.results, &mut self.script, &mut self.next, ctx, &ACTION)
     }
     fn on_halted(&mut self, _ctx: &mut Ctx<'_>) {
         self.next = 0;
@@ -149,12 +117,6 @@ struct TestCondition {
 
 impl SyncAction for TestCondition {
     fn tick(&mut self, ctx: &mut Ctx<'_>) -> NodeResult {
-        next(
-            &self.results,
-            &mut self.script,
-            &mut self.next,
-            ctx,
-            &CONDITION,
-        )
+        next(&self.results, &mut self.script, &mut self.next, ctx, &CONDITION)
     }
 }

@@ -51,19 +51,12 @@ impl<T: Send + 'static> Worker<T> {
         start: impl FnMut(&mut Ctx<'_>) -> Result<Job<T>, NodeError> + Send + 'static,
         finish: impl FnMut(&mut Ctx<'_>, T) -> NodeResult + Send + 'static,
     ) -> Self {
-        Worker {
-            start: Box::new(start),
-            finish: Box::new(finish),
-            running: None,
-        }
+        Worker { start: Box::new(start), finish: Box::new(finish), running: None }
     }
 
     fn poll(&mut self, ctx: &mut Ctx<'_>) -> NodeResult {
         let done = match &self.running {
-            Some((_, slot)) => slot
-                .lock()
-                .map_err(|_| NodeError("worker thread panicked".into()))?
-                .take(),
+            Some((_, slot)) => slot.lock().map_err(|_| NodeError("worker thread panicked".into()))?.take(),
             None => return Err(NodeError("worker is not running".into())),
         };
         match done {

@@ -43,49 +43,31 @@ pub(crate) fn info() -> NodeTypeInfo {
         .with_default(-1i64),
     )
     .port(
-        input::<i64>(
-            "failure_count",
-            "Failures that make it fail; negative counts from the number of children.",
-        )
-        .with_default(1i64),
+        input::<i64>("failure_count", "Failures that make it fail; negative counts from the number of children.")
+            .with_default(1i64),
     )
 }
 
 /// BT.CPP's threshold rule: negative values count back from the number of children.
 pub(crate) fn threshold(v: i64, n: u32) -> u32 {
-    if v < 0 {
-        (i64::from(n) + v + 1).max(0) as u32
-    } else {
-        v.min(i64::from(u32::MAX)) as u32
-    }
+    if v < 0 { (i64::from(n) + v + 1).max(0) as u32 } else { v.min(i64::from(u32::MAX)) as u32 }
 }
 
 pub(crate) fn tick(t: &mut Tree, id: usize) -> Result<Status, RuntimeError> {
     let n = t.child_count(id);
     let (sv, fv, mut st) = match &t.slots[id].kind {
         Kind::Parallel(s) => {
-            let read =
-                |i: &Option<Input<i64>>, d: i64| i.as_ref().map_or(Ok(d), |i| t.read_int(id, i));
-            (
-                read(&s.success_threshold, -1)?,
-                read(&s.failure_threshold, 1)?,
-                s.clone(),
-            )
+            let read = |i: &Option<Input<i64>>, d: i64| i.as_ref().map_or(Ok(d), |i| t.read_int(id, i));
+            (read(&s.success_threshold, -1)?, read(&s.failure_threshold, 1)?, s.clone())
         }
         _ => return Err(t.error(id, "not a Parallel")),
     };
     let (need_success, need_failure) = (threshold(sv, n), threshold(fv, n));
     if n < need_success {
-        return Err(t.error(
-            id,
-            format!("{n} children can never reach success_count {need_success}"),
-        ));
+        return Err(t.error(id, format!("{n} children can never reach success_count {need_success}")));
     }
     if n < need_failure {
-        return Err(t.error(
-            id,
-            format!("{n} children can never reach failure_count {need_failure}"),
-        ));
+        return Err(t.error(id, format!("{n} children can never reach failure_count {need_failure}")));
     }
     t.set_status(id, Status::Running);
     let mut skipped = 0;
@@ -107,14 +89,13 @@ pub(crate) fn tick(t: &mut Tree, id: usize) -> Result<Status, RuntimeError> {
                 Status::Idle => return Err(t.error(c, "a child returned Idle")),
             }
         }
-        let decided =
-            if st.successes >= need_success || (sv < 0 && st.successes + skipped >= need_success) {
-                Some(Status::Success)
-            } else if n - st.failures < need_success || st.failures == need_failure {
-                Some(Status::Failure)
-            } else {
-                None
-            };
+        let decided = if st.successes >= need_success || (sv < 0 && st.successes + skipped >= need_success) {
+            Some(Status::Success)
+        } else if n - st.failures < need_success || st.failures == need_failure {
+            Some(Status::Failure)
+        } else {
+            None
+        };
         if let Some(result) = decided {
             finish(t, id);
             return Ok(result);
@@ -124,11 +105,7 @@ pub(crate) fn tick(t: &mut Tree, id: usize) -> Result<Status, RuntimeError> {
         s.successes = st.successes;
         s.failures = st.failures;
     }
-    Ok(if skipped == n {
-        Status::Skipped
-    } else {
-        Status::Running
-    })
+    Ok(if skipped == n { Status::Skipped } else { Status::Running })
 }
 
 fn finish(t: &mut Tree, id: usize) {
@@ -136,10 +113,7 @@ fn finish(t: &mut Tree, id: usize) {
         s.successes = 0;
         s.failures = 0;
     }
-    let (a, b) = (
-        t.child_pos(id, 0),
-        t.child_pos(id, 0) + t.child_count(id) as usize,
-    );
+    let (a, b) = (t.child_pos(id, 0), t.child_pos(id, 0) + t.child_count(id) as usize);
     t.done[a..b].fill(false);
     t.reset_children(id);
 }

@@ -16,10 +16,7 @@ pub(crate) struct State {
 
 impl State {
     pub(crate) fn new(b: &Build<'_>) -> Result<State, String> {
-        Ok(State {
-            max_failures: Some(b.input("max_failures")?),
-            failures: 0,
-        })
+        Ok(State { max_failures: Some(b.input("max_failures")?), failures: 0 })
     }
 }
 
@@ -30,31 +27,20 @@ pub(crate) fn info() -> NodeTypeInfo {
         "Ticks all children until all finish; fails if max_failures of them failed.",
     )
     .port(
-        input::<i64>(
-            "max_failures",
-            "Failures that make it fail; negative counts from the number of children.",
-        )
-        .with_default(1i64),
+        input::<i64>("max_failures", "Failures that make it fail; negative counts from the number of children.")
+            .with_default(1i64),
     )
 }
 
 pub(crate) fn tick(t: &mut Tree, id: usize) -> Result<Status, RuntimeError> {
     let n = t.child_count(id);
     let (mf, mut failures) = match &t.slots[id].kind {
-        Kind::ParallelAll(s) => (
-            s.max_failures
-                .as_ref()
-                .map_or(Ok(1), |i| t.read_int(id, i))?,
-            s.failures,
-        ),
+        Kind::ParallelAll(s) => (s.max_failures.as_ref().map_or(Ok(1), |i| t.read_int(id, i))?, s.failures),
         _ => return Err(t.error(id, "not a ParallelAll")),
     };
     let need_failure = threshold(mf, n);
     if n < need_failure {
-        return Err(t.error(
-            id,
-            format!("{n} children can never reach max_failures {need_failure}"),
-        ));
+        return Err(t.error(id, format!("{n} children can never reach max_failures {need_failure}")));
     }
     t.set_status(id, Status::Running);
     let mut skipped = 0;
@@ -91,11 +77,7 @@ pub(crate) fn tick(t: &mut Tree, id: usize) -> Result<Status, RuntimeError> {
         if let Kind::ParallelAll(s) = &mut t.slots[id].kind {
             s.failures = 0;
         }
-        return Ok(if failures >= need_failure {
-            Status::Failure
-        } else {
-            Status::Success
-        });
+        return Ok(if failures >= need_failure { Status::Failure } else { Status::Success });
     }
     if let Kind::ParallelAll(s) = &mut t.slots[id].kind {
         s.failures = failures;

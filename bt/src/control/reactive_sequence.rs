@@ -35,9 +35,5 @@ pub(crate) fn tick(t: &mut Tree, id: usize) -> Result<Status, RuntimeError> {
         }
     }
     t.reset_children(id);
-    Ok(if all_skipped {
-        Status::Skipped
-    } else {
-        Status::Success
-    })
+    Ok(if all_skipped { Status::Skipped } else { Status::Success })
 }

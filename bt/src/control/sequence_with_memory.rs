@@ -56,9 +56,5 @@ pub(crate) fn tick(t: &mut Tree, id: usize) -> Result<Status, RuntimeError> {
     }
     t.reset_children(id);
     store(t, id, State::default());
-    Ok(if st.all_skipped {
-        Status::Skipped
-    } else {
-        Status::Success
-    })
+    Ok(if st.all_skipped { Status::Skipped } else { Status::Success })
 }

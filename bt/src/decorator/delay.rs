@@ -15,23 +15,13 @@ pub(crate) struct State {
 
 impl State {
     pub(crate) fn new(b: &Build<'_>) -> Result<State, String> {
-        Ok(State {
-            seconds: b.input("seconds")?,
-            deadline: None,
-        })
+        Ok(State { seconds: b.input("seconds")?, deadline: None })
     }
 }
 
 pub(crate) fn info() -> NodeTypeInfo {
-    NodeTypeInfo::new(
-        "Delay",
-        Category::Decorator,
-        "Waits `seconds` before ticking its child.",
-    )
-    .port(input::<f64>(
-        "seconds",
-        "Wait, seconds of the tree's clock.",
-    ))
+    NodeTypeInfo::new("Delay", Category::Decorator, "Waits `seconds` before ticking its child.")
+        .port(input::<f64>("seconds", "Wait, seconds of the tree's clock."))
 }
 
 pub(crate) fn tick(t: &mut Tree, id: usize) -> Result<Status, RuntimeError> {

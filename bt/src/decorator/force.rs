@@ -6,19 +6,11 @@ use crate::status::Status;
 use crate::tree::{RuntimeError, Tree};
 
 pub(crate) fn info_success() -> NodeTypeInfo {
-    NodeTypeInfo::new(
-        "ForceSuccess",
-        Category::Decorator,
-        "Succeeds whenever its child finishes.",
-    )
+    NodeTypeInfo::new("ForceSuccess", Category::Decorator, "Succeeds whenever its child finishes.")
 }
 
 pub(crate) fn info_failure() -> NodeTypeInfo {
-    NodeTypeInfo::new(
-        "ForceFailure",
-        Category::Decorator,
-        "Fails whenever its child finishes.",
-    )
+    NodeTypeInfo::new("ForceFailure", Category::Decorator, "Fails whenever its child finishes.")
 }
 
 pub(crate) fn tick(t: &mut Tree, id: usize, forced: Status) -> Result<Status, RuntimeError> {

@@ -5,11 +5,7 @@ use crate::status::Status;
 use crate::tree::{RuntimeError, Tree};
 
 pub(crate) fn info() -> NodeTypeInfo {
-    NodeTypeInfo::new(
-        "Inverter",
-        Category::Decorator,
-        "Swaps its child's Success and Failure.",
-    )
+    NodeTypeInfo::new("Inverter", Category::Decorator, "Swaps its child's Success and Failure.")
 }
 
 pub(crate) fn tick(t: &mut Tree, id: usize) -> Result<Status, RuntimeError> {

@@ -17,24 +17,13 @@ pub(crate) struct State {
 
 impl State {
     pub(crate) fn new(b: &Build<'_>) -> Result<State, String> {
-        Ok(State {
-            cycles: b.input("num_cycles")?,
-            count: 0,
-            all_skipped: true,
-        })
+        Ok(State { cycles: b.input("num_cycles")?, count: 0, all_skipped: true })
     }
 }
 
 pub(crate) fn info() -> NodeTypeInfo {
-    NodeTypeInfo::new(
-        "Repeat",
-        Category::Decorator,
-        "Repeats its child num_cycles times while it succeeds.",
-    )
-    .port(input::<i64>(
-        "num_cycles",
-        "Repetitions; -1 repeats forever.",
-    ))
+    NodeTypeInfo::new("Repeat", Category::Decorator, "Repeats its child num_cycles times while it succeeds.")
+        .port(input::<i64>("num_cycles", "Repetitions; -1 repeats forever."))
 }
 
 pub(crate) fn tick(t: &mut Tree, id: usize) -> Result<Status, RuntimeError> {
@@ -84,11 +73,7 @@ pub(crate) fn tick(t: &mut Tree, id: usize) -> Result<Status, RuntimeError> {
     }
     let result = result.unwrap_or_else(|| {
         count = 0;
-        if all_skipped {
-            Status::Skipped
-        } else {
-            Status::Success
-        }
+        if all_skipped { Status::Skipped } else { Status::Success }
     });
     if let Kind::Repeat(s) = &mut t.slots[id].kind {
         s.count = count;

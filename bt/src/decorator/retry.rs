@@ -18,11 +18,7 @@ pub(crate) struct State {
 
 impl State {
     pub(crate) fn new(b: &Build<'_>) -> Result<State, String> {
-        Ok(State {
-            attempts: b.input("num_attempts")?,
-            tries: 0,
-            all_skipped: true,
-        })
+        Ok(State { attempts: b.input("num_attempts")?, tries: 0, all_skipped: true })
     }
 }
 
@@ -33,10 +29,7 @@ pub(crate) fn info() -> NodeTypeInfo {
         "Retries its child after a failure, up to num_attempts times.",
     )
     .aliases(&["Retry"])
-    .port(input::<i64>(
-        "num_attempts",
-        "Attempts before failing; -1 retries forever.",
-    ))
+    .port(input::<i64>("num_attempts", "Attempts before failing; -1 retries forever."))
 }
 
 pub(crate) fn tick(t: &mut Tree, id: usize) -> Result<Status, RuntimeError> {
@@ -86,11 +79,7 @@ pub(crate) fn tick(t: &mut Tree, id: usize) -> Result<Status, RuntimeError> {
     }
     let result = result.unwrap_or_else(|| {
         tries = 0;
-        if all_skipped {
-            Status::Skipped
-        } else {
-            Status::Failure
-        }
+        if all_skipped { Status::Skipped } else { Status::Failure }
     });
     if let Kind::Retry(s) = &mut t.slots[id].kind {
         s.tries = tries;

@@ -14,34 +14,21 @@ pub(crate) struct State {
 
 impl State {
     pub(crate) fn new(b: &Build<'_>) -> Result<State, String> {
-        Ok(State {
-            then_skip: b.input("then_skip")?,
-            result: None,
-        })
+        Ok(State { then_skip: b.input("then_skip")?, result: None })
     }
 }
 
 pub(crate) fn info() -> NodeTypeInfo {
-    NodeTypeInfo::new(
-        "RunOnce",
-        Category::Decorator,
-        "Runs its child to completion once; afterwards it is skipped.",
-    )
-    .port(
-        input::<bool>(
-            "then_skip",
-            "After the run, return Skipped (true) or the child's result (false).",
+    NodeTypeInfo::new("RunOnce", Category::Decorator, "Runs its child to completion once; afterwards it is skipped.")
+        .port(
+            input::<bool>("then_skip", "After the run, return Skipped (true) or the child's result (false).")
+                .with_default(true),
         )
-        .with_default(true),
-    )
 }
 
 pub(crate) fn tick(t: &mut Tree, id: usize) -> Result<Status, RuntimeError> {
     let (then_skip, result) = match &t.slots[id].kind {
-        Kind::RunOnce(s) => (
-            s.then_skip.read(&t.bb).map_err(|e| t.error(id, e.0))?,
-            s.result,
-        ),
+        Kind::RunOnce(s) => (s.then_skip.read(&t.bb).map_err(|e| t.error(id, e.0))?, s.result),
         _ => return Err(t.error(id, "not a RunOnce")),
     };
     if let Some(r) = result {

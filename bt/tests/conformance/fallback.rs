@@ -3,9 +3,7 @@ use cairn_bt::Status::*;
 
 #[test]
 fn first_success_wins_and_later_children_are_not_ticked() {
-    let mut h = harness(&one(
-        "Fallback:\n  - AlwaysFailure\n  - AlwaysSuccess\n  - AlwaysSuccess",
-    ));
+    let mut h = harness(&one("Fallback:\n  - AlwaysFailure\n  - AlwaysSuccess\n  - AlwaysSuccess"));
     assert_eq!(h.tick(), Success);
     assert_eq!(h.ticks("Fallback[0]/AlwaysSuccess[2]"), 0);
     assert_eq!(h.status("Fallback[0]/AlwaysFailure[0]"), Idle);

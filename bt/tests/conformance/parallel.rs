@@ -62,9 +62,8 @@ fn an_impossible_threshold_is_an_error() {
 
 #[test]
 fn a_new_run_starts_fresh() {
-    let mut h = harness(&one(
-        "Parallel:\n  - TestAction: {results: [success]}\n  - TestAction: {results: [running, success]}",
-    ));
+    let mut h =
+        harness(&one("Parallel:\n  - TestAction: {results: [success]}\n  - TestAction: {results: [running, success]}"));
     assert_eq!(h.tick(), Running);
     assert_eq!(h.tick(), Success);
     // A new run ticks child 0 again (its script repeats success; child 1's is now success).

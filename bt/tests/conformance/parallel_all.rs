@@ -18,8 +18,7 @@ fn max_failures_tolerates_fewer() {
         "ParallelAll:\n  max_failures: 2\n  children:\n    - AlwaysFailure\n    - AlwaysSuccess\n    - AlwaysSuccess",
     ));
     assert_eq!(h.tick(), Success);
-    let mut h = harness(&one(
-        "ParallelAll:\n  max_failures: -1\n  children:\n    - AlwaysFailure\n    - AlwaysFailure",
-    ));
+    let mut h =
+        harness(&one("ParallelAll:\n  max_failures: -1\n  children:\n    - AlwaysFailure\n    - AlwaysFailure"));
     assert_eq!(h.tick(), Failure);
 }

@@ -15,8 +15,6 @@ fn an_earlier_child_that_succeeds_halts_the_running_one() {
 
 #[test]
 fn fails_when_all_fail() {
-    let mut h = harness(&one(
-        "ReactiveFallback:\n  - AlwaysFailure\n  - AlwaysFailure",
-    ));
+    let mut h = harness(&one("ReactiveFallback:\n  - AlwaysFailure\n  - AlwaysFailure"));
     assert_eq!(h.tick(), Failure);
 }

@@ -18,9 +18,7 @@ fn reticks_the_condition_and_halts_the_running_child_when_it_fails() {
 
 #[test]
 fn earlier_children_are_reset_to_idle_while_a_later_one_runs() {
-    let mut h = harness(&one(
-        "ReactiveSequence:\n  - AlwaysSuccess\n  - TestAction: {results: [running, success]}",
-    ));
+    let mut h = harness(&one("ReactiveSequence:\n  - AlwaysSuccess\n  - TestAction: {results: [running, success]}"));
     assert_eq!(h.tick(), Running);
     assert_eq!(h.status("ReactiveSequence[0]/AlwaysSuccess[0]"), Idle);
     assert_eq!(h.tick(), Success);

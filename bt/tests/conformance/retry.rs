@@ -33,9 +33,8 @@ fn retry_forever_and_retry_of_a_running_child() {
         assert_eq!(h.tick(), Running);
     }
     // A child that was already running when it failed: Retry re-ticks it in the same tick.
-    let mut h = harness(&one(
-        "Retry:\n  num_attempts: 3\n  child:\n    TestAction: {results: [running, failure, success]}",
-    ));
+    let mut h =
+        harness(&one("Retry:\n  num_attempts: 3\n  child:\n    TestAction: {results: [running, failure, success]}"));
     assert_eq!(h.tick(), Running);
     assert_eq!(h.tick(), Success);
     assert_eq!(h.ticks("Retry[0]/TestAction[0]"), 3);
@@ -43,9 +42,7 @@ fn retry_forever_and_retry_of_a_running_child() {
 
 #[test]
 fn halting_a_retry_restarts_its_count_and_the_child_list() {
-    let mut h = harness(&one(
-        "Retry:\n  num_attempts: 2\n  child:\n    TestAction: {results: [running, failure]}",
-    ));
+    let mut h = harness(&one("Retry:\n  num_attempts: 2\n  child:\n    TestAction: {results: [running, failure]}"));
     assert_eq!(h.tick(), Running);
     h.tree.halt_tree();
     assert_eq!(h.halts("Retry[0]/TestAction[0]"), 1);

@@ -3,9 +3,8 @@ use cairn_bt::Status::*;
 
 #[test]
 fn under_a_sequence_ticked_five_times_its_child_runs_once() {
-    let mut h = harness(&one(
-        "Sequence:\n  - RunOnce:\n      child: {TestAction: {results: [success]}}\n  - AlwaysSuccess",
-    ));
+    let mut h =
+        harness(&one("Sequence:\n  - RunOnce:\n      child: {TestAction: {results: [success]}}\n  - AlwaysSuccess"));
     for _ in 0..5 {
         assert_eq!(h.tick(), Success);
     }
@@ -26,9 +25,7 @@ fn then_skip_false_repeats_the_result() {
 
 #[test]
 fn a_running_child_is_ticked_until_it_finishes() {
-    let mut h = harness(&one(
-        "RunOnce:\n  child: {TestAction: {results: [running, success]}}",
-    ));
+    let mut h = harness(&one("RunOnce:\n  child: {TestAction: {results: [running, success]}}"));
     assert_eq!(h.tick(), Running);
     assert_eq!(h.tick(), Success);
     assert_eq!(h.tick(), Skipped);

@@ -3,9 +3,7 @@ use cairn_bt::Status::*;
 
 #[test]
 fn yields_with_a_wake_up_after_a_child_that_started_this_tick() {
-    let mut h = harness(&one(
-        "SequenceWithMemory:\n  - AlwaysSuccess\n  - AlwaysSuccess\n  - AlwaysSuccess",
-    ));
+    let mut h = harness(&one("SequenceWithMemory:\n  - AlwaysSuccess\n  - AlwaysSuccess\n  - AlwaysSuccess"));
     assert_eq!(h.tick(), Running);
     assert!(h.tree.wake_requested());
     assert_eq!(h.tick(), Running);
@@ -16,9 +14,8 @@ fn yields_with_a_wake_up_after_a_child_that_started_this_tick() {
 #[test]
 fn after_a_failure_it_resumes_at_the_failed_child() {
     // BT.CPP gtest_sequence "SequenceWithMemory": finished children are not re-run.
-    let mut h = harness(&one(
-        "SequenceWithMemory:\n  - AlwaysSuccess\n  - TestAction: {results: [running, failure, success]}",
-    ));
+    let mut h =
+        harness(&one("SequenceWithMemory:\n  - AlwaysSuccess\n  - TestAction: {results: [running, failure, success]}"));
     assert_eq!(h.tick(), Running); // child 0 succeeded (yield)
     assert_eq!(h.tick(), Running); // child 1 running
     assert_eq!(h.tick(), Failure);

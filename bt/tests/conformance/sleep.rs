@@ -14,8 +14,7 @@ fn sleep_runs_for_its_time() {
 
 #[test]
 fn durations_may_come_from_the_blackboard() {
-    let yaml =
-        "trees:\n  T:\n    inputs: {wait: float}\n    root:\n      Sleep: {seconds: $wait}\n";
+    let yaml = "trees:\n  T:\n    inputs: {wait: float}\n    root:\n      Sleep: {seconds: $wait}\n";
     let mut h = harness(yaml);
     h.tree.set("wait", cairn_bt::Value::Float(0.5));
     assert_eq!(h.tick(), Running);

@@ -41,10 +41,7 @@ fn remapping_autoremap_and_scopes() {
     // `_hidden` is private to the subtree.
     assert_eq!(h.tree.get("_hidden"), None);
     assert_eq!(h.status("Sequence[0]/SubTree[1]"), Idle);
-    assert_eq!(
-        h.ticks("Sequence[0]/SubTree[1]/Sequence[0]/SetBlackboard[0]"),
-        1
-    );
+    assert_eq!(h.ticks("Sequence[0]/SubTree[1]/Sequence[0]/SetBlackboard[0]"), 1);
 }
 
 #[test]

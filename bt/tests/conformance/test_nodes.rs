@@ -27,9 +27,8 @@ fn test_condition_follows_its_script() {
 
 #[test]
 fn named_nodes_use_their_name_in_paths() {
-    let mut h = harness(&one(
-        "Sequence:\n  name: main\n  children:\n    - AlwaysSuccess: {name: first}\n    - AlwaysSuccess",
-    ));
+    let mut h =
+        harness(&one("Sequence:\n  name: main\n  children:\n    - AlwaysSuccess: {name: first}\n    - AlwaysSuccess"));
     assert_eq!(h.tick(), Success);
     assert_eq!(h.ticks("main/first"), 1);
     assert_eq!(h.ticks("main/AlwaysSuccess[1]"), 1);

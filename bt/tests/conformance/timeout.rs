@@ -3,9 +3,7 @@ use cairn_bt::Status::*;
 
 #[test]
 fn timeout_halts_its_child_and_fails() {
-    let mut h = harness(&one(
-        "Timeout:\n  seconds: 1.0\n  child: {TestAction: {results: [running]}}",
-    ));
+    let mut h = harness(&one("Timeout:\n  seconds: 1.0\n  child: {TestAction: {results: [running]}}"));
     assert_eq!(h.tick(), Running);
     assert_eq!(h.tree.next_deadline(), Some(1.0));
     h.advance(0.5);
@@ -20,9 +18,7 @@ fn timeout_halts_its_child_and_fails() {
 
 #[test]
 fn timeout_passes_a_result_in_time() {
-    let mut h = harness(&one(
-        "Timeout:\n  seconds: 1.0\n  child: {TestAction: {results: [running, success]}}",
-    ));
+    let mut h = harness(&one("Timeout:\n  seconds: 1.0\n  child: {TestAction: {results: [running, success]}}"));
     assert_eq!(h.tick(), Running);
     h.advance(0.9);
     assert_eq!(h.tick(), Success);

@@ -104,22 +104,14 @@ impl CatalogEntry {
 
 fn positive(c: &mut Checker<'_>, v: &At<f64>, field: String, what: &str) {
     if !(v.value > 0.0 && v.value.is_finite()) {
-        c.error(
-            v,
-            field,
-            format!("{what} must be a positive number, got {}", v.value),
-        );
+        c.error(v, field, format!("{what} must be a positive number, got {}", v.value));
     }
 }
 
 impl CatalogManifest {
     /// A manifest of `stones` at the current version and granite density.
     pub fn new(stones: Vec<CatalogEntry>) -> Self {
-        CatalogManifest {
-            version: At::new(super::FORMAT_VERSION),
-            density: default_density(),
-            stones,
-        }
+        CatalogManifest { version: At::new(super::FORMAT_VERSION), density: default_density(), stones }
     }
 }
 
@@ -132,38 +124,20 @@ impl Document for CatalogManifest {
         for (i, s) in self.stones.iter().enumerate() {
             let f = |name: &str| format!("stones[{i}].{name}");
             if !seen.insert(s.id.value.clone()) {
-                c.error(
-                    &s.id,
-                    f("id"),
-                    format!("stone `{}` appears twice", s.id.value),
-                );
+                c.error(&s.id, f("id"), format!("stone `{}` appears twice", s.id.value));
             }
             match (&s.mesh, &s.procedural) {
-                (Some(_), Some(p)) => c.error(
-                    p,
-                    f("procedural"),
-                    "give either `mesh` or `procedural`, not both",
-                ),
-                (None, None) => c.error(
-                    &s.id,
-                    f("mesh"),
-                    "give a `mesh` file or a `procedural` recipe",
-                ),
+                (Some(_), Some(p)) => c.error(p, f("procedural"), "give either `mesh` or `procedural`, not both"),
+                (None, None) => c.error(&s.id, f("mesh"), "give a `mesh` file or a `procedural` recipe"),
                 (None, Some(p)) => {
                     if let Some(m) = p.mass
                         && !(m > 0.0 && m.is_finite())
                     {
-                        c.error(
-                            p,
-                            f("procedural.mass"),
-                            format!("mass must be a positive number, got {m}"),
-                        );
+                        c.error(p, f("procedural.mass"), format!("mass must be a positive number, got {m}"));
                     }
-                    for (name, v) in [
-                        ("units", s.units.is_some()),
-                        ("size", s.size.is_some()),
-                        ("scale", s.scale.is_some()),
-                    ] {
+                    for (name, v) in
+                        [("units", s.units.is_some()), ("size", s.size.is_some()), ("scale", s.scale.is_some())]
+                    {
                         if v {
                             c.error(p, f(name), format!("`{name}` applies to mesh files only"));
                         }

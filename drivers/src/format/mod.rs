@@ -87,10 +87,7 @@ pub enum FormatError {
 }
 
 fn display_all(d: &[Diagnostic]) -> String {
-    d.iter()
-        .map(ToString::to_string)
-        .collect::<Vec<_>>()
-        .join("\n")
+    d.iter().map(ToString::to_string).collect::<Vec<_>>().join("\n")
 }
 
 impl FormatError {
@@ -118,20 +115,12 @@ pub struct At<T> {
 impl<T> At<T> {
     /// A value with no source position.
     pub fn new(value: T) -> Self {
-        At {
-            value,
-            line: 0,
-            column: 0,
-        }
+        At { value, line: 0, column: 0 }
     }
 
     /// Its location in `file`.
     pub fn location(&self, file: &str) -> Location {
-        Location {
-            file: file.to_owned(),
-            line: self.line,
-            column: self.column,
-        }
+        Location { file: file.to_owned(), line: self.line, column: self.column }
     }
 }
 
@@ -157,11 +146,7 @@ impl<T: PartialEq> PartialEq for At<T> {
 impl<'de, T: Deserialize<'de>> Deserialize<'de> for At<T> {
     fn deserialize<D: Deserializer<'de>>(d: D) -> Result<Self, D::Error> {
         let s = serde_saphyr::Spanned::<T>::deserialize(d)?;
-        Ok(At {
-            value: s.value,
-            line: s.referenced.line(),
-            column: s.referenced.column(),
-        })
+        Ok(At { value: s.value, line: s.referenced.line(), column: s.referenced.column() })
     }
 }
 
@@ -196,10 +181,7 @@ pub struct Checker<'a> {
 impl<'a> Checker<'a> {
     /// A checker for `file`.
     pub fn new(file: &'a str) -> Self {
-        Checker {
-            file,
-            found: Vec::new(),
-        }
+        Checker { file, found: Vec::new() }
     }
 
     /// The file being checked.
@@ -209,27 +191,13 @@ impl<'a> Checker<'a> {
 
     /// Records a problem at a positioned value.
     pub fn error<T>(&mut self, at: &At<T>, field: impl Into<String>, message: impl Into<String>) {
-        self.found.push(Diagnostic {
-            location: at.location(self.file),
-            field: field.into(),
-            message: message.into(),
-        });
+        self.found.push(Diagnostic { location: at.location(self.file), field: field.into(), message: message.into() });
     }
 
     /// Records a problem at an explicit line and column.
-    pub fn error_at(
-        &mut self,
-        line: u64,
-        column: u64,
-        field: impl Into<String>,
-        message: impl Into<String>,
-    ) {
+    pub fn error_at(&mut self, line: u64, column: u64, field: impl Into<String>, message: impl Into<String>) {
         self.found.push(Diagnostic {
-            location: Location {
-                file: self.file.to_owned(),
-                line,
-                column,
-            },
+            location: Location { file: self.file.to_owned(), line, column },
             field: field.into(),
             message: message.into(),
         });
@@ -239,11 +207,7 @@ impl<'a> Checker<'a> {
     pub fn extend(&mut self, err: FormatError) {
         match err {
             FormatError::Io { file, message } => self.found.push(Diagnostic {
-                location: Location {
-                    file,
-                    line: 0,
-                    column: 0,
-                },
+                location: Location { file, line: 0, column: 0 },
                 field: String::new(),
                 message,
             }),
@@ -256,13 +220,7 @@ impl<'a> Checker<'a> {
         if self.found.is_empty() {
             Ok(value)
         } else {
-            self.found.sort_by_key(|d| {
-                (
-                    d.location.file != self.file,
-                    d.location.line,
-                    d.location.column,
-                )
-            });
+            self.found.sort_by_key(|d| (d.location.file != self.file, d.location.line, d.location.column));
             Err(FormatError::Invalid(self.found))
         }
     }
@@ -299,10 +257,7 @@ pub fn check_version(c: &mut Checker<'_>, version: &At<u32>) {
         c.error(
             version,
             "version",
-            format!(
-                "unsupported version {} (this release reads version {FORMAT_VERSION})",
-                version.value
-            ),
+            format!("unsupported version {} (this release reads version {FORMAT_VERSION})", version.value),
         );
     }
 }
@@ -327,11 +282,7 @@ pub fn parse_yaml<T: DeserializeOwned>(text: &str, file: &str) -> Result<T, Form
             path.clear();
         }
         FormatError::Invalid(vec![Diagnostic {
-            location: Location {
-                file: file.to_owned(),
-                line,
-                column,
-            },
+            location: Location { file: file.to_owned(), line, column },
             field: path,
             message,
         }])
@@ -341,23 +292,14 @@ pub fn parse_yaml<T: DeserializeOwned>(text: &str, file: &str) -> Result<T, Form
 /// Reads a whole text file, with the size guard and an error that names the file.
 pub fn read_text(path: &Path) -> Result<String, FormatError> {
     let file = path.display().to_string();
-    let meta = std::fs::metadata(path).map_err(|e| FormatError::Io {
-        file: file.clone(),
-        message: e.to_string(),
-    })?;
+    let meta = std::fs::metadata(path).map_err(|e| FormatError::Io { file: file.clone(), message: e.to_string() })?;
     if meta.len() > MAX_FILE_BYTES {
         return Err(FormatError::Io {
             file,
-            message: format!(
-                "file is {} bytes, more than the {MAX_FILE_BYTES} a loader reads",
-                meta.len()
-            ),
+            message: format!("file is {} bytes, more than the {MAX_FILE_BYTES} a loader reads", meta.len()),
         });
     }
-    let bytes = std::fs::read(path).map_err(|e| FormatError::Io {
-        file: file.clone(),
-        message: e.to_string(),
-    })?;
+    let bytes = std::fs::read(path).map_err(|e| FormatError::Io { file: file.clone(), message: e.to_string() })?;
     String::from_utf8(bytes).map_err(|e| FormatError::Io {
         file,
         message: format!("not UTF-8 text (byte {})", e.utf8_error().valid_up_to()),
@@ -405,8 +347,7 @@ mod tests {
 
     #[test]
     fn syntax_errors_name_file_line_column_and_field() {
-        let e =
-            parse_yaml::<Doc>("a: 1\nb:\n  - [1, 2, 3]\n  - [1, 2, x]\n", "f.yaml").unwrap_err();
+        let e = parse_yaml::<Doc>("a: 1\nb:\n  - [1, 2, 3]\n  - [1, 2, x]\n", "f.yaml").unwrap_err();
         let d = &e.diagnostics()[0];
         assert_eq!((d.location.line, d.location.column), (4, 12));
         assert_eq!(d.field, "b[1][2]");

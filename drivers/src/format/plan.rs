@@ -60,19 +60,14 @@ impl PlannedStone {
 
     /// The placement direction, when the plan gives one.
     pub fn placement_direction(&self) -> Option<UnitVector> {
-        self.placement_direction
-            .as_ref()
-            .map(|d| UnitVector::new_normalize(d.value.into()))
+        self.placement_direction.as_ref().map(|d| UnitVector::new_normalize(d.value.into()))
     }
 }
 
 impl WallPlan {
     /// A plan of `stones` at the current version.
     pub fn new(stones: Vec<PlannedStone>) -> Self {
-        WallPlan {
-            version: At::new(super::FORMAT_VERSION),
-            stones,
-        }
+        WallPlan { version: At::new(super::FORMAT_VERSION), stones }
     }
 }
 
@@ -83,11 +78,7 @@ impl Document for WallPlan {
         let mut seen = HashSet::new();
         for (i, s) in self.stones.iter().enumerate() {
             if !seen.insert(s.id.value.clone()) {
-                c.error(
-                    &s.id,
-                    format!("stones[{i}].id"),
-                    format!("stone `{}` is planned twice", s.id.value),
-                );
+                c.error(&s.id, format!("stones[{i}].id"), format!("stone `{}` is planned twice", s.id.value));
             }
             s.pose.check(c, &format!("stones[{i}].pose"));
             if let Some(d) = &s.placement_direction {

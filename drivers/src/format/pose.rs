@@ -44,39 +44,24 @@ impl PoseDoc {
         let q = t.rotation.quaternion();
         PoseDoc {
             position: At::new([v.x, v.y, v.z]),
-            rotation: At::new(QuaternionDoc {
-                w: q.w,
-                x: q.i,
-                y: q.j,
-                z: q.k,
-            }),
+            rotation: At::new(QuaternionDoc { w: q.w, x: q.i, y: q.j, z: q.k }),
         }
     }
 
     /// Checks finiteness and unit norm, recording problems under `field`.
     pub fn check(&self, c: &mut Checker<'_>, field: &str) {
         if self.position.iter().any(|v| !v.is_finite()) {
-            c.error(
-                &self.position,
-                format!("{field}.position"),
-                "position must be finite",
-            );
+            c.error(&self.position, format!("{field}.position"), "position must be finite");
         }
         let q = &self.rotation.value;
         let norm = (q.w * q.w + q.x * q.x + q.y * q.y + q.z * q.z).sqrt();
         if !norm.is_finite() {
-            c.error(
-                &self.rotation,
-                format!("{field}.rotation"),
-                "quaternion must be finite",
-            );
+            c.error(&self.rotation, format!("{field}.rotation"), "quaternion must be finite");
         } else if (norm - 1.0).abs() > UNIT_TOLERANCE {
             c.error(
                 &self.rotation,
                 format!("{field}.rotation"),
-                format!(
-                    "quaternion is not unit: norm {norm:.9} (must be 1 within {UNIT_TOLERANCE:e})"
-                ),
+                format!("quaternion is not unit: norm {norm:.9} (must be 1 within {UNIT_TOLERANCE:e})"),
             );
         }
     }
@@ -98,11 +83,7 @@ pub fn check_direction(c: &mut Checker<'_>, v: &At<[f64; 3]>, field: &str) -> Op
     let d = Vector::from(v.value);
     let n = d.norm();
     if !n.is_finite() || (n - 1.0).abs() > UNIT_TOLERANCE * 1000.0 {
-        c.error(
-            v,
-            field,
-            format!("direction must be a unit vector (norm {n:.6})"),
-        );
+        c.error(v, field, format!("direction must be a unit vector (norm {n:.6})"));
         return None;
     }
     Some(UnitVector::new_normalize(d))

@@ -102,13 +102,7 @@ pub struct Physics {
 
 impl Default for Physics {
     fn default() -> Self {
-        Physics {
-            gravity: 9.81,
-            friction: 0.6,
-            restitution: 0.0,
-            step_hz: 240.0,
-            solver_iterations: 4,
-        }
+        Physics { gravity: 9.81, friction: 0.6, restitution: 0.0, step_hz: 240.0, solver_iterations: 4 }
     }
 }
 
@@ -124,10 +118,7 @@ pub struct SensorNoise {
 
 impl Default for SensorNoise {
     fn default() -> Self {
-        SensorNoise {
-            range_sigma: 0.01,
-            dropout: 0.02,
-        }
+        SensorNoise { range_sigma: 0.01, dropout: 0.02 }
     }
 }
 
@@ -211,17 +202,9 @@ impl Scenario {
             Source::File(f) => {
                 let p = base.join(&f.value);
                 match CatalogManifest::read(&p) {
-                    Ok(m) => (
-                        Some(m),
-                        p.parent().unwrap_or(Path::new(".")).to_path_buf(),
-                        p.display().to_string(),
-                    ),
+                    Ok(m) => (Some(m), p.parent().unwrap_or(Path::new(".")).to_path_buf(), p.display().to_string()),
                     Err(e) => {
-                        c.error(
-                            f,
-                            "task.catalog.file",
-                            format!("cannot load the catalog: {e}"),
-                        );
+                        c.error(f, "task.catalog.file", format!("cannot load the catalog: {e}"));
                         (None, base.to_path_buf(), file.clone())
                     }
                 }
@@ -242,20 +225,13 @@ impl Scenario {
             Source::File(f) => match WallPlan::read(&base.join(&f.value)) {
                 Ok(p) => Some(p),
                 Err(e) => {
-                    c.error(
-                        f,
-                        "task.wall_plan.file",
-                        format!("cannot load the wall plan: {e}"),
-                    );
+                    c.error(f, "task.wall_plan.file", format!("cannot load the wall plan: {e}"));
                     None
                 }
             },
         };
         let (Some(catalog), Some(plan)) = (catalog, plan) else {
-            return Err(c
-                .finish(())
-                .err()
-                .unwrap_or(FormatError::Invalid(Vec::new())));
+            return Err(c.finish(()).err().unwrap_or(FormatError::Invalid(Vec::new())));
         };
         let world: HashSet<&StoneId> = scenario.world.stones.iter().map(|s| &s.id.value).collect();
         let planned: HashSet<&StoneId> = plan.stones.iter().map(|s| &s.id.value).collect();
@@ -286,18 +262,10 @@ impl Scenario {
         }
         for (i, b) in scenario.task.built.iter().enumerate() {
             if !planned.contains(&b.value) {
-                c.error(
-                    b,
-                    format!("task.built[{i}]"),
-                    format!("stone `{}` is not in the wall plan", b.value),
-                );
+                c.error(b, format!("task.built[{i}]"), format!("stone `{}` is not in the wall plan", b.value));
             }
         }
-        c.finish(LoadedScenario {
-            scenario,
-            catalog,
-            plan,
-        })
+        c.finish(LoadedScenario { scenario, catalog, plan })
     }
 }
 
@@ -316,16 +284,9 @@ impl Document for Scenario {
             }
             s.pose.check(c, &format!("world.stones[{i}].pose"));
         }
-        if let Terrain::Heightfield {
-            spacing, heights, ..
-        } = &self.world.terrain
-        {
+        if let Terrain::Heightfield { spacing, heights, .. } = &self.world.terrain {
             if !(spacing.value > 0.0) {
-                c.error(
-                    spacing,
-                    "world.terrain.heightfield.spacing",
-                    "spacing must be positive",
-                );
+                c.error(spacing, "world.terrain.heightfield.spacing", "spacing must be positive");
             }
             let cols = heights.first().map_or(0, Vec::len);
             if heights.len() < 2 || cols < 2 || heights.iter().any(|r| r.len() != cols) {
@@ -335,11 +296,7 @@ impl Document for Scenario {
                     "need at least 2×2 samples, every row the same length",
                 );
             } else if heights.iter().flatten().any(|h| !h.is_finite()) {
-                c.error(
-                    heights,
-                    "world.terrain.heightfield.heights",
-                    "heights must be finite",
-                );
+                c.error(heights, "world.terrain.heightfield.heights", "heights must be finite");
             }
         }
         let p = &self.world.physics;
@@ -358,17 +315,11 @@ impl Document for Scenario {
         }
         let n = &self.world.sensor_noise;
         if !(n.range_sigma >= 0.0 && (0.0..=1.0).contains(&n.dropout)) {
-            c.error_at(
-                0,
-                0,
-                "world.sensor_noise",
-                "range_sigma must be >= 0 and dropout in [0, 1]",
-            );
+            c.error_at(0, 0, "world.sensor_noise", "range_sigma must be >= 0 and dropout in [0, 1]");
         }
-        for (name, a) in [
-            ("task.dump_area", Some(&self.task.dump_area)),
-            ("task.flipping_area", self.task.flipping_area.as_ref()),
-        ] {
+        for (name, a) in
+            [("task.dump_area", Some(&self.task.dump_area)), ("task.flipping_area", self.task.flipping_area.as_ref())]
+        {
             if let Some(a) = a
                 && !(a.min.value[0] < a.max[0] && a.min.value[1] < a.max[1])
             {

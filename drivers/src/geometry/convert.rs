@@ -34,28 +34,17 @@ pub fn to_glam_rotation(r: &Rotation) -> pm::Rot3 {
 
 /// A glam f32 quaternion as a rotation (renormalised after widening).
 pub fn from_glam_rotation(q: pm::Rot3) -> Rotation {
-    Rotation::from_quaternion(nalgebra::Quaternion::new(
-        f64::from(q.w),
-        f64::from(q.x),
-        f64::from(q.y),
-        f64::from(q.z),
-    ))
+    Rotation::from_quaternion(nalgebra::Quaternion::new(f64::from(q.w), f64::from(q.x), f64::from(q.y), f64::from(q.z)))
 }
 
 /// A pose as parry's f32 pose.
 pub fn to_glam_pose(t: &Pose) -> pm::Pose3 {
-    pm::Pose3::from_parts(
-        to_glam_vector(&t.translation.vector),
-        to_glam_rotation(&t.rotation),
-    )
+    pm::Pose3::from_parts(to_glam_vector(&t.translation.vector), to_glam_rotation(&t.rotation))
 }
 
 /// A parry f32 pose as a pose.
 pub fn from_glam_pose(t: &pm::Pose3) -> Pose {
-    Pose::from_parts(
-        nalgebra::Translation3::from(from_glam_vector(t.translation)),
-        from_glam_rotation(t.rotation),
-    )
+    Pose::from_parts(nalgebra::Translation3::from(from_glam_vector(t.translation)), from_glam_rotation(t.rotation))
 }
 
 /// Points as parry f32 vectors (for building shapes from a mesh or cloud).

@@ -38,10 +38,7 @@ impl Aabb {
     pub fn around<'a>(points: impl IntoIterator<Item = &'a Point>) -> Option<Aabb> {
         let mut it = points.into_iter();
         let first = *it.next()?;
-        let mut b = Aabb {
-            min: first,
-            max: first,
-        };
+        let mut b = Aabb { min: first, max: first };
         for p in it {
             b.min = b.min.inf(p);
             b.max = b.max.sup(p);
@@ -77,11 +74,7 @@ pub fn pose_xyz_rpy(xyz: [f64; 3], rpy: [f64; 3]) -> Pose {
 /// A direction drawn uniformly on the unit sphere (rejection sampling in the unit ball).
 pub fn random_unit_vector(rng: &mut impl rand::Rng) -> Vector {
     loop {
-        let v = Vector::new(
-            rng.random_range(-1.0..1.0),
-            rng.random_range(-1.0..1.0),
-            rng.random_range(-1.0..1.0),
-        );
+        let v = Vector::new(rng.random_range(-1.0..1.0), rng.random_range(-1.0..1.0), rng.random_range(-1.0..1.0));
         let n = v.norm();
         if n > 1e-3 && n <= 1.0 {
             return v / n;

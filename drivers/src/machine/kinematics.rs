@@ -81,19 +81,11 @@ pub fn check_structure(m: &MachineDescription, c: &mut Checker<'_>) {
     let mut link_names = HashSet::new();
     for (i, l) in m.links.iter().enumerate() {
         if !link_names.insert(l.name.value.as_str()) {
-            c.error(
-                &l.name,
-                format!("links[{i}].name"),
-                format!("link `{}` is described twice", l.name.value),
-            );
+            c.error(&l.name, format!("links[{i}].name"), format!("link `{}` is described twice", l.name.value));
         }
         for (k, b) in l.collision.iter().enumerate() {
             if b.size.iter().any(|s| !(*s > 0.0)) {
-                c.error(
-                    &b.size,
-                    format!("links[{i}].collision[{k}].size"),
-                    "box sizes must be positive",
-                );
+                c.error(&b.size, format!("links[{i}].collision[{k}].size"), "box sizes must be positive");
             }
         }
     }
@@ -102,11 +94,7 @@ pub fn check_structure(m: &MachineDescription, c: &mut Checker<'_>) {
     for (i, j) in m.joints.iter().enumerate() {
         let f = |n: &str| format!("joints[{i}].{n}");
         if !joint_names.insert(j.name.value.as_str()) {
-            c.error(
-                &j.name,
-                f("name"),
-                format!("joint `{}` is described twice", j.name.value),
-            );
+            c.error(&j.name, f("name"), format!("joint `{}` is described twice", j.name.value));
         }
         for (what, l) in [("parent", &j.parent), ("child", &j.child)] {
             if !link_names.contains(l.value.as_str()) {
@@ -114,30 +102,18 @@ pub fn check_structure(m: &MachineDescription, c: &mut Checker<'_>) {
             }
         }
         if !children.insert(j.child.value.as_str()) {
-            c.error(
-                &j.child,
-                f("child"),
-                format!("link `{}` has two parent joints", j.child.value),
-            );
+            c.error(&j.child, f("child"), format!("link `{}` has two parent joints", j.child.value));
         }
         let moving = j.kind != JointKind::Fixed;
         match (&j.axis, moving) {
             (None, true) => c.error(&j.name, f("axis"), "a moving joint needs an axis"),
-            (Some(a), _) if !(Vector::from(a.value).norm() > 1e-9) => {
-                c.error(a, f("axis"), "axis must not be zero")
-            }
+            (Some(a), _) if !(Vector::from(a.value).norm() > 1e-9) => c.error(a, f("axis"), "axis must not be zero"),
             _ => {}
         }
         let needs_limits = matches!(j.kind, JointKind::Revolute | JointKind::Prismatic);
         match &j.limits {
-            None if needs_limits => c.error(
-                &j.name,
-                f("limits"),
-                "revolute and prismatic joints need limits",
-            ),
-            Some(l) if !(l.value[0] < l.value[1]) => {
-                c.error(l, f("limits"), "lower limit must be below upper")
-            }
+            None if needs_limits => c.error(&j.name, f("limits"), "revolute and prismatic joints need limits"),
+            Some(l) if !(l.value[0] < l.value[1]) => c.error(l, f("limits"), "lower limit must be below upper"),
             _ => {}
         }
         match &j.max_rate {
@@ -147,19 +123,11 @@ pub fn check_structure(m: &MachineDescription, c: &mut Checker<'_>) {
         }
     }
     if !link_names.contains(m.gripper.link.value.as_str()) {
-        c.error(
-            &m.gripper.link,
-            "gripper.link",
-            format!("no link named `{}`", m.gripper.link.value),
-        );
+        c.error(&m.gripper.link, "gripper.link", format!("no link named `{}`", m.gripper.link.value));
     }
     for (i, s) in m.lidars.iter().enumerate() {
         if !link_names.contains(s.link.value.as_str()) {
-            c.error(
-                &s.link,
-                format!("lidars[{i}].link"),
-                format!("no link named `{}`", s.link.value),
-            );
+            c.error(&s.link, format!("lidars[{i}].link"), format!("no link named `{}`", s.link.value));
         }
     }
     if c_is_clean(m)
@@ -172,38 +140,23 @@ pub fn check_structure(m: &MachineDescription, c: &mut Checker<'_>) {
 /// Whether the basic name checks pass, so that building the chain is meaningful.
 fn c_is_clean(m: &MachineDescription) -> bool {
     let links: HashSet<&str> = m.links.iter().map(|l| l.name.value.as_str()).collect();
-    m.joints
-        .iter()
-        .all(|j| links.contains(j.parent.value.as_str()) && links.contains(j.child.value.as_str()))
+    m.joints.iter().all(|j| links.contains(j.parent.value.as_str()) && links.contains(j.child.value.as_str()))
 }
 
 impl Kinematics {
     /// Builds the chain. Fails on cycles, several roots, or unknown names.
     pub fn new(m: &MachineDescription) -> Result<Self, KinematicsError> {
         let links: Vec<String> = m.links.iter().map(|l| l.name.value.clone()).collect();
-        let index: HashMap<&str, usize> = links
-            .iter()
-            .enumerate()
-            .map(|(i, n)| (n.as_str(), i))
-            .collect();
-        let find = |n: &str| {
-            index
-                .get(n)
-                .copied()
-                .ok_or_else(|| KinematicsError::Unknown(n.to_owned()))
-        };
+        let index: HashMap<&str, usize> = links.iter().enumerate().map(|(i, n)| (n.as_str(), i)).collect();
+        let find = |n: &str| index.get(n).copied().ok_or_else(|| KinematicsError::Unknown(n.to_owned()));
         let mut pending: Vec<Joint> = Vec::new();
         for j in &m.joints {
-            let axis = j
-                .axis
-                .as_ref()
-                .map_or(Vector::x(), |a| Vector::from(a.value));
+            let axis = j.axis.as_ref().map_or(Vector::x(), |a| Vector::from(a.value));
             pending.push(Joint {
                 name: j.name.value.clone(),
                 kind: j.kind,
-                axis: UnitVector::try_new(axis, 1e-12).ok_or_else(|| {
-                    KinematicsError::Malformed(format!("joint `{}` has a zero axis", j.name.value))
-                })?,
+                axis: UnitVector::try_new(axis, 1e-12)
+                    .ok_or_else(|| KinematicsError::Malformed(format!("joint `{}` has a zero axis", j.name.value)))?,
                 parent: find(&j.parent.value)?,
                 child: find(&j.child.value)?,
                 t_parent_child0: j.origin.pose(),
@@ -212,14 +165,9 @@ impl Kinematics {
             });
         }
         let has_parent: HashSet<usize> = pending.iter().map(|j| j.child).collect();
-        let roots: Vec<&String> = (0..links.len())
-            .filter(|i| !has_parent.contains(i))
-            .map(|i| &links[i])
-            .collect();
+        let roots: Vec<&String> = (0..links.len()).filter(|i| !has_parent.contains(i)).map(|i| &links[i]).collect();
         if roots.len() != 1 {
-            return Err(KinematicsError::Malformed(format!(
-                "the chain needs exactly one root link, found {roots:?}"
-            )));
+            return Err(KinematicsError::Malformed(format!("the chain needs exactly one root link, found {roots:?}")));
         }
         let root = index[roots[0].as_str()];
         // Order joints parent-first.
@@ -243,19 +191,12 @@ impl Kinematics {
             }
         }
         // The state follows the description's order of moving joints.
-        let moving_names: Vec<&str> = m
-            .joints
-            .iter()
-            .filter(|j| j.kind != JointKind::Fixed)
-            .map(|j| j.name.value.as_str())
-            .collect();
-        let state_index: Vec<Option<usize>> = joints
-            .iter()
-            .map(|j| moving_names.iter().position(|n| *n == j.name))
-            .collect();
-        let moving: Vec<usize> = (0..moving_names.len())
-            .map(|k| state_index.iter().position(|s| *s == Some(k)).unwrap_or(0))
-            .collect();
+        let moving_names: Vec<&str> =
+            m.joints.iter().filter(|j| j.kind != JointKind::Fixed).map(|j| j.name.value.as_str()).collect();
+        let state_index: Vec<Option<usize>> =
+            joints.iter().map(|j| moving_names.iter().position(|n| *n == j.name)).collect();
+        let moving: Vec<usize> =
+            (0..moving_names.len()).map(|k| state_index.iter().position(|s| *s == Some(k)).unwrap_or(0)).collect();
         let sensors = m
             .lidars
             .iter()
@@ -275,10 +216,7 @@ impl Kinematics {
 
     /// Names of the moving joints, in joint-state order.
     pub fn joint_names(&self) -> Vec<&str> {
-        self.moving
-            .iter()
-            .map(|&j| self.joints[j].name.as_str())
-            .collect()
+        self.moving.iter().map(|&j| self.joints[j].name.as_str()).collect()
     }
 
     /// Link names, in description order (the order of [`Kinematics::link_poses`]).
@@ -293,23 +231,13 @@ impl Kinematics {
 
     /// Largest speed of each moving joint, joint-state order.
     pub fn max_rates(&self) -> Vec<f64> {
-        self.moving
-            .iter()
-            .map(|&j| self.joints[j].max_rate.unwrap_or(0.0))
-            .collect()
+        self.moving.iter().map(|&j| self.joints[j].max_rate.unwrap_or(0.0)).collect()
     }
 
     /// All zeros (or each joint's nearest limit to zero): a valid state to start from.
     pub fn zero_state(&self) -> JointState {
         JointState(
-            self.moving
-                .iter()
-                .map(|&j| {
-                    self.joints[j]
-                        .limits
-                        .map_or(0.0, |[lo, hi]| 0.0f64.clamp(lo, hi))
-                })
-                .collect(),
+            self.moving.iter().map(|&j| self.joints[j].limits.map_or(0.0, |[lo, hi]| 0.0f64.clamp(lo, hi))).collect(),
         )
     }
 
@@ -321,15 +249,10 @@ impl Kinematics {
     /// Checks length and finiteness of `q`.
     pub fn check_state(&self, q: &JointState) -> Result<(), KinematicsError> {
         if q.0.len() != self.moving.len() {
-            return Err(KinematicsError::WrongLength {
-                got: q.0.len(),
-                want: self.moving.len(),
-            });
+            return Err(KinematicsError::WrongLength { got: q.0.len(), want: self.moving.len() });
         }
         if let Some(k) = q.0.iter().position(|v| !v.is_finite()) {
-            return Err(KinematicsError::NonFinite(
-                self.joints[self.moving[k]].name.clone(),
-            ));
+            return Err(KinematicsError::NonFinite(self.joints[self.moving[k]].name.clone()));
         }
         Ok(())
     }
@@ -365,16 +288,11 @@ impl Kinematics {
                 (JointKind::Prismatic, Some(k)) => {
                     Pose::from_parts((j.axis.into_inner() * q.0[k]).into(), Default::default())
                 }
-                (JointKind::Revolute | JointKind::Continuous, Some(k)) => Pose::from_parts(
-                    Default::default(),
-                    nalgebra::UnitQuaternion::from_axis_angle(&j.axis, q.0[k]),
-                ),
+                (JointKind::Revolute | JointKind::Continuous, Some(k)) => {
+                    Pose::from_parts(Default::default(), nalgebra::UnitQuaternion::from_axis_angle(&j.axis, q.0[k]))
+                }
             };
-            let t_world_parent = if done[j.parent] {
-                poses[j.parent]
-            } else {
-                self.t_world_base
-            };
+            let t_world_parent = if done[j.parent] { poses[j.parent] } else { self.t_world_base };
             poses[j.child] = t_world_parent * j.t_parent_child0 * motion;
             done[j.child] = true;
         }
@@ -388,11 +306,7 @@ impl Kinematics {
 
     /// `T_world_link` of one link.
     pub fn link_pose(&self, q: &JointState, link: &str) -> Result<Pose, KinematicsError> {
-        let i = self
-            .links
-            .iter()
-            .position(|l| l == link)
-            .ok_or_else(|| KinematicsError::Unknown(link.to_owned()))?;
+        let i = self.links.iter().position(|l| l == link).ok_or_else(|| KinematicsError::Unknown(link.to_owned()))?;
         Ok(self.link_poses(q)?[i])
     }
 
@@ -403,11 +317,8 @@ impl Kinematics {
 
     /// `T_world_sensor` of a LiDAR.
     pub fn sensor_pose(&self, q: &JointState, sensor: &str) -> Result<Pose, KinematicsError> {
-        let (_, link, t_link_sensor) = self
-            .sensors
-            .iter()
-            .find(|s| s.0 == sensor)
-            .ok_or_else(|| KinematicsError::Unknown(sensor.to_owned()))?;
+        let (_, link, t_link_sensor) =
+            self.sensors.iter().find(|s| s.0 == sensor).ok_or_else(|| KinematicsError::Unknown(sensor.to_owned()))?;
         Ok(self.link_poses(q)?[*link] * t_link_sensor)
     }
 }

@@ -172,18 +172,14 @@ impl GripperDesc {
     /// Opening between the jaw tips' inner faces at jaw angle `theta` (rad, outward positive).
     pub fn aperture_at(&self, theta: f64) -> f64 {
         let j = &self.jaw;
-        2.0 * (self.pivot_separation / 2.0 + j.length * theta.sin()
-            - j.thickness / 2.0 * theta.cos())
+        2.0 * (self.pivot_separation / 2.0 + j.length * theta.sin() - j.thickness / 2.0 * theta.cos())
     }
 
     /// The jaw angle giving `aperture` (bisection over the limits; monotonic there), or `None`
     /// when the aperture is outside what the jaws and `max_aperture` allow.
     pub fn angle_for_aperture(&self, aperture: f64) -> Option<f64> {
         let [lo, hi] = self.jaw_angle_limits.value;
-        let (mut a, mut b) = (
-            lo.max(-std::f64::consts::FRAC_PI_2),
-            hi.min(std::f64::consts::FRAC_PI_2),
-        );
+        let (mut a, mut b) = (lo.max(-std::f64::consts::FRAC_PI_2), hi.min(std::f64::consts::FRAC_PI_2));
         if !(aperture.is_finite()
             && aperture >= 0.0
             && aperture <= self.max_aperture.value
@@ -194,11 +190,7 @@ impl GripperDesc {
         }
         for _ in 0..60 {
             let m = 0.5 * (a + b);
-            if self.aperture_at(m) < aperture {
-                a = m
-            } else {
-                b = m
-            }
+            if self.aperture_at(m) < aperture { a = m } else { b = m }
         }
         Some(0.5 * (a + b))
     }
@@ -278,11 +270,7 @@ impl Document for MachineDescription {
         let g = &self.gripper;
         let [lo, hi] = g.jaw_angle_limits.value;
         if !(lo < hi) {
-            c.error(
-                &g.jaw_angle_limits,
-                "gripper.jaw_angle_limits",
-                "lower limit must be below upper",
-            );
+            c.error(&g.jaw_angle_limits, "gripper.jaw_angle_limits", "lower limit must be below upper");
         }
         let widest = g.aperture_at(hi.min(std::f64::consts::FRAC_PI_2));
         if !(g.max_aperture.value > 0.0) || g.max_aperture.value > widest + 1e-9 {
@@ -294,11 +282,7 @@ impl Document for MachineDescription {
         }
         let clamp = &g.clamp_force;
         if !(clamp.default.value > 0.0 && clamp.default.value <= clamp.max) {
-            c.error(
-                &clamp.default,
-                "gripper.clamp_force.default",
-                "need 0 < default <= max",
-            );
+            c.error(&clamp.default, "gripper.clamp_force.default", "need 0 < default <= max");
         }
         if !(self.payload_max.value > 0.0) {
             c.error(&self.payload_max, "payload_max", "must be positive");

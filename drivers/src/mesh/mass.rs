@@ -45,9 +45,7 @@ impl MassProperties {
 
     /// Radius of gyration, sqrt(trace(I) / (2 m)) — the scale the grasp wrench space uses.
     pub fn radius_of_gyration(&self) -> f64 {
-        (self.unit_inertia.trace() / (2.0 * self.volume))
-            .max(0.0)
-            .sqrt()
+        (self.unit_inertia.trace() / (2.0 * self.volume)).max(0.0).sqrt()
     }
 
     /// Diameter of the sphere of equal volume, m.
@@ -62,9 +60,7 @@ pub fn signed_volume(mesh: &TriMesh) -> f64 {
         .iter()
         .map(|&[a, b, c]| {
             let v = mesh.vertices();
-            v[a as usize]
-                .coords
-                .dot(&v[b as usize].coords.cross(&v[c as usize].coords))
+            v[a as usize].coords.dot(&v[b as usize].coords.cross(&v[c as usize].coords))
         })
         .sum::<f64>()
         / 6.0
@@ -74,20 +70,14 @@ pub fn signed_volume(mesh: &TriMesh) -> f64 {
 pub fn mass_properties(mesh: &TriMesh) -> Result<MassProperties, MeshError> {
     if topology(mesh).is_closed() {
         let m = integrate(mesh)?;
-        return Ok(MassProperties {
-            method: MassMethod::Exact,
-            ..m
-        });
+        return Ok(MassProperties { method: MassMethod::Exact, ..m });
     }
     let pts = convert::to_glam_points(mesh.vertices());
     let (hv, ht) = parry3d::transformation::try_convex_hull(&pts)
         .map_err(|e| MeshError::Rejected(format!("no convex hull for the open mesh: {e:?}")))?;
     let hull = TriMesh::new(hv.into_iter().map(convert::from_glam_point).collect(), ht)?;
     let m = integrate(&hull)?;
-    Ok(MassProperties {
-        method: MassMethod::ConvexHull,
-        ..m
-    })
+    Ok(MassProperties { method: MassMethod::ConvexHull, ..m })
 }
 
 /// Eberly's surface integrals of 1, x, y, z, x², y², z², xy, yz, zx over the solid.
@@ -141,9 +131,7 @@ fn integrate(mesh: &TriMesh) -> Result<MassProperties, MeshError> {
     }
     let vol = s[0];
     if !(vol > 0.0) || !vol.is_finite() {
-        return Err(MeshError::Rejected(format!(
-            "the mesh encloses no positive volume ({vol:e} m³)"
-        )));
+        return Err(MeshError::Rejected(format!("the mesh encloses no positive volume ({vol:e} m³)")));
     }
     let c = Vector::new(s[1], s[2], s[3]) / vol;
     let ixx = s[5] + s[6] - vol * (c.y * c.y + c.z * c.z);
@@ -176,11 +164,7 @@ mod tests {
         assert!((m.center_of_mass - Point::new(10.0, -3.0, 2.0)).norm() < 1e-12);
         let v = m.volume;
         let want = Matrix3::from_diagonal(
-            &(Vector::new(
-                v * (b * b + c * c),
-                v * (a * a + c * c),
-                v * (a * a + b * b),
-            ) / 12.0),
+            &(Vector::new(v * (b * b + c * c), v * (a * a + c * c), v * (a * a + b * b)) / 12.0),
         );
         assert!((m.unit_inertia - want).norm() < 1e-12, "{}", m.unit_inertia);
     }

@@ -78,10 +78,7 @@ impl TriMesh {
                 triangles[t]
             )));
         }
-        Ok(TriMesh {
-            vertices,
-            triangles,
-        })
+        Ok(TriMesh { vertices, triangles })
     }
 
     /// The vertices.
@@ -107,11 +104,7 @@ impl TriMesh {
     /// The three corners of triangle `i`.
     pub fn corners(&self, i: usize) -> [Point; 3] {
         let [a, b, c] = self.triangles[i];
-        [
-            self.vertices[a as usize],
-            self.vertices[b as usize],
-            self.vertices[c as usize],
-        ]
+        [self.vertices[a as usize], self.vertices[b as usize], self.vertices[c as usize]]
     }
 
     /// The area-weighted normal of triangle `i` (length = twice its area).
@@ -122,9 +115,7 @@ impl TriMesh {
 
     /// Total surface area, m².
     pub fn area(&self) -> f64 {
-        (0..self.triangles.len())
-            .map(|i| 0.5 * self.scaled_normal(i).norm())
-            .sum()
+        (0..self.triangles.len()).map(|i| 0.5 * self.scaled_normal(i).norm()).sum()
     }
 
     /// The bounding box, `None` for a mesh without vertices.
@@ -139,18 +130,12 @@ impl TriMesh {
 
     /// The mesh with every vertex mapped by `t` (`t_a_b` takes a mesh in b to a).
     pub fn transformed(&self, t: &Pose) -> TriMesh {
-        TriMesh {
-            vertices: self.vertices.iter().map(|p| t * p).collect(),
-            triangles: self.triangles.clone(),
-        }
+        TriMesh { vertices: self.vertices.iter().map(|p| t * p).collect(), triangles: self.triangles.clone() }
     }
 
     /// The mesh scaled by `s` about the origin.
     pub fn scaled(&self, s: f64) -> TriMesh {
-        TriMesh {
-            vertices: self.vertices.iter().map(|p| p * s).collect(),
-            triangles: self.triangles.clone(),
-        }
+        TriMesh { vertices: self.vertices.iter().map(|p| p * s).collect(), triangles: self.triangles.clone() }
     }
 
     /// The mesh with every triangle's winding reversed (normals flipped).
@@ -163,18 +148,13 @@ impl TriMesh {
 
     /// parry's f32 triangle mesh, for ray and shape casts.
     pub fn to_parry(&self) -> Result<parry3d::shape::TriMesh, MeshError> {
-        parry3d::shape::TriMesh::new(
-            crate::geometry::convert::to_glam_points(&self.vertices),
-            self.triangles.clone(),
-        )
-        .map_err(|e| MeshError::Invalid(format!("parry rejected the mesh: {e}")))
+        parry3d::shape::TriMesh::new(crate::geometry::convert::to_glam_points(&self.vertices), self.triangles.clone())
+            .map_err(|e| MeshError::Invalid(format!("parry rejected the mesh: {e}")))
     }
 }
 
 /// Length units a mesh file may be written in.
-#[derive(
-    Debug, Clone, Copy, PartialEq, Eq, serde::Serialize, serde::Deserialize, schemars::JsonSchema,
-)]
+#[derive(Debug, Clone, Copy, PartialEq, Eq, serde::Serialize, serde::Deserialize, schemars::JsonSchema)]
 #[serde(rename_all = "lowercase")]
 pub enum Units {
     /// Metres.
@@ -200,10 +180,7 @@ impl Units {
     /// guess `stones inspect` reports, and a catalog entry can override it.
     pub fn detect(longest: f64) -> Units {
         let score = |u: Units| (longest * u.to_metres()).ln().abs();
-        [Units::M, Units::Cm, Units::Mm]
-            .into_iter()
-            .min_by(|a, b| score(*a).total_cmp(&score(*b)))
-            .unwrap_or(Units::M)
+        [Units::M, Units::Cm, Units::Mm].into_iter().min_by(|a, b| score(*a).total_cmp(&score(*b))).unwrap_or(Units::M)
     }
 }
 
@@ -220,20 +197,11 @@ impl std::fmt::Display for Units {
 /// Reads an OBJ or PLY file, chosen by extension.
 pub fn read(path: &Path) -> Result<TriMesh, MeshError> {
     let file = path.display().to_string();
-    let ext = path
-        .extension()
-        .and_then(|e| e.to_str())
-        .map(str::to_ascii_lowercase);
-    let io = |e: std::io::Error| MeshError::Io {
-        file: file.clone(),
-        message: e.to_string(),
-    };
+    let ext = path.extension().and_then(|e| e.to_str()).map(str::to_ascii_lowercase);
+    let io = |e: std::io::Error| MeshError::Io { file: file.clone(), message: e.to_string() };
     let len = std::fs::metadata(path).map_err(io)?.len();
     if len > crate::format::MAX_FILE_BYTES {
-        return Err(MeshError::Io {
-            file,
-            message: format!("file is {len} bytes, more than a loader reads"),
-        });
+        return Err(MeshError::Io { file, message: format!("file is {len} bytes, more than a loader reads") });
     }
     match ext.as_deref() {
         Some("obj") => {
@@ -251,19 +219,13 @@ pub fn read(path: &Path) -> Result<TriMesh, MeshError> {
 /// Writes an OBJ (text) or PLY (binary little-endian) file, chosen by extension.
 pub fn write(path: &Path, mesh: &TriMesh) -> Result<(), MeshError> {
     let file = path.display().to_string();
-    let ext = path
-        .extension()
-        .and_then(|e| e.to_str())
-        .map(str::to_ascii_lowercase);
+    let ext = path.extension().and_then(|e| e.to_str()).map(str::to_ascii_lowercase);
     let bytes = match ext.as_deref() {
         Some("obj") => obj::write(mesh).into_bytes(),
         Some("ply") => ply::write_binary(mesh),
         _ => return Err(MeshError::UnknownFormat(file)),
     };
-    std::fs::write(path, bytes).map_err(|e| MeshError::Io {
-        file,
-        message: e.to_string(),
-    })
+    std::fs::write(path, bytes).map_err(|e| MeshError::Io { file, message: e.to_string() })
 }
 
 /// A closed, outward-oriented axis-aligned box mesh of edge lengths `size` centred at the
@@ -293,10 +255,7 @@ pub fn box_mesh(size: [f64; 3]) -> TriMesh {
         [1, 3, 5],
         [3, 7, 5], // x+
     ];
-    TriMesh {
-        vertices,
-        triangles,
-    }
+    TriMesh { vertices, triangles }
 }
 
 #[cfg(test)]

@@ -68,11 +68,7 @@ struct Element {
 /// bodies, byte offsets in binary bodies).
 pub fn parse(bytes: &[u8], file: &str) -> Result<TriMesh, MeshError> {
     let text_err = |line: usize, column: usize, message: String| MeshError::Parse {
-        location: Location {
-            file: file.to_owned(),
-            line: line as u64,
-            column: column as u64,
-        },
+        location: Location { file: file.to_owned(), line: line as u64, column: column as u64 },
         message,
     };
     // Header: lines up to and including `end_header`.
@@ -82,11 +78,7 @@ pub fn parse(bytes: &[u8], file: &str) -> Result<TriMesh, MeshError> {
     let mut elements: Vec<Element> = Vec::new();
     loop {
         let Some(len) = bytes[pos..].iter().position(|&b| b == b'\n') else {
-            return Err(text_err(
-                line_no + 1,
-                1,
-                "header has no `end_header` line".into(),
-            ));
+            return Err(text_err(line_no + 1, 1, "header has no `end_header` line".into()));
         };
         line_no += 1;
         let line = std::str::from_utf8(&bytes[pos..pos + len])
@@ -96,11 +88,7 @@ pub fn parse(bytes: &[u8], file: &str) -> Result<TriMesh, MeshError> {
         let words: Vec<&str> = line.split_ascii_whitespace().collect();
         if line_no == 1 {
             if words != ["ply"] {
-                return Err(text_err(
-                    1,
-                    1,
-                    "not a PLY file (first line must be `ply`)".into(),
-                ));
+                return Err(text_err(1, 1, "not a PLY file (first line must be `ply`)".into()));
             }
             continue;
         }
@@ -115,89 +103,53 @@ pub fn parse(bytes: &[u8], file: &str) -> Result<TriMesh, MeshError> {
             }
             ["comment", ..] | ["obj_info", ..] | [] => {}
             ["element", name, count] => {
-                let count = count.parse().map_err(|_| {
-                    text_err(
-                        line_no,
-                        10 + name.len(),
-                        format!("bad element count `{count}`"),
-                    )
-                })?;
-                elements.push(Element {
-                    name: (*name).to_owned(),
-                    count,
-                    properties: Vec::new(),
-                });
+                let count = count
+                    .parse()
+                    .map_err(|_| text_err(line_no, 10 + name.len(), format!("bad element count `{count}`")))?;
+                elements.push(Element { name: (*name).to_owned(), count, properties: Vec::new() });
             }
             ["property", "list", ct, it, name] => {
                 let (Some(c), Some(i)) = (Scalar::parse(ct), Scalar::parse(it)) else {
-                    return Err(text_err(
-                        line_no,
-                        15,
-                        format!("unknown list types `{ct} {it}`"),
-                    ));
+                    return Err(text_err(line_no, 15, format!("unknown list types `{ct} {it}`")));
                 };
-                let el = elements
-                    .last_mut()
-                    .ok_or_else(|| text_err(line_no, 1, "property before any element".into()))?;
+                let el =
+                    elements.last_mut().ok_or_else(|| text_err(line_no, 1, "property before any element".into()))?;
                 el.properties.push(Property::List(c, i, (*name).to_owned()));
             }
             ["property", ty, name] => {
-                let t = Scalar::parse(ty)
-                    .ok_or_else(|| text_err(line_no, 10, format!("unknown type `{ty}`")))?;
-                let el = elements
-                    .last_mut()
-                    .ok_or_else(|| text_err(line_no, 1, "property before any element".into()))?;
+                let t = Scalar::parse(ty).ok_or_else(|| text_err(line_no, 10, format!("unknown type `{ty}`")))?;
+                let el =
+                    elements.last_mut().ok_or_else(|| text_err(line_no, 1, "property before any element".into()))?;
                 el.properties.push(Property::Scalar(t, (*name).to_owned()));
             }
             ["end_header"] => break,
             _ => {
-                return Err(text_err(
-                    line_no,
-                    1,
-                    format!("unexpected header line `{line}`"),
-                ));
+                return Err(text_err(line_no, 1, format!("unexpected header line `{line}`")));
             }
         }
     }
-    let encoding =
-        encoding.ok_or_else(|| text_err(line_no, 1, "header has no `format` line".into()))?;
+    let encoding = encoding.ok_or_else(|| text_err(line_no, 1, "header has no `format` line".into()))?;
     let vertex_el = elements
         .iter()
         .position(|e| e.name == "vertex")
         .ok_or_else(|| text_err(line_no, 1, "no `vertex` element".into()))?;
     let coord_index = |name: &str| {
-        elements[vertex_el]
-            .properties
-            .iter()
-            .position(|p| matches!(p, Property::Scalar(_, n) if n == name))
+        elements[vertex_el].properties.iter().position(|p| matches!(p, Property::Scalar(_, n) if n == name))
     };
-    let (Some(ix), Some(iy), Some(iz)) = (coord_index("x"), coord_index("y"), coord_index("z"))
-    else {
-        return Err(text_err(
-            line_no,
-            1,
-            "vertex element lacks x, y or z".into(),
-        ));
+    let (Some(ix), Some(iy), Some(iz)) = (coord_index("x"), coord_index("y"), coord_index("z")) else {
+        return Err(text_err(line_no, 1, "vertex element lacks x, y or z".into()));
     };
 
-    let mut body = Body {
-        bytes,
-        pos,
-        encoding,
-        line: line_no,
-        file,
-        column: 1,
-    };
+    let mut body = Body { bytes, pos, encoding, line: line_no, file, column: 1 };
     let mut vertices = Vec::new();
     let mut triangles = Vec::new();
     for (ei, el) in elements.iter().enumerate() {
         // Every instance takes at least one byte (binary) or one line (ASCII): reject counts
         // the rest of the file cannot hold before reserving anything.
         if el.count > bytes.len().saturating_sub(body.pos) {
-            return Err(body.error(format!(
-                "element `{}` claims {} instances, more than the file holds",
-                el.name, el.count
-            )));
+            return Err(
+                body.error(format!("element `{}` claims {} instances, more than the file holds", el.name, el.count))
+            );
         }
         let is_face = el.name == "face";
         for _ in 0..el.count {
@@ -211,9 +163,7 @@ pub fn parse(bytes: &[u8], file: &str) -> Result<TriMesh, MeshError> {
                             let slot = [ix, iy, iz].iter().position(|&k| k == pi);
                             if let Some(s) = slot {
                                 if !v.is_finite() {
-                                    return Err(
-                                        body.error("vertex coordinate is not finite".into())
-                                    );
+                                    return Err(body.error("vertex coordinate is not finite".into()));
                                 }
                                 xyz[s] = v;
                             }
@@ -225,8 +175,7 @@ pub fn parse(bytes: &[u8], file: &str) -> Result<TriMesh, MeshError> {
                             return Err(body.error(format!("bad list length {n}")));
                         }
                         let n = n as usize;
-                        let wanted =
-                            is_face && (name == "vertex_indices" || name == "vertex_index");
+                        let wanted = is_face && (name == "vertex_indices" || name == "vertex_index");
                         let mut face = Vec::with_capacity(if wanted { n.min(64) } else { 0 });
                         for _ in 0..n {
                             let v = body.scalar(*it)?;
@@ -239,10 +188,7 @@ pub fn parse(bytes: &[u8], file: &str) -> Result<TriMesh, MeshError> {
                         }
                         if wanted {
                             if face.len() < 3 {
-                                return Err(body.error(format!(
-                                    "face needs at least 3 vertices, found {}",
-                                    face.len()
-                                )));
+                                return Err(body.error(format!("face needs at least 3 vertices, found {}", face.len())));
                             }
                             for k in 1..face.len() - 1 {
                                 triangles.push([face[0], face[k], face[k + 1]]);
@@ -277,18 +223,10 @@ impl Body<'_> {
     fn error(&self, message: String) -> MeshError {
         match self.encoding {
             Encoding::Ascii => MeshError::Parse {
-                location: Location {
-                    file: self.file.to_owned(),
-                    line: self.line as u64,
-                    column: self.column as u64,
-                },
+                location: Location { file: self.file.to_owned(), line: self.line as u64, column: self.column as u64 },
                 message,
             },
-            _ => MeshError::Binary {
-                file: self.file.to_owned(),
-                offset: self.pos,
-                message,
-            },
+            _ => MeshError::Binary { file: self.file.to_owned(), offset: self.pos, message },
         }
     }
 
@@ -332,24 +270,16 @@ impl Body<'_> {
             Encoding::Ascii => {
                 let rest = &self.bytes[self.pos..];
                 let line_len = rest.iter().position(|&b| b == b'\n').unwrap_or(rest.len());
-                let skip = rest[..line_len]
-                    .iter()
-                    .take_while(|b| b.is_ascii_whitespace())
-                    .count();
+                let skip = rest[..line_len].iter().take_while(|b| b.is_ascii_whitespace()).count();
                 self.column += skip;
                 self.pos += skip;
                 let rest = &self.bytes[self.pos..];
-                let len = rest[..line_len - skip]
-                    .iter()
-                    .take_while(|b| !b.is_ascii_whitespace())
-                    .count();
+                let len = rest[..line_len - skip].iter().take_while(|b| !b.is_ascii_whitespace()).count();
                 if len == 0 {
                     return Err(self.error("line ends before all properties were read".into()));
                 }
                 let tok = std::str::from_utf8(&rest[..len]).unwrap_or("?");
-                let v: f64 = tok
-                    .parse()
-                    .map_err(|_| self.error(format!("`{tok}` is not a number")))?;
+                let v: f64 = tok.parse().map_err(|_| self.error(format!("`{tok}` is not a number")))?;
                 self.pos += len;
                 self.column += len;
                 Ok(v)

@@ -34,8 +34,7 @@ fn edge(a: u32, b: u32) -> (u32, u32) {
 
 /// For each undirected edge: the triangles using it and whether each runs it low→high.
 fn edge_map(triangles: &[[u32; 3]]) -> HashMap<(u32, u32), Vec<(usize, bool)>> {
-    let mut map: HashMap<(u32, u32), Vec<(usize, bool)>> =
-        HashMap::with_capacity(triangles.len() * 3 / 2);
+    let mut map: HashMap<(u32, u32), Vec<(usize, bool)>> = HashMap::with_capacity(triangles.len() * 3 / 2);
     for (t, tri) in triangles.iter().enumerate() {
         for k in 0..3 {
             let (a, b) = (tri[k], tri[(k + 1) % 3]);
@@ -93,11 +92,7 @@ pub struct RepairOptions {
 
 impl Default for RepairOptions {
     fn default() -> Self {
-        RepairOptions {
-            weld_tolerance: 1e-6,
-            max_hole_edges: 400,
-            min_fragment_area: 0.02,
-        }
+        RepairOptions { weld_tolerance: 1e-6, max_hole_edges: 400, min_fragment_area: 0.02 }
     }
 }
 
@@ -155,12 +150,7 @@ impl fmt::Display for RepairReport {
         writeln!(
             f,
             "  read: {} vertices, {} triangles; {} open edges, {} non-manifold, {} misoriented, {} components",
-            self.input.0,
-            self.input.1,
-            b.open_edges,
-            b.non_manifold_edges,
-            b.misoriented_edges,
-            b.components
+            self.input.0, self.input.1, b.open_edges, b.non_manifold_edges, b.misoriented_edges, b.components
         )?;
         let mut did = Vec::new();
         let mut note = |n: usize, what: &str| {
@@ -171,10 +161,7 @@ impl fmt::Display for RepairReport {
         note(self.welded_vertices, "vertices welded");
         note(self.degenerate_triangles, "degenerate triangles dropped");
         note(self.duplicate_triangles, "duplicate triangles dropped");
-        note(
-            self.non_manifold_triangles,
-            "non-manifold triangles dropped",
-        );
+        note(self.non_manifold_triangles, "non-manifold triangles dropped");
         note(self.fragments_removed, "loose fragments dropped");
         note(self.flipped_triangles, "triangles re-wound");
         note(self.holes_filled, "holes filled");
@@ -222,22 +209,14 @@ pub fn repair(mesh: &TriMesh, opts: &RepairOptions) -> Result<(TriMesh, RepairRe
     // 1. Weld.
     let (mut vertices, remap) = weld(mesh.vertices(), opts.weld_tolerance * diag);
     report.welded_vertices = mesh.vertices().len() - vertices.len();
-    let mut tris: Vec<[u32; 3]> = mesh
-        .triangles()
-        .iter()
-        .map(|t| t.map(|i| remap[i as usize]))
-        .collect();
+    let mut tris: Vec<[u32; 3]> = mesh.triangles().iter().map(|t| t.map(|i| remap[i as usize])).collect();
 
     // 2. Degenerate and duplicate triangles.
     let area_eps = (diag * 1e-9).powi(2);
     let before = tris.len();
     tris.retain(|&[a, b, c]| {
         a != b && b != c && a != c && {
-            let (pa, pb, pc) = (
-                vertices[a as usize],
-                vertices[b as usize],
-                vertices[c as usize],
-            );
+            let (pa, pb, pc) = (vertices[a as usize], vertices[b as usize], vertices[c as usize]);
             (pb - pa).cross(&(pc - pa)).norm() > area_eps
         }
     });
@@ -261,23 +240,14 @@ pub fn repair(mesh: &TriMesh, opts: &RepairOptions) -> Result<(TriMesh, RepairRe
     }
     report.non_manifold_triangles = drop.len();
     if !drop.is_empty() {
-        tris = tris
-            .into_iter()
-            .enumerate()
-            .filter(|(i, _)| !drop.contains(i))
-            .map(|(_, t)| t)
-            .collect();
+        tris = tris.into_iter().enumerate().filter(|(i, _)| !drop.contains(i)).map(|(_, t)| t).collect();
     }
 
     // 4. Small loose fragments.
     let edges = edge_map(&tris);
     let comp = components(tris.len(), &edges);
     let area = |t: &[u32; 3]| {
-        let (pa, pb, pc) = (
-            vertices[t[0] as usize],
-            vertices[t[1] as usize],
-            vertices[t[2] as usize],
-        );
+        let (pa, pb, pc) = (vertices[t[0] as usize], vertices[t[1] as usize], vertices[t[2] as usize]);
         0.5 * (pb - pa).cross(&(pc - pa)).norm()
     };
     let mut comp_area: HashMap<usize, f64> = HashMap::new();
@@ -285,25 +255,14 @@ pub fn repair(mesh: &TriMesh, opts: &RepairOptions) -> Result<(TriMesh, RepairRe
         *comp_area.entry(comp[i]).or_default() += area(t);
     }
     let total: f64 = comp_area.values().sum();
-    let small: HashSet<usize> = comp_area
-        .iter()
-        .filter(|(_, a)| **a < opts.min_fragment_area * total)
-        .map(|(c, _)| *c)
-        .collect();
+    let small: HashSet<usize> =
+        comp_area.iter().filter(|(_, a)| **a < opts.min_fragment_area * total).map(|(c, _)| *c).collect();
     report.fragments_removed = small.len();
     if !small.is_empty() {
-        tris = tris
-            .into_iter()
-            .enumerate()
-            .filter(|(i, _)| !small.contains(&comp[*i]))
-            .map(|(_, t)| t)
-            .collect();
+        tris = tris.into_iter().enumerate().filter(|(i, _)| !small.contains(&comp[*i])).map(|(_, t)| t).collect();
     }
     if tris.len() < 4 {
-        return Err(MeshError::Rejected(format!(
-            "only {} usable triangles remain after cleaning",
-            tris.len()
-        )));
+        return Err(MeshError::Rejected(format!("only {} usable triangles remain after cleaning", tris.len())));
     }
 
     // 5. Consistent winding, component by component (breadth-first over shared edges).
@@ -331,17 +290,9 @@ pub fn repair(mesh: &TriMesh, opts: &RepairOptions) -> Result<(TriMesh, RepairRe
 pub fn weld(points: &[Point], tol: f64) -> (Vec<Point>, Vec<u32>) {
     let cell = |p: &Point| {
         if tol > 0.0 {
-            [
-                (p.x / tol).floor() as i64,
-                (p.y / tol).floor() as i64,
-                (p.z / tol).floor() as i64,
-            ]
+            [(p.x / tol).floor() as i64, (p.y / tol).floor() as i64, (p.z / tol).floor() as i64]
         } else {
-            [
-                p.x.to_bits() as i64,
-                p.y.to_bits() as i64,
-                p.z.to_bits() as i64,
-            ]
+            [p.x.to_bits() as i64, p.y.to_bits() as i64, p.z.to_bits() as i64]
         }
     };
     let mut grid: HashMap<[i64; 3], Vec<u32>> = HashMap::with_capacity(points.len());
@@ -353,14 +304,9 @@ pub fn weld(points: &[Point], tol: f64) -> (Vec<Point>, Vec<u32>) {
         'search: for dx in -1..=1 {
             for dy in -1..=1 {
                 for dz in -1..=1 {
-                    let key = if tol > 0.0 {
-                        [c[0] + dx, c[1] + dy, c[2] + dz]
-                    } else {
-                        c
-                    };
+                    let key = if tol > 0.0 { [c[0] + dx, c[1] + dy, c[2] + dz] } else { c };
                     if let Some(list) = grid.get(&key)
-                        && let Some(&k) =
-                            list.iter().find(|&&k| (kept[k as usize] - p).norm() <= tol)
+                        && let Some(&k) = list.iter().find(|&&k| (kept[k as usize] - p).norm() <= tol)
                     {
                         found = Some(k);
                         break 'search;
@@ -420,8 +366,7 @@ fn orient(tris: &mut [[u32; 3]]) -> Result<usize, MeshError> {
                         }
                         Some(s) if s != need_flip => {
                             return Err(MeshError::Rejected(
-                                "the surface cannot be oriented consistently (non-orientable)"
-                                    .into(),
+                                "the surface cannot be oriented consistently (non-orientable)".into(),
                             ));
                         }
                         Some(_) => {}
@@ -441,11 +386,7 @@ fn orient(tris: &mut [[u32; 3]]) -> Result<usize, MeshError> {
 
 /// Fills boundary loops of at most `max_edges` edges with a fan around their centroid.
 /// Returns (holes filled, triangles added, holes left open).
-fn fill_holes(
-    vertices: &mut Vec<Point>,
-    tris: &mut Vec<[u32; 3]>,
-    max_edges: usize,
-) -> (usize, usize, usize) {
+fn fill_holes(vertices: &mut Vec<Point>, tris: &mut Vec<[u32; 3]>, max_edges: usize) -> (usize, usize, usize) {
     let edges = edge_map(tris);
     // Boundary half-edges a→b (as the one triangle runs them); the fill runs them b→a.
     let mut next: HashMap<u32, Vec<u32>> = HashMap::new();
@@ -491,9 +432,8 @@ fn fill_holes(
                 added += 1;
                 continue;
             }
-            let c = lp.iter().fold(nalgebra::Vector3::zeros(), |acc, &i| {
-                acc + vertices[i as usize].coords
-            }) / lp.len() as f64;
+            let c = lp.iter().fold(nalgebra::Vector3::zeros(), |acc, &i| acc + vertices[i as usize].coords)
+                / lp.len() as f64;
             let ci = vertices.len() as u32;
             vertices.push(Point::from(c));
             for k in 0..lp.len() {
@@ -582,8 +522,7 @@ mod tests {
     #[test]
     fn fragments_are_dropped_and_empty_meshes_rejected() {
         let big = box_mesh([1.0; 3]);
-        let small = box_mesh([0.05; 3])
-            .transformed(&crate::geometry::pose_xyz_rpy([3.0, 0.0, 0.0], [0.0; 3]));
+        let small = box_mesh([0.05; 3]).transformed(&crate::geometry::pose_xyz_rpy([3.0, 0.0, 0.0], [0.0; 3]));
         let (mut v, mut t) = big.into_parts();
         let off = v.len() as u32;
         v.extend_from_slice(small.vertices());
@@ -593,9 +532,6 @@ mod tests {
         assert_eq!(r.vertices().len(), 8);
         let p = Point::origin();
         let flat = TriMesh::new(vec![p, p, p], vec![[0, 1, 2]]).unwrap();
-        assert!(matches!(
-            repair(&flat, &RepairOptions::default()),
-            Err(MeshError::Rejected(_))
-        ));
+        assert!(matches!(repair(&flat, &RepairOptions::default()), Err(MeshError::Rejected(_))));
     }
 }

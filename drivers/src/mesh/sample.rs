@@ -21,26 +21,16 @@ pub fn sample_surface(mesh: &TriMesh, n: usize, rng: &mut impl Rng) -> PointClou
     let mut normals = Vec::with_capacity(n);
     for _ in 0..n {
         let u = rng.random::<f64>() * total;
-        let t = cumulative
-            .partition_point(|&c| c <= u)
-            .min(cumulative.len() - 1);
+        let t = cumulative.partition_point(|&c| c <= u).min(cumulative.len() - 1);
         let [a, b, c] = mesh.corners(t);
         // Uniform in the triangle: sqrt trick.
         let r1 = rng.random::<f64>().sqrt();
         let r2 = rng.random::<f64>();
         let p = a.coords * (1.0 - r1) + b.coords * (r1 * (1.0 - r2)) + c.coords * (r1 * r2);
         points.push(Point::from(p));
-        normals.push(
-            mesh.scaled_normal(t)
-                .try_normalize(0.0)
-                .unwrap_or_else(Vector::z),
-        );
+        normals.push(mesh.scaled_normal(t).try_normalize(0.0).unwrap_or_else(Vector::z));
     }
-    PointCloud {
-        points,
-        normals: Some(normals),
-        labels: None,
-    }
+    PointCloud { points, normals: Some(normals), labels: None }
 }
 
 #[cfg(test)]
@@ -60,8 +50,7 @@ mod tests {
         let caps = normals.iter().filter(|n| n.z.abs() > 0.9).count() as f64 / 20_000.0;
         assert!((caps - 2.0 / 18.0).abs() < 0.01, "{caps}");
         for (p, n) in c.points.iter().zip(normals) {
-            let on_face =
-                (0..3).any(|i| (p[i].abs() - [0.5, 0.5, 2.0][i]).abs() < 1e-9 && n[i].abs() > 0.99);
+            let on_face = (0..3).any(|i| (p[i].abs() - [0.5, 0.5, 2.0][i]).abs() < 1e-9 && n[i].abs() > 0.99);
             assert!(on_face, "{p} {n}");
         }
     }

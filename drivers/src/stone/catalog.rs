@@ -35,9 +35,7 @@ pub struct MeshLoad {
 impl Catalog {
     /// A catalog of `stones` (later ones with the same id replace earlier ones).
     pub fn from_stones(stones: impl IntoIterator<Item = Stone>) -> Self {
-        Catalog {
-            stones: stones.into_iter().map(|s| (s.id().clone(), s)).collect(),
-        }
+        Catalog { stones: stones.into_iter().map(|s| (s.id().clone(), s)).collect() }
     }
 
     /// Reads a manifest and every stone it names.
@@ -58,10 +56,7 @@ impl Catalog {
         let mut stones = Vec::new();
         let mut loads = Vec::new();
         for (i, e) in manifest.stones.iter().enumerate() {
-            let density = e
-                .density
-                .as_ref()
-                .map_or(manifest.density.value, |d| d.value);
+            let density = e.density.as_ref().map_or(manifest.density.value, |d| d.value);
             match load_entry(e, density, base) {
                 Ok((stone, load)) => {
                     stones.push(stone);
@@ -69,14 +64,8 @@ impl Catalog {
                 }
                 Err((field, message)) => {
                     let (line, column) = match field {
-                        "mesh" => e
-                            .mesh
-                            .as_ref()
-                            .map_or((e.id.line, e.id.column), |m| (m.line, m.column)),
-                        _ => e
-                            .procedural
-                            .as_ref()
-                            .map_or((e.id.line, e.id.column), |p| (p.line, p.column)),
+                        "mesh" => e.mesh.as_ref().map_or((e.id.line, e.id.column), |m| (m.line, m.column)),
+                        _ => e.procedural.as_ref().map_or((e.id.line, e.id.column), |p| (p.line, p.column)),
                     };
                     c.error_at(line, column, format!("stones[{i}].{field}"), message);
                 }
@@ -108,17 +97,10 @@ impl Catalog {
 
 type EntryError = (&'static str, String);
 
-fn load_entry(
-    e: &CatalogEntry,
-    density: f64,
-    base: &Path,
-) -> Result<(Stone, Option<MeshLoad>), EntryError> {
+fn load_entry(e: &CatalogEntry, density: f64, base: &Path) -> Result<(Stone, Option<MeshLoad>), EntryError> {
     let id = e.id.value.clone();
     if let Some(p) = &e.procedural {
-        let params = BoulderParams {
-            density,
-            ..BoulderParams::default()
-        };
+        let params = BoulderParams { density, ..BoulderParams::default() };
         let stone = match p.mass {
             Some(m) => boulder_with_mass(id, p.seed, m, &params),
             None => boulder(id, p.seed, &params),
@@ -131,8 +113,7 @@ fn load_entry(
     };
     let path = base.join(&rel.value);
     let file = path.display().to_string();
-    let raw =
-        mesh::read(&path).map_err(|err| ("mesh", format!("cannot load `{}`: {err}", rel.value)))?;
+    let raw = mesh::read(&path).map_err(|err| ("mesh", format!("cannot load `{}`: {err}", rel.value)))?;
     let (fixed, report) = repair(&raw, &RepairOptions::default())
         .map_err(|err| ("mesh", format!("cannot use `{}`: {err}", rel.value)))?;
     let raw_longest = fixed.longest_side();
@@ -149,14 +130,5 @@ fn load_entry(
     }
     let (stone, _) = Stone::from_mesh(id.clone(), fixed.scaled(scale), density)
         .map_err(|err| ("mesh", format!("cannot use `{}`: {err}", rel.value)))?;
-    Ok((
-        stone,
-        Some(MeshLoad {
-            id,
-            file,
-            units: (units, detected),
-            scale,
-            repair: report,
-        }),
-    ))
+    Ok((stone, Some(MeshLoad { id, file, units: (units, detected), scale, repair: report })))
 }

@@ -15,9 +15,7 @@ use std::str::FromStr;
 pub const GRANITE_DENSITY: f64 = 2650.0;
 
 /// A stone's id: 1–64 characters of `A–Z a–z 0–9 _ - .`.
-#[derive(
-    Debug, Clone, PartialEq, Eq, Hash, PartialOrd, Ord, serde::Serialize, serde::Deserialize,
-)]
+#[derive(Debug, Clone, PartialEq, Eq, Hash, PartialOrd, Ord, serde::Serialize, serde::Deserialize)]
 #[serde(try_from = "String", into = "String")]
 pub struct StoneId(String);
 
@@ -38,13 +36,8 @@ impl FromStr for StoneId {
     fn from_str(s: &str) -> Result<Self, BadStoneId> {
         let ok = !s.is_empty()
             && s.len() <= 64
-            && s.bytes()
-                .all(|b| b.is_ascii_alphanumeric() || matches!(b, b'_' | b'-' | b'.'));
-        if ok {
-            Ok(StoneId(s.to_owned()))
-        } else {
-            Err(BadStoneId(s.to_owned()))
-        }
+            && s.bytes().all(|b| b.is_ascii_alphanumeric() || matches!(b, b'_' | b'-' | b'.'));
+        if ok { Ok(StoneId(s.to_owned())) } else { Err(BadStoneId(s.to_owned())) }
     }
 }
 
@@ -95,30 +88,13 @@ impl Stone {
     /// the mesh's original frame.
     pub fn from_mesh(id: StoneId, mesh: TriMesh, density: f64) -> Result<(Stone, Pose), MeshError> {
         if !(density > 0.0 && density.is_finite()) {
-            return Err(MeshError::Invalid(format!(
-                "density {density} kg/m³ must be positive"
-            )));
+            return Err(MeshError::Invalid(format!("density {density} kg/m³ must be positive")));
         }
         let props = mass_properties(&mesh)?;
-        let t_source_stone = Pose::translation(
-            props.center_of_mass.x,
-            props.center_of_mass.y,
-            props.center_of_mass.z,
-        );
+        let t_source_stone = Pose::translation(props.center_of_mass.x, props.center_of_mass.y, props.center_of_mass.z);
         let mesh = mesh.transformed(&t_source_stone.inverse());
-        let props = MassProperties {
-            center_of_mass: nalgebra::Point3::origin(),
-            ..props
-        };
-        Ok((
-            Stone {
-                id,
-                mesh,
-                density,
-                props,
-            },
-            t_source_stone,
-        ))
+        let props = MassProperties { center_of_mass: nalgebra::Point3::origin(), ..props };
+        Ok((Stone { id, mesh, density, props }, t_source_stone))
     }
 
     /// The id.
@@ -163,11 +139,7 @@ impl Stone {
 
     /// The largest distance from the centre of mass to a vertex, m (a bounding sphere).
     pub fn bounding_radius(&self) -> f64 {
-        self.mesh
-            .vertices()
-            .iter()
-            .map(|p| p.coords.norm())
-            .fold(0.0, f64::max)
+        self.mesh.vertices().iter().map(|p| p.coords.norm()).fold(0.0, f64::max)
     }
 }
 
@@ -187,8 +159,7 @@ mod tests {
     #[test]
     fn stones_are_centred_on_their_centre_of_mass() {
         let m = box_mesh([1.0, 1.0, 1.0]).transformed(&Pose::translation(5.0, 0.0, 0.0));
-        let (s, t_source_stone) =
-            Stone::from_mesh("a".parse().unwrap(), m, GRANITE_DENSITY).unwrap();
+        let (s, t_source_stone) = Stone::from_mesh("a".parse().unwrap(), m, GRANITE_DENSITY).unwrap();
         assert!((s.mass() - 2650.0).abs() < 1e-9);
         assert!((t_source_stone.translation.vector.x - 5.0).abs() < 1e-12);
         assert!(s.mesh().aabb().unwrap().center().coords.norm() < 1e-12);

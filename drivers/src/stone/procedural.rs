@@ -49,16 +49,9 @@ pub fn boulder(id: StoneId, seed: u64, params: &BoulderParams) -> Result<Stone, 
 }
 
 /// A boulder for `seed` with a given mass (kg).
-pub fn boulder_with_mass(
-    id: StoneId,
-    seed: u64,
-    mass: f64,
-    params: &BoulderParams,
-) -> Result<Stone, MeshError> {
+pub fn boulder_with_mass(id: StoneId, seed: u64, mass: f64, params: &BoulderParams) -> Result<Stone, MeshError> {
     if !(mass > 0.0 && mass.is_finite()) {
-        return Err(MeshError::Invalid(format!(
-            "boulder mass {mass} kg must be positive"
-        )));
+        return Err(MeshError::Invalid(format!("boulder mass {mass} kg must be positive")));
     }
     let mut rng = ChaCha8Rng::seed_from_u64(seed);
     let _ = draw_mass(&mut rng, params); // keep the shape stream the same as `boulder`'s
@@ -80,19 +73,10 @@ fn draw_mass(rng: &mut ChaCha8Rng, p: &BoulderParams) -> f64 {
     p.median_mass.clamp(lo, hi)
 }
 
-fn boulder_shape(
-    id: StoneId,
-    rng: &mut ChaCha8Rng,
-    mass: f64,
-    p: &BoulderParams,
-) -> Result<Stone, MeshError> {
+fn boulder_shape(id: StoneId, rng: &mut ChaCha8Rng, mass: f64, p: &BoulderParams) -> Result<Stone, MeshError> {
     let (dirs, triangles) = icosphere(p.subdivisions.min(6));
     // Ellipsoid, randomly oriented.
-    let axes = Vector::new(
-        1.0,
-        rng.random_range(0.65..0.95),
-        rng.random_range(0.45..0.8),
-    );
+    let axes = Vector::new(1.0, rng.random_range(0.65..0.95), rng.random_range(0.45..0.8));
     let orient = Rotation::from_axis_angle(
         &UnitVector::new_normalize(crate::geometry::random_unit_vector(rng)),
         rng.random_range(0.0..std::f64::consts::TAU),
@@ -104,16 +88,8 @@ fn boulder_shape(
     // Bumps and dents: (direction, amplitude, angular width). At least three real dents.
     let mut bumps: Vec<(Vector, f64, f64)> = Vec::new();
     for k in 0..10 {
-        let amp = if k < 3 {
-            rng.random_range(-0.2..-0.1)
-        } else {
-            rng.random_range(-0.08..0.10)
-        };
-        bumps.push((
-            crate::geometry::random_unit_vector(rng),
-            amp,
-            rng.random_range(0.35..0.8),
-        ));
+        let amp = if k < 3 { rng.random_range(-0.2..-0.1) } else { rng.random_range(-0.08..0.10) };
+        bumps.push((crate::geometry::random_unit_vector(rng), amp, rng.random_range(0.35..0.8)));
     }
     for _ in 0..24 {
         bumps.push((
@@ -159,9 +135,7 @@ fn boulder_shape(
     let mesh = TriMesh::new(vertices, triangles)?;
     let volume = signed_volume(&mesh);
     if !(volume > 0.0) {
-        return Err(MeshError::Rejected(
-            "generated boulder has no volume".into(),
-        ));
+        return Err(MeshError::Rejected("generated boulder has no volume".into()));
     }
     let scale = (mass / p.density / volume).cbrt();
     let (stone, _) = Stone::from_mesh(id, mesh.scaled(scale), p.density)?;
@@ -278,12 +252,7 @@ mod tests {
             .collect();
         m.vertices()
             .iter()
-            .map(|p| {
-                planes
-                    .iter()
-                    .map(|(n, d)| d - n.dot(&p.coords))
-                    .fold(f64::INFINITY, f64::min)
-            })
+            .map(|p| planes.iter().map(|(n, d)| d - n.dot(&p.coords)).fold(f64::INFINITY, f64::min))
             .fold(0.0, f64::max)
     }
 
