@@ -21,7 +21,7 @@ enum Command {
     Scene(command::scene::Args),
     /// Check catalog, wall plan, scenario and machine files; exit 1 on any error.
     Check(command::check::Args),
-    /// Print the JSON Schema of a file format.
+    /// Print the JSON Schema of tree files (default) or of a file format.
     Schema(command::schema::Args),
     /// Show the machine description and its forward kinematics.
     Machine(command::machine::Args),
@@ -32,6 +32,10 @@ enum Command {
 }
 
 fn main() -> ExitCode {
+    // Logs and spans to stderr, filtered by RUST_LOG (e.g. `RUST_LOG=cairn_bt=trace`).
+    let filter = tracing_subscriber::EnvFilter::try_from_default_env()
+        .unwrap_or_else(|_| tracing_subscriber::EnvFilter::new("warn"));
+    tracing_subscriber::fmt().with_env_filter(filter).with_writer(std::io::stderr).init();
     let cli = Cli::parse();
     let result = match cli.command {
         Command::Stones(a) => command::stones::run(a),

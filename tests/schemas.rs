@@ -21,3 +21,32 @@ fn schemas_describe_the_fields() {
         assert!(s.contains(field), "{field} missing");
     }
 }
+
+#[test]
+fn committed_tree_schema_is_current_and_every_shipped_tree_points_at_it() {
+    let root = Path::new(env!("CARGO_MANIFEST_DIR"));
+    let committed = std::fs::read_to_string(root.join("trees/cairn.schema.json")).unwrap_or_default();
+    let generated = cairn_bt::schema::tree_schema_text(&cairn_bt::Registry::new());
+    assert!(committed == generated, "trees/cairn.schema.json is stale: run scripts/update-schemas");
+    fn walk(dir: &Path, out: &mut Vec<std::path::PathBuf>) {
+        for e in std::fs::read_dir(dir).unwrap().flatten() {
+            let p = e.path();
+            if p.is_dir() {
+                walk(&p, out);
+            } else if p.extension().is_some_and(|x| x == "yaml") {
+                out.push(p);
+            }
+        }
+    }
+    let mut trees = Vec::new();
+    walk(&root.join("trees"), &mut trees);
+    assert!(!trees.is_empty());
+    for t in trees {
+        let first = std::fs::read_to_string(&t).unwrap().lines().next().unwrap_or("").to_owned();
+        assert!(
+            first.starts_with("# yaml-language-server: $schema=") && first.ends_with("cairn.schema.json"),
+            "{}: {first}",
+            t.display()
+        );
+    }
+}

@@ -123,3 +123,36 @@ fn tick_counts_a_requested_retick_as_the_next_tick_and_marks_halts() {
     assert_eq!(code, 2, "{out}");
     let _ = std::fs::remove_dir_all(&dir);
 }
+
+#[test]
+fn tick_substitutes_logs_and_watches() {
+    let dir = std::env::temp_dir().join(format!("cairn-subst-{}", std::process::id()));
+    std::fs::create_dir_all(&dir).unwrap();
+    let tree = dir.join("t.yaml");
+    std::fs::write(&tree, "trees:\n  T:\n    root:\n      Sequence:\n        name: main\n        children:\n          - AlwaysFailure: {name: plan}\n          - TestAction: {results: [running, success]}\n").unwrap();
+    let sub = dir.join("sub.yaml");
+    std::fs::write(&sub, "\"main/plan\": AlwaysSuccess\n").unwrap();
+    let (code, _, _) = cairn(&["tick", tree.to_str().unwrap()]);
+    assert_eq!(code, 1);
+    let log = dir.join("log.jsonl");
+    let (code, out, err) = cairn(&[
+        "tick",
+        tree.to_str().unwrap(),
+        "--substitute",
+        sub.to_str().unwrap(),
+        "--log",
+        log.to_str().unwrap(),
+        "--watch",
+    ]);
+    assert_eq!(code, 0, "{out}{err}");
+    assert!(out.contains("── tick 2"), "{out}");
+    assert!(out.contains("[✓] plan (AlwaysSuccess)"), "{out}");
+    let log = std::fs::read_to_string(&log).unwrap();
+    let first: serde_json::Value = serde_json::from_str(log.lines().next().unwrap()).unwrap();
+    assert_eq!(first["node"], "main");
+    assert!(first["time"].is_number());
+    let (code, out, _) = cairn(&["schema"]);
+    assert_eq!(code, 0);
+    assert!(out.contains("\"RetryUntilSuccessful\""));
+    let _ = std::fs::remove_dir_all(&dir);
+}

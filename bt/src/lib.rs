@@ -43,6 +43,7 @@ pub mod node;
 pub mod port;
 pub mod registry;
 pub mod runner;
+pub mod schema;
 pub mod script;
 pub mod status;
 pub mod trace;
@@ -53,7 +54,7 @@ pub mod yaml;
 
 pub use blackboard::{Blackboard, Entry};
 pub use clock::{Clock, ManualClock, WallClock};
-pub use load::{Diagnostic, LoadError, TreeFile};
+pub use load::{Diagnostic, LoadError, Substitutions, TreeFile};
 pub use node::{Ctx, Leaf, NodeError, NodeResult, StatefulAction, SyncAction};
 pub use port::{Input, Output, PortDir, PortSpec};
 pub use registry::{Build, Category, NodeTypeInfo, Registry, Resources};

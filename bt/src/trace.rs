@@ -47,3 +47,54 @@ impl<W: Write + Send> Observer for JsonTrace<W> {
         let _ = self.out.flush();
     }
 }
+
+/// A terminal view of the tree after every tick, in the spirit of py_trees' display: one
+/// line per node, indented by depth, with its status and counters.
+pub struct WatchView<W: Write + Send> {
+    out: W,
+}
+
+impl<W: Write + Send> WatchView<W> {
+    /// A view writing to `out`.
+    pub fn new(out: W) -> Self {
+        WatchView { out }
+    }
+}
+
+fn marker(s: Status) -> &'static str {
+    match s {
+        Status::Idle => "[ ]",
+        Status::Running => "[*]",
+        Status::Success => "[✓]",
+        Status::Failure => "[✗]",
+        Status::Skipped => "[-]",
+    }
+}
+
+impl<W: Write + Send> Observer for WatchView<W> {
+    fn on_transition(&mut self, _t: &Transition<'_>) {}
+
+    fn on_tick_end(&mut self, tree: &Tree, root: Status) {
+        let _ = writeln!(
+            self.out,
+            "── tick {}  t = {:.3} s  root {}",
+            tree.tick_count(),
+            tree.clock().now(),
+            root.as_str()
+        );
+        for (i, n) in tree.nodes().enumerate() {
+            let seg = n.path.rsplit('/').next().unwrap_or(n.path);
+            let label = if seg.starts_with(n.type_name) { seg.to_owned() } else { format!("{seg} ({})", n.type_name) };
+            let _ = writeln!(
+                self.out,
+                "{:indent$}{} {label}  ·{} ticks{}",
+                "",
+                marker(n.status),
+                n.ticks,
+                if n.halts > 0 { format!(", {} halts", n.halts) } else { String::new() },
+                indent = 2 + 2 * tree.depth(i)
+            );
+        }
+        let _ = self.out.flush();
+    }
+}

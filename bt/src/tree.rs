@@ -229,6 +229,7 @@ impl Tree {
     /// Ticks the root once. Returns the root's status; on a [`RuntimeError`] the tree is halted.
     pub fn tick_once(&mut self) -> Result<Status, RuntimeError> {
         self.tick += 1;
+        let _span = tracing::trace_span!("tick", n = self.tick).entered();
         self.now = self.clock.now();
         self.wake.take();
         self.wake_at = None;
@@ -459,6 +460,9 @@ impl Tree {
 
     fn tick_plain(&mut self, id: usize) -> Result<Status, RuntimeError> {
         self.slots[id].ticks += 1;
+        let span =
+            tracing::trace_span!("node", path = %self.paths[id], kind = self.types[id], status = tracing::field::Empty);
+        let _entered = span.enter();
         let s = match &self.slots[id].kind {
             Kind::Sequence(_) => control::sequence::tick(self, id)?,
             Kind::SequenceWithMemory(_) => control::sequence_with_memory::tick(self, id)?,
@@ -490,6 +494,7 @@ impl Tree {
         if s == Status::Idle {
             return Err(self.error(id, "a node returned Idle"));
         }
+        span.record("status", s.as_str());
         self.set_status(id, s);
         Ok(s)
     }

@@ -6,6 +6,7 @@
 mod conformance;
 mod loading;
 mod runtime;
+mod substitution;
 
 use cairn_bt::{ManualClock, Registry, Status, Tree, TreeFile};
 use std::sync::Arc;

@@ -41,6 +41,15 @@ pub struct Args {
     /// Set a main-tree input: `key=value` (value read as YAML: 3, 2.5, true, text).
     #[arg(long = "set", value_name = "KEY=VALUE")]
     set: Vec<String>,
+    /// Replace nodes by path before running: a YAML mapping of pattern (`*`, `**`) → node.
+    #[arg(long)]
+    substitute: Option<PathBuf>,
+    /// Write the transition log (JSON lines with clock time) to FILE.
+    #[arg(long)]
+    log: Option<PathBuf>,
+    /// Print the tree with every node's status after each tick.
+    #[arg(long)]
+    watch: bool,
 }
 
 /// Runs `cairn tick`.
@@ -55,7 +64,17 @@ pub fn run(a: Args) -> Result<ExitCode> {
     };
     let manual = ManualClock::at(0.0);
     let clock: Arc<dyn Clock> = if a.realtime { Arc::new(WallClock::default()) } else { Arc::new(manual.clone()) };
-    let mut tree = match file.build(&reg, a.tree.as_deref(), clock.clone()) {
+    let subst = match &a.substitute {
+        Some(p) => match cairn_bt::Substitutions::load(p, &reg) {
+            Ok(s) => s,
+            Err(e) => {
+                eprintln!("{e}");
+                return Ok(ExitCode::FAILURE);
+            }
+        },
+        None => cairn_bt::Substitutions::default(),
+    };
+    let mut tree = match file.build_with(&reg, a.tree.as_deref(), clock.clone(), &subst) {
         Ok(t) => t,
         Err(e) => {
             eprintln!("{e}");
@@ -76,6 +95,13 @@ pub fn run(a: Args) -> Result<ExitCode> {
     };
     if let Some(w) = out.take() {
         tree.add_observer(Box::new(JsonTrace::new(w, a.counts, false)));
+    }
+    if let Some(p) = &a.log {
+        let f = std::fs::File::create(p).with_context(|| format!("creating {}", p.display()))?;
+        tree.add_observer(Box::new(JsonTrace::new(std::io::BufWriter::new(f), false, true)));
+    }
+    if a.watch {
+        tree.add_observer(Box::new(cairn_bt::trace::WatchView::new(std::io::stdout())));
     }
     let mut result = None;
     for i in 0..a.max_ticks {

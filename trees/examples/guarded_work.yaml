@@ -1,3 +1,4 @@
+# yaml-language-server: $schema=../cairn.schema.json
 # A reactive guard over long work with a timeout, and a fallback when it does not finish.
 # Try: cairn tick trees/examples/guarded_work.yaml --trace -
 main: GuardedWork

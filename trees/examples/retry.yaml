@@ -1,3 +1,4 @@
+# yaml-language-server: $schema=../cairn.schema.json
 # A condition guards a flaky action that is retried, then a short sleep.
 main: Main
 trees:
