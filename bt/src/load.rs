@@ -131,6 +131,9 @@ pub struct TreeFile {
 /// Files a load may pull in through includes.
 const MAX_FILES: usize = 256;
 
+/// Largest tree file read (bytes).
+pub const MAX_FILE_BYTES: usize = 16 * 1024 * 1024;
+
 struct Loader<'r> {
     reg: &'r Registry,
     files: Vec<String>,
@@ -172,7 +175,13 @@ impl Loader<'_> {
             }
             return;
         }
-        match std::fs::read_to_string(path) {
+        let too_big = std::fs::metadata(path).is_ok_and(|m| m.len() > MAX_FILE_BYTES as u64);
+        let read = if too_big {
+            Err(std::io::Error::other(format!("more than the {MAX_FILE_BYTES} bytes a tree file may be")))
+        } else {
+            std::fs::read_to_string(path)
+        };
+        match read {
             Ok(text) => {
                 self.load_text(&text, path.display().to_string(), path.parent().map(Path::to_path_buf), from.is_none())
             }
@@ -192,8 +201,19 @@ impl Loader<'_> {
 
     fn load_text(&mut self, text: &str, name: String, dir: Option<PathBuf>, top: bool) {
         self.files.push(name);
-        self.texts.push(text.to_owned());
         let f = self.files.len() - 1;
+        if text.len() > MAX_FILE_BYTES {
+            self.texts.push(String::new());
+            return self.err(
+                f,
+                0,
+                0,
+                None,
+                None,
+                format!("the file is {} bytes, more than the {MAX_FILE_BYTES} a tree file may be", text.len()),
+            );
+        }
+        self.texts.push(text.to_owned());
         let doc = match yaml::parse(text) {
             Ok(d) => d,
             Err(e) => return self.err(f, e.line, e.column, None, None, e.message),

@@ -55,10 +55,10 @@ pub(crate) fn threshold(v: i64, n: u32) -> u32 {
 
 pub(crate) fn tick(t: &mut Tree, id: usize) -> Result<Status, RuntimeError> {
     let n = t.child_count(id);
-    let (sv, fv, mut st) = match &t.slots[id].kind {
+    let (sv, fv, mut successes, mut failures) = match &t.slots[id].kind {
         Kind::Parallel(s) => {
             let read = |i: &Option<Input<i64>>, d: i64| i.as_ref().map_or(Ok(d), |i| t.read_int(id, i));
-            (read(&s.success_threshold, -1)?, read(&s.failure_threshold, 1)?, s.clone())
+            (read(&s.success_threshold, -1)?, read(&s.failure_threshold, 1)?, s.successes, s.failures)
         }
         _ => return Err(t.error(id, "not a Parallel")),
     };
@@ -70,28 +70,28 @@ pub(crate) fn tick(t: &mut Tree, id: usize) -> Result<Status, RuntimeError> {
         return Err(t.error(id, format!("{n} children can never reach failure_count {need_failure}")));
     }
     t.set_status(id, Status::Running);
+    let first = t.child_pos(id, 0);
     let mut skipped = 0;
-    for i in 0..n {
-        let pos = t.child_pos(id, i);
+    for pos in first..first + n as usize {
         if !t.done[pos] {
-            let c = t.child(id, i);
+            let c = t.children[pos] as usize;
             match t.tick_node(c)? {
                 Status::Skipped => skipped += 1,
                 Status::Success => {
                     t.done[pos] = true;
-                    st.successes += 1;
+                    successes += 1;
                 }
                 Status::Failure => {
                     t.done[pos] = true;
-                    st.failures += 1;
+                    failures += 1;
                 }
                 Status::Running => {}
                 Status::Idle => return Err(t.error(c, "a child returned Idle")),
             }
         }
-        let decided = if st.successes >= need_success || (sv < 0 && st.successes + skipped >= need_success) {
+        let decided = if successes >= need_success || (sv < 0 && successes + skipped >= need_success) {
             Some(Status::Success)
-        } else if n - st.failures < need_success || st.failures == need_failure {
+        } else if n - failures < need_success || failures == need_failure {
             Some(Status::Failure)
         } else {
             None
@@ -102,8 +102,8 @@ pub(crate) fn tick(t: &mut Tree, id: usize) -> Result<Status, RuntimeError> {
         }
     }
     if let Kind::Parallel(s) = &mut t.slots[id].kind {
-        s.successes = st.successes;
-        s.failures = st.failures;
+        s.successes = successes;
+        s.failures = failures;
     }
     Ok(if skipped == n { Status::Skipped } else { Status::Running })
 }

@@ -48,7 +48,7 @@ pub(crate) fn info() -> NodeTypeInfo {
 
 pub(crate) fn tick(t: &mut Tree, id: usize) -> Result<Status, RuntimeError> {
     let Kind::Loop(st) = &t.slots[id].kind else { return Err(t.error(id, "not a Loop")) };
-    let mut st = st.clone();
+    let mut st: State = (**st).clone();
     if t.status_of(id) == Status::Idle || st.list.is_none() {
         st.list = Some(st.items.read(&t.bb).map_err(|e| t.error(id, e.0))?);
         st.next = 0;
@@ -88,7 +88,7 @@ pub(crate) fn tick(t: &mut Tree, id: usize) -> Result<Status, RuntimeError> {
 fn store(t: &mut Tree, id: usize, st: Option<State>) {
     if let Kind::Loop(s) = &mut t.slots[id].kind {
         match st {
-            Some(st) => *s = st,
+            Some(st) => **s = st,
             None => {
                 s.list = None;
                 s.next = 0;
