@@ -70,6 +70,19 @@ impl Value {
     pub fn str(s: &str) -> Value {
         Value::Str(Arc::from(s))
     }
+
+    /// A value of a Rust type registered as `type_name` (see `Registry::register_type`).
+    pub fn any<T: Any + Send + Sync>(type_name: &'static str, v: T) -> Value {
+        Value::Any(type_name, Arc::new(v))
+    }
+
+    /// The Rust value inside a [`Value::Any`], if it is a `T`.
+    pub fn downcast_ref<T: Any>(&self) -> Option<&T> {
+        match self {
+            Value::Any(_, a) => a.downcast_ref::<T>(),
+            _ => None,
+        }
+    }
 }
 
 impl fmt::Display for Value {
@@ -200,5 +213,27 @@ impl IntoValue for Value {
 impl IntoValue for &str {
     fn into_value(self) -> Value {
         Value::str(self)
+    }
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    #[derive(Debug, PartialEq)]
+    struct Grasp {
+        cost: f64,
+    }
+
+    #[test]
+    fn registered_types_round_trip_and_type_checks_hold() {
+        let v = Value::any("Grasp", Grasp { cost: 0.5 });
+        assert_eq!(v.type_of(), PortType::Named("Grasp"));
+        assert_eq!(v.downcast_ref::<Grasp>(), Some(&Grasp { cost: 0.5 }));
+        assert!(v.downcast_ref::<String>().is_none());
+        assert_eq!(PortType::Named("Grasp").convert(v.clone()).map(|x| x.type_of()), Ok(PortType::Named("Grasp")));
+        assert!(PortType::Int.convert(v).is_err());
+        assert_eq!(PortType::Float.convert(Value::Int(2)), Ok(Value::Float(2.0)));
+        assert!(PortType::Bool.convert(Value::str("yes")).is_err());
     }
 }
