@@ -40,17 +40,15 @@ fn config() -> ProptestConfig {
 /// Loads `text`; when it is accepted, builds and ticks it a little.
 fn exercise(text: &str) {
     let reg = registry();
-    if let Ok(f) = TreeFile::parse(text, "fuzz.yaml", reg) {
-        if let Ok(mut t) = f.build(reg, None, Arc::new(ManualClock::at(0.0))) {
-            for _ in 0..8 {
-                match t.tick_once() {
-                    Ok(cairn_bt::Status::Running) => {}
-                    _ => break,
-                }
-            }
-            t.halt_tree();
+    let Ok(f) = TreeFile::parse(text, "fuzz.yaml", reg) else { return };
+    let Ok(mut t) = f.build(reg, None, Arc::new(ManualClock::at(0.0))) else { return };
+    for _ in 0..8 {
+        match t.tick_once() {
+            Ok(cairn_bt::Status::Running) => {}
+            _ => break,
         }
     }
+    t.halt_tree();
 }
 
 fn splice(base: &str, at: usize, cut: usize, insert: &str) -> String {
