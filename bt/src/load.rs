@@ -1078,13 +1078,11 @@ impl Builder<'_> {
             }
         }
         let reg = self.reg;
-        let (name, maker) = match (reg.info(&n.kind), reg.maker(&n.kind)) {
-            (Some(i), Some(m)) => (i.name, m),
-            _ => {
-                self.fail(t, n, format!("unknown node type `{}`", n.kind));
-                return id;
-            }
+        let Some((info, maker, shown)) = reg.lookup(&n.kind) else {
+            self.fail(t, n, format!("unknown node type `{}`", n.kind));
+            return id;
         };
+        let name = info.name;
         let conds = if n.conds.is_empty() {
             None
         } else {
@@ -1104,7 +1102,7 @@ impl Builder<'_> {
             halts: 0,
         });
         self.paths.push(path.clone());
-        self.types.push(intern_kind(name, &n.kind, reg));
+        self.types.push(shown);
         let mut ids = Vec::new();
         if name == "SubTree" {
             if depth > 64 {
@@ -1144,9 +1142,6 @@ impl Builder<'_> {
                 ids.push(self.node(def, root, sub, path.clone(), depth + 1) as u32);
             }
         } else {
-            let Some(info) = reg.info(&n.kind) else {
-                return id;
-            };
             let bindings: Vec<(&PortSpec, Binding)> = info
                 .ports
                 .iter()
@@ -1173,11 +1168,6 @@ impl Builder<'_> {
         self.children.extend(ids);
         id
     }
-}
-
-/// The type name to show for a node: as written when it is a known alias, else canonical.
-fn intern_kind(canonical: &'static str, written: &str, reg: &Registry) -> &'static str {
-    reg.info(written).and_then(|i| i.aliases.iter().find(|a| **a == written).copied()).unwrap_or(canonical)
 }
 
 /// Rules that replace nodes by path when a tree is built — how a skill or a subtree is tested

@@ -243,8 +243,13 @@ impl Registry {
         self.index.get(name).map(|&i| &self.types[i].0)
     }
 
-    pub(crate) fn maker(&self, name: &str) -> Option<&Maker> {
-        self.index.get(name).map(|&i| &self.types[i].1)
+    /// One lookup for all a build needs: the manifest, the maker, and the name to display
+    /// (the alias when one was written).
+    pub(crate) fn lookup(&self, name: &str) -> Option<(&NodeTypeInfo, &Maker, &'static str)> {
+        let &i = self.index.get(name)?;
+        let (info, maker) = &self.types[i];
+        let shown = info.aliases.iter().find(|a| **a == name).copied().unwrap_or(info.name);
+        Some((info, maker, shown))
     }
 
     /// Every manifest, in registration order.
