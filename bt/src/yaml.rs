@@ -104,32 +104,30 @@ fn resolve_plain(s: &str) -> Yaml {
     let b = s.as_bytes();
     let digits = |t: &str| !t.is_empty() && t.bytes().all(|c| c.is_ascii_digit());
     let unsigned = s.strip_prefix(['-', '+']).unwrap_or(s);
-    if digits(unsigned) {
-        if let Ok(i) = s.parse::<i64>() {
-            return Yaml::Int(i);
-        }
+    if digits(unsigned)
+        && let Ok(i) = s.parse::<i64>()
+    {
+        return Yaml::Int(i);
     }
-    if let Some(h) = s.strip_prefix("0x") {
-        if !h.is_empty() && h.bytes().all(|c| c.is_ascii_hexdigit()) {
-            if let Ok(i) = i64::from_str_radix(h, 16) {
-                return Yaml::Int(i);
-            }
-        }
+    if let Some(h) = s.strip_prefix("0x")
+        && !h.is_empty()
+        && h.bytes().all(|c| c.is_ascii_hexdigit())
+        && let Ok(i) = i64::from_str_radix(h, 16)
+    {
+        return Yaml::Int(i);
     }
-    if let Some(o) = s.strip_prefix("0o") {
-        if !o.is_empty() && o.bytes().all(|c| (b'0'..=b'7').contains(&c)) {
-            if let Ok(i) = i64::from_str_radix(o, 8) {
-                return Yaml::Int(i);
-            }
-        }
+    if let Some(o) = s.strip_prefix("0o")
+        && !o.is_empty()
+        && o.bytes().all(|c| (b'0'..=b'7').contains(&c))
+        && let Ok(i) = i64::from_str_radix(o, 8)
+    {
+        return Yaml::Int(i);
     }
     let float_like = b.iter().any(u8::is_ascii_digit)
         && b.iter().all(|c| c.is_ascii_digit() || matches!(c, b'.' | b'e' | b'E' | b'-' | b'+'))
         && !s.ends_with(['e', 'E', '+', '-']);
-    if float_like {
-        if let Ok(f) = s.parse::<f64>() {
-            return Yaml::Float(f);
-        }
+    if float_like && let Ok(f) = s.parse::<f64>() {
+        return Yaml::Float(f);
     }
     Yaml::Str(s.to_owned())
 }
