@@ -93,25 +93,25 @@ pub(crate) fn register_builtins(r: &mut Registry) {
 
 /// Per-node state of the built-in kinds.
 pub(crate) enum Kind {
-    Sequence(control::sequence::State),
-    SequenceWithMemory(control::sequence::State),
+    Sequence(control::ordered::State),
+    SequenceWithMemory(control::ordered::State),
     ReactiveSequence,
-    Fallback(control::sequence::State),
+    Fallback(control::ordered::State),
     ReactiveFallback,
     Parallel(Box<control::parallel::State>),
     ParallelAll(Box<control::parallel_all::State>),
     Inverter,
     ForceSuccess,
     ForceFailure,
-    Retry(Box<decorator::retry::State>),
-    Repeat(Box<decorator::repeat::State>),
+    Retry(Box<decorator::looping::State>),
+    Repeat(Box<decorator::looping::State>),
     KeepRunningUntilFailure,
     Timeout(Box<decorator::timeout::State>),
     Delay(Box<decorator::delay::State>),
     RunOnce(Box<decorator::run_once::State>),
     SubTree,
-    AsyncSequence(control::sequence::State),
-    AsyncFallback(control::sequence::State),
+    AsyncSequence(control::ordered::State),
+    AsyncFallback(control::ordered::State),
     IfThenElse(u32),
     WhileDoElse,
     Switch(Box<control::switch::State>),
@@ -572,8 +572,7 @@ impl Tree {
                 s.failures = 0;
                 done[slot.first as usize..(slot.first + slot.count) as usize].fill(false);
             }
-            Kind::Retry(s) => s.tries = 0,
-            Kind::Repeat(s) => s.count = 0,
+            Kind::Retry(s) | Kind::Repeat(s) => s.count = 0,
             Kind::Timeout(s) => s.deadline = None,
             Kind::Delay(s) => s.deadline = None,
             _ => {}
@@ -622,8 +621,8 @@ pub(crate) fn builtin_kind(b: Builtin, build: &crate::registry::Build<'_>) -> Re
         Builtin::Inverter => Kind::Inverter,
         Builtin::ForceSuccess => Kind::ForceSuccess,
         Builtin::ForceFailure => Kind::ForceFailure,
-        Builtin::Retry => Kind::Retry(Box::new(decorator::retry::State::new(build)?)),
-        Builtin::Repeat => Kind::Repeat(Box::new(decorator::repeat::State::new(build)?)),
+        Builtin::Retry => Kind::Retry(Box::new(decorator::looping::State::new(build, "num_attempts")?)),
+        Builtin::Repeat => Kind::Repeat(Box::new(decorator::looping::State::new(build, "num_cycles")?)),
         Builtin::KeepRunningUntilFailure => Kind::KeepRunningUntilFailure,
         Builtin::Timeout => Kind::Timeout(Box::new(decorator::timeout::State::new(build)?)),
         Builtin::Delay => Kind::Delay(Box::new(decorator::delay::State::new(build)?)),

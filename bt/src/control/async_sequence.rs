@@ -10,5 +10,5 @@ pub(crate) fn info() -> NodeTypeInfo {
 }
 
 pub(crate) fn tick(t: &mut Tree, id: usize) -> Result<Status, RuntimeError> {
-    super::sequence::run(t, id, true)
+    super::ordered::run(t, id, Status::Failure, true)
 }

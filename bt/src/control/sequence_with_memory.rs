@@ -3,7 +3,7 @@
 //! started this tick succeeds and more remain, it returns Running and asks for an immediate
 //! re-tick, so that a long sequence never blocks a tick.
 
-use super::sequence::{State, state, store};
+use super::ordered::{State, state, store};
 use crate::registry::{Category, NodeTypeInfo};
 use crate::status::Status;
 use crate::tree::{RuntimeError, Tree};

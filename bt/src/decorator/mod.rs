@@ -8,6 +8,7 @@ pub(crate) mod inverter;
 pub(crate) mod keep_running;
 pub(crate) mod loop_list;
 pub(crate) mod loop_range;
+pub(crate) mod looping;
 pub(crate) mod precondition;
 pub(crate) mod repeat;
 pub(crate) mod retry;
