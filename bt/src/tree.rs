@@ -29,6 +29,9 @@ pub struct RuntimeError {
     pub message: String,
 }
 
+/// A run-time error inside the engine, boxed so that the hot `Result`s stay two words.
+pub(crate) type Fault = Box<RuntimeError>;
+
 /// Built-in controls and decorators.
 #[derive(Debug, Clone, Copy, PartialEq, Eq)]
 pub(crate) enum Builtin {
@@ -228,6 +231,10 @@ impl Tree {
 
     /// Ticks the root once. Returns the root's status; on a [`RuntimeError`] the tree is halted.
     pub fn tick_once(&mut self) -> Result<Status, RuntimeError> {
+        self.tick_root().map_err(|e| *e)
+    }
+
+    fn tick_root(&mut self) -> Result<Status, Fault> {
         self.tick += 1;
         let _span = tracing::trace_span!("tick", n = self.tick).entered();
         self.now = self.clock.now();
@@ -372,33 +379,47 @@ impl Tree {
 
     #[inline]
     pub(crate) fn set_status(&mut self, id: usize, s: Status) {
-        let from = self.slots[id].status;
+        let slot = &mut self.slots[id];
+        let from = slot.status;
         if from != s {
-            self.slots[id].status = s;
+            slot.status = s;
             if !self.observers.is_empty() {
-                let t = Transition {
-                    tick: self.tick,
-                    time: self.now,
-                    node: id,
-                    path: &self.paths[id],
-                    type_name: self.types[id],
-                    from,
-                    to: s,
-                    halted: self.halting > 0 && s == Status::Idle && from == Status::Running,
-                };
-                for o in &mut self.observers {
-                    o.on_transition(&t);
-                }
+                self.notify(id, from, s);
             }
         }
     }
 
-    pub(crate) fn error(&self, id: usize, message: impl Into<String>) -> RuntimeError {
-        RuntimeError { path: self.paths[id].clone(), message: message.into() }
+    #[cold]
+    fn notify(&mut self, id: usize, from: Status, to: Status) {
+        let t = Transition {
+            tick: self.tick,
+            time: self.now,
+            node: id,
+            path: &self.paths[id],
+            type_name: self.types[id],
+            from,
+            to,
+            halted: self.halting > 0 && to == Status::Idle && from == Status::Running,
+        };
+        for o in &mut self.observers {
+            o.on_transition(&t);
+        }
+    }
+
+    /// The positions of `id`'s children in `children` (and `done`).
+    #[inline]
+    pub(crate) fn child_range(&self, id: usize) -> std::ops::Range<usize> {
+        let s = &self.slots[id];
+        s.first as usize..(s.first + s.count) as usize
+    }
+
+    #[cold]
+    pub(crate) fn error(&self, id: usize, message: impl Into<String>) -> Fault {
+        Box::new(RuntimeError { path: self.paths[id].clone(), message: message.into() })
     }
 
     /// Ticks node `id` and records its new status.
-    pub(crate) fn tick_node(&mut self, id: usize) -> Result<Status, RuntimeError> {
+    pub(crate) fn tick_node(&mut self, id: usize) -> Result<Status, Fault> {
         if self.slots[id].conds.is_some() {
             return self.tick_with_conditions(id);
         }
@@ -409,7 +430,7 @@ impl Tree {
     /// are checked when the node starts (Idle or Skipped); `while` then too and on every tick
     /// while it runs (false halts it: Skipped); `on_success` / `on_failure` / `post` run when
     /// it finishes.
-    fn tick_with_conditions(&mut self, id: usize) -> Result<Status, RuntimeError> {
+    fn tick_with_conditions(&mut self, id: usize) -> Result<Status, Fault> {
         let status = self.slots[id].status;
         let pre = self.pre_conditions(id, status)?;
         let s = match pre {
@@ -431,17 +452,19 @@ impl Tree {
         Ok(s)
     }
 
-    fn run_condition(&mut self, id: usize, k: usize) -> Result<Option<bool>, RuntimeError> {
+    fn run_condition(&mut self, id: usize, k: usize) -> Result<Option<bool>, Fault> {
         let Tree { slots, bb, paths, .. } = self;
         let Some(c) = slots[id].conds.as_ref().and_then(|c| c[k].as_ref()) else { return Ok(None) };
         let r = if k < 4 { c.eval_bool(bb).map(Some) } else { c.eval(bb).map(|_| None) };
-        r.map_err(|m| RuntimeError {
-            path: paths[id].clone(),
-            message: format!("`{}`: {m}", crate::load::CONDITIONS[k]),
+        r.map_err(|m| {
+            Box::new(RuntimeError {
+                path: paths[id].clone(),
+                message: format!("`{}`: {m}", crate::load::CONDITIONS[k]),
+            })
         })
     }
 
-    fn pre_conditions(&mut self, id: usize, status: Status) -> Result<Option<Status>, RuntimeError> {
+    fn pre_conditions(&mut self, id: usize, status: Status) -> Result<Option<Status>, Fault> {
         if matches!(status, Status::Idle | Status::Skipped) {
             for (k, result) in [(0, Status::Failure), (1, Status::Success), (2, Status::Skipped)] {
                 if self.run_condition(id, k)? == Some(true) {
@@ -458,7 +481,7 @@ impl Tree {
         Ok(None)
     }
 
-    fn tick_plain(&mut self, id: usize) -> Result<Status, RuntimeError> {
+    fn tick_plain(&mut self, id: usize) -> Result<Status, Fault> {
         self.slots[id].ticks += 1;
         let span =
             tracing::trace_span!("node", path = %self.paths[id], kind = self.types[id], status = tracing::field::Empty);
@@ -499,7 +522,7 @@ impl Tree {
         Ok(s)
     }
 
-    fn tick_leaf(&mut self, id: usize) -> Result<Status, RuntimeError> {
+    fn tick_leaf(&mut self, id: usize) -> Result<Status, Fault> {
         let prev = self.slots[id].status;
         let Tree { slots, bb, wake, wake_at, now, .. } = self;
         let mut ctx = Ctx { bb, now: *now, wake, wake_at };
@@ -581,29 +604,31 @@ impl Tree {
 
     /// Halts running children and resets finished ones (BT.CPP's `resetChildren`).
     pub(crate) fn reset_children(&mut self, id: usize) {
-        for i in 0..self.slots[id].count {
-            let c = self.child(id, i);
+        for pos in self.child_range(id) {
+            let c = self.children[pos] as usize;
             self.halt_node(c);
         }
     }
 
-    /// Halts every child but `keep`.
+    /// Halts every child but the one at index `keep`.
     pub(crate) fn halt_other_children(&mut self, id: usize, keep: u32) {
-        for i in 0..self.slots[id].count {
-            if i != keep {
-                let c = self.child(id, i);
+        let range = self.child_range(id);
+        let keep = range.start + keep as usize;
+        for pos in range {
+            if pos != keep {
+                let c = self.children[pos] as usize;
                 self.halt_node(c);
             }
         }
     }
 
     /// Reads a built-in's integer port.
-    pub(crate) fn read_int(&self, id: usize, input: &crate::port::Input<i64>) -> Result<i64, RuntimeError> {
+    pub(crate) fn read_int(&self, id: usize, input: &crate::port::Input<i64>) -> Result<i64, Fault> {
         input.read(&self.bb).map_err(|e| self.error(id, e.0))
     }
 
     /// Reads a built-in's float port.
-    pub(crate) fn read_float(&self, id: usize, input: &crate::port::Input<f64>) -> Result<f64, RuntimeError> {
+    pub(crate) fn read_float(&self, id: usize, input: &crate::port::Input<f64>) -> Result<f64, Fault> {
         input.read(&self.bb).map_err(|e| self.error(id, e.0))
     }
 }

@@ -3,12 +3,12 @@
 
 use crate::registry::{Category, NodeTypeInfo};
 use crate::status::Status;
-use crate::tree::{RuntimeError, Tree};
+use crate::tree::{Fault, Tree};
 
 pub(crate) fn info() -> NodeTypeInfo {
     NodeTypeInfo::new("AsyncSequence", Category::Control, "A Sequence that yields between children.")
 }
 
-pub(crate) fn tick(t: &mut Tree, id: usize) -> Result<Status, RuntimeError> {
+pub(crate) fn tick(t: &mut Tree, id: usize) -> Result<Status, Fault> {
     super::ordered::run(t, id, Status::Failure, true)
 }

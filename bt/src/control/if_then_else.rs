@@ -4,14 +4,14 @@
 
 use crate::registry::{Category, NodeTypeInfo};
 use crate::status::Status;
-use crate::tree::{Kind, RuntimeError, Tree};
+use crate::tree::{Fault, Kind, Tree};
 
 pub(crate) fn info() -> NodeTypeInfo {
     NodeTypeInfo::new("IfThenElse", Category::Control, "If the first child succeeds, run the second, else the third.")
         .children(2, 3)
 }
 
-pub(crate) fn tick(t: &mut Tree, id: usize) -> Result<Status, RuntimeError> {
+pub(crate) fn tick(t: &mut Tree, id: usize) -> Result<Status, Fault> {
     let mut branch = match t.slots[id].kind {
         Kind::IfThenElse(b) => b,
         _ => return Err(t.error(id, "not an IfThenElse")),

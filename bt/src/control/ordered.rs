@@ -5,7 +5,7 @@
 //! (Running and an immediate re-tick) after each child that finished in the tick it started.
 
 use crate::status::Status;
-use crate::tree::{Kind, RuntimeError, Tree};
+use crate::tree::{Fault, Kind, Tree};
 
 /// Place and skip bookkeeping shared by Sequence, SequenceWithMemory, Fallback and the Async variants.
 #[derive(Debug, Clone, Copy, Default)]
@@ -36,7 +36,7 @@ pub(crate) fn store(t: &mut Tree, id: usize, st: State) {
     }
 }
 
-pub(crate) fn run(t: &mut Tree, id: usize, stop: Status, asynch: bool) -> Result<Status, RuntimeError> {
+pub(crate) fn run(t: &mut Tree, id: usize, stop: Status, asynch: bool) -> Result<Status, Fault> {
     let go_on = if stop == Status::Failure { Status::Success } else { Status::Failure };
     let mut st = state(t, id);
     if t.status_of(id) == Status::Idle {

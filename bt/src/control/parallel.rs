@@ -7,7 +7,7 @@
 use crate::port::Input;
 use crate::registry::{Build, Category, NodeTypeInfo, input};
 use crate::status::Status;
-use crate::tree::{Kind, RuntimeError, Tree};
+use crate::tree::{Fault, Kind, Tree};
 
 /// Counters of the current run.
 #[derive(Debug, Clone, Default)]
@@ -53,7 +53,7 @@ pub(crate) fn threshold(v: i64, n: u32) -> u32 {
     if v < 0 { (i64::from(n) + v + 1).max(0) as u32 } else { v.min(i64::from(u32::MAX)) as u32 }
 }
 
-pub(crate) fn tick(t: &mut Tree, id: usize) -> Result<Status, RuntimeError> {
+pub(crate) fn tick(t: &mut Tree, id: usize) -> Result<Status, Fault> {
     let n = t.child_count(id);
     let (sv, fv, mut successes, mut failures) = match &t.slots[id].kind {
         Kind::Parallel(s) => {

@@ -5,7 +5,7 @@ use super::parallel::threshold;
 use crate::port::Input;
 use crate::registry::{Build, Category, NodeTypeInfo, input};
 use crate::status::Status;
-use crate::tree::{Kind, RuntimeError, Tree};
+use crate::tree::{Fault, Kind, Tree};
 
 /// Counters of the current run.
 #[derive(Debug, Clone, Default)]
@@ -32,7 +32,7 @@ pub(crate) fn info() -> NodeTypeInfo {
     )
 }
 
-pub(crate) fn tick(t: &mut Tree, id: usize) -> Result<Status, RuntimeError> {
+pub(crate) fn tick(t: &mut Tree, id: usize) -> Result<Status, Fault> {
     let n = t.child_count(id);
     let (mf, mut failures) = match &t.slots[id].kind {
         Kind::ParallelAll(s) => (s.max_failures.as_ref().map_or(Ok(1), |i| t.read_int(id, i))?, s.failures),

@@ -4,19 +4,20 @@
 //! makes the node Running; a skipped child is reset so that it is evaluated again.
 
 use crate::status::Status;
-use crate::tree::{RuntimeError, Tree};
+use crate::tree::{Fault, Tree};
 
-pub(crate) fn run(t: &mut Tree, id: usize, stop: Status) -> Result<Status, RuntimeError> {
+pub(crate) fn run(t: &mut Tree, id: usize, stop: Status) -> Result<Status, Fault> {
     let go_on = if stop == Status::Failure { Status::Success } else { Status::Failure };
     let mut all_skipped = true;
     t.set_status(id, Status::Running);
-    for i in 0..t.child_count(id) {
-        let c = t.child(id, i);
+    let range = t.child_range(id);
+    for (i, pos) in range.clone().enumerate() {
+        let c = t.children[pos] as usize;
         let cs = t.tick_node(c)?;
         all_skipped &= cs == Status::Skipped;
         match cs {
             Status::Running => {
-                t.halt_other_children(id, i);
+                t.halt_other_children(id, i as u32);
                 return Ok(Status::Running);
             }
             Status::Skipped => t.halt_node(c),

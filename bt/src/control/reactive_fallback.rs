@@ -3,7 +3,7 @@
 
 use crate::registry::{Category, NodeTypeInfo};
 use crate::status::Status;
-use crate::tree::{RuntimeError, Tree};
+use crate::tree::{Fault, Tree};
 
 pub(crate) fn info() -> NodeTypeInfo {
     NodeTypeInfo::new(
@@ -13,6 +13,6 @@ pub(crate) fn info() -> NodeTypeInfo {
     )
 }
 
-pub(crate) fn tick(t: &mut Tree, id: usize) -> Result<Status, RuntimeError> {
+pub(crate) fn tick(t: &mut Tree, id: usize) -> Result<Status, Fault> {
     super::reactive::run(t, id, Status::Success)
 }

@@ -4,7 +4,7 @@
 
 use crate::registry::{Category, NodeTypeInfo};
 use crate::status::Status;
-use crate::tree::{RuntimeError, Tree};
+use crate::tree::{Fault, Tree};
 
 pub(crate) fn info() -> NodeTypeInfo {
     NodeTypeInfo::new(
@@ -14,6 +14,6 @@ pub(crate) fn info() -> NodeTypeInfo {
     )
 }
 
-pub(crate) fn tick(t: &mut Tree, id: usize) -> Result<Status, RuntimeError> {
+pub(crate) fn tick(t: &mut Tree, id: usize) -> Result<Status, Fault> {
     super::ordered::run(t, id, Status::Failure, false)
 }

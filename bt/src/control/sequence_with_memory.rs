@@ -6,7 +6,7 @@
 use super::ordered::{State, state, store};
 use crate::registry::{Category, NodeTypeInfo};
 use crate::status::Status;
-use crate::tree::{RuntimeError, Tree};
+use crate::tree::{Fault, Tree};
 
 pub(crate) fn info() -> NodeTypeInfo {
     NodeTypeInfo::new(
@@ -16,7 +16,7 @@ pub(crate) fn info() -> NodeTypeInfo {
     )
 }
 
-pub(crate) fn tick(t: &mut Tree, id: usize) -> Result<Status, RuntimeError> {
+pub(crate) fn tick(t: &mut Tree, id: usize) -> Result<Status, Fault> {
     let mut st = state(t, id);
     if t.status_of(id) == Status::Idle {
         st.all_skipped = true;

@@ -5,7 +5,7 @@
 use crate::port::Input;
 use crate::registry::{Build, Category, NodeTypeInfo, input, port};
 use crate::status::Status;
-use crate::tree::{Kind, RuntimeError, Tree};
+use crate::tree::{Fault, Kind, Tree};
 use crate::value::{PortType, Value};
 use std::sync::Arc;
 
@@ -34,7 +34,7 @@ pub(crate) fn info() -> NodeTypeInfo {
     .port(input::<Arc<[Value]>>("cases", "One value per child but the last (the default)."))
 }
 
-pub(crate) fn tick(t: &mut Tree, id: usize) -> Result<Status, RuntimeError> {
+pub(crate) fn tick(t: &mut Tree, id: usize) -> Result<Status, Fault> {
     let (value, cases, running) = match &t.slots[id].kind {
         Kind::Switch(s) => {
             let v = s.variable.read(&t.bb).ok(); // no value: the default

@@ -4,7 +4,7 @@
 
 use crate::registry::{Category, NodeTypeInfo};
 use crate::status::Status;
-use crate::tree::{RuntimeError, Tree};
+use crate::tree::{Fault, Tree};
 
 pub(crate) fn info() -> NodeTypeInfo {
     NodeTypeInfo::new(
@@ -15,7 +15,7 @@ pub(crate) fn info() -> NodeTypeInfo {
     .children(2, 3)
 }
 
-pub(crate) fn tick(t: &mut Tree, id: usize) -> Result<Status, RuntimeError> {
+pub(crate) fn tick(t: &mut Tree, id: usize) -> Result<Status, Fault> {
     let n = t.child_count(id);
     t.set_status(id, Status::Running);
     let cond = t.child(id, 0);

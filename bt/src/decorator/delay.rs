@@ -4,7 +4,7 @@
 use crate::port::Input;
 use crate::registry::{Build, Category, NodeTypeInfo, input};
 use crate::status::Status;
-use crate::tree::{Kind, RuntimeError, Tree};
+use crate::tree::{Fault, Kind, Tree};
 
 /// When the wait ends.
 #[derive(Debug, Clone)]
@@ -24,7 +24,7 @@ pub(crate) fn info() -> NodeTypeInfo {
         .port(input::<f64>("seconds", "Wait, seconds of the tree's clock."))
 }
 
-pub(crate) fn tick(t: &mut Tree, id: usize) -> Result<Status, RuntimeError> {
+pub(crate) fn tick(t: &mut Tree, id: usize) -> Result<Status, Fault> {
     let deadline = match &t.slots[id].kind {
         Kind::Delay(s) => match s.deadline {
             Some(d) => d,

@@ -7,7 +7,7 @@
 use crate::port::{Input, Output};
 use crate::registry::{Build, Category, NodeTypeInfo, input, port};
 use crate::status::Status;
-use crate::tree::{Kind, RuntimeError, Tree};
+use crate::tree::{Fault, Kind, Tree};
 use crate::value::{PortType, Value};
 use std::sync::Arc;
 
@@ -46,7 +46,7 @@ pub(crate) fn info() -> NodeTypeInfo {
         .port(input::<Arc<str>>("if_empty", "Status when the list is empty.").with_default("success"))
 }
 
-pub(crate) fn tick(t: &mut Tree, id: usize) -> Result<Status, RuntimeError> {
+pub(crate) fn tick(t: &mut Tree, id: usize) -> Result<Status, Fault> {
     let Kind::Loop(st) = &t.slots[id].kind else { return Err(t.error(id, "not a Loop")) };
     let mut st: State = (**st).clone();
     if t.status_of(id) == Status::Idle || st.list.is_none() {

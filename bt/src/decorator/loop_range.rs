@@ -5,7 +5,7 @@
 use crate::port::{Input, Output};
 use crate::registry::{Build, Category, NodeTypeInfo, input, output};
 use crate::status::Status;
-use crate::tree::{Kind, RuntimeError, Tree};
+use crate::tree::{Fault, Kind, Tree};
 
 /// The range and where the loop is.
 #[derive(Debug, Clone)]
@@ -38,7 +38,7 @@ pub(crate) fn info() -> NodeTypeInfo {
         .port(output::<i64>("value", "Where each value is written."))
 }
 
-pub(crate) fn tick(t: &mut Tree, id: usize) -> Result<Status, RuntimeError> {
+pub(crate) fn tick(t: &mut Tree, id: usize) -> Result<Status, Fault> {
     let Kind::LoopRange(st) = &t.slots[id].kind else { return Err(t.error(id, "not a LoopRange")) };
     let (mut next, end, step, mut running) = match st.at {
         Some(a) => a,

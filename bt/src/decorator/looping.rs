@@ -7,7 +7,7 @@
 use crate::port::Input;
 use crate::registry::Build;
 use crate::status::Status;
-use crate::tree::{Kind, RuntimeError, Tree};
+use crate::tree::{Fault, Kind, Tree};
 
 /// Iterations made in the current run.
 #[derive(Debug, Clone)]
@@ -23,7 +23,7 @@ impl State {
     }
 }
 
-pub(crate) fn run(t: &mut Tree, id: usize, again: Status) -> Result<Status, RuntimeError> {
+pub(crate) fn run(t: &mut Tree, id: usize, again: Status) -> Result<Status, Fault> {
     let (max, mut count, mut all_skipped) = match &t.slots[id].kind {
         Kind::Retry(s) | Kind::Repeat(s) => (t.read_int(id, &s.limit)?, s.count, s.all_skipped),
         _ => return Err(t.error(id, "not a loop decorator")),

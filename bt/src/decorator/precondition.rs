@@ -4,7 +4,7 @@
 use crate::registry::{Build, Category, NodeTypeInfo, input, port};
 use crate::script::Compiled;
 use crate::status::Status;
-use crate::tree::{Kind, RuntimeError, Tree};
+use crate::tree::{Fault, Kind, Tree};
 use crate::value::PortType;
 use std::sync::Arc;
 
@@ -49,7 +49,7 @@ pub(crate) fn info() -> NodeTypeInfo {
     )
 }
 
-pub(crate) fn tick(t: &mut Tree, id: usize) -> Result<Status, RuntimeError> {
+pub(crate) fn tick(t: &mut Tree, id: usize) -> Result<Status, Fault> {
     let (cond, otherwise, running) = match &t.slots[id].kind {
         Kind::Precondition(s) => (s.condition.clone(), s.otherwise, s.running),
         _ => return Err(t.error(id, "not a Precondition")),

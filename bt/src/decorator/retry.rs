@@ -3,7 +3,7 @@
 
 use crate::registry::{Category, NodeTypeInfo, input};
 use crate::status::Status;
-use crate::tree::{RuntimeError, Tree};
+use crate::tree::{Fault, Tree};
 
 pub(crate) fn info() -> NodeTypeInfo {
     NodeTypeInfo::new(
@@ -15,6 +15,6 @@ pub(crate) fn info() -> NodeTypeInfo {
     .port(input::<i64>("num_attempts", "Attempts before failing; -1 retries forever."))
 }
 
-pub(crate) fn tick(t: &mut Tree, id: usize) -> Result<Status, RuntimeError> {
+pub(crate) fn tick(t: &mut Tree, id: usize) -> Result<Status, Fault> {
     super::looping::run(t, id, Status::Failure)
 }

@@ -3,7 +3,7 @@
 
 use crate::registry::{Build, Category, NodeTypeInfo, input};
 use crate::status::Status;
-use crate::tree::{Kind, RuntimeError, Tree};
+use crate::tree::{Fault, Kind, Tree};
 
 /// The result of the one run, once it happened.
 #[derive(Debug, Clone)]
@@ -26,7 +26,7 @@ pub(crate) fn info() -> NodeTypeInfo {
         )
 }
 
-pub(crate) fn tick(t: &mut Tree, id: usize) -> Result<Status, RuntimeError> {
+pub(crate) fn tick(t: &mut Tree, id: usize) -> Result<Status, Fault> {
     let (then_skip, result) = match &t.slots[id].kind {
         Kind::RunOnce(s) => (s.then_skip.read(&t.bb).map_err(|e| t.error(id, e.0))?, s.result),
         _ => return Err(t.error(id, "not a RunOnce")),

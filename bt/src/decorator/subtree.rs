@@ -3,7 +3,7 @@
 
 use crate::registry::{Category, NodeTypeInfo};
 use crate::status::Status;
-use crate::tree::{RuntimeError, Tree};
+use crate::tree::{Fault, Tree};
 
 pub(crate) fn info() -> NodeTypeInfo {
     NodeTypeInfo::new(
@@ -13,7 +13,7 @@ pub(crate) fn info() -> NodeTypeInfo {
     )
 }
 
-pub(crate) fn tick(t: &mut Tree, id: usize) -> Result<Status, RuntimeError> {
+pub(crate) fn tick(t: &mut Tree, id: usize) -> Result<Status, Fault> {
     t.set_status(id, Status::Running);
     let c = t.child(id, 0);
     let s = t.tick_node(c)?;

@@ -4,7 +4,7 @@
 use crate::port::Input;
 use crate::registry::{Build, Category, NodeTypeInfo, input};
 use crate::status::Status;
-use crate::tree::{Kind, RuntimeError, Tree};
+use crate::tree::{Fault, Kind, Tree};
 
 /// The deadline of the current run.
 #[derive(Debug, Clone)]
@@ -24,7 +24,7 @@ pub(crate) fn info() -> NodeTypeInfo {
         .port(input::<f64>("seconds", "Time allowed, seconds of the tree's clock."))
 }
 
-pub(crate) fn tick(t: &mut Tree, id: usize) -> Result<Status, RuntimeError> {
+pub(crate) fn tick(t: &mut Tree, id: usize) -> Result<Status, Fault> {
     let (deadline, started) = match &t.slots[id].kind {
         Kind::Timeout(s) => match s.deadline {
             Some(d) => (d, true),
