@@ -5,5 +5,7 @@
 //! nodes of [`cairn_bt`] that wrap them. Each skill arrives with its own issue; this crate
 //! fixes its place in the dependency order.
 
+pub mod perception;
+
 pub use cairn_bt as bt;
 pub use cairn_drivers as drivers;

@@ -1,0 +1,190 @@
+//! Point-to-plane ICP with a robust kernel and a shrinking correspondence distance.
+//!
+//! Each iteration pairs every source point (moved by the current estimate) with its nearest
+//! target point, keeps pairs closer than the current correspondence distance, weights the
+//! point-to-plane residuals `nᵀ(T·p − q)` by the kernel, and solves the linearised 6×6 system
+//! for a small motion (rotation ω, translation v) applied on the left. The distance shrinks
+//! geometrically from `start_distance` to `end_distance`; the loop stops when the step is
+//! below the thresholds at the final distance, or after `max_iterations`.
+
+use super::PerceptionError;
+use super::index::PointIndex;
+use cairn_drivers::cloud::PointCloud;
+use cairn_drivers::geometry::{Pose, Rotation, Vector};
+use nalgebra::{Matrix6, Vector6};
+
+/// Robust kernels on the point-to-plane residual (metres).
+#[derive(Debug, Clone, Copy, PartialEq)]
+pub enum Kernel {
+    /// Quadratic within `delta`, linear beyond.
+    Huber(f64),
+    /// Smoothly down-weighted to zero at `c`.
+    Tukey(f64),
+    /// Plain least squares.
+    None,
+}
+
+impl Kernel {
+    fn weight(self, r: f64) -> f64 {
+        let a = r.abs();
+        match self {
+            Kernel::Huber(d) => {
+                if a <= d {
+                    1.0
+                } else {
+                    d / a
+                }
+            }
+            Kernel::Tukey(c) => {
+                if a >= c {
+                    0.0
+                } else {
+                    let u = 1.0 - (a / c).powi(2);
+                    u * u
+                }
+            }
+            Kernel::None => 1.0,
+        }
+    }
+}
+
+/// ICP settings.
+#[derive(Debug, Clone, Copy, PartialEq)]
+pub struct IcpParams {
+    /// Most iterations.
+    pub max_iterations: usize,
+    /// First correspondence distance, m.
+    pub start_distance: f64,
+    /// Final correspondence distance, m.
+    pub end_distance: f64,
+    /// Factor the distance shrinks by per iteration.
+    pub shrink: f64,
+    /// The robust kernel.
+    pub kernel: Kernel,
+    /// Stop when a step moves less than this, m …
+    pub translation_tolerance: f64,
+    /// … and turns less than this, rad.
+    pub rotation_tolerance: f64,
+    /// Fewest correspondences an iteration may use.
+    pub min_correspondences: usize,
+    /// A source point is an inlier (for fitness and RMSE) within this distance, m.
+    pub inlier_distance: f64,
+}
+
+impl Default for IcpParams {
+    fn default() -> Self {
+        IcpParams {
+            max_iterations: 60,
+            start_distance: 0.3,
+            end_distance: 0.03,
+            shrink: 0.8,
+            kernel: Kernel::Huber(0.01),
+            translation_tolerance: 1e-5,
+            rotation_tolerance: 1e-5,
+            min_correspondences: 12,
+            inlier_distance: 0.02,
+        }
+    }
+}
+
+/// What ICP found.
+#[derive(Debug, Clone, PartialEq)]
+pub struct IcpResult {
+    /// The estimate `T_target_source`.
+    pub t_target_source: Pose,
+    /// Share of source points within `inlier_distance` of the target after registration.
+    pub fitness: f64,
+    /// RMS of the point-to-plane residuals of the inliers, m.
+    pub rmse: f64,
+    /// Iterations run.
+    pub iterations: usize,
+    /// Whether the step tolerance was reached (rather than the iteration limit).
+    pub converged: bool,
+}
+
+/// Registers `source` to `target` (which needs normals; `index` must be built on its points),
+/// starting from `initial` = an estimate of `T_target_source`.
+pub fn point_to_plane(
+    source: &PointCloud,
+    target: &PointCloud,
+    index: &PointIndex,
+    initial: &Pose,
+    p: &IcpParams,
+) -> Result<IcpResult, PerceptionError> {
+    source.validate().map_err(|e| PerceptionError::Invalid(format!("source cloud: {e}")))?;
+    target.validate().map_err(|e| PerceptionError::Invalid(format!("target cloud: {e}")))?;
+    let need = p.min_correspondences.max(6);
+    if source.len() < need {
+        return Err(PerceptionError::TooFewPoints { what: "source", got: source.len(), need });
+    }
+    if index.len() != target.len() || target.len() < need {
+        return Err(PerceptionError::TooFewPoints { what: "target", got: target.len(), need });
+    }
+    let normals = target.normals.as_ref().ok_or(PerceptionError::NoNormals("target"))?;
+    if !(p.start_distance > 0.0 && p.end_distance > 0.0 && p.shrink > 0.0 && p.shrink <= 1.0) {
+        return Err(PerceptionError::Invalid("ICP distances must be positive and shrink in (0, 1]".into()));
+    }
+    let mut t = *initial;
+    let mut distance = p.start_distance.max(p.end_distance);
+    let mut converged = false;
+    let mut iterations = 0;
+    for it in 0..p.max_iterations {
+        iterations = it + 1;
+        let mut h = Matrix6::<f64>::zeros();
+        let mut g = Vector6::<f64>::zeros();
+        let mut used = 0usize;
+        let d2max = distance * distance;
+        for s in &source.points {
+            let q = t * s;
+            let (j, d2) = index.nearest(&q);
+            if d2 > d2max {
+                continue;
+            }
+            let n = normals[j];
+            let r = n.dot(&(q - target.points[j]));
+            let w = p.kernel.weight(r);
+            if w <= 0.0 {
+                continue;
+            }
+            let c = q.coords.cross(&n);
+            let jac = Vector6::new(c.x, c.y, c.z, n.x, n.y, n.z);
+            h += w * jac * jac.transpose();
+            g += w * r * jac;
+            used += 1;
+        }
+        if used < need {
+            return Err(PerceptionError::TooFewPoints { what: "corresponding", got: used, need });
+        }
+        // Levenberg damping keeps a degenerate geometry (a plane, a cylinder) solvable.
+        let damping = 1e-9 * h.trace().max(1e-12);
+        let step = (h + Matrix6::identity() * damping).cholesky().map(|c| c.solve(&(-g)));
+        let Some(step) = step else {
+            return Err(PerceptionError::Invalid("the registration problem is degenerate".into()));
+        };
+        let omega = Vector::new(step[0], step[1], step[2]);
+        let v = Vector::new(step[3], step[4], step[5]);
+        let delta = Pose::from_parts(v.into(), Rotation::from_scaled_axis(omega));
+        t = delta * t;
+        let at_end = distance <= p.end_distance * 1.0001;
+        if at_end && v.norm() < p.translation_tolerance && omega.norm() < p.rotation_tolerance {
+            converged = true;
+            break;
+        }
+        distance = (distance * p.shrink).max(p.end_distance);
+    }
+    // Fitness and RMSE at the result.
+    let mut inliers = 0usize;
+    let mut sq = 0.0;
+    let lim2 = p.inlier_distance * p.inlier_distance;
+    for s in &source.points {
+        let q = t * s;
+        let (j, d2) = index.nearest(&q);
+        if d2 <= lim2 {
+            inliers += 1;
+            sq += normals[j].dot(&(q - target.points[j])).powi(2);
+        }
+    }
+    let fitness = inliers as f64 / source.len() as f64;
+    let rmse = if inliers > 0 { (sq / inliers as f64).sqrt() } else { f64::INFINITY };
+    Ok(IcpResult { t_target_source: t, fitness, rmse, iterations, converged })
+}

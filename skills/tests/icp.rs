@@ -1,0 +1,125 @@
+//! ICP recovers known transforms on procedural and real stones from partial, noisy views
+//! with outliers: the perception issue's acceptance figure (error < 1 cm and < 0.5° in at
+//! least 95 % of cases, offsets up to 15° and 0.15 m).
+
+use cairn_drivers::cloud::PointCloud;
+use cairn_drivers::geometry::{Point, Pose, Rotation, UnitVector, Vector, random_unit_vector};
+use cairn_drivers::mesh::repair::{RepairOptions, repair};
+use cairn_drivers::mesh::sample::sample_surface;
+use cairn_drivers::mesh::{self, TriMesh};
+use cairn_drivers::stone::procedural::{BoulderParams, boulder};
+use cairn_skills::perception::icp::{IcpParams, point_to_plane};
+use cairn_skills::perception::index::PointIndex;
+use rand::{Rng, SeedableRng};
+use rand_chacha::ChaCha8Rng;
+use std::path::Path;
+
+fn gauss(rng: &mut ChaCha8Rng) -> f64 {
+    let u1: f64 = rng.random::<f64>().max(1e-300);
+    let u2: f64 = rng.random();
+    (-2.0 * u1.ln()).sqrt() * (std::f64::consts::TAU * u2).cos()
+}
+
+/// One case: returns (translation error m, rotation error rad, fitness).
+fn case(mesh: &TriMesh, seed: u64) -> (f64, f64, f64) {
+    let mut rng = ChaCha8Rng::seed_from_u64(seed);
+    let model = sample_surface(mesh, 20_000, &mut rng);
+    let index = PointIndex::new(&model.points).unwrap();
+    // The stone somewhere in the world, seen from one side.
+    let t_world_stone = Pose::from_parts(
+        Vector::new(rng.random_range(2.0..6.0), rng.random_range(-3.0..3.0), 0.5).into(),
+        Rotation::from_scaled_axis(random_unit_vector(&mut rng) * rng.random_range(0.0..std::f64::consts::PI)),
+    );
+    let view = UnitVector::new_normalize(random_unit_vector(&mut rng)); // direction the sensor looks along, stone frame
+    let raw = sample_surface(mesh, 12_000, &mut rng);
+    let normals = raw.normals.as_ref().unwrap();
+    let mut pts: Vec<Point> = Vec::new();
+    for (p, n) in raw.points.iter().zip(normals) {
+        if n.dot(&view) < -0.05 {
+            pts.push(p + view.into_inner() * (0.01 * gauss(&mut rng))); // range noise along the ray
+        }
+    }
+    let b = mesh.aabb().unwrap();
+    let outliers = pts.len() / 9; // 10 % of the final cloud
+    for _ in 0..outliers {
+        pts.push(Point::new(
+            rng.random_range(b.min.x - 0.3..b.max.x + 0.3),
+            rng.random_range(b.min.y - 0.3..b.max.y + 0.3),
+            rng.random_range(b.min.z - 0.3..b.max.z + 0.3),
+        ));
+    }
+    let scan = PointCloud { points: pts.iter().map(|p| t_world_stone * p).collect(), normals: None, labels: None };
+    let truth = t_world_stone.inverse(); // T_stone_world
+    let offset = Pose::from_parts(
+        (random_unit_vector(&mut rng) * rng.random_range(0.0..0.15)).into(),
+        Rotation::from_scaled_axis(random_unit_vector(&mut rng) * rng.random_range(0.0..15f64.to_radians())),
+    );
+    let initial = offset * truth;
+    let r = point_to_plane(&scan, &model, &index, &initial, &IcpParams::default()).unwrap();
+    let e = r.t_target_source * truth.inverse();
+    (e.translation.vector.norm(), e.rotation.angle(), r.fitness)
+}
+
+fn real_meshes() -> Vec<TriMesh> {
+    let dir = Path::new(env!("CARGO_MANIFEST_DIR")).join("../../shared/stones/real-18");
+    let mut files: Vec<_> = std::fs::read_dir(&dir)
+        .unwrap_or_else(|e| panic!("{}: {e}", dir.display()))
+        .flatten()
+        .map(|e| e.path())
+        .filter(|p| p.extension().is_some_and(|x| x == "obj"))
+        .collect();
+    files.sort();
+    files
+        .iter()
+        .map(|f| {
+            let (m, _) = repair(&mesh::read(f).unwrap(), &RepairOptions::default()).unwrap();
+            let c = m.aabb().unwrap().center();
+            let m = m.transformed(&Pose::translation(-c.x, -c.y, -c.z));
+            let s = 1.1 / m.longest_side();
+            m.scaled(s)
+        })
+        .collect()
+}
+
+#[test]
+fn recovers_known_transforms_in_95_percent_of_cases() {
+    let mut meshes: Vec<TriMesh> = (0..16)
+        .map(|s| boulder(format!("b{s}").parse().unwrap(), 100 + s, &BoulderParams::default()).unwrap().mesh().clone())
+        .collect();
+    meshes.extend(real_meshes());
+    assert_eq!(meshes.len(), 32);
+    let mut good = 0;
+    let mut worst = (0.0f64, 0.0f64);
+    for (i, m) in meshes.iter().enumerate() {
+        let (dt, dr, fitness) = case(m, 7 + i as u64);
+        if dt < 0.01 && dr < 0.5f64.to_radians() {
+            good += 1;
+        } else {
+            eprintln!("case {i}: {:.1} mm, {:.2}°, fitness {fitness:.2}", dt * 1e3, dr.to_degrees());
+        }
+        worst = (worst.0.max(dt), worst.1.max(dr));
+    }
+    eprintln!(
+        "{good} of {} within 1 cm and 0.5°; worst {:.1} mm, {:.2}°",
+        meshes.len(),
+        worst.0 * 1e3,
+        worst.1.to_degrees()
+    );
+    assert!(good * 100 >= 95 * meshes.len(), "{good} of {}", meshes.len());
+}
+
+#[test]
+fn bad_input_is_a_typed_error() {
+    let m = boulder("b".parse().unwrap(), 1, &BoulderParams::default()).unwrap();
+    let mut rng = ChaCha8Rng::seed_from_u64(1);
+    let model = sample_surface(m.mesh(), 500, &mut rng);
+    let index = PointIndex::new(&model.points).unwrap();
+    let empty = PointCloud::default();
+    assert!(point_to_plane(&empty, &model, &index, &Pose::identity(), &IcpParams::default()).is_err());
+    let nan = PointCloud { points: vec![Point::new(f64::NAN, 0.0, 0.0); 50], normals: None, labels: None };
+    assert!(point_to_plane(&nan, &model, &index, &Pose::identity(), &IcpParams::default()).is_err());
+    let no_normals = PointCloud { normals: None, ..model.clone() };
+    assert!(point_to_plane(&model, &no_normals, &index, &Pose::identity(), &IcpParams::default()).is_err());
+    let far = model.transformed(&Pose::translation(100.0, 0.0, 0.0));
+    assert!(point_to_plane(&far, &model, &index, &Pose::identity(), &IcpParams::default()).is_err());
+}

@@ -1,0 +1,5 @@
+//! cairn-skills' integration tests, a module per topic.
+
+#![allow(clippy::unwrap_used, clippy::expect_used)] // tests may panic on broken fixtures
+
+mod icp;
