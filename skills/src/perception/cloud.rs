@@ -63,26 +63,26 @@ pub fn estimate_normals(c: &PointCloud, k: usize, orient: Orientation) -> Result
     }
     let index = PointIndex::new(&c.points).ok_or(PerceptionError::TooFewPoints { what: "input", got: 0, need: 3 })?;
     let centroid = c.centroid().unwrap_or_else(Point::origin);
-    let normals = c
-        .points
-        .iter()
-        .map(|p| {
-            let nb = index.knn(p, k);
-            let mean = nb.iter().fold(Vector::zeros(), |a, (j, _)| a + c.points[*j].coords) / nb.len() as f64;
-            let mut cov = Matrix3::zeros();
-            for (j, _) in &nb {
-                let d = c.points[*j].coords - mean;
-                cov += d * d.transpose();
-            }
-            let eig = cov.symmetric_eigen();
-            let n: Vector = eig.eigenvectors.column(eig.eigenvalues.imin()).into_owned();
-            let toward = match orient {
-                Orientation::Towards(v) => v - p,
-                Orientation::Outward => p - centroid,
-            };
-            if n.dot(&toward) < 0.0 { -n } else { n }
-        })
-        .collect();
+    let normal_at = |p: &Point| {
+        let nb = index.knn(p, k);
+        let mean = nb.iter().fold(Vector::zeros(), |a, (j, _)| a + c.points[*j].coords) / nb.len() as f64;
+        let mut cov = Matrix3::zeros();
+        for (j, _) in &nb {
+            let d = c.points[*j].coords - mean;
+            cov += d * d.transpose();
+        }
+        let n = super::smallest_eigenvector(&cov);
+        let toward = match orient {
+            Orientation::Towards(v) => v - p,
+            Orientation::Outward => p - centroid,
+        };
+        if n.dot(&toward) < 0.0 { -n } else { n }
+    };
+    let normals: Vec<Vector> =
+        super::par_chunks(c.len(), 2048, |r| c.points[r].iter().map(normal_at).collect::<Vec<_>>())
+            .into_iter()
+            .flatten()
+            .collect();
     Ok(PointCloud { points: c.points.clone(), normals: Some(normals), labels: c.labels.clone() })
 }
 

@@ -130,28 +130,33 @@ pub fn point_to_plane(
     let mut iterations = 0;
     for it in 0..p.max_iterations {
         iterations = it + 1;
-        let mut h = Matrix6::<f64>::zeros();
-        let mut g = Vector6::<f64>::zeros();
-        let mut used = 0usize;
         let d2max = distance * distance;
-        for s in &source.points {
-            let q = t * s;
-            let (j, d2) = index.nearest(&q);
-            if d2 > d2max {
-                continue;
+        let parts = super::par_chunks(source.len(), 1024, |range| {
+            let mut h = Matrix6::<f64>::zeros();
+            let mut g = Vector6::<f64>::zeros();
+            let mut used = 0usize;
+            for s in &source.points[range] {
+                let q = t * s;
+                let (j, d2) = index.nearest(&q);
+                if d2 > d2max {
+                    continue;
+                }
+                let n = normals[j];
+                let r = n.dot(&(q - target.points[j]));
+                let w = p.kernel.weight(r);
+                if w <= 0.0 {
+                    continue;
+                }
+                let c = q.coords.cross(&n);
+                let jac = Vector6::new(c.x, c.y, c.z, n.x, n.y, n.z);
+                h += w * jac * jac.transpose();
+                g += w * r * jac;
+                used += 1;
             }
-            let n = normals[j];
-            let r = n.dot(&(q - target.points[j]));
-            let w = p.kernel.weight(r);
-            if w <= 0.0 {
-                continue;
-            }
-            let c = q.coords.cross(&n);
-            let jac = Vector6::new(c.x, c.y, c.z, n.x, n.y, n.z);
-            h += w * jac * jac.transpose();
-            g += w * r * jac;
-            used += 1;
-        }
+            (h, g, used)
+        });
+        let (h, g, used) =
+            parts.into_iter().fold((Matrix6::zeros(), Vector6::zeros(), 0), |a, b| (a.0 + b.0, a.1 + b.1, a.2 + b.2));
         if used < need {
             return Err(PerceptionError::TooFewPoints { what: "corresponding", got: used, need });
         }

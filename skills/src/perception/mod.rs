@@ -11,6 +11,53 @@ pub mod cloud;
 pub mod icp;
 pub mod index;
 
+/// Splits `0..n` into one contiguous chunk per core and maps each with `f` on its own
+/// scoped thread (on one core, or for small `n`, inline). Results come back in chunk order.
+pub(crate) fn par_chunks<T: Send>(
+    n: usize,
+    min_chunk: usize,
+    f: impl Fn(std::ops::Range<usize>) -> T + Sync,
+) -> Vec<T> {
+    let threads = std::thread::available_parallelism().map_or(1, |t| t.get()).min(n / min_chunk.max(1)).max(1);
+    if threads == 1 {
+        return vec![f(0..n)];
+    }
+    let step = n.div_ceil(threads);
+    std::thread::scope(|s| {
+        let handles: Vec<_> = (0..threads)
+            .map(|k| {
+                let f = &f;
+                s.spawn(move || f(k * step..((k + 1) * step).min(n)))
+            })
+            .collect();
+        handles.into_iter().map(|h| h.join().unwrap_or_else(|e| std::panic::resume_unwind(e))).collect()
+    })
+}
+
+/// The unit eigenvector of the smallest eigenvalue of a symmetric 3×3 matrix, in closed form
+/// (trigonometric eigenvalues, then the largest cross product of two rows of `A − λI`).
+pub(crate) fn smallest_eigenvector(a: &nalgebra::Matrix3<f64>) -> cairn_drivers::geometry::Vector {
+    use cairn_drivers::geometry::Vector;
+    let p1 = a[(0, 1)].powi(2) + a[(0, 2)].powi(2) + a[(1, 2)].powi(2);
+    let q = a.trace() / 3.0;
+    let p2 = (a[(0, 0)] - q).powi(2) + (a[(1, 1)] - q).powi(2) + (a[(2, 2)] - q).powi(2) + 2.0 * p1;
+    let p = (p2 / 6.0).sqrt();
+    if !(p > 1e-300) {
+        return Vector::z(); // a multiple of the identity: every direction is an eigenvector
+    }
+    let b = (a - nalgebra::Matrix3::identity() * q) / p;
+    let r = (b.determinant() / 2.0).clamp(-1.0, 1.0);
+    let phi = r.acos() / 3.0;
+    // Eigenvalues q + 2p cos(phi + 2πk/3); the smallest is k = 1.
+    let lambda = q + 2.0 * p * (phi + 2.0 * std::f64::consts::PI / 3.0).cos();
+    let m = a - nalgebra::Matrix3::identity() * lambda;
+    let (r0, r1, r2) = (m.row(0).transpose(), m.row(1).transpose(), m.row(2).transpose());
+    let candidates = [r0.cross(&r1), r0.cross(&r2), r1.cross(&r2)];
+    let best =
+        candidates.iter().max_by(|x, y| x.norm_squared().total_cmp(&y.norm_squared())).copied().unwrap_or(Vector::z());
+    best.try_normalize(1e-300).unwrap_or(Vector::z())
+}
+
 /// Why a perception function could not run.
 #[derive(Debug, Clone, PartialEq, thiserror::Error)]
 pub enum PerceptionError {
@@ -30,4 +77,35 @@ pub enum PerceptionError {
     /// The operation needs normals the cloud does not carry.
     #[error("the {0} cloud has no normals")]
     NoNormals(&'static str),
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+    use nalgebra::{Matrix3, Rotation3, Vector3};
+
+    #[test]
+    fn closed_form_eigenvector_matches_nalgebra() {
+        for k in 0..200 {
+            let f = k as f64;
+            let r = Rotation3::from_euler_angles(f * 0.37, f * 0.11, f * 0.73);
+            let d = Matrix3::from_diagonal(&Vector3::new(
+                3.0 + f.sin(),
+                1.0 + 0.5 * f.cos(),
+                0.01 * (1.0 + (f * 0.3).sin().abs()),
+            ));
+            let a = r.matrix() * d * r.matrix().transpose();
+            let n = smallest_eigenvector(&a);
+            let want = r.matrix().column(2).into_owned();
+            assert!((n.dot(&want).abs() - 1.0).abs() < 1e-8, "{k}: {n} vs {want}");
+        }
+        assert_eq!(smallest_eigenvector(&Matrix3::identity()).norm(), 1.0);
+    }
+
+    #[test]
+    fn par_chunks_covers_everything_in_order() {
+        let parts = par_chunks(10_001, 100, |r| r.len());
+        assert_eq!(parts.iter().sum::<usize>(), 10_001);
+        assert_eq!(par_chunks(5, 100, |r| r), vec![0..5]);
+    }
 }
