@@ -1,23 +1,9 @@
 //! Delay: waits `seconds` of the tree's clock (returning Running), then ticks its child and
 //! returns what it returns.
 
-use crate::port::Input;
-use crate::registry::{Build, Category, NodeTypeInfo, input};
+use crate::registry::{Category, NodeTypeInfo, input};
 use crate::status::Status;
 use crate::tree::{Fault, Kind, Tree};
-
-/// When the wait ends.
-#[derive(Debug, Clone)]
-pub(crate) struct State {
-    pub seconds: Input<f64>,
-    pub deadline: Option<f64>,
-}
-
-impl State {
-    pub(crate) fn new(b: &Build<'_>) -> Result<State, String> {
-        Ok(State { seconds: b.input("seconds")?, deadline: None })
-    }
-}
 
 pub(crate) fn info() -> NodeTypeInfo {
     NodeTypeInfo::new("Delay", Category::Decorator, "Waits `seconds` before ticking its child.")

@@ -15,3 +15,16 @@ pub(crate) mod retry;
 pub(crate) mod run_once;
 pub(crate) mod subtree;
 pub(crate) mod timeout;
+
+/// The state of Delay and Timeout: a duration port and the deadline of the current run.
+#[derive(Debug, Clone)]
+pub(crate) struct Deadline {
+    pub seconds: crate::port::Input<f64>,
+    pub deadline: Option<f64>,
+}
+
+impl Deadline {
+    pub(crate) fn new(b: &crate::registry::Build<'_>) -> Result<Deadline, String> {
+        Ok(Deadline { seconds: b.input("seconds")?, deadline: None })
+    }
+}

@@ -1,23 +1,9 @@
 //! Timeout: ticks its child until `seconds` of the tree's clock have passed since it
 //! started; then halts the child and fails.
 
-use crate::port::Input;
-use crate::registry::{Build, Category, NodeTypeInfo, input};
+use crate::registry::{Category, NodeTypeInfo, input};
 use crate::status::Status;
 use crate::tree::{Fault, Kind, Tree};
-
-/// The deadline of the current run.
-#[derive(Debug, Clone)]
-pub(crate) struct State {
-    pub seconds: Input<f64>,
-    pub deadline: Option<f64>,
-}
-
-impl State {
-    pub(crate) fn new(b: &Build<'_>) -> Result<State, String> {
-        Ok(State { seconds: b.input("seconds")?, deadline: None })
-    }
-}
 
 pub(crate) fn info() -> NodeTypeInfo {
     NodeTypeInfo::new("Timeout", Category::Decorator, "Fails, halting its child, if it runs longer than `seconds`.")

@@ -160,10 +160,9 @@ struct Flow {
     local_writes: HashSet<String>,
 }
 
-impl TreeFile {
-    /// Loads a file and its includes, and checks every tree.
-    pub fn load(path: &Path, reg: &Registry) -> Result<TreeFile, LoadError> {
-        let mut l = Loader {
+impl<'r> Loader<'r> {
+    fn new(reg: &'r Registry) -> Self {
+        Loader {
             reg,
             files: Vec::new(),
             texts: Vec::new(),
@@ -171,22 +170,21 @@ impl TreeFile {
             main: None,
             errors: Vec::new(),
             seen: HashSet::new(),
-        };
+        }
+    }
+}
+
+impl TreeFile {
+    /// Loads a file and its includes, and checks every tree.
+    pub fn load(path: &Path, reg: &Registry) -> Result<TreeFile, LoadError> {
+        let mut l = Loader::new(reg);
         l.load_path(path, None);
         l.finish()
     }
 
     /// Loads YAML text (`name` names it in errors; includes are relative to the working directory).
     pub fn parse(text: &str, name: &str, reg: &Registry) -> Result<TreeFile, LoadError> {
-        let mut l = Loader {
-            reg,
-            files: Vec::new(),
-            texts: Vec::new(),
-            trees: Vec::new(),
-            main: None,
-            errors: Vec::new(),
-            seen: HashSet::new(),
-        };
+        let mut l = Loader::new(reg);
         l.load_text(text, name.to_owned(), None, true);
         l.finish()
     }

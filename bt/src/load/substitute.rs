@@ -29,15 +29,9 @@ impl Substitutions {
 
     /// Parses a YAML mapping of pattern → node.
     pub fn parse(text: &str, file: &str, reg: &Registry) -> Result<Self, LoadError> {
-        let mut l = Loader {
-            reg,
-            files: vec![file.to_owned()],
-            texts: vec![text.to_owned()],
-            trees: Vec::new(),
-            main: None,
-            errors: Vec::new(),
-            seen: HashSet::new(),
-        };
+        let mut l = Loader::new(reg);
+        l.files.push(file.to_owned());
+        l.texts.push(text.to_owned());
         let mut rules = Vec::new();
         match yaml::parse(text) {
             Err(e) => l.err(0, e.line, e.column, None, None, e.message),
