@@ -3,13 +3,14 @@
 //! without any tree, driver or network.
 //!
 //! Started here (the perception issue is not finished): the index ([`index`]), cloud
-//! processing ([`cloud`]) and point-to-plane ICP with a robust kernel ([`icp`]). Still to come:
-//! GICP, scan accumulation with self-filtering, segmentation, global alignment,
-//! identification and in-hand refinement.
+//! processing ([`cloud`]), point-to-plane ICP with a robust kernel ([`icp`]) and segmentation
+//! (ground plane, Euclidean clusters: [`segment`]). Still to come: GICP, scan accumulation
+//! with self-filtering, global alignment, identification and in-hand refinement.
 
 pub mod cloud;
 pub mod icp;
 pub mod index;
+pub mod segment;
 
 /// Splits `0..n` into one contiguous chunk per core and maps each with `f` on its own
 /// scoped thread (on one core, or for small `n`, inline). Results come back in chunk order.
