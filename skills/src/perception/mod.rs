@@ -10,6 +10,7 @@
 pub mod cloud;
 pub mod icp;
 pub mod index;
+pub mod localize;
 pub mod segment;
 
 /// Splits `0..n` into one contiguous chunk per core and maps each with `f` on its own
