@@ -11,6 +11,9 @@ use cairn_drivers::cloud::PointCloud;
 use cairn_drivers::geometry::{Point, Pose, Rotation, Vector};
 use nalgebra::{Matrix3, Rotation3};
 
+/// A candidate this good ends the search.
+const EARLY_ACCEPT: f64 = 0.98;
+
 /// The outcome of localizing one segment against one model.
 #[derive(Debug, Clone, PartialEq)]
 pub struct Localization {
@@ -104,8 +107,12 @@ pub fn localize(
         let initial = Pose::from_parts(t.into(), *r);
         let Ok(res) = point_to_plane(segment, model, index, &initial, coarse) else { continue };
         let better = best.as_ref().is_none_or(|b| (res.fitness, -res.rmse) > (b.fitness, -b.rmse));
+        let done = res.fitness >= EARLY_ACCEPT;
         if better {
             best = Some(res);
+        }
+        if done {
+            break; // nothing left to gain: almost every point lies on the model
         }
     }
     let Some(best) = best else {

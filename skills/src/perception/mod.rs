@@ -9,6 +9,7 @@
 
 pub mod cloud;
 pub mod icp;
+pub mod identify;
 pub mod index;
 pub mod localize;
 pub mod segment;
