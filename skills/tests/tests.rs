@@ -4,4 +4,5 @@
 
 mod icp;
 mod identify;
+mod in_hand;
 mod localize;

@@ -2,14 +2,17 @@
 //! functions over the shared model ([`cairn_drivers::cloud::PointCloud`], poses), tested
 //! without any tree, driver or network.
 //!
-//! Started here (the perception issue is not finished): the index ([`index`]), cloud
-//! processing ([`cloud`]), point-to-plane ICP with a robust kernel ([`icp`]) and segmentation
-//! (ground plane, Euclidean clusters: [`segment`]). Still to come: GICP, scan accumulation
-//! with self-filtering, global alignment, identification and in-hand refinement.
+//! Here (the perception issue is not finished): the index ([`index`]), cloud processing
+//! ([`cloud`]), scan accumulation with self-filtering ([`accumulate`]), point-to-plane ICP
+//! with a robust kernel ([`icp`]), segmentation ([`segment`]), global alignment
+//! ([`localize`]), identification ([`identify`]) and in-hand refinement ([`in_hand`]).
+//! Still to come: GICP and the baselines.
 
+pub mod accumulate;
 pub mod cloud;
 pub mod icp;
 pub mod identify;
+pub mod in_hand;
 pub mod index;
 pub mod localize;
 pub mod segment;
