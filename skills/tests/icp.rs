@@ -123,3 +123,42 @@ fn bad_input_is_a_typed_error() {
     let far = model.transformed(&Pose::translation(100.0, 0.0, 0.0));
     assert!(point_to_plane(&far, &model, &index, &Pose::identity(), &IcpParams::default()).is_err());
 }
+
+mod property {
+    use super::*;
+    use proptest::prelude::*;
+    use std::sync::OnceLock;
+
+    fn fixture() -> &'static (PointCloud, PointIndex, PointCloud) {
+        static F: OnceLock<(PointCloud, PointIndex, PointCloud)> = OnceLock::new();
+        F.get_or_init(|| {
+            let stone = boulder("p".parse().unwrap(), 31, &BoulderParams::default()).unwrap();
+            let mut rng = ChaCha8Rng::seed_from_u64(2);
+            let model = sample_surface(stone.mesh(), 12_000, &mut rng);
+            let index = PointIndex::new(&model.points).unwrap();
+            let scan = PointCloud { normals: None, ..sample_surface(stone.mesh(), 3000, &mut rng) };
+            (model, index, scan)
+        })
+    }
+
+    proptest! {
+        #![proptest_config(ProptestConfig {
+            cases: 24,
+            failure_persistence: Some(Box::new(proptest::test_runner::FileFailurePersistence::Direct("tests/proptest-regressions/icp.txt"))),
+            ..ProptestConfig::default()
+        })]
+
+        /// ICP recovers any transform within its basin (12°, 0.12 m) of a full view.
+        #[test]
+        fn recovers_a_known_transform(axis in proptest::array::uniform3(-1.0f64..1.0), angle in 0.0f64..12.0,
+                                      dir in proptest::array::uniform3(-1.0f64..1.0), dist in 0.0f64..0.12) {
+            let (model, index, scan) = fixture();
+            let unit = |v: [f64; 3]| Vector::from(v).try_normalize(1e-6).unwrap_or_else(Vector::x);
+            let offset = Pose::from_parts((unit(dir) * dist).into(), Rotation::from_scaled_axis(unit(axis) * angle.to_radians()));
+            let r = point_to_plane(scan, model, index, &offset, &IcpParams::default()).unwrap();
+            prop_assert!(r.t_target_source.translation.vector.norm() < 0.005, "{}", r.t_target_source);
+            prop_assert!(r.t_target_source.rotation.angle() < 0.3f64.to_radians());
+            prop_assert!(r.fitness > 0.95);
+        }
+    }
+}
