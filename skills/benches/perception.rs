@@ -69,10 +69,21 @@ fn registration(c: &mut Criterion) {
     c.bench_function("normals_100k_k10", |b| {
         b.iter(|| estimate_normals(black_box(&big), 10, Orientation::Outward).map(|c| c.len()))
     });
-    let bindex = PointIndex::new(&big.points).unwrap_or_else(|| panic!("empty"));
-    let q = big.points[500];
-    c.bench_function("radius_query_5cm", |b| b.iter(|| bindex.within(black_box(&q), 0.05).len()));
-    eprintln!("radius 5 cm hits: {}", bindex.within(&q, 0.05).len());
+    // A map-like cloud: 100k points over 8 m × 8 m of ground (about 12 points in 5 cm).
+    let ground: Vec<Point> = (0..100_000)
+        .map(|_| Point::new(rng.random_range(0.0..8.0), rng.random_range(0.0..8.0), rng.random_range(-0.01..0.01)))
+        .collect();
+    let gindex = PointIndex::new(&ground).unwrap_or_else(|| panic!("empty"));
+    let queries: Vec<Point> = ground.iter().step_by(997).copied().collect();
+    c.bench_function("radius_query_5cm_100k_map", |b| {
+        let mut k = 0;
+        b.iter(|| {
+            k = (k + 1) % queries.len();
+            gindex.within(black_box(&queries[k]), 0.05).len()
+        })
+    });
+    let hits: usize = queries.iter().map(|q| gindex.within(q, 0.05).len()).sum();
+    eprintln!("radius 5 cm: {:.1} hits on average", hits as f64 / queries.len() as f64);
     let r = point_to_plane(&down, &model, &index, &initial, &params);
     if let Ok(r) = r {
         eprintln!(
