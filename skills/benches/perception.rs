@@ -54,6 +54,14 @@ fn registration(c: &mut Criterion) {
     g.bench_function("icp_point_to_plane", |b| {
         b.iter(|| point_to_plane(black_box(&down), &model, &index, &initial, &params).map(|r| r.fitness))
     });
+    let tcov = cairn_skills::perception::gicp::cloud_covariances(&model, 10).unwrap_or_default();
+    g.bench_function("gicp_with_scan_covariances", |b| {
+        b.iter(|| {
+            let scov = cairn_skills::perception::gicp::cloud_covariances(black_box(&down), 10).unwrap_or_default();
+            cairn_skills::perception::gicp::gicp(&down, &scov, &model, &tcov, &index, &initial, &params)
+                .map(|r| r.fitness)
+        })
+    });
     g.bench_function("all_three", |b| {
         b.iter(|| {
             let d = voxel_downsample(black_box(&scan), 0.02).unwrap_or_default();

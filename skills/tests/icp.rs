@@ -20,8 +20,18 @@ fn gauss(rng: &mut ChaCha8Rng) -> f64 {
     (-2.0 * u1.ln()).sqrt() * (std::f64::consts::TAU * u2).cos()
 }
 
+#[derive(Clone, Copy, PartialEq)]
+enum Method {
+    PointToPlane,
+    Gicp,
+}
+
 /// One case: returns (translation error m, rotation error rad, fitness).
 fn case(mesh: &TriMesh, seed: u64) -> (f64, f64, f64) {
+    case_with(mesh, seed, Method::PointToPlane)
+}
+
+fn case_with(mesh: &TriMesh, seed: u64, method: Method) -> (f64, f64, f64) {
     let mut rng = ChaCha8Rng::seed_from_u64(seed);
     let model = sample_surface(mesh, 20_000, &mut rng);
     let index = PointIndex::new(&model.points).unwrap();
@@ -55,7 +65,16 @@ fn case(mesh: &TriMesh, seed: u64) -> (f64, f64, f64) {
         Rotation::from_scaled_axis(random_unit_vector(&mut rng) * rng.random_range(0.0..15f64.to_radians())),
     );
     let initial = offset * truth;
-    let r = point_to_plane(&scan, &model, &index, &initial, &IcpParams::default()).unwrap();
+    let r = match method {
+        Method::PointToPlane => point_to_plane(&scan, &model, &index, &initial, &IcpParams::default()).unwrap(),
+        Method::Gicp => {
+            let down = cairn_skills::perception::cloud::voxel_downsample(&scan, 0.02).unwrap();
+            let scov = cairn_skills::perception::gicp::cloud_covariances(&down, 10).unwrap();
+            let tcov = cairn_skills::perception::gicp::cloud_covariances(&model, 10).unwrap();
+            cairn_skills::perception::gicp::gicp(&down, &scov, &model, &tcov, &index, &initial, &IcpParams::default())
+                .unwrap()
+        }
+    };
     let e = r.t_target_source * truth.inverse();
     (e.translation.vector.norm(), e.rotation.angle(), r.fitness)
 }
@@ -106,6 +125,22 @@ fn recovers_known_transforms_in_95_percent_of_cases() {
         worst.1.to_degrees()
     );
     assert!(good * 100 >= 95 * meshes.len(), "{good} of {}", meshes.len());
+}
+
+#[test]
+fn gicp_recovers_known_transforms_too() {
+    let mut good = 0;
+    let n = 12;
+    for s in 0..n {
+        let m = boulder(format!("g{s}").parse().unwrap(), 300 + s, &BoulderParams::default()).unwrap();
+        let (dt, dr, _) = case_with(m.mesh(), 70 + s, Method::Gicp);
+        if dt < 0.01 && dr < 0.5f64.to_radians() {
+            good += 1;
+        } else {
+            eprintln!("gicp case {s}: {:.1} mm, {:.2}°", dt * 1e3, dr.to_degrees());
+        }
+    }
+    assert!(good >= 11, "{good} of {n}"); // 11 of 12 is the closest to 95 % that 12 cases allow
 }
 
 #[test]

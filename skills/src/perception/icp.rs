@@ -25,7 +25,7 @@ pub enum Kernel {
 }
 
 impl Kernel {
-    fn weight(self, r: f64) -> f64 {
+    pub(crate) fn weight(self, r: f64) -> f64 {
         let a = r.abs();
         match self {
             Kernel::Huber(d) => {

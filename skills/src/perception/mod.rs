@@ -10,6 +10,7 @@
 
 pub mod accumulate;
 pub mod cloud;
+pub mod gicp;
 pub mod icp;
 pub mod identify;
 pub mod in_hand;
