@@ -6,7 +6,7 @@
 //! ([`cloud`]), scan accumulation with self-filtering ([`accumulate`]), point-to-plane ICP
 //! with a robust kernel ([`icp`]), segmentation ([`segment`]), global alignment
 //! ([`localize`]), identification ([`identify`]) and in-hand refinement ([`in_hand`]).
-//! Still to come: GICP and the baselines.
+//! Also GICP ([`gicp`]). Still to come: the Open3D / small_gicp baselines and the speed targets.
 
 pub mod accumulate;
 pub mod cloud;
