@@ -8,7 +8,7 @@ use super::PerceptionError;
 use super::icp::{IcpParams, IcpResult};
 use super::index::PointIndex;
 use cairn_drivers::cloud::PointCloud;
-use cairn_drivers::geometry::{Pose, Rotation, Vector};
+use cairn_drivers::geometry::{Pose, Vector};
 use nalgebra::{Matrix3, Matrix6, Vector6};
 
 /// Thickness of a surface covariance relative to its extent along the surface.
@@ -58,13 +58,7 @@ pub fn gicp(
     if target.len() < need || target_cov.len() != target.len() || index.len() != target.len() {
         return Err(PerceptionError::TooFewPoints { what: "target", got: target.len().min(target_cov.len()), need });
     }
-    let mut t = *initial;
-    let mut distance = p.start_distance.max(p.end_distance);
-    let mut converged = false;
-    let mut iterations = 0;
-    for it in 0..p.max_iterations {
-        iterations = it + 1;
-        let d2max = distance * distance;
+    let (t, iterations, converged) = super::icp::gauss_newton(initial, p, need, |t, d2max| {
         let r = t.rotation.to_rotation_matrix().into_inner();
         let parts = super::par_chunks(source.len(), 1024, |range| {
             let mut h = Matrix6::<f64>::zeros();
@@ -95,23 +89,8 @@ pub fn gicp(
         });
         let (h, g, used) =
             parts.into_iter().fold((Matrix6::zeros(), Vector6::zeros(), 0), |a, b| (a.0 + b.0, a.1 + b.1, a.2 + b.2));
-        if used < need {
-            return Err(PerceptionError::TooFewPoints { what: "corresponding", got: used, need });
-        }
-        let damping = 1e-9 * h.trace().max(1e-12);
-        let Some(step) = (h + Matrix6::identity() * damping).cholesky().map(|c| c.solve(&(-g))) else {
-            return Err(PerceptionError::Invalid("the registration problem is degenerate".into()));
-        };
-        let omega = Vector::new(step[0], step[1], step[2]);
-        let v = Vector::new(step[3], step[4], step[5]);
-        t = Pose::from_parts(v.into(), Rotation::from_scaled_axis(omega)) * t;
-        let at_end = distance <= p.end_distance * 1.0001;
-        if at_end && v.norm() < p.translation_tolerance && omega.norm() < p.rotation_tolerance {
-            converged = true;
-            break;
-        }
-        distance = (distance * p.shrink).max(p.end_distance);
-    }
+        (h, g, used)
+    })?;
     let lim2 = p.inlier_distance * p.inlier_distance;
     let (mut inliers, mut sq) = (0usize, 0.0);
     for s in &source.points {

@@ -102,6 +102,43 @@ pub struct IcpResult {
     pub converged: bool,
 }
 
+/// The Gauss–Newton loop shared by point-to-plane ICP and GICP. `normal_equations(t, d2max)`
+/// sums `(H, g, pairs used)` at the estimate `t` over pairs closer than `sqrt(d2max)`; the loop
+/// damps and solves for a small motion, applies it on the left, shrinks the correspondence
+/// distance and tests convergence. Returns the pose, the iterations run and whether it converged.
+pub(crate) fn gauss_newton(
+    initial: &Pose,
+    p: &IcpParams,
+    need: usize,
+    normal_equations: impl Fn(&Pose, f64) -> (Matrix6<f64>, Vector6<f64>, usize),
+) -> Result<(Pose, usize, bool), PerceptionError> {
+    if !(p.start_distance > 0.0 && p.end_distance > 0.0 && p.shrink > 0.0 && p.shrink <= 1.0) {
+        return Err(PerceptionError::Invalid("ICP distances must be positive and shrink in (0, 1]".into()));
+    }
+    let mut t = *initial;
+    let mut distance = p.start_distance.max(p.end_distance);
+    for it in 0..p.max_iterations {
+        let (h, g, used) = normal_equations(&t, distance * distance);
+        if used < need {
+            return Err(PerceptionError::TooFewPoints { what: "corresponding", got: used, need });
+        }
+        // Levenberg damping keeps a degenerate geometry (a plane, a cylinder) solvable.
+        let damping = 1e-9 * h.trace().max(1e-12);
+        let Some(step) = (h + Matrix6::identity() * damping).cholesky().map(|c| c.solve(&(-g))) else {
+            return Err(PerceptionError::Invalid("the registration problem is degenerate".into()));
+        };
+        let omega = Vector::new(step[0], step[1], step[2]);
+        let v = Vector::new(step[3], step[4], step[5]);
+        t = Pose::from_parts(v.into(), Rotation::from_scaled_axis(omega)) * t;
+        let at_end = distance <= p.end_distance * 1.0001;
+        if at_end && v.norm() < p.translation_tolerance && omega.norm() < p.rotation_tolerance {
+            return Ok((t, it + 1, true));
+        }
+        distance = (distance * p.shrink).max(p.end_distance);
+    }
+    Ok((t, p.max_iterations, false))
+}
+
 /// Registers `source` to `target` (which needs normals; `index` must be built on its points),
 /// starting from `initial` = an estimate of `T_target_source`.
 pub fn point_to_plane(
@@ -121,16 +158,7 @@ pub fn point_to_plane(
         return Err(PerceptionError::TooFewPoints { what: "target", got: target.len(), need });
     }
     let normals = target.normals.as_ref().ok_or(PerceptionError::NoNormals("target"))?;
-    if !(p.start_distance > 0.0 && p.end_distance > 0.0 && p.shrink > 0.0 && p.shrink <= 1.0) {
-        return Err(PerceptionError::Invalid("ICP distances must be positive and shrink in (0, 1]".into()));
-    }
-    let mut t = *initial;
-    let mut distance = p.start_distance.max(p.end_distance);
-    let mut converged = false;
-    let mut iterations = 0;
-    for it in 0..p.max_iterations {
-        iterations = it + 1;
-        let d2max = distance * distance;
+    let (t, iterations, converged) = gauss_newton(initial, p, need, |t, d2max| {
         let parts = super::par_chunks(source.len(), 1024, |range| {
             let mut h = Matrix6::<f64>::zeros();
             let mut g = Vector6::<f64>::zeros();
@@ -157,26 +185,8 @@ pub fn point_to_plane(
         });
         let (h, g, used) =
             parts.into_iter().fold((Matrix6::zeros(), Vector6::zeros(), 0), |a, b| (a.0 + b.0, a.1 + b.1, a.2 + b.2));
-        if used < need {
-            return Err(PerceptionError::TooFewPoints { what: "corresponding", got: used, need });
-        }
-        // Levenberg damping keeps a degenerate geometry (a plane, a cylinder) solvable.
-        let damping = 1e-9 * h.trace().max(1e-12);
-        let step = (h + Matrix6::identity() * damping).cholesky().map(|c| c.solve(&(-g)));
-        let Some(step) = step else {
-            return Err(PerceptionError::Invalid("the registration problem is degenerate".into()));
-        };
-        let omega = Vector::new(step[0], step[1], step[2]);
-        let v = Vector::new(step[3], step[4], step[5]);
-        let delta = Pose::from_parts(v.into(), Rotation::from_scaled_axis(omega));
-        t = delta * t;
-        let at_end = distance <= p.end_distance * 1.0001;
-        if at_end && v.norm() < p.translation_tolerance && omega.norm() < p.rotation_tolerance {
-            converged = true;
-            break;
-        }
-        distance = (distance * p.shrink).max(p.end_distance);
-    }
+        (h, g, used)
+    })?;
     // Fitness and RMSE at the result.
     let mut inliers = 0usize;
     let mut sq = 0.0;
