@@ -2,7 +2,9 @@
 //! from the mesh, its kd-tree built once) from an 8° / 7 cm error — timed: scan voxel
 //! downsampling, scan normals, registration; normals for 100k points; a 5 cm radius query.
 //!
-//! Run: `cargo bench -p cairn-skills --bench perception`.
+//! Run: `cargo bench -p cairn-skills --bench perception`. It writes the clouds it registers to
+//! `target/tmp/perception-bench/` (see [`write_clouds`]) so that `scripts/bench-baselines` can
+//! time Open3D and small_gicp on the very same data.
 
 use cairn_drivers::cloud::PointCloud;
 use cairn_drivers::geometry::{Point, Pose, Rotation, UnitVector, Vector};
@@ -22,7 +24,7 @@ fn clouds() -> (PointCloud, PointCloud, Pose) {
     let mut rng = ChaCha8Rng::seed_from_u64(5);
     let model = sample_surface(stone.mesh(), 20_000, &mut rng);
     let view = UnitVector::new_normalize(Vector::new(1.0, 0.3, -0.5));
-    let raw = sample_surface(stone.mesh(), 24_000, &mut rng);
+    let raw = sample_surface(stone.mesh(), 26_000, &mut rng);
     let normals = raw.normals.clone().unwrap_or_default();
     let mut pts: Vec<Point> = raw
         .points
@@ -32,13 +34,50 @@ fn clouds() -> (PointCloud, PointCloud, Pose) {
         .map(|(p, _)| p + view.into_inner() * rng.random_range(-0.01..0.01))
         .collect();
     pts.truncate(12_000);
-    let truth = Pose::from_parts(Vector::new(4.0, -1.0, 0.5).into(), Rotation::from_euler_angles(0.3, -0.2, 1.1));
+    let truth = t_model_scan().inverse();
     let scan = PointCloud { points: pts.iter().map(|p| truth * p).collect(), normals: None, labels: None };
     let offset = Pose::from_parts(
         (Vector::new(1.0, 1.0, 0.0).normalize() * 0.07).into(),
         Rotation::from_scaled_axis(Vector::new(0.0, 0.0, 1.0) * 8f64.to_radians()),
     );
-    (model, scan, offset * truth.inverse())
+    let initial = offset * truth.inverse();
+    if let Err(e) = write_clouds(&model, &scan, &initial, &truth.inverse()) {
+        eprintln!("could not write the benchmark clouds: {e}");
+    }
+    (model, scan, initial)
+}
+
+/// Writes `model.txt` (x y z nx ny nz per line), `scan.txt` (x y z), `initial.txt` and
+/// `truth.txt` (4×4 row-major `T_model_scan`) for the baseline script.
+fn write_clouds(model: &PointCloud, scan: &PointCloud, initial: &Pose, truth: &Pose) -> std::io::Result<()> {
+    use std::fmt::Write as _;
+    let dir = std::path::Path::new(env!("CARGO_TARGET_TMPDIR")).join("perception-bench");
+    std::fs::create_dir_all(&dir)?;
+    let mut m = String::new();
+    let normals = model.normals.as_deref().unwrap_or_default();
+    for (p, n) in model.points.iter().zip(normals) {
+        let _ = writeln!(m, "{} {} {} {} {} {}", p.x, p.y, p.z, n.x, n.y, n.z);
+    }
+    std::fs::write(dir.join("model.txt"), m)?;
+    let s: String = scan.points.iter().map(|p| format!("{} {} {}\n", p.x, p.y, p.z)).collect();
+    std::fs::write(dir.join("scan.txt"), s)?;
+    let matrix = |t: &Pose| {
+        let h = t.to_homogeneous();
+        (0..4).map(|r| format!("{} {} {} {}\n", h[(r, 0)], h[(r, 1)], h[(r, 2)], h[(r, 3)])).collect::<String>()
+    };
+    std::fs::write(dir.join("initial.txt"), matrix(initial))?;
+    std::fs::write(dir.join("truth.txt"), matrix(truth))
+}
+
+/// Rotation (degrees) and translation (metres) between an estimate and the truth.
+fn error(estimate: &Pose, truth: &Pose) -> (f64, f64) {
+    let d = estimate * truth.inverse();
+    (d.rotation.angle().to_degrees(), d.translation.vector.norm())
+}
+
+/// The true `T_model_scan` of [`clouds`].
+fn t_model_scan() -> Pose {
+    Pose::from_parts(Vector::new(4.0, -1.0, 0.5).into(), Rotation::from_euler_angles(0.3, -0.2, 1.1)).inverse()
 }
 
 fn registration(c: &mut Criterion) {
@@ -92,14 +131,31 @@ fn registration(c: &mut Criterion) {
     });
     let hits: usize = queries.iter().map(|q| gindex.within(q, 0.05).len()).sum();
     eprintln!("radius 5 cm: {:.1} hits on average", hits as f64 / queries.len() as f64);
-    let r = point_to_plane(&down, &model, &index, &initial, &params);
-    if let Ok(r) = r {
+    let truth = t_model_scan();
+    let d = voxel_downsample(&scan, 0.02).unwrap_or_default();
+    let d = estimate_normals(&d, 10, Orientation::Towards(Point::origin())).unwrap_or_default();
+    if let Ok(r) = point_to_plane(&d, &model, &index, &initial, &params) {
+        let (deg, m) = error(&r.t_target_source, &truth);
         eprintln!(
-            "downsampled scan {} points; ICP {} iterations, fitness {:.3}, rmse {:.4}",
-            down.len(),
+            "cairn point-to-plane: scan {} points after 2 cm voxels; {} iterations, fitness {:.3}, rmse {:.4} m; \
+             error {deg:.4}° {:.2} mm (from {:.1}° {:.0} mm)",
+            d.len(),
             r.iterations,
             r.fitness,
-            r.rmse
+            r.rmse,
+            m * 1e3,
+            error(&initial, &truth).0,
+            error(&initial, &truth).1 * 1e3
+        );
+    }
+    let scov = cairn_skills::perception::gicp::cloud_covariances(&down, 10).unwrap_or_default();
+    if let Ok(r) = cairn_skills::perception::gicp::gicp(&down, &scov, &model, &tcov, &index, &initial, &params) {
+        let (deg, m) = error(&r.t_target_source, &truth);
+        eprintln!(
+            "cairn GICP: {} iterations, fitness {:.3}; error {deg:.4}° {:.2} mm",
+            r.iterations,
+            r.fitness,
+            m * 1e3
         );
     }
 }

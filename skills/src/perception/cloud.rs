@@ -78,11 +78,13 @@ pub fn estimate_normals(c: &PointCloud, k: usize, orient: Orientation) -> Result
         };
         if n.dot(&toward) < 0.0 { -n } else { n }
     };
-    let normals: Vec<Vector> =
-        super::par_chunks(c.len(), 2048, |r| c.points[r].iter().map(normal_at).collect::<Vec<_>>())
-            .into_iter()
-            .flatten()
-            .collect();
+    let order = super::morton_order(&c.points);
+    let mut normals = vec![Vector::z(); c.len()];
+    let parts =
+        super::par_chunks(c.len(), 2048, |r| order[r].iter().map(|&i| normal_at(&c.points[i])).collect::<Vec<_>>());
+    for (&i, n) in order.iter().zip(parts.into_iter().flatten()) {
+        normals[i] = n;
+    }
     Ok(PointCloud { points: c.points.clone(), normals: Some(normals), labels: c.labels.clone() })
 }
 

@@ -58,13 +58,17 @@ pub fn gicp(
     if target.len() < need || target_cov.len() != target.len() || index.len() != target.len() {
         return Err(PerceptionError::TooFewPoints { what: "target", got: target.len().min(target_cov.len()), need });
     }
+    // Morton order and coarse-to-fine subsampling, as in point-to-plane ICP.
+    let order = super::morton_order(&source.points);
+    let coarse = super::icp::coarse_stride(source.len(), need);
     let (t, iterations, converged) = super::icp::gauss_newton(initial, p, need, |t, d2max| {
         let r = t.rotation.to_rotation_matrix().into_inner();
+        let stride = if d2max > (super::icp::COARSE_UNTIL * p.end_distance).powi(2) { coarse } else { 1 };
         let parts = super::par_chunks(source.len(), 1024, |range| {
             let mut h = Matrix6::<f64>::zeros();
             let mut g = Vector6::<f64>::zeros();
             let mut used = 0usize;
-            for i in range {
+            for &i in order[range].iter().step_by(stride) {
                 let q = t * source.points[i];
                 let (j, d2) = index.nearest(&q);
                 if d2 > d2max {

@@ -4,8 +4,9 @@
 //! target point, keeps pairs closer than the current correspondence distance, weights the
 //! point-to-plane residuals `nᵀ(T·p − q)` by the kernel, and solves the linearised 6×6 system
 //! for a small motion (rotation ω, translation v) applied on the left. The distance shrinks
-//! geometrically from `start_distance` to `end_distance`; the loop stops when the step is
-//! below the thresholds at the final distance, or after `max_iterations`.
+//! geometrically from `start_distance` to `end_distance`, and jumps to `end_distance` as soon
+//! as the estimate has settled at the current one; the loop stops when the step is below the
+//! thresholds at the final distance, or after `max_iterations`.
 
 use super::PerceptionError;
 use super::index::PointIndex;
@@ -79,8 +80,8 @@ impl Default for IcpParams {
             end_distance: 0.03,
             shrink: 0.8,
             kernel: Kernel::Huber(0.01),
-            translation_tolerance: 1e-5,
-            rotation_tolerance: 1e-5,
+            translation_tolerance: 1e-4,
+            rotation_tolerance: 1e-4,
             min_correspondences: 12,
             inlier_distance: 0.02,
         }
@@ -134,9 +135,19 @@ pub(crate) fn gauss_newton(
         if at_end && v.norm() < p.translation_tolerance && omega.norm() < p.rotation_tolerance {
             return Ok((t, it + 1, true));
         }
-        distance = (distance * p.shrink).max(p.end_distance);
+        // Converged at this distance: go straight to the final one rather than shrink on.
+        let settled = v.norm() < 10.0 * p.translation_tolerance && omega.norm() < 10.0 * p.rotation_tolerance;
+        distance = if settled { p.end_distance } else { (distance * p.shrink).max(p.end_distance) };
     }
     Ok((t, p.max_iterations, false))
+}
+
+/// Correspondence distances above this multiple of the final one use a subsample.
+pub(crate) const COARSE_UNTIL: f64 = 3.0;
+
+/// The subsampling stride of the coarse iterations: 4, or less when the source is small.
+pub(crate) fn coarse_stride(len: usize, need: usize) -> usize {
+    (len / (need * 50).max(1)).clamp(1, 4)
 }
 
 /// Registers `source` to `target` (which needs normals; `index` must be built on its points),
@@ -158,12 +169,17 @@ pub fn point_to_plane(
         return Err(PerceptionError::TooFewPoints { what: "target", got: target.len(), need });
     }
     let normals = target.normals.as_ref().ok_or(PerceptionError::NoNormals("target"))?;
+    // Visiting the source in Morton order keeps successive queries in the same kd-tree leaves.
+    let ordered: Vec<_> = super::morton_order(&source.points).into_iter().map(|i| source.points[i]).collect();
+    let coarse = coarse_stride(source.len(), need);
     let (t, iterations, converged) = gauss_newton(initial, p, need, |t, d2max| {
+        // Coarse to fine: while correspondences are loose, every `coarse`-th point suffices.
+        let stride = if d2max > (COARSE_UNTIL * p.end_distance).powi(2) { coarse } else { 1 };
         let parts = super::par_chunks(source.len(), 1024, |range| {
             let mut h = Matrix6::<f64>::zeros();
             let mut g = Vector6::<f64>::zeros();
             let mut used = 0usize;
-            for s in &source.points[range] {
+            for s in ordered[range].iter().step_by(stride) {
                 let q = t * s;
                 let (j, d2) = index.nearest(&q);
                 if d2 > d2max {
