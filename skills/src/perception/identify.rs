@@ -7,7 +7,7 @@ use super::PerceptionError;
 use super::cloud::voxel_downsample;
 use super::icp::{IcpParams, point_to_plane};
 use super::index::PointIndex;
-use super::localize::{Localization, localize};
+use super::localize::{Localization, LocalizeParams, localize};
 use cairn_drivers::cloud::PointCloud;
 
 /// A catalog stone prepared for matching: surface samples with normals (stone frame) and
@@ -90,7 +90,9 @@ pub fn identify(segment: &PointCloud, models: &[Model], p: &IdentifyParams) -> R
         if seg_size > m.diameter * 1.15 {
             continue; // the segment is larger than this stone could look
         }
-        if let Ok(loc) = localize(&coarse_seg, &m.cloud, &m.index, &p.coarse, &p.coarse) {
+        let lp =
+            LocalizeParams { coarse_voxel: 0.0, coarse: p.coarse, fine: p.coarse, refine: 1, ..Default::default() };
+        if let Ok(loc) = localize(&coarse_seg, &m.cloud, &m.index, &lp) {
             scored.push((k, loc.icp.fitness, loc));
         }
     }
@@ -102,7 +104,7 @@ pub fn identify(segment: &PointCloud, models: &[Model], p: &IdentifyParams) -> R
         .filter_map(|(k, _, loc)| {
             let m = &models[*k];
             let icp = point_to_plane(segment, &m.cloud, &m.index, &loc.icp.t_target_source, &p.fine).ok()?;
-            Some((*k, icp.fitness, Localization { icp, candidates: loc.candidates }))
+            Some((*k, icp.fitness, Localization { icp, ..loc.clone() }))
         })
         .collect();
     refined.sort_by(|a, b| b.1.total_cmp(&a.1));

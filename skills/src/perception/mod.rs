@@ -2,11 +2,11 @@
 //! functions over the shared model ([`cairn_drivers::cloud::PointCloud`], poses), tested
 //! without any tree, driver or network.
 //!
-//! Here (the perception issue is not finished): the index ([`index`]), cloud processing
-//! ([`cloud`]), scan accumulation with self-filtering ([`accumulate`]), point-to-plane ICP
-//! with a robust kernel ([`icp`]), segmentation ([`segment`]), global alignment
-//! ([`localize`]), identification ([`identify`]) and in-hand refinement ([`in_hand`]).
-//! Also GICP ([`gicp`]). Still to come: the Open3D / small_gicp baselines and the speed targets.
+//! The index ([`index`]), cloud processing ([`cloud`]), scan accumulation with
+//! self-filtering ([`accumulate`]), point-to-plane ICP with a robust kernel ([`icp`]) and
+//! GICP ([`gicp`]), segmentation ([`segment`]), global alignment ([`localize`]),
+//! identification ([`identify`]) and in-hand refinement ([`in_hand`]). Speed and the
+//! Open3D / small_gicp comparison: `skills/benches/perception.rs`, `scripts/bench-baselines`.
 
 pub mod accumulate;
 pub mod cloud;
