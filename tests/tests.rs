@@ -9,6 +9,7 @@ mod never_panics;
 mod schemas;
 mod stones;
 mod trees;
+mod wire;
 
 use std::path::{Path, PathBuf};
 

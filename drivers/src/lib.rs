@@ -12,7 +12,8 @@
 //! - [`machine`]: the machine description (HEAP by default) and forward kinematics;
 //! - [`format`]: the files a user writes (catalog manifest, wall plan, scenario), versioned,
 //!   with JSON Schemas and `file:line:column` errors;
-//! - [`scene`]: a seeded scene generator (dump area and wall course), the shared fixture.
+//! - [`scene`]: a seeded scene generator (dump area and wall course), the shared fixture;
+//! - [`wire`]: the zenoh protocol's messages (CDR, ROS 2 layouts) and keys.
 //!
 //! ```
 //! use cairn_drivers::machine::MachineDescription;
@@ -35,3 +36,4 @@ pub mod machine;
 pub mod mesh;
 pub mod scene;
 pub mod stone;
+pub mod wire;
