@@ -32,8 +32,10 @@
 pub mod cloud;
 pub mod format;
 pub mod geometry;
+pub mod link;
 pub mod machine;
 pub mod mesh;
+pub mod safety;
 pub mod scene;
 pub mod stone;
 pub mod wire;
