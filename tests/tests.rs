@@ -7,6 +7,7 @@ mod formats;
 mod kinematics;
 mod never_panics;
 mod schemas;
+mod sim;
 mod stones;
 mod trees;
 mod wire;

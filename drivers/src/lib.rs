@@ -29,6 +29,7 @@
 //! assert!((445.0..=2425.0).contains(&stone.mass()));
 //! ```
 
+pub mod client;
 pub mod cloud;
 pub mod format;
 pub mod geometry;
@@ -37,5 +38,6 @@ pub mod machine;
 pub mod mesh;
 pub mod safety;
 pub mod scene;
+pub mod sim;
 pub mod stone;
 pub mod wire;

@@ -2,7 +2,8 @@
 //! explicit endpoints (loopback by default), a 1 s transport lease so that a hung peer is
 //! noticed; or a client of a zenohd router for deployments across hosts.
 
-use zenoh::{Session, Wait};
+pub use zenoh::Session;
+use zenoh::Wait;
 
 /// Where a session listens and what it connects to.
 #[derive(Debug, Clone, PartialEq)]

@@ -1,0 +1,368 @@
+//! The simulation driver: a simulated machine stepped in simulated time behind the real
+//! protocol. It subscribes to commands and the commander's heartbeat, answers with feedback,
+//! publishes the clock, joint and gripper states and its mode, and enforces the safety rules
+//! of docs/protocol.md: commands checked before anything moves; the commander lost (heartbeat
+//! older than 250 ms of wall time, or its liveliness token gone) stops and holds the machine;
+//! the simulated clock never runs more than 250 ms past the last heartbeat's stamp.
+//!
+//! [`SimDriver::spawn`] starts it on a thread over a given session (the embedded, in-process
+//! default); `cairn sim` runs it as its own process.
+
+pub mod machine;
+
+use crate::machine::{JointState, MachineDescription};
+use crate::wire::keys::Keys;
+use crate::wire::messages::{Command, DriverState, Feedback, GripperState, Heartbeat, Status, VERSION};
+use crate::wire::ros::{Clock, Header, JointState as RosJointState, Time};
+use crate::wire::{encode, messages::decode_versioned};
+use machine::{Said, SimMachine};
+use std::sync::atomic::{AtomicBool, Ordering};
+use std::sync::mpsc::{self, Receiver, RecvTimeoutError};
+use std::sync::{Arc, Mutex};
+use std::thread::JoinHandle;
+use std::time::{Duration, Instant};
+use zenoh::qos::{CongestionControl, Priority};
+use zenoh::sample::SampleKind;
+use zenoh::{Session, Wait};
+
+/// Settings of the simulation driver.
+#[derive(Debug, Clone, PartialEq)]
+pub struct SimOptions {
+    /// The machine's name in the keys.
+    pub machine_name: String,
+    /// Simulation step, s.
+    pub dt: f64,
+    /// Pace simulated time to wall time (else as fast as the heartbeat allows).
+    pub realtime: bool,
+    /// A heartbeat older than this (wall time) means the commander is lost.
+    pub heartbeat_timeout: Duration,
+    /// How far simulated time may run past the last heartbeat's stamp, s.
+    pub lead: f64,
+    /// Initial joint state (None: a carry pose, gripper high in front of the cabin).
+    pub initial: Option<JointState>,
+}
+
+impl Default for SimOptions {
+    fn default() -> Self {
+        SimOptions {
+            machine_name: "heap".into(),
+            dt: 0.01,
+            realtime: false,
+            heartbeat_timeout: Duration::from_millis(250),
+            lead: 0.25,
+            initial: None,
+        }
+    }
+}
+
+/// The carry pose the simulator starts in: boom up, gripper about 1.9 m above the ground
+/// 6.3 m in front of the turn axis, jaws open.
+pub fn carry_pose() -> JointState {
+    JointState(vec![0.0, -0.8, 1.2, 0.5, 0.6, 0.0, 0.0])
+}
+
+/// Something the driver did, for tests and logs: when (wall and simulated time) and what.
+#[derive(Debug, Clone, PartialEq)]
+pub struct Event {
+    /// Wall time since the driver started.
+    pub wall: Duration,
+    /// Simulated time, s.
+    pub sim: f64,
+    /// What happened.
+    pub what: EventKind,
+}
+
+/// The kinds of [`Event`].
+#[derive(Debug, Clone, PartialEq)]
+pub enum EventKind {
+    /// A heartbeat arrived with this stamp.
+    Heartbeat(f64),
+    /// A command arrived.
+    Command(u64, &'static str),
+    /// Feedback was sent.
+    Feedback(u64, Status),
+    /// The commander was declared lost (the machine halted).
+    CommanderLost,
+    /// The commander is back.
+    CommanderBack,
+    /// The arm moved during this step (last position change of the joints).
+    Moved,
+}
+
+/// Why the driver could not start.
+#[derive(Debug, Clone, PartialEq, thiserror::Error)]
+pub enum SimError {
+    /// The machine or its initial state is not valid.
+    #[error("simulated machine: {0}")]
+    Machine(String),
+    /// A zenoh declaration failed.
+    #[error("zenoh: {0}")]
+    Zenoh(String),
+}
+
+/// A running simulation driver; dropping it stops the driver.
+pub struct SimDriver {
+    stop: Arc<AtomicBool>,
+    thread: Option<JoinHandle<()>>,
+    events: Arc<Mutex<Vec<Event>>>,
+}
+
+enum Inbox {
+    Command(Vec<u8>),
+    Heartbeat(Vec<u8>),
+    Commander(bool),
+}
+
+impl SimDriver {
+    /// Starts the driver on its own thread, declaring its keys on `session`.
+    pub fn spawn(session: &Session, machine: MachineDescription, opts: SimOptions) -> Result<SimDriver, SimError> {
+        let keys = Keys::new(&opts.machine_name).map_err(|e| SimError::Machine(e.to_string()))?;
+        let sim =
+            SimMachine::new(machine, opts.initial.clone().unwrap_or_else(carry_pose)).map_err(SimError::Machine)?;
+        let z = |e: zenoh::Error| SimError::Zenoh(e.to_string());
+        let (tx, rx) = mpsc::channel::<Inbox>();
+        let t = tx.clone();
+        let commands = session
+            .declare_subscriber(keys.command())
+            .callback(move |s| {
+                let _ = t.send(Inbox::Command(s.payload().to_bytes().into_owned()));
+            })
+            .wait()
+            .map_err(z)?;
+        let t = tx.clone();
+        let heartbeats = session
+            .declare_subscriber(keys.heartbeat())
+            .callback(move |s| {
+                let _ = t.send(Inbox::Heartbeat(s.payload().to_bytes().into_owned()));
+            })
+            .wait()
+            .map_err(z)?;
+        let t = tx;
+        let commander = session
+            .liveliness()
+            .declare_subscriber(keys.commander_alive())
+            .history(true)
+            .callback(move |s| {
+                let _ = t.send(Inbox::Commander(s.kind() == SampleKind::Put));
+            })
+            .wait()
+            .map_err(z)?;
+        let token = session.liveliness().declare_token(keys.driver_alive()).wait().map_err(z)?;
+        let publisher = |key: String, cc: CongestionControl| {
+            session
+                .declare_publisher(key)
+                .congestion_control(cc)
+                .priority(Priority::InteractiveHigh)
+                .express(true)
+                .wait()
+        };
+        let out = Outputs {
+            feedback: publisher(keys.feedback(), CongestionControl::Block).map_err(z)?,
+            joints: publisher(keys.joint_states(), CongestionControl::Drop).map_err(z)?,
+            gripper: publisher(keys.gripper_state(), CongestionControl::Drop).map_err(z)?,
+            state: publisher(keys.driver_state(), CongestionControl::Block).map_err(z)?,
+            clock: publisher(keys.clock(), CongestionControl::Block).map_err(z)?,
+        };
+        let stop = Arc::new(AtomicBool::new(false));
+        let events = Arc::new(Mutex::new(Vec::new()));
+        let (s, e) = (stop.clone(), events.clone());
+        let thread = std::thread::Builder::new()
+            .name("cairn-sim".into())
+            .spawn(move || {
+                let _keep = (commands, heartbeats, commander, token);
+                run(sim, opts, rx, out, s, e);
+            })
+            .map_err(|e| SimError::Zenoh(e.to_string()))?;
+        Ok(SimDriver { stop, thread: Some(thread), events })
+    }
+
+    /// What the driver has done so far.
+    pub fn events(&self) -> Vec<Event> {
+        self.events.lock().map(|e| e.clone()).unwrap_or_default()
+    }
+
+    /// Stops the driver and waits for its thread.
+    pub fn stop(mut self) {
+        self.shutdown();
+    }
+
+    fn shutdown(&mut self) {
+        self.stop.store(true, Ordering::SeqCst);
+        if let Some(t) = self.thread.take() {
+            let _ = t.join();
+        }
+    }
+}
+
+impl Drop for SimDriver {
+    fn drop(&mut self) {
+        self.shutdown();
+    }
+}
+
+struct Outputs {
+    feedback: zenoh::pubsub::Publisher<'static>,
+    joints: zenoh::pubsub::Publisher<'static>,
+    gripper: zenoh::pubsub::Publisher<'static>,
+    state: zenoh::pubsub::Publisher<'static>,
+    clock: zenoh::pubsub::Publisher<'static>,
+}
+
+/// The driver loop's state beyond the machine.
+struct Loop {
+    opts: SimOptions,
+    out: Outputs,
+    events: Arc<Mutex<Vec<Event>>>,
+    started: Instant,
+    now: f64,
+    /// Wall time and stamp of the last heartbeat.
+    last_beat: Option<(Instant, f64)>,
+    /// Whether the commander's liveliness token is there (None: never seen).
+    token: Option<bool>,
+    steps: u64,
+}
+
+impl Loop {
+    fn log(&self, what: EventKind) {
+        if let Ok(mut e) = self.events.lock() {
+            e.push(Event { wall: self.started.elapsed(), sim: self.now, what });
+        }
+    }
+
+    fn say(&self, said: Said) {
+        for (id, status) in said {
+            let f = Feedback { version: VERSION, id, stamp: Time::from_secs(self.now), status: status.clone() };
+            if let Err(e) = self.out.feedback.put(encode(&f)).wait() {
+                tracing::warn!("feedback for command {id} not sent: {e}");
+            }
+            self.log(EventKind::Feedback(id, status));
+        }
+    }
+
+    fn commander_lost(&self) -> bool {
+        let stale = self.last_beat.is_none_or(|(wall, _)| wall.elapsed() > self.opts.heartbeat_timeout);
+        stale || self.token == Some(false)
+    }
+
+    fn publish_state(&self, sim: &SimMachine) {
+        let names = sim.kinematics().joint_names().iter().map(|s| s.to_string()).collect();
+        let js = RosJointState {
+            header: Header::new(self.now, "base"),
+            name: names,
+            position: sim.q.0.clone(),
+            velocity: Vec::new(),
+            effort: Vec::new(),
+        };
+        let _ = self.out.joints.put(encode(&js)).wait();
+        let g = GripperState {
+            version: VERSION,
+            stamp: Time::from_secs(self.now),
+            opening: sim.aperture(),
+            clamp_force: sim.clamp_force,
+            load: sim.load,
+        };
+        let _ = self.out.gripper.put(encode(&g)).wait();
+    }
+
+    fn publish_mode(&self, sim: &SimMachine) {
+        let (mode, active) = sim.mode();
+        let s = DriverState { version: VERSION, stamp: Time::from_secs(self.now), mode, active };
+        let _ = self.out.state.put(encode(&s)).wait();
+    }
+}
+
+fn run(
+    mut sim: SimMachine,
+    opts: SimOptions,
+    rx: Receiver<Inbox>,
+    out: Outputs,
+    stop: Arc<AtomicBool>,
+    events: Arc<Mutex<Vec<Event>>>,
+) {
+    let mut l = Loop { opts, out, events, started: Instant::now(), now: 0.0, last_beat: None, token: None, steps: 0 };
+    let mut was_lost = true;
+    let mut last_mode = sim.mode();
+    let mut mode_sent = Instant::now();
+    l.publish_state(&sim);
+    l.publish_mode(&sim);
+    while !stop.load(Ordering::SeqCst) {
+        // Everything that arrived, in order.
+        let mut inbox: Vec<Inbox> = rx.try_iter().collect();
+        let lost = l.commander_lost();
+        let limit = l.last_beat.map_or(l.opts.lead, |(_, s)| s + l.opts.lead);
+        let can_step = !lost && l.now + l.opts.dt <= limit + 1e-9;
+        if inbox.is_empty() && !can_step {
+            // Nothing to do until a message arrives (a heartbeat lets time run on).
+            match rx.recv_timeout(Duration::from_millis(2)) {
+                Ok(m) => inbox.push(m),
+                Err(RecvTimeoutError::Timeout) => {}
+                Err(RecvTimeoutError::Disconnected) => break,
+            }
+        }
+        for m in inbox {
+            match m {
+                Inbox::Heartbeat(b) => match decode_versioned::<Heartbeat>(&b) {
+                    Ok(h) => {
+                        let stamp = h.stamp.as_secs();
+                        l.last_beat = Some((Instant::now(), l.last_beat.map_or(stamp, |(_, s)| s.max(stamp))));
+                        l.log(EventKind::Heartbeat(stamp));
+                    }
+                    Err(e) => tracing::warn!("bad heartbeat: {e}"),
+                },
+                Inbox::Commander(alive) => l.token = Some(alive),
+                Inbox::Command(b) => match decode_versioned::<Command>(&b) {
+                    Ok(c) => {
+                        l.log(EventKind::Command(c.id, c.action.name()));
+                        let mut said = Vec::new();
+                        // A command is judged with the commander's liveness as of now.
+                        let lost = l.commander_lost();
+                        sim.set_commander_lost(lost, &mut said);
+                        said.extend(sim.apply(c.id, &c.action, l.now));
+                        l.say(said);
+                    }
+                    Err(e) => tracing::warn!("undecodable command ignored: {e}"),
+                },
+            }
+        }
+        // The commander's liveness.
+        let lost = l.commander_lost();
+        if lost != was_lost {
+            let mut said = Vec::new();
+            sim.set_commander_lost(lost, &mut said);
+            l.say(said);
+            l.log(if lost { EventKind::CommanderLost } else { EventKind::CommanderBack });
+            was_lost = lost;
+        }
+        // Time runs only as far as the heartbeat allows.
+        let limit = l.last_beat.map_or(l.opts.lead, |(_, s)| s + l.opts.lead);
+        if !lost && l.now + l.opts.dt <= limit + 1e-9 {
+            if l.opts.realtime {
+                let due = Duration::from_secs_f64(l.now + l.opts.dt);
+                if let Some(wait) = due.checked_sub(l.started.elapsed()) {
+                    std::thread::sleep(wait);
+                }
+            }
+            let q0 = sim.q.clone();
+            l.now += l.opts.dt;
+            l.steps += 1;
+            let progress = l.steps.is_multiple_of(10);
+            let mut said = Vec::new();
+            sim.step(l.now, l.opts.dt, progress, &mut said);
+            if sim.q != q0 {
+                l.log(EventKind::Moved);
+            }
+            l.say(said);
+            let _ = l.out.clock.put(encode(&Clock { clock: Time::from_secs(l.now) })).wait();
+            if l.steps.is_multiple_of(2) {
+                l.publish_state(&sim);
+            }
+        }
+        // The mode on every change, and at 10 Hz of wall time.
+        let mode = sim.mode();
+        if mode != last_mode || mode_sent.elapsed() >= Duration::from_millis(100) {
+            l.publish_mode(&sim);
+            last_mode = mode;
+            mode_sent = Instant::now();
+        }
+    }
+}

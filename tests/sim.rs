@@ -1,0 +1,98 @@
+//! The simulation driver behind real zenoh sessions (loopback, in one process): commands are
+//! checked, followed and reported; a lost commander stops the arm within the protocol's bounds.
+
+use cairn_drivers::client::{ClientError, MachineClient, Pacing};
+use cairn_drivers::link::{LinkConfig, free_loopback_endpoint};
+use cairn_drivers::machine::MachineDescription;
+use cairn_drivers::sim::{EventKind, SimDriver, SimOptions};
+use cairn_drivers::wire::messages::{Action, Mode};
+use cairn_drivers::wire::ros::{Header, JointTrajectory, JointTrajectoryPoint, Time};
+use std::time::Duration;
+
+const T: Duration = Duration::from_secs(20);
+
+fn start(name: &str) -> (SimDriver, cairn_drivers::link::Session, cairn_drivers::link::Session) {
+    let ep = free_loopback_endpoint().unwrap();
+    let driver_session = LinkConfig::listening(&ep).open().unwrap();
+    let opts = SimOptions { machine_name: name.into(), ..SimOptions::default() };
+    let driver = SimDriver::spawn(&driver_session, MachineDescription::heap().unwrap(), opts).unwrap();
+    let commander_session = LinkConfig::connecting(&ep).open().unwrap();
+    (driver, driver_session, commander_session)
+}
+
+fn turn(to: f64, secs: f64) -> Action {
+    Action::Trajectory(JointTrajectory {
+        header: Header::default(),
+        joint_names: vec!["turn".into()],
+        points: vec![JointTrajectoryPoint {
+            positions: vec![to],
+            time_from_start: Time::from_secs(secs),
+            ..Default::default()
+        }],
+    })
+}
+
+#[test]
+fn commands_are_followed_refused_and_latched() {
+    let (driver, _ds, cs) = start("sim-a");
+    let c = MachineClient::connect(&cs, "sim-a", Pacing::Free, T).unwrap();
+    // A slow turn runs to its end.
+    c.run(turn(0.5, 1.0), T).unwrap();
+    let start = c.clock().unwrap();
+    c.wait_until(start + 0.1, T).unwrap();
+    assert!((c.joints().unwrap().position[0] - 0.5).abs() < 1e-9);
+    // Too fast: refused with the reason, and nothing moves.
+    let err = c.run(turn(2.5, 0.5), T).unwrap_err();
+    assert!(matches!(&err, ClientError::Rejected { reason, .. } if reason.contains("rate limit")), "{err}");
+    let t = c.clock().unwrap();
+    c.wait_until(t + 0.2, T).unwrap();
+    assert!((c.joints().unwrap().position[0] - 0.5).abs() < 1e-9);
+    // E-stop aborts the running command and latches until resume.
+    let h = c.send(turn(0.0, 5.0)).unwrap();
+    c.wait_until(c.clock().unwrap() + 0.5, T).unwrap();
+    c.run(Action::EStop, T).unwrap();
+    assert!(matches!(h.wait(T), Err(ClientError::Aborted { .. })));
+    assert!(matches!(c.run(turn(0.0, 5.0), T), Err(ClientError::Rejected { .. })));
+    let t = c.clock().unwrap();
+    c.wait_until(t + 0.2, T).unwrap();
+    assert_eq!(c.driver_state().unwrap().mode, Mode::EStopped);
+    c.run(Action::Resume, T).unwrap();
+    c.run(turn(0.0, 5.0), T).unwrap();
+    // The jaws close and open.
+    c.run(Action::Close { force: 20_000.0 }, T).unwrap();
+    let closed = c.gripper().unwrap().opening;
+    c.run(Action::Open { aperture: 1.5 }, T).unwrap();
+    c.wait_until(c.clock().unwrap() + 0.1, T).unwrap();
+    assert!((c.gripper().unwrap().opening - 1.5).abs() < 0.01 && closed < 0.5, "{closed}");
+    drop(c);
+    driver.stop();
+}
+
+#[test]
+fn a_lost_commander_stops_the_arm_within_bounds() {
+    let (driver, _ds, cs) = start("sim-b");
+    let c = MachineClient::connect(&cs, "sim-b", Pacing::Free, T).unwrap();
+    let h = c.send(turn(1.0, 4.0)).unwrap();
+    c.wait_until(c.clock().unwrap() + 1.0, T).unwrap();
+    assert!(!h.is_done());
+    let id = h.id;
+    // The commander vanishes mid-trajectory (its heartbeat stops, its token goes).
+    drop(c);
+    std::thread::sleep(Duration::from_millis(800));
+    let events = driver.events();
+    driver.stop();
+    let last_beat = events.iter().rev().find(|e| matches!(e.what, EventKind::Heartbeat(_))).unwrap();
+    let EventKind::Heartbeat(stamp) = last_beat.what else { unreachable!() };
+    let lost = events.iter().find(|e| e.what == EventKind::CommanderLost).expect("the driver noticed");
+    let last_move = events.iter().rev().find(|e| e.what == EventKind::Moved).unwrap();
+    let wall = lost.wall.saturating_sub(last_beat.wall);
+    eprintln!(
+        "last heartbeat at sim {stamp:.3} s; lost after {:?} wall; last motion at sim {:.3} s ({:.3} s after the beat)",
+        wall,
+        last_move.sim,
+        last_move.sim - stamp
+    );
+    assert!(wall <= Duration::from_millis(250) + Duration::from_millis(30), "{wall:?}");
+    assert!(last_move.sim - stamp <= 0.25 + 1e-9);
+    assert!(events.iter().any(|e| matches!(&e.what, EventKind::Feedback(i, cairn_drivers::wire::messages::Status::Aborted(r)) if *i == id && r == "commander lost")));
+}
