@@ -6,7 +6,7 @@ use cairn_drivers::link::{LinkConfig, free_loopback_endpoint};
 use cairn_drivers::machine::MachineDescription;
 use cairn_drivers::sim::{EventKind, SimDriver, SimOptions};
 use cairn_drivers::wire::messages::{Action, Mode};
-use cairn_drivers::wire::ros::{Header, JointTrajectory, JointTrajectoryPoint, Time};
+use cairn_drivers::wire::ros::JointTrajectory;
 use std::time::Duration;
 
 const T: Duration = Duration::from_secs(20);
@@ -21,15 +21,7 @@ fn start(name: &str) -> (SimDriver, cairn_drivers::link::Session, cairn_drivers:
 }
 
 fn turn(to: f64, secs: f64) -> Action {
-    Action::Trajectory(JointTrajectory {
-        header: Header::default(),
-        joint_names: vec!["turn".into()],
-        points: vec![JointTrajectoryPoint {
-            positions: vec![to],
-            time_from_start: Time::from_secs(secs),
-            ..Default::default()
-        }],
-    })
+    Action::Trajectory(JointTrajectory::to(&["turn"], &[to], secs))
 }
 
 #[test]

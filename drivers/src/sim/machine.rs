@@ -209,7 +209,7 @@ impl SimMachine {
 #[cfg(test)]
 mod tests {
     use super::*;
-    use crate::wire::ros::{Header, JointTrajectory, JointTrajectoryPoint, Time};
+    use crate::wire::ros::JointTrajectory;
 
     fn machine() -> SimMachine {
         let m = MachineDescription::heap().unwrap();
@@ -217,15 +217,7 @@ mod tests {
     }
 
     fn turn(to: f64, secs: f64) -> Action {
-        Action::Trajectory(JointTrajectory {
-            header: Header::default(),
-            joint_names: vec!["turn".into()],
-            points: vec![JointTrajectoryPoint {
-                positions: vec![to],
-                time_from_start: Time::from_secs(secs),
-                ..Default::default()
-            }],
-        })
+        Action::Trajectory(JointTrajectory::to(&["turn"], &[to], secs))
     }
 
     #[test]

@@ -330,6 +330,19 @@ pub struct JointTrajectory {
 }
 
 impl JointTrajectory {
+    /// One point: move the named joints to `positions`, arriving `seconds` from now.
+    pub fn to(joints: &[&str], positions: &[f64], seconds: f64) -> JointTrajectory {
+        JointTrajectory {
+            header: Header::default(),
+            joint_names: joints.iter().map(|j| j.to_string()).collect(),
+            points: vec![JointTrajectoryPoint {
+                positions: positions.to_vec(),
+                time_from_start: Time::from_secs(seconds),
+                ..Default::default()
+            }],
+        }
+    }
+
     /// Checks the structure: unique names, every point's arrays of the right length, times
     /// strictly increasing. (Limits, rates and finiteness are the driver's safety check.)
     pub fn validate(&self) -> Result<(), WireError> {
