@@ -36,6 +36,7 @@ pub mod geometry;
 pub mod link;
 pub mod machine;
 pub mod mesh;
+pub mod physics;
 pub mod safety;
 pub mod scene;
 pub mod sim;
