@@ -4,6 +4,7 @@
 
 mod cli;
 mod formats;
+mod grasp_physics;
 mod kinematics;
 mod never_panics;
 mod schemas;

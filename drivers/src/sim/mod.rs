@@ -9,6 +9,7 @@
 //! default); `cairn sim` runs it as its own process.
 
 pub mod machine;
+pub mod world;
 
 use crate::machine::{JointState, MachineDescription};
 use crate::wire::keys::Keys;

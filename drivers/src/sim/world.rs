@@ -1,0 +1,387 @@
+//! The simulator's physical world (rapier, z-up): flat ground, the stones as dynamic bodies
+//! (colliders from [`crate::physics`], the helper the planners use too), the arm's link boxes
+//! as kinematic bodies following the joint state, the palm kinematic, and two jaws as dynamic
+//! bodies driven by motors, so that a grasp holds or slips by physics: friction, clamp force,
+//! mass and contact geometry.
+//!
+//! The jaws are parallel plates sliding along the gripper's y axis (prismatic joints), placed
+//! where the real jaws' tips are at the same aperture: HEAP's jaws turn about pivots, but turned
+//! open they form a wedge, and in rapier a 1 t stone gripped across its centre of mass at 25 kN
+//! slid 15–29 cm down such jaws in a lift (tried: revolute jaws, friction 0.6–2.0, a mirrored or
+//! a locked second jaw, a smooth lift). Parallel plates are what the rapier prototype in
+//! DESIGN.md measured holding. Jaw drive, as that prototype settled it: jaw 0 carries the clamp,
+//! a velocity motor closing it with its force limited to the clamp force; jaw 1 is servoed
+//! stiffly to the mirror of jaw 0, so that the pair cannot drift sideways together (two
+//! independent force-limited jaws let a held stone walk out).
+
+use crate::geometry::Pose;
+use crate::geometry::convert::{from_glam_pose, to_glam_point, to_glam_pose, to_glam_vector};
+use crate::machine::{GripperDesc, JointState, Kinematics, MachineDescription};
+use crate::physics;
+use crate::stone::{Stone, StoneId};
+use rapier3d::prelude::*;
+
+const MACHINE: Group = Group::GROUP_1;
+const JAWS: Group = Group::GROUP_2;
+const STONES: Group = Group::GROUP_3;
+const GROUND: Group = Group::GROUP_4;
+
+/// The physics step, s: 240 Hz; with 32 solver iterations while a stone is held, a 1 t stone
+/// clamped at 25 kN across its centre of mass creeps 1.5–3.2 mm in a 10 s lift (8 iterations:
+/// 7.9 mm; 16: 5.9 mm; 100 Hz steps: 68 mm).
+pub const PHYSICS_DT: f64 = 1.0 / 240.0;
+
+/// Friction of the jaws on stone (as stone on stone).
+pub const JAW_FRICTION: f32 = 0.6;
+
+/// How fast the jaws close, m/s of each plate.
+const CLOSING_SPEED: f32 = 0.4;
+
+/// The jaw servos' stiffness and damping (per unit mass: rapier's acceleration-based motors).
+const SERVO: (f32, f32) = (2.0e4, 2.0e3);
+
+/// The jaws' command.
+#[derive(Debug, Clone, Copy, PartialEq)]
+pub enum JawDrive {
+    /// Move to this jaw angle (rad) and hold it.
+    Angle(f64),
+    /// Close with at most this clamp force (N).
+    Clamp(f64),
+}
+
+/// One stone in the world.
+struct Body {
+    id: StoneId,
+    handle: RigidBodyHandle,
+    collider: ColliderHandle,
+    mass: f64,
+}
+
+/// The physical world of the simulator.
+pub struct SimWorld {
+    /// The rapier world (public for tests and the evaluation key).
+    pub physics: PhysicsWorld,
+    gripper: GripperDesc,
+    palm: RigidBodyHandle,
+    jaws: [(RigidBodyHandle, ColliderHandle, ImpulseJointHandle); 2],
+    links: Vec<(usize, RigidBodyHandle)>,
+    stones: Vec<Body>,
+    drive: JawDrive,
+    dt: f64,
+    /// Solver iterations while nothing is held, and while a stone is in the jaws.
+    iterations: (usize, usize),
+}
+
+impl SimWorld {
+    /// A world with flat ground at z = 0, `stones` at their poses, and the machine at `q` with
+    /// jaw angle `jaw`; `dt` is the step (s).
+    pub fn new(
+        machine: &MachineDescription,
+        kin: &Kinematics,
+        stones: &[(Stone, Pose)],
+        q: &JointState,
+        jaw: f64,
+        dt: f64,
+    ) -> Result<SimWorld, String> {
+        let poses = kin.link_poses(q).map_err(|e| e.to_string())?;
+        let gi = kin.link_names().iter().position(|n| *n == machine.gripper.link.value).ok_or("no gripper link")?;
+        let links: Vec<(usize, Pose)> = (0..poses.len()).map(|i| (i, poses[i])).collect();
+        Self::build(machine, kin.link_names(), &links, &poses[gi], stones, jaw, dt)
+    }
+
+    /// A world with only the gripper, its palm at `t_world_gripper` (for calibrating grasps
+    /// without an arm in the way).
+    pub fn gripper_only(
+        machine: &MachineDescription,
+        t_world_gripper: &Pose,
+        stones: &[(Stone, Pose)],
+        jaw: f64,
+        dt: f64,
+    ) -> Result<SimWorld, String> {
+        Self::build(machine, &[], &[], t_world_gripper, stones, jaw, dt)
+    }
+
+    fn build(
+        machine: &MachineDescription,
+        link_names: &[String],
+        link_poses: &[(usize, Pose)],
+        t_world_gripper: &Pose,
+        stones: &[(Stone, Pose)],
+        jaw: f64,
+        dt: f64,
+    ) -> Result<SimWorld, String> {
+        let mut w = physics::world(dt, 4);
+        // Friction in the bias pass too, and warm-started joints: without them a clamped stone
+        // creeps down the jaws under its weight (5 mm/s for 1 t at 25 kN).
+        w.integration_parameters.friction_in_bias_pass = true;
+        w.integration_parameters.warmstart_joints = true;
+        w.integration_parameters.contact_recycling = false;
+        let (gb, gc) = physics::flat_ground(0.0);
+        let g = w.insert_body(gb);
+        w.insert_collider(
+            gc.collision_groups(InteractionGroups::new(GROUND, STONES | JAWS, Default::default())),
+            Some(g),
+        );
+        // The arm's link boxes, kinematic.
+        let mut links = Vec::new();
+        for (i, pose) in link_poses {
+            let Some(l) = machine.links.iter().find(|l| l.name.value == link_names[*i]) else { continue };
+            if l.collision.is_empty() {
+                continue;
+            }
+            let b = w.insert_body(RigidBodyBuilder::kinematic_position_based().pose(to_glam_pose(pose)));
+            for bx in &l.collision {
+                let [x, y, z] = bx.size.value.map(|s| s as f32 / 2.0);
+                let c = ColliderBuilder::cuboid(x, y, z)
+                    .translation(to_glam_point(&crate::geometry::Point::from(bx.center)))
+                    .collision_groups(InteractionGroups::new(MACHINE, STONES, Default::default()));
+                w.insert_collider(c, Some(b));
+            }
+            links.push((*i, b));
+        }
+        // The palm, kinematic, in the gripper frame.
+        let g_desc = machine.gripper.clone();
+        let t_world_gripper = *t_world_gripper;
+        let palm = w.insert_body(RigidBodyBuilder::kinematic_position_based().pose(to_glam_pose(&t_world_gripper)));
+        let [px, py, pz] = g_desc.palm.size.value.map(|s| s as f32 / 2.0);
+        w.insert_collider(
+            ColliderBuilder::cuboid(px, py, pz)
+                .translation(to_glam_point(&crate::geometry::Point::from(g_desc.palm.center)))
+                .friction(physics::STONE_FRICTION)
+                .collision_groups(InteractionGroups::new(MACHINE, STONES, Default::default())),
+            Some(palm),
+        );
+        // The jaws: dynamic plates on prismatic joints along the gripper's y.
+        let jaw_mass = 150.0;
+        let j = &g_desc.jaw;
+        let anchor = Vector::new(g_desc.pivot_x as f32, 0.0, g_desc.tcp.xyz[2] as f32);
+        let half_open = (g_desc.aperture_at(jaw) / 2.0 + j.thickness / 2.0) as f32;
+        let max_half = (g_desc.max_aperture.value / 2.0 + j.thickness / 2.0) as f32;
+        let mut jaws = Vec::new();
+        for k in 0..2 {
+            let side = if k == 0 { 1.0f32 } else { -1.0 };
+            let at = Pose::from_parts(
+                nalgebra::Translation3::new(g_desc.pivot_x, f64::from(side * half_open), g_desc.tcp.xyz[2]),
+                Default::default(),
+            );
+            let body =
+                w.insert_body(RigidBodyBuilder::dynamic().pose(to_glam_pose(&(t_world_gripper * at))).can_sleep(false));
+            let c = w.insert_collider(
+                ColliderBuilder::cuboid(j.length as f32 / 2.0, j.thickness as f32 / 2.0, j.width as f32 / 2.0)
+                    .translation(Vector::new(j.length as f32 / 2.0, 0.0, 0.0))
+                    .mass(jaw_mass)
+                    .friction(JAW_FRICTION)
+                    .friction_combine_rule(CoefficientCombineRule::Max)
+                    .collision_groups(InteractionGroups::new(JAWS, STONES | JAWS | GROUND, Default::default())),
+                Some(body),
+            );
+            // Jaw 0 sits at +y, jaw 1 at −y; the joint position is the plate centre's y.
+            let t = j.thickness as f32 / 2.0;
+            let limits = if k == 0 { [t, max_half] } else { [-max_half, -t] };
+            let joint = PrismaticJointBuilder::new(Vector::Y)
+                .local_anchor1(anchor)
+                .local_anchor2(Vector::ZERO)
+                .limits(limits)
+                .build();
+            let jh = w.insert_impulse_joint(palm, body, joint);
+            jaws.push((body, c, jh));
+        }
+        let jaws = [jaws[0], jaws[1]];
+        let mut bodies = Vec::new();
+        for (s, t) in stones {
+            let h = w.insert_body(RigidBodyBuilder::dynamic().pose(to_glam_pose(t)));
+            let c = w.insert_collider(
+                physics::stone_collider(s).collision_groups(InteractionGroups::new(
+                    STONES,
+                    STONES | GROUND | JAWS | MACHINE,
+                    Default::default(),
+                )),
+                Some(h),
+            );
+            bodies.push(Body { id: s.id().clone(), handle: h, collider: c, mass: s.mass() });
+        }
+        let mut world = SimWorld {
+            physics: w,
+            gripper: g_desc,
+            palm,
+            jaws,
+            links,
+            stones: bodies,
+            drive: JawDrive::Angle(jaw),
+            dt,
+            iterations: (4, 32),
+        };
+        world.drive_jaws(JawDrive::Angle(jaw));
+        Ok(world)
+    }
+
+    /// Moves the arm's kinematic bodies to the link poses of `q` over the next step.
+    pub fn set_arm(&mut self, kin: &Kinematics, q: &JointState) -> Result<(), String> {
+        let poses = kin.link_poses(q).map_err(|e| e.to_string())?;
+        for (i, b) in &self.links {
+            self.physics.bodies[*b].set_next_kinematic_position(to_glam_pose(&poses[*i]));
+        }
+        let gi = kin.link_names().iter().position(|n| *n == self.gripper.link.value).ok_or("no gripper link")?;
+        self.physics.bodies[self.palm].set_next_kinematic_position(to_glam_pose(&poses[gi]));
+        Ok(())
+    }
+
+    /// Moves the palm (and so the jaws) to `t_world_gripper` over the next step.
+    pub fn set_gripper_pose(&mut self, t_world_gripper: &Pose) {
+        self.physics.bodies[self.palm].set_next_kinematic_position(to_glam_pose(t_world_gripper));
+    }
+
+    /// Sets the jaws' command.
+    pub fn drive_jaws(&mut self, drive: JawDrive) {
+        self.drive = drive;
+        let big = (self.gripper.clamp_force.max * 4.0) as f32;
+        let half = |a: f64| (a.max(0.0) / 2.0 + self.gripper.jaw.thickness / 2.0) as f32;
+        let (j0, j1) = (self.jaws[0].2, self.jaws[1].2);
+        let target = match drive {
+            JawDrive::Angle(a) => Some(half(self.gripper.aperture_at(a))),
+            JawDrive::Clamp(_) => None,
+        };
+        let joints = &mut self.physics.impulse_joints;
+        if let Some(j) = joints.get_mut(j0, true) {
+            match (drive, target) {
+                (JawDrive::Clamp(f), _) => {
+                    j.data.set_motor_velocity(JointAxis::LinX, -CLOSING_SPEED, 1.0e4);
+                    j.data.set_motor_max_force(JointAxis::LinX, f as f32);
+                }
+                (_, Some(y)) => {
+                    j.data.set_motor_position(JointAxis::LinX, y, SERVO.0, SERVO.1);
+                    j.data.set_motor_max_force(JointAxis::LinX, big);
+                }
+                _ => {}
+            }
+        }
+        if let Some(j) = joints.get_mut(j1, true) {
+            j.data.set_motor_max_force(JointAxis::LinX, big);
+        }
+    }
+
+    /// Jaw `k`'s plate centre along the gripper's y (m).
+    fn jaw_offset(&self, k: usize) -> f64 {
+        let b = &self.physics.bodies;
+        let t_gripper_jaw =
+            from_glam_pose(b[self.palm].position()).inverse() * from_glam_pose(b[self.jaws[k].0].position());
+        t_gripper_jaw.translation.vector.y
+    }
+
+    /// The jaw angle of the real (turning) jaws at the simulated aperture (rad).
+    pub fn jaw_angle(&self) -> f64 {
+        let [lo, _] = self.gripper.jaw_angle_limits.value;
+        self.gripper.angle_for_aperture(self.aperture()).unwrap_or(lo)
+    }
+
+    /// Aperture between the jaws' inner faces, m.
+    pub fn aperture(&self) -> f64 {
+        (self.jaw_offset(0) - self.jaw_offset(1) - self.gripper.jaw.thickness).max(0.0)
+    }
+
+    /// Advances one step.
+    pub fn step(&mut self) {
+        // Jaw 1 follows the mirror of jaw 0.
+        let mirror = -self.jaw_offset(0) as f32;
+        if let Some(j) = self.physics.impulse_joints.get_mut(self.jaws[1].2, true) {
+            j.data.set_motor_position(JointAxis::LinX, mirror, SERVO.0, SERVO.1);
+        }
+        let holding = !self.held().is_empty();
+        self.physics.integration_parameters.num_solver_iterations =
+            if holding { self.iterations.1 } else { self.iterations.0 };
+        self.physics.step();
+    }
+
+    /// The step, s.
+    pub fn dt(&self) -> f64 {
+        self.dt
+    }
+
+    fn contact_impulse(&self, a: ColliderHandle, b: ColliderHandle) -> f64 {
+        self.physics
+            .narrow_phase
+            .contact_pair(a, b)
+            .filter(|p| p.has_any_active_contact())
+            .map_or(0.0, |p| p.total_impulse_magnitude() as f64)
+    }
+
+    /// Indices of the stones touched by both jaws.
+    pub fn held(&self) -> Vec<usize> {
+        (0..self.stones.len())
+            .filter(|&i| {
+                let c = self.stones[i].collider;
+                self.jaws
+                    .iter()
+                    .all(|j| self.physics.narrow_phase.contact_pair(j.1, c).is_some_and(|p| p.has_any_active_contact()))
+            })
+            .collect()
+    }
+
+    /// The clamp force: the normal force of jaw 0 on what it touches (N).
+    pub fn clamp_force(&self) -> f64 {
+        let j0 = self.jaws[0].1;
+        let mut total: f64 = self.stones.iter().map(|s| self.contact_impulse(j0, s.collider)).sum();
+        total += self.contact_impulse(j0, self.jaws[1].1);
+        total / self.dt
+    }
+
+    /// The vertical load on the gripper: the weight of the stones it holds clear of the
+    /// ground (N).
+    pub fn load(&self) -> f64 {
+        self.held()
+            .into_iter()
+            .map(|i| {
+                let s = &self.stones[i];
+                let on_ground = self.physics.narrow_phase.contact_pairs_with(s.collider).any(|p| {
+                    p.has_any_active_contact()
+                        && self
+                            .physics
+                            .colliders
+                            .get(p.collider1)
+                            .zip(self.physics.colliders.get(p.collider2))
+                            .is_some_and(|(a, b)| {
+                                a.collision_groups().memberships == GROUND || b.collision_groups().memberships == GROUND
+                            })
+                });
+                if on_ground { 0.0 } else { s.mass * 9.81 }
+            })
+            .sum()
+    }
+
+    /// The true pose of stone `i`.
+    pub fn stone_pose(&self, i: usize) -> Pose {
+        from_glam_pose(self.physics.bodies[self.stones[i].handle].position())
+    }
+
+    /// The true pose of the stone with this id.
+    pub fn pose_of(&self, id: &StoneId) -> Option<Pose> {
+        self.stones.iter().position(|s| s.id == *id).map(|i| self.stone_pose(i))
+    }
+
+    /// The stones' ids, in order.
+    pub fn stone_ids(&self) -> Vec<StoneId> {
+        self.stones.iter().map(|s| s.id.clone()).collect()
+    }
+
+    /// The palm's (gripper frame's) true pose.
+    pub fn gripper_pose(&self) -> Pose {
+        from_glam_pose(self.physics.bodies[self.palm].position())
+    }
+
+    /// Whether the jaws are still closing or opening.
+    pub fn jaws_moving(&self) -> bool {
+        let v = self.physics.bodies[self.jaws[0].0].linvel() - self.physics.bodies[self.palm].linvel();
+        v.length() > 0.01
+    }
+
+    /// The current drive.
+    pub fn drive(&self) -> JawDrive {
+        self.drive
+    }
+
+    /// The distance along a ray (world frame) to the first surface, up to `max`.
+    pub fn cast_ray(&self, origin: &crate::geometry::Point, dir: &crate::geometry::Vector, max: f64) -> Option<f64> {
+        let ray = Ray::new(to_glam_point(origin), to_glam_vector(dir));
+        self.physics.cast_ray(&ray, max as f32, true, QueryFilter::default()).map(|(_, d)| d as f64)
+    }
+}

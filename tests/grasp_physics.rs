@@ -1,0 +1,86 @@
+//! Slip is physics: the simulator's jaws, driven by force-limited motors, hold a stone gripped
+//! across its centre of mass and let one gripped far off it with a low clamp force slip.
+
+use cairn_drivers::geometry::{Point, Pose, Rotation, Vector};
+use cairn_drivers::machine::MachineDescription;
+use cairn_drivers::sim::world::{JawDrive, SimWorld};
+use cairn_drivers::stone::Stone;
+use cairn_drivers::stone::procedural::{BoulderParams, boulder};
+
+/// The simulator's physics step.
+const DT: f64 = cairn_drivers::sim::world::PHYSICS_DT;
+
+/// The gripper pointing down (its x axis to −z), closing along world y, with its TCP at `tcp`.
+fn gripper_above(g: &MachineDescription, tcp: Point) -> Pose {
+    let m = nalgebra::Matrix3::new(0.0, 0.0, 1.0, 0.0, 1.0, 0.0, -1.0, 0.0, 0.0);
+    let r = Rotation::from_rotation_matrix(&nalgebra::Rotation3::from_matrix_unchecked(m));
+    let t_gripper_tcp = Vector::from(g.gripper.tcp.xyz);
+    Pose::from_parts((tcp.coords - r * t_gripper_tcp).into(), r)
+}
+
+/// Rests `stone` on the ground, grips it with the TCP `offset` from its centre of mass along
+/// world x with `force`, lifts it 1 m in 2 s and holds it for 8 s. Returns the stone's motion
+/// in the gripper frame from the end of closing to the end (m) and its mass.
+fn lift(stone: Stone, offset: f64, force: f64) -> (f64, f64) {
+    let m = MachineDescription::heap().unwrap();
+    let lowest = stone.mesh().vertices().iter().map(|v| v.z).fold(f64::INFINITY, f64::min);
+    let t_world_stone = Pose::translation(0.0, 0.0, -lowest + 0.002);
+    let com = Point::from(t_world_stone.translation.vector);
+    let grip = gripper_above(&m, com + Vector::new(offset, 0.0, 0.0));
+    let open = m.gripper.angle_for_aperture(1.7).unwrap();
+    let mass = stone.mass();
+    let mut w = SimWorld::gripper_only(&m, &grip, &[(stone, t_world_stone)], open, DT).unwrap();
+    let run = |w: &mut SimWorld, secs: f64, mut pose: Box<dyn FnMut(f64) -> Pose>| {
+        let n = (secs / DT).round() as usize;
+        for k in 1..=n {
+            w.set_gripper_pose(&pose(k as f64 * DT));
+            w.step();
+        }
+    };
+    run(&mut w, 0.5, Box::new(move |_| grip));
+    w.drive_jaws(JawDrive::Clamp(force));
+    run(&mut w, 2.5, Box::new(move |_| grip));
+    let t_gripper_stone0 = w.gripper_pose().inverse() * w.stone_pose(0);
+    run(
+        &mut w,
+        10.0,
+        Box::new(move |t| {
+            // A smooth lift (cosine ramp: peak acceleration 1.2 m/s², as a machine lifts).
+            let up = 0.5 - 0.5 * (std::f64::consts::PI * (t / 2.0).min(1.0)).cos();
+            Pose::translation(0.0, 0.0, up) * grip
+        }),
+    );
+    let t_gripper_stone = w.gripper_pose().inverse() * w.stone_pose(0);
+    let creep = (t_gripper_stone.translation.vector - t_gripper_stone0.translation.vector).norm();
+    eprintln!(
+        "mass {mass:.0} kg, offset {offset} m, {force} N: moved {:.2} mm in the jaws, clamp {:.0} N, load {:.0} N",
+        creep * 1e3,
+        w.clamp_force(),
+        w.load()
+    );
+    (creep, mass)
+}
+
+fn stones() -> Vec<Stone> {
+    (0..40)
+        .filter_map(|s| boulder(format!("c{s}").parse().unwrap(), 4000 + s, &BoulderParams::default()).ok())
+        .filter(|s| (850.0..1150.0).contains(&s.mass()))
+        .take(3)
+        .collect()
+}
+
+#[test]
+fn a_grasp_across_the_centre_of_mass_of_a_tonne_holds() {
+    for s in stones() {
+        let (creep, _) = lift(s, 0.0, 25_000.0);
+        assert!(creep < 0.005, "crept {:.1} mm", creep * 1e3);
+    }
+}
+
+#[test]
+fn far_off_the_centre_of_mass_with_a_low_force_it_slips() {
+    for s in stones() {
+        let (moved, _) = lift(s, 0.3, 8_000.0);
+        assert!(moved > 0.05, "moved only {:.1} mm", moved * 1e3);
+    }
+}
