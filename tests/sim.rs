@@ -15,7 +15,7 @@ fn start(name: &str) -> (SimDriver, cairn_drivers::link::Session, cairn_drivers:
     let ep = free_loopback_endpoint().unwrap();
     let driver_session = LinkConfig::listening(&ep).open().unwrap();
     let opts = SimOptions { machine_name: name.into(), ..SimOptions::default() };
-    let driver = SimDriver::spawn(&driver_session, MachineDescription::heap().unwrap(), opts).unwrap();
+    let driver = SimDriver::spawn(&driver_session, MachineDescription::heap().unwrap(), &[], opts).unwrap();
     let commander_session = LinkConfig::connecting(&ep).open().unwrap();
     (driver, driver_session, commander_session)
 }

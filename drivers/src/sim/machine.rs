@@ -1,14 +1,18 @@
-//! The simulated machine's own state, stepped in simulated time: the arm as a kinematic chain
-//! following a checked trajectory exactly (the safety check has bounded its rates), and the
-//! jaws moving at their rate towards an aperture. Commands come in through [`SimMachine::apply`]
-//! and their outcomes go out as feedback. Pure: no zenoh, no threads.
+//! The simulated machine, stepped in simulated time: the arm as a kinematic chain following a
+//! checked trajectory exactly (the safety check has bounded its rates), in a physical world
+//! ([`super::world::SimWorld`]) where the jaws are motors and the stones are bodies. Commands
+//! come in through [`SimMachine::apply`] and their outcomes go out as feedback. No zenoh, no
+//! threads.
 
+use super::world::{JawDrive, SimWorld};
+use crate::geometry::Pose;
 use crate::machine::{JointState, Kinematics, MachineDescription};
 use crate::safety::{self, ArmPlan, Workspace};
+use crate::stone::Stone;
 use crate::wire::messages::{Action, Mode, Status};
 
-/// Jaw angular rate, rad/s (HEAP's gripper closes in about 2 s).
-pub const JAW_RATE: f64 = 0.8;
+/// A jaw command ends once the jaws have been still this long (s).
+const SETTLE: f64 = 0.15;
 
 /// A command being executed.
 #[derive(Debug, Clone)]
@@ -18,14 +22,6 @@ struct Running<T> {
     what: T,
 }
 
-/// What the jaws are doing.
-#[derive(Debug, Clone, Copy, PartialEq)]
-enum JawGoal {
-    /// Towards this angle.
-    Angle(f64),
-    /// Closing with at most this clamp force, N.
-    Clamp(f64),
-}
 
 /// The simulated machine.
 pub struct SimMachine {
@@ -34,14 +30,12 @@ pub struct SimMachine {
     workspace: Workspace,
     /// Joint positions.
     pub q: JointState,
-    /// Jaw angle, rad (outward positive).
-    pub jaw: f64,
-    /// Clamp force the jaws exert, N (0 without an object between them).
-    pub clamp_force: f64,
-    /// Vertical load on the gripper, N.
-    pub load: f64,
+    /// The physical world.
+    pub world: SimWorld,
     arm: Option<Running<ArmPlan>>,
-    jaws: Option<Running<JawGoal>>,
+    jaws: Option<Running<JawDrive>>,
+    /// Since when the jaws have been still (s), while a jaw command runs.
+    still_since: Option<f64>,
     estopped: bool,
     commander_lost: bool,
 }
@@ -50,21 +44,22 @@ pub struct SimMachine {
 pub type Said = Vec<(u64, Status)>;
 
 impl SimMachine {
-    /// The machine at rest in `q` with the jaws open.
-    pub fn new(machine: MachineDescription, q: JointState) -> Result<Self, String> {
+    /// The machine at rest in `q` with the jaws open, among `stones` (at their poses), stepping
+    /// `dt` seconds.
+    pub fn new(machine: MachineDescription, q: JointState, stones: &[(Stone, Pose)], dt: f64) -> Result<Self, String> {
         let kin = machine.kinematics().map_err(|e| e.to_string())?;
         kin.check_limits(&q).map_err(|e| format!("initial state: {e}"))?;
-        let jaw = machine.gripper.jaw_angle_limits.value[1];
+        let open = machine.gripper.angle_for_aperture(machine.gripper.max_aperture.value * 0.95).unwrap_or(0.0);
+        let world = SimWorld::new(&machine, &kin, stones, &q, open, dt)?;
         Ok(SimMachine {
             machine,
             kin,
             workspace: Workspace::default(),
             q,
-            jaw,
-            clamp_force: 0.0,
-            load: 0.0,
+            world,
             arm: None,
             jaws: None,
+            still_since: None,
             estopped: false,
             commander_lost: false,
         })
@@ -95,9 +90,19 @@ impl SimMachine {
         (mode, active)
     }
 
-    /// Current aperture between the jaw tips, m.
+    /// Current aperture between the jaws, m.
     pub fn aperture(&self) -> f64 {
-        self.machine.gripper.aperture_at(self.jaw)
+        self.world.aperture()
+    }
+
+    /// The clamp force the jaws exert, N.
+    pub fn clamp_force(&self) -> f64 {
+        self.world.clamp_force()
+    }
+
+    /// The vertical load on the gripper, N.
+    pub fn load(&self) -> f64 {
+        self.world.load()
     }
 
     /// Handles a command at simulated time `now`; returns the feedback it causes.
@@ -123,7 +128,7 @@ impl SimMachine {
                 said.push((id, Status::Succeeded));
             }
             Action::Trajectory(t) => {
-                match safety::check_trajectory(&self.machine, &self.kin, &self.workspace, &self.q, self.load, t) {
+                match safety::check_trajectory(&self.machine, &self.kin, &self.workspace, &self.q, self.load(), t) {
                     Err(why) => return reject(why),
                     Ok(plan) => {
                         if let Some(old) = self.arm.take() {
@@ -138,22 +143,24 @@ impl SimMachine {
                 if let Err(why) = safety::check_close(&self.machine, *force) {
                     return reject(why);
                 }
-                self.start_jaws(id, JawGoal::Clamp(*force), now, &mut said);
+                self.start_jaws(id, JawDrive::Clamp(*force), now, &mut said);
             }
             Action::Open { aperture } => match safety::check_open(&self.machine, *aperture) {
                 Err(why) => return reject(why),
-                Ok(angle) => self.start_jaws(id, JawGoal::Angle(angle), now, &mut said),
+                Ok(angle) => self.start_jaws(id, JawDrive::Angle(angle), now, &mut said),
             },
         }
         said
     }
 
-    fn start_jaws(&mut self, id: u64, goal: JawGoal, now: f64, said: &mut Said) {
+    fn start_jaws(&mut self, id: u64, drive: JawDrive, now: f64, said: &mut Said) {
         if let Some(old) = self.jaws.take() {
             said.push((old.id, Status::Aborted(format!("replaced by {id}"))));
         }
         said.push((id, Status::Accepted));
-        self.jaws = Some(Running { id, started: now, what: goal });
+        self.world.drive_jaws(drive);
+        self.still_since = None;
+        self.jaws = Some(Running { id, started: now, what: drive });
     }
 
     /// Stops every motion where it is; running commands are aborted with `why`.
@@ -163,6 +170,10 @@ impl SimMachine {
         }
         if let Some(r) = self.jaws.take() {
             said.push((r.id, Status::Aborted(why.into())));
+            // Hold the jaws where they are (a clamp keeps clamping: letting go is not safe).
+            if let JawDrive::Angle(_) = r.what {
+                self.world.drive_jaws(JawDrive::Angle(self.world.jaw_angle()));
+            }
         }
     }
 
@@ -174,9 +185,9 @@ impl SimMachine {
         self.commander_lost = lost;
     }
 
-    /// Advances to simulated time `now` (after a step of `dt`); `progress` asks for progress
-    /// feedback of running commands.
-    pub fn step(&mut self, now: f64, dt: f64, progress: bool, said: &mut Said) {
+    /// Advances to simulated time `now` (one step of the world); `progress` asks for
+    /// progress feedback of running commands.
+    pub fn step(&mut self, now: f64, progress: bool, said: &mut Said) {
         if let Some(r) = &self.arm {
             let t = now - r.started;
             self.q = r.what.at(t);
@@ -188,19 +199,21 @@ impl SimMachine {
                 said.push((r.id, Status::Progress((t / d).clamp(0.0, 1.0))));
             }
         }
+        if let Err(e) = self.world.set_arm(&self.kin, &self.q) {
+            tracing::error!("arm pose: {e}");
+        }
+        self.world.step();
         if let Some(r) = &self.jaws {
-            let [lo, _] = self.machine.gripper.jaw_angle_limits.value;
-            let target = match r.what {
-                JawGoal::Angle(a) => a,
-                JawGoal::Clamp(_) => lo,
-            };
-            let step = JAW_RATE * dt;
-            self.jaw += (target - self.jaw).clamp(-step, step);
-            if (self.jaw - target).abs() < 1e-9 {
+            // A jaw command ends when the jaws have stopped: at the aperture asked, on a stone,
+            // or closed.
+            let moving = self.world.jaws_moving() || now - r.started < SETTLE;
+            self.still_since = if moving { None } else { self.still_since.or(Some(now)) };
+            if self.still_since.is_some_and(|t| now - t >= SETTLE) {
                 said.push((r.id, Status::Succeeded));
                 self.jaws = None;
+                self.still_since = None;
             } else if progress {
-                said.push((r.id, Status::Progress(((now - r.started) * JAW_RATE / 1.6).clamp(0.0, 0.99))));
+                said.push((r.id, Status::Progress(((now - r.started) / 3.0).clamp(0.0, 0.99))));
             }
         }
     }
@@ -213,7 +226,7 @@ mod tests {
 
     fn machine() -> SimMachine {
         let m = MachineDescription::heap().unwrap();
-        SimMachine::new(m, JointState(vec![0.0, -0.8, 1.2, 0.5, 0.6, 0.0, 0.0])).unwrap()
+        SimMachine::new(m, JointState(vec![0.0, -0.8, 1.2, 0.5, 0.6, 0.0, 0.0]), &[], 0.01).unwrap()
     }
 
     fn turn(to: f64, secs: f64) -> Action {
@@ -226,7 +239,7 @@ mod tests {
         assert_eq!(m.apply(1, &turn(0.5, 1.0), 0.0), vec![(1, Status::Accepted)]);
         let mut said = Vec::new();
         for k in 1..=120 {
-            m.step(k as f64 * 0.01, 0.01, false, &mut said);
+            m.step(k as f64 * 0.01, false, &mut said);
         }
         assert_eq!(said, vec![(1, Status::Succeeded)]);
         assert!((m.q.0[0] - 0.5).abs() < 1e-12);
@@ -239,7 +252,9 @@ mod tests {
         assert!(matches!(m.apply(1, &turn(3.0, 0.5), 0.0)[0].1, Status::Rejected(_)));
         m.apply(2, &turn(0.5, 1.0), 0.0);
         let mut said = Vec::new();
-        m.step(0.5, 0.5, false, &mut said);
+        for k in 1..=50 {
+            m.step(k as f64 * 0.01, false, &mut said);
+        }
         let said = m.apply(3, &Action::EStop, 0.5);
         assert_eq!(said[0], (2, Status::Aborted("e-stop".into())));
         assert!(matches!(m.apply(4, &turn(0.0, 2.0), 0.6)[0].1, Status::Rejected(_)));

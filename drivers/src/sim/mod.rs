@@ -11,7 +11,9 @@
 pub mod machine;
 pub mod world;
 
+use crate::geometry::Pose;
 use crate::machine::{JointState, MachineDescription};
+use crate::stone::Stone;
 use crate::wire::keys::Keys;
 use crate::wire::messages::{Command, DriverState, Feedback, GripperState, Heartbeat, Status, VERSION};
 use crate::wire::ros::{Clock, Header, JointState as RosJointState, Time};
@@ -31,7 +33,7 @@ use zenoh::{Session, Wait};
 pub struct SimOptions {
     /// The machine's name in the keys.
     pub machine_name: String,
-    /// Simulation step, s.
+    /// Simulation step, s (the physics step: see [`world::PHYSICS_DT`]).
     pub dt: f64,
     /// Pace simulated time to wall time (else as fast as the heartbeat allows).
     pub realtime: bool,
@@ -47,7 +49,7 @@ impl Default for SimOptions {
     fn default() -> Self {
         SimOptions {
             machine_name: "heap".into(),
-            dt: 0.01,
+            dt: world::PHYSICS_DT,
             realtime: false,
             heartbeat_timeout: Duration::from_millis(250),
             lead: 0.25,
@@ -115,11 +117,17 @@ enum Inbox {
 }
 
 impl SimDriver {
-    /// Starts the driver on its own thread, declaring its keys on `session`.
-    pub fn spawn(session: &Session, machine: MachineDescription, opts: SimOptions) -> Result<SimDriver, SimError> {
+    /// Starts the driver on its own thread, declaring its keys on `session`, with `stones` at
+    /// their true poses.
+    pub fn spawn(
+        session: &Session,
+        machine: MachineDescription,
+        stones: &[(Stone, Pose)],
+        opts: SimOptions,
+    ) -> Result<SimDriver, SimError> {
         let keys = Keys::new(&opts.machine_name).map_err(|e| SimError::Machine(e.to_string()))?;
-        let sim =
-            SimMachine::new(machine, opts.initial.clone().unwrap_or_else(carry_pose)).map_err(SimError::Machine)?;
+        let q = opts.initial.clone().unwrap_or_else(carry_pose);
+        let sim = SimMachine::new(machine, q, stones, opts.dt).map_err(SimError::Machine)?;
         let z = |e: zenoh::Error| SimError::Zenoh(e.to_string());
         let (tx, rx) = mpsc::channel::<Inbox>();
         let t = tx.clone();
@@ -259,8 +267,8 @@ impl Loop {
             version: VERSION,
             stamp: Time::from_secs(self.now),
             opening: sim.aperture(),
-            clamp_force: sim.clamp_force,
-            load: sim.load,
+            clamp_force: sim.clamp_force(),
+            load: sim.load(),
         };
         let _ = self.out.gripper.put(encode(&g)).wait();
     }
@@ -346,15 +354,17 @@ fn run(
             let q0 = sim.q.clone();
             l.now += l.opts.dt;
             l.steps += 1;
-            let progress = l.steps.is_multiple_of(10);
+            // Progress at 10 Hz and states at 50 Hz of simulated time.
+            let crossed = |rate: f64| (l.now * rate).floor() > ((l.now - l.opts.dt) * rate).floor();
+            let progress = crossed(10.0);
             let mut said = Vec::new();
-            sim.step(l.now, l.opts.dt, progress, &mut said);
+            sim.step(l.now, progress, &mut said);
             if sim.q != q0 {
                 l.log(EventKind::Moved);
             }
             l.say(said);
             let _ = l.out.clock.put(encode(&Clock { clock: Time::from_secs(l.now) })).wait();
-            if l.steps.is_multiple_of(2) {
+            if crossed(50.0) {
                 l.publish_state(&sim);
             }
         }
