@@ -2,9 +2,12 @@
 //! checked, followed and reported; a lost commander stops the arm within the protocol's bounds.
 
 use cairn_drivers::client::{ClientError, MachineClient, Pacing};
+use cairn_drivers::geometry::{Point, Pose};
 use cairn_drivers::link::{LinkConfig, free_loopback_endpoint};
 use cairn_drivers::machine::MachineDescription;
 use cairn_drivers::sim::{EventKind, SimDriver, SimOptions};
+use cairn_drivers::stone::Stone;
+use cairn_drivers::stone::procedural::{BoulderParams, boulder};
 use cairn_drivers::wire::messages::{Action, Mode};
 use cairn_drivers::wire::ros::JointTrajectory;
 use std::time::Duration;
@@ -12,10 +15,17 @@ use std::time::Duration;
 const T: Duration = Duration::from_secs(20);
 
 fn start(name: &str) -> (SimDriver, cairn_drivers::link::Session, cairn_drivers::link::Session) {
+    start_with(name, &[])
+}
+
+fn start_with(
+    name: &str,
+    stones: &[(Stone, Pose)],
+) -> (SimDriver, cairn_drivers::link::Session, cairn_drivers::link::Session) {
     let ep = free_loopback_endpoint().unwrap();
     let driver_session = LinkConfig::listening(&ep).open().unwrap();
     let opts = SimOptions { machine_name: name.into(), ..SimOptions::default() };
-    let driver = SimDriver::spawn(&driver_session, MachineDescription::heap().unwrap(), &[], opts).unwrap();
+    let driver = SimDriver::spawn(&driver_session, MachineDescription::heap().unwrap(), stones, opts).unwrap();
     let commander_session = LinkConfig::connecting(&ep).open().unwrap();
     (driver, driver_session, commander_session)
 }
@@ -87,4 +97,28 @@ fn a_lost_commander_stops_the_arm_within_bounds() {
     assert!(wall <= Duration::from_millis(250) + Duration::from_millis(30), "{wall:?}");
     assert!(last_move.sim - stamp <= 0.25 + 1e-9);
     assert!(events.iter().any(|e| matches!(&e.what, EventKind::Feedback(i, cairn_drivers::wire::messages::Status::Aborted(r)) if *i == id && r == "commander lost")));
+}
+
+#[test]
+fn a_scan_over_zenoh_sees_a_stone_where_it_lies() {
+    let stone = boulder("b1".parse().unwrap(), 21, &BoulderParams::default()).unwrap();
+    let lowest = stone.mesh().vertices().iter().map(|v| v.z).fold(f64::INFINITY, f64::min);
+    let t_world_stone = Pose::translation(4.5, 2.5, -lowest);
+    let (driver, _ds, cs) = start_with("sim-c", &[(stone, t_world_stone)]);
+    let c = MachineClient::connect(&cs, "sim-c", Pacing::Free, T).unwrap();
+    let (cloud, t_world_sensor, stamp) = c.scan("cabin_left", T).unwrap();
+    let near = cloud
+        .points
+        .iter()
+        .filter(|p| (*p - Point::from(t_world_stone.translation.vector)).norm() < 0.8 && p.z > 0.05)
+        .count();
+    eprintln!(
+        "{} points at {stamp:.2} s from {:?}; {near} on the stone",
+        cloud.len(),
+        t_world_sensor.translation.vector.as_slice()
+    );
+    assert!(cloud.len() > 1000 && near > 20);
+    assert!(matches!(c.scan("no_such_lidar", Duration::from_secs(1)), Err(_)));
+    drop(c);
+    driver.stop();
 }

@@ -22,7 +22,6 @@ struct Running<T> {
     what: T,
 }
 
-
 /// The simulated machine.
 pub struct SimMachine {
     machine: MachineDescription,

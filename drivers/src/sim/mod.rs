@@ -8,17 +8,20 @@
 //! [`SimDriver::spawn`] starts it on a thread over a given session (the embedded, in-process
 //! default); `cairn sim` runs it as its own process.
 
+pub mod lidar;
 pub mod machine;
 pub mod world;
 
+use crate::format::scenario::SensorNoise;
 use crate::geometry::Pose;
 use crate::machine::{JointState, MachineDescription};
 use crate::stone::Stone;
 use crate::wire::keys::Keys;
 use crate::wire::messages::{Command, DriverState, Feedback, GripperState, Heartbeat, Status, VERSION};
-use crate::wire::ros::{Clock, Header, JointState as RosJointState, Time};
+use crate::wire::ros::{Clock, Header, JointState as RosJointState, PointCloud2, PoseStamped, RosPose, Time};
 use crate::wire::{encode, messages::decode_versioned};
 use machine::{Said, SimMachine};
+use rand::SeedableRng;
 use std::sync::atomic::{AtomicBool, Ordering};
 use std::sync::mpsc::{self, Receiver, RecvTimeoutError};
 use std::sync::{Arc, Mutex};
@@ -43,6 +46,10 @@ pub struct SimOptions {
     pub lead: f64,
     /// Initial joint state (None: a carry pose, gripper high in front of the cabin).
     pub initial: Option<JointState>,
+    /// LiDAR noise.
+    pub noise: SensorNoise,
+    /// Seed of the sensor noise.
+    pub seed: u64,
 }
 
 impl Default for SimOptions {
@@ -54,6 +61,8 @@ impl Default for SimOptions {
             heartbeat_timeout: Duration::from_millis(250),
             lead: 0.25,
             initial: None,
+            noise: SensorNoise::default(),
+            seed: 0,
         }
     }
 }
@@ -114,6 +123,7 @@ enum Inbox {
     Command(Vec<u8>),
     Heartbeat(Vec<u8>),
     Commander(bool),
+    Capture(usize, zenoh::query::Query),
 }
 
 impl SimDriver {
@@ -146,6 +156,19 @@ impl SimDriver {
             })
             .wait()
             .map_err(z)?;
+        let mut captures = Vec::new();
+        for (k, l) in sim.description().lidars.iter().enumerate() {
+            let t = tx.clone();
+            captures.push(
+                session
+                    .declare_queryable(keys.lidar_capture(&l.name.value))
+                    .callback(move |q| {
+                        let _ = t.send(Inbox::Capture(k, q));
+                    })
+                    .wait()
+                    .map_err(z)?,
+            );
+        }
         let t = tx;
         let commander = session
             .liveliness()
@@ -178,7 +201,7 @@ impl SimDriver {
         let thread = std::thread::Builder::new()
             .name("cairn-sim".into())
             .spawn(move || {
-                let _keep = (commands, heartbeats, commander, token);
+                let _keep = (commands, heartbeats, commander, token, captures);
                 run(sim, opts, rx, out, s, e);
             })
             .map_err(|e| SimError::Zenoh(e.to_string()))?;
@@ -273,6 +296,25 @@ impl Loop {
         let _ = self.out.gripper.put(encode(&g)).wait();
     }
 
+    /// Takes one scan with LiDAR `k` at the current state and answers `query` with it.
+    fn capture(&self, sim: &SimMachine, k: usize, query: &zenoh::query::Query, rng: &mut impl rand::Rng) {
+        let lidar = &sim.description().lidars[k];
+        let name = &lidar.name.value;
+        let answer = sim.kinematics().sensor_pose(&sim.q, name).map(|t_world_sensor| {
+            let points = lidar::capture(&sim.world, lidar, &t_world_sensor, &self.opts.noise, rng);
+            let cloud = PointCloud2::from_points(Header::new(self.now, name), &points);
+            let pose = PoseStamped { header: Header::new(self.now, "world"), pose: RosPose::from(&t_world_sensor) };
+            (cloud, pose)
+        });
+        let sent = match answer {
+            Ok((cloud, pose)) => query.reply(query.key_expr().clone(), encode(&cloud)).attachment(encode(&pose)).wait(),
+            Err(e) => query.reply_err(e.to_string()).wait(),
+        };
+        if let Err(e) = sent {
+            tracing::warn!("scan reply from {name} not sent: {e}");
+        }
+    }
+
     fn publish_mode(&self, sim: &SimMachine) {
         let (mode, active) = sim.mode();
         let s = DriverState { version: VERSION, stamp: Time::from_secs(self.now), mode, active };
@@ -292,6 +334,7 @@ fn run(
     let mut was_lost = true;
     let mut last_mode = sim.mode();
     let mut mode_sent = Instant::now();
+    let mut rng = rand_chacha::ChaCha8Rng::seed_from_u64(l.opts.seed);
     l.publish_state(&sim);
     l.publish_mode(&sim);
     while !stop.load(Ordering::SeqCst) {
@@ -319,6 +362,7 @@ fn run(
                     Err(e) => tracing::warn!("bad heartbeat: {e}"),
                 },
                 Inbox::Commander(alive) => l.token = Some(alive),
+                Inbox::Capture(k, query) => l.capture(&sim, k, &query, &mut rng),
                 Inbox::Command(b) => match decode_versioned::<Command>(&b) {
                     Ok(c) => {
                         l.log(EventKind::Command(c.id, c.action.name()));

@@ -212,6 +212,9 @@ impl SimWorld {
             iterations: (4, 32),
         };
         world.drive_jaws(JawDrive::Angle(jaw));
+        // One step builds the broad phase, so that ray casts work at once. (Detecting collisions
+        // alone leaves rapier's islands unset and its next step asserts.)
+        world.step();
         Ok(world)
     }
 
