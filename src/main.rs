@@ -29,6 +29,10 @@ enum Command {
     Validate(command::validate::Args),
     /// Run a tree with the built-in and test nodes (no machine).
     Tick(command::tick::Args),
+    /// Run the simulation driver as its own process.
+    Sim(command::sim::Args),
+    /// Send one joint trajectory to a driver and follow it (a minimal commander).
+    Move(command::move_joints::Args),
 }
 
 fn main() -> ExitCode {
@@ -45,6 +49,8 @@ fn main() -> ExitCode {
         Command::Machine(a) => command::machine::run(a),
         Command::Validate(a) => command::validate::run(a),
         Command::Tick(a) => command::tick::run(a),
+        Command::Sim(a) => command::sim::run(a),
+        Command::Move(a) => command::move_joints::run(a),
     };
     match result {
         Ok(code) => code,

@@ -83,6 +83,13 @@ fn a_lost_commander_stops_the_arm_within_bounds() {
     std::thread::sleep(Duration::from_millis(800));
     let events = driver.events();
     driver.stop();
+    assert_stopped_within_bounds(&events, id);
+}
+
+/// The driver noticed the commander gone within 250 ms of wall time after its last heartbeat,
+/// moved the arm no more than 250 ms of simulated time past that heartbeat's stamp, and
+/// aborted command `id` with "commander lost".
+fn assert_stopped_within_bounds(events: &[cairn_drivers::sim::Event], id: u64) {
     let last_beat = events.iter().rev().find(|e| matches!(e.what, EventKind::Heartbeat(_))).unwrap();
     let EventKind::Heartbeat(stamp) = last_beat.what else { unreachable!() };
     let lost = events.iter().find(|e| e.what == EventKind::CommanderLost).expect("the driver noticed");
@@ -96,7 +103,41 @@ fn a_lost_commander_stops_the_arm_within_bounds() {
     );
     assert!(wall <= Duration::from_millis(250) + Duration::from_millis(30), "{wall:?}");
     assert!(last_move.sim - stamp <= 0.25 + 1e-9);
-    assert!(events.iter().any(|e| matches!(&e.what, EventKind::Feedback(i, cairn_drivers::wire::messages::Status::Aborted(r)) if *i == id && r == "commander lost")));
+    assert!(events.iter().any(|e| matches!(&e.what,
+        EventKind::Feedback(i, cairn_drivers::wire::messages::Status::Aborted(r)) if *i == id && r == "commander lost")));
+}
+
+#[test]
+fn killing_the_commander_process_stops_the_arm_within_bounds() {
+    let ep = free_loopback_endpoint().unwrap();
+    let session = LinkConfig::listening(&ep).open().unwrap();
+    let opts = SimOptions { machine_name: "sim-d".into(), realtime: true, ..SimOptions::default() };
+    let driver = SimDriver::spawn(&session, MachineDescription::heap().unwrap(), &[], opts).unwrap();
+    let mut child = std::process::Command::new(env!("CARGO_BIN_EXE_cairn"))
+        .args(["move", "--connect", &ep, "--machine", "sim-d", "--to", "turn=1.5", "--seconds", "8"])
+        .stdout(std::process::Stdio::null())
+        .spawn()
+        .unwrap();
+    // Let it move for a while, then kill it (SIGKILL: no goodbye on the wire).
+    let t0 = std::time::Instant::now();
+    while !driver.events().iter().any(|e| e.what == EventKind::Moved) {
+        assert!(t0.elapsed() < Duration::from_secs(30), "the arm never moved");
+        std::thread::sleep(Duration::from_millis(20));
+    }
+    std::thread::sleep(Duration::from_millis(1500));
+    child.kill().unwrap();
+    let _ = child.wait();
+    std::thread::sleep(Duration::from_millis(1000));
+    let events = driver.events();
+    driver.stop();
+    let id = events
+        .iter()
+        .find_map(|e| match e.what {
+            EventKind::Command(id, "trajectory") => Some(id),
+            _ => None,
+        })
+        .unwrap();
+    assert_stopped_within_bounds(&events, id);
 }
 
 #[test]
@@ -118,7 +159,7 @@ fn a_scan_over_zenoh_sees_a_stone_where_it_lies() {
         t_world_sensor.translation.vector.as_slice()
     );
     assert!(cloud.len() > 1000 && near > 20);
-    assert!(matches!(c.scan("no_such_lidar", Duration::from_secs(1)), Err(_)));
+    assert!(c.scan("no_such_lidar", Duration::from_secs(1)).is_err());
     drop(c);
     driver.stop();
 }

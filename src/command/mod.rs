@@ -2,8 +2,10 @@
 
 pub mod check;
 pub mod machine;
+pub mod move_joints;
 pub mod scene;
 pub mod schema;
+pub mod sim;
 pub mod stones;
 pub mod tick;
 pub mod validate;

@@ -73,6 +73,22 @@ pub fn carry_pose() -> JointState {
     JointState(vec![0.0, -0.8, 1.2, 0.5, 0.6, 0.0, 0.0])
 }
 
+/// The stones of a scenario's world at their true poses, from its catalog; stones missing from
+/// the catalog are named in the error.
+pub fn world_stones(
+    world: &crate::format::scenario::World,
+    catalog: &crate::stone::catalog::Catalog,
+) -> Result<Vec<(Stone, Pose)>, String> {
+    world
+        .stones
+        .iter()
+        .map(|s| {
+            let stone = catalog.get(&s.id).ok_or_else(|| format!("stone `{}` is not in the catalog", s.id.value))?;
+            Ok((stone.clone(), s.pose.to_pose()))
+        })
+        .collect()
+}
+
 /// Something the driver did, for tests and logs: when (wall and simulated time) and what.
 #[derive(Debug, Clone, PartialEq)]
 pub struct Event {

@@ -1,0 +1,60 @@
+//! `cairn sim [--scenario FILE | --seed N] [--listen ENDPOINT] [--machine NAME] [--realtime]`:
+//! run the simulation driver as its own process, listening for a commander (until killed).
+
+use anyhow::{Context, Result, anyhow};
+use cairn_drivers::link::LinkConfig;
+use cairn_drivers::machine::MachineDescription;
+use cairn_drivers::scene::{SceneParams, generate};
+use cairn_drivers::sim::{SimDriver, SimOptions, world_stones};
+use std::path::PathBuf;
+use std::process::ExitCode;
+
+/// Arguments of `cairn sim`.
+#[derive(clap::Args)]
+pub struct Args {
+    /// A scenario file (its world: stones, sensor noise, seed). Default: a generated scene.
+    #[arg(long)]
+    scenario: Option<PathBuf>,
+    /// Seed of the generated scene (without --scenario).
+    #[arg(long, default_value_t = 1)]
+    seed: u64,
+    /// Where to listen for the commander.
+    #[arg(long, default_value = "tcp/127.0.0.1:7447")]
+    listen: String,
+    /// The machine's name in the keys.
+    #[arg(long, default_value = "heap")]
+    machine: String,
+    /// Pace simulated time to wall time.
+    #[arg(long)]
+    realtime: bool,
+}
+
+/// Runs `cairn sim`.
+pub fn run(a: Args) -> Result<ExitCode> {
+    let (world, catalog) = match &a.scenario {
+        Some(f) => {
+            let s = cairn_drivers::format::scenario::Scenario::load(f)?;
+            (s.scenario.world, s.catalog)
+        }
+        None => {
+            let s =
+                generate(&SceneParams { seed: a.seed, ..SceneParams::default() }).context("generating the scene")?;
+            (s.scenario.world, s.catalog)
+        }
+    };
+    let stones = world_stones(&world, &catalog).map_err(|e| anyhow!(e))?;
+    let session = LinkConfig::listening(&a.listen).open()?;
+    let opts = SimOptions {
+        machine_name: a.machine.clone(),
+        realtime: a.realtime,
+        noise: world.sensor_noise.clone(),
+        seed: world.seed,
+        ..SimOptions::default()
+    };
+    let driver = SimDriver::spawn(&session, MachineDescription::heap()?, &stones, opts)?;
+    println!("simulating `{}` with {} stones; listening on {}", a.machine, stones.len(), a.listen);
+    loop {
+        std::thread::sleep(std::time::Duration::from_secs(3600));
+        let _ = &driver;
+    }
+}
