@@ -26,9 +26,9 @@ const JAWS: Group = Group::GROUP_2;
 const STONES: Group = Group::GROUP_3;
 const GROUND: Group = Group::GROUP_4;
 
-/// The physics step, s: 240 Hz; with 32 solver iterations while a stone is held, a 1 t stone
-/// clamped at 25 kN across its centre of mass creeps 1.5–3.2 mm in a 10 s lift (8 iterations:
-/// 7.9 mm; 16: 5.9 mm; 100 Hz steps: 68 mm).
+/// The physics step, s: 240 Hz; with 64 solver iterations while a stone is held, 1 t stones
+/// clamped at 25 kN across the centre of mass creep 0.5–1.8 mm in a 10 s lift (measured on
+/// three: 32 iterations gave 1.5–6.8 mm, 16 gave 5.9 mm, 8 gave 7.9 mm; 100 Hz steps 68 mm).
 pub const PHYSICS_DT: f64 = 1.0 / 240.0;
 
 /// Friction of the jaws on stone (as stone on stone).
@@ -209,7 +209,7 @@ impl SimWorld {
             stones: bodies,
             drive: JawDrive::Angle(jaw),
             dt,
-            iterations: (4, 32),
+            iterations: (4, 64),
         };
         world.drive_jaws(JawDrive::Angle(jaw));
         // One step builds the broad phase, so that ray casts work at once. (Detecting collisions
