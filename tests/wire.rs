@@ -2,7 +2,7 @@
 //! .cairn/py venv from scripts/setup exists), and decoders that never panic.
 
 use cairn_drivers::geometry::{Point, Pose, Rotation};
-use cairn_drivers::wire::messages::{self, Command, Feedback, GripperState, Heartbeat};
+use cairn_drivers::wire::messages::{self, Command, Feedback, GripperState, Heartbeat, Truth};
 use cairn_drivers::wire::ros::{
     Clock, Header, JointState, JointTrajectory, JointTrajectoryPoint, PointCloud2, PoseStamped, RosPose, Time,
 };
@@ -117,6 +117,7 @@ mod never_panics {
         let _ = messages::decode_versioned::<Feedback>(bytes);
         let _ = messages::decode_versioned::<GripperState>(bytes);
         let _ = messages::decode_versioned::<Heartbeat>(bytes);
+        let _ = messages::decode_versioned::<Truth>(bytes);
     }
 
     proptest! {

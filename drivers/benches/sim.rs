@@ -23,8 +23,9 @@ use std::time::{Duration, Instant};
 use zenoh::Wait;
 
 fn machine_among_ten() -> SimMachine {
-    let scene = generate(&SceneParams { seed: 3, course_stones: 1, extra_loose: 9, prebuilt: false, ..SceneParams::default() })
-        .unwrap_or_else(|e| panic!("{e}"));
+    let scene =
+        generate(&SceneParams { seed: 3, course_stones: 1, extra_loose: 9, prebuilt: false, ..SceneParams::default() })
+            .unwrap_or_else(|e| panic!("{e}"));
     let stones = world_stones(&scene.scenario.world, &scene.catalog).unwrap_or_else(|e| panic!("{e}"));
     assert_eq!(stones.len(), 10);
     SimMachine::new(MachineDescription::heap().unwrap_or_else(|e| panic!("{e}")), carry_pose(), &stones, PHYSICS_DT)
@@ -62,7 +63,9 @@ fn cloud(c: &mut Criterion) {
     let msg = PointCloud2::from_points(Header::new(1.0, "arm"), &pts);
     let bytes = encode(&msg);
     c.bench_function("cloud_100k_encode", |b| b.iter(|| encode(black_box(&msg)).len()));
-    c.bench_function("cloud_100k_decode", |b| b.iter(|| decode::<PointCloud2>(black_box(&bytes)).map(|m| m.data.len())));
+    c.bench_function("cloud_100k_decode", |b| {
+        b.iter(|| decode::<PointCloud2>(black_box(&bytes)).map(|m| m.data.len()))
+    });
 }
 
 /// Streams for 5 s over loopback and prints latency percentiles per stream.
@@ -100,14 +103,20 @@ fn loopback() {
         .wait()
         .unwrap_or_else(|e| panic!("{e}"));
     let pts: Vec<Point> = (0..100_000).map(|i| Point::new(i as f64 * 1e-4, (i % 7) as f64, 0.5)).collect();
-    let names: Vec<String> = ["turn", "boom", "dipper", "tele", "ee_pitch", "ee_roll", "ee_yaw"].map(String::from).to_vec();
+    let names: Vec<String> =
+        ["turn", "boom", "dipper", "tele", "ee_pitch", "ee_roll", "ee_yaw"].map(String::from).to_vec();
     for tick in 0..250 {
         let due = Duration::from_millis(500 + 20 * tick);
         if let Some(w) = due.checked_sub(start.elapsed()) {
             std::thread::sleep(w);
         }
         let now = start.elapsed().as_secs_f64();
-        let js = JointState { header: Header::new(now, "base"), name: names.clone(), position: vec![0.1; 7], ..Default::default() };
+        let js = JointState {
+            header: Header::new(now, "base"),
+            name: names.clone(),
+            position: vec![0.1; 7],
+            ..Default::default()
+        };
         let _ = joints.put(encode(&js)).wait();
         if tick % 5 == 0 {
             let now = start.elapsed().as_secs_f64();

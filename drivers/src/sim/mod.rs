@@ -17,7 +17,9 @@ use crate::geometry::Pose;
 use crate::machine::{JointState, MachineDescription};
 use crate::stone::Stone;
 use crate::wire::keys::Keys;
-use crate::wire::messages::{Command, DriverState, Feedback, GripperState, Heartbeat, Status, VERSION};
+use crate::wire::messages::{
+    Command, DriverState, Feedback, GripperState, Heartbeat, Status, StoneTruth, Truth, VERSION,
+};
 use crate::wire::ros::{Clock, Header, JointState as RosJointState, PointCloud2, PoseStamped, RosPose, Time};
 use crate::wire::{encode, messages::decode_versioned};
 use machine::{Said, SimMachine};
@@ -210,6 +212,7 @@ impl SimDriver {
             gripper: publisher(keys.gripper_state(), CongestionControl::Drop).map_err(z)?,
             state: publisher(keys.driver_state(), CongestionControl::Block).map_err(z)?,
             clock: publisher(keys.clock(), CongestionControl::Block).map_err(z)?,
+            truth: publisher(keys.truth(), CongestionControl::Block).map_err(z)?,
         };
         let stop = Arc::new(AtomicBool::new(false));
         let events = Arc::new(Mutex::new(Vec::new()));
@@ -254,6 +257,7 @@ struct Outputs {
     gripper: zenoh::pubsub::Publisher<'static>,
     state: zenoh::pubsub::Publisher<'static>,
     clock: zenoh::pubsub::Publisher<'static>,
+    truth: zenoh::pubsub::Publisher<'static>,
 }
 
 /// The driver loop's state beyond the machine.
@@ -329,6 +333,24 @@ impl Loop {
         if let Err(e) = sent {
             tracing::warn!("scan reply from {name} not sent: {e}");
         }
+    }
+
+    /// The true stone poses on the evaluation key.
+    fn publish_truth(&self, sim: &SimMachine) {
+        let held = sim.world.held();
+        let stones = sim
+            .world
+            .stone_ids()
+            .into_iter()
+            .enumerate()
+            .map(|(i, id)| StoneTruth {
+                id: id.to_string(),
+                pose: RosPose::from(&sim.world.stone_pose(i)),
+                in_jaws: held.contains(&i),
+            })
+            .collect();
+        let t = Truth { version: VERSION, stamp: Time::from_secs(self.now), stones };
+        let _ = self.out.truth.put(encode(&t)).wait();
     }
 
     fn publish_mode(&self, sim: &SimMachine) {
@@ -426,6 +448,9 @@ fn run(
             let _ = l.out.clock.put(encode(&Clock { clock: Time::from_secs(l.now) })).wait();
             if crossed(50.0) {
                 l.publish_state(&sim);
+            }
+            if crossed(10.0) {
+                l.publish_truth(&sim);
             }
         }
         // The mode on every change, and at 10 Hz of wall time.

@@ -31,7 +31,7 @@ pub fn decode_versioned<T: DeserializeOwned + Versioned>(bytes: &[u8]) -> Result
 macro_rules! versioned {
     ($($t:ty),*) => {$(impl Versioned for $t { fn version(&self) -> u16 { self.version } })*};
 }
-versioned!(Command, Feedback, GripperState, DriverState, Heartbeat);
+versioned!(Command, Feedback, GripperState, DriverState, Heartbeat, Truth);
 
 /// A command to the machine.
 #[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
@@ -158,6 +158,28 @@ pub enum Mode {
     CommanderLost,
     /// Latched emergency stop: only a resume clears it.
     EStopped,
+}
+
+/// Ground truth from a simulator, for evaluation only (skills never read it).
+#[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
+pub struct Truth {
+    /// [`VERSION`].
+    pub version: u16,
+    /// Simulated time.
+    pub stamp: Time,
+    /// Every stone's true pose, `T_world_stone`.
+    pub stones: Vec<StoneTruth>,
+}
+
+/// One stone's truth.
+#[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
+pub struct StoneTruth {
+    /// The stone's catalog id.
+    pub id: String,
+    /// Its true pose in the world.
+    pub pose: super::ros::RosPose,
+    /// Whether both jaws touch it.
+    pub in_jaws: bool,
 }
 
 /// The commander's heartbeat.
