@@ -3,12 +3,13 @@
 
 use cairn_drivers::client::{ClientError, MachineClient, Pacing};
 use cairn_drivers::geometry::{Point, Pose};
+use cairn_drivers::link::Wait;
 use cairn_drivers::link::{LinkConfig, free_loopback_endpoint};
 use cairn_drivers::machine::MachineDescription;
 use cairn_drivers::sim::{EventKind, SimDriver, SimOptions};
 use cairn_drivers::stone::Stone;
 use cairn_drivers::stone::procedural::{BoulderParams, boulder};
-use cairn_drivers::wire::messages::{Action, Mode};
+use cairn_drivers::wire::messages::{Action, Mode, Truth};
 use cairn_drivers::wire::ros::JointTrajectory;
 use std::time::Duration;
 
@@ -162,4 +163,53 @@ fn a_scan_over_zenoh_sees_a_stone_where_it_lies() {
     assert!(c.scan("no_such_lidar", Duration::from_secs(1)).is_err());
     drop(c);
     driver.stop();
+}
+
+#[test]
+fn a_resumed_driver_continues_the_same_world_and_clock() {
+    let stone = boulder("b2".parse().unwrap(), 33, &BoulderParams::default()).unwrap();
+    let t_world_stone = Pose::translation(4.5, -2.5, 1.5); // dropped from above the ground
+    let (driver, _ds, cs) = start_with("sim-e", &[(stone, t_world_stone)]);
+    let c = MachineClient::connect(&cs, "sim-e", Pacing::Free, T).unwrap();
+    c.run(turn(0.3, 1.0), T).unwrap();
+    c.wait_until(2.0, T).unwrap();
+    let snap = driver.snapshot(T).unwrap();
+    drop(c);
+    driver.stop();
+    let (snap_now, q) = {
+        let v: serde_json::Value = serde_json::from_slice(&snap).unwrap();
+        (v["now"].as_f64().unwrap(), v["q"].clone())
+    };
+    assert!(snap_now >= 2.0);
+    assert!((q[0].as_f64().unwrap() - 0.3).abs() < 1e-9);
+    // A new driver from the snapshot, on a new session.
+    let ep = free_loopback_endpoint().unwrap();
+    let ds = LinkConfig::listening(&ep).open().unwrap();
+    let opts = SimOptions { machine_name: "sim-e".into(), ..SimOptions::default() };
+    let resumed = SimDriver::resume(&ds, MachineDescription::heap().unwrap(), &snap, opts).unwrap();
+    let cs = LinkConfig::connecting(&ep).open().unwrap();
+    let truth = std::sync::Arc::new(std::sync::Mutex::new(None));
+    let t2 = truth.clone();
+    let _sub = cs
+        .declare_subscriber("cairn/sim-e/eval/truth")
+        .callback(move |s| {
+            if let Ok(t) = cairn_drivers::wire::messages::decode_versioned::<Truth>(&s.payload().to_bytes()) {
+                *t2.lock().unwrap() = Some(t);
+            }
+        })
+        .wait()
+        .unwrap();
+    let c = MachineClient::connect(&cs, "sim-e", Pacing::Free, T).unwrap();
+    let first = c.clock().unwrap();
+    assert!(first >= snap_now - 1e-9, "the clock went back: {first} < {snap_now}");
+    c.wait_until(snap_now + 0.5, T).unwrap();
+    let resumed_q = c.joints().unwrap().position;
+    assert!(resumed_q.iter().zip(q.as_array().unwrap()).all(|(a, b)| (a - b.as_f64().unwrap()).abs() < 1e-9));
+    // The stone is where the snapshot left it (fallen and resting), not back in the air.
+    let t = truth.lock().unwrap().clone().expect("truth published");
+    let z = t.stones[0].pose.position.z;
+    assert!(z < 1.0, "the stone is at z = {z}");
+    c.run(turn(0.0, 1.0), T).unwrap();
+    drop(c);
+    resumed.stop();
 }

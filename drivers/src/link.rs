@@ -2,8 +2,9 @@
 //! explicit endpoints (loopback by default), a 1 s transport lease so that a hung peer is
 //! noticed; or a client of a zenohd router for deployments across hosts.
 
-pub use zenoh::Session;
-use zenoh::Wait;
+/// The zenoh session type, and the trait that resolves its builders synchronously (`.wait()`),
+/// so that users need not name zenoh themselves.
+pub use zenoh::{Session, Wait};
 
 /// Where a session listens and what it connects to.
 #[derive(Debug, Clone, PartialEq)]

@@ -1,5 +1,7 @@
-//! `cairn sim [--scenario FILE | --seed N] [--listen ENDPOINT] [--machine NAME] [--realtime]`:
-//! run the simulation driver as its own process, listening for a commander (until killed).
+//! `cairn sim [--scenario FILE | --seed N | --resume SNAPSHOT] [--snapshot FILE [--every S]]
+//! [--listen ENDPOINT] [--machine NAME] [--realtime]`: run the simulation driver as its own
+//! process, listening for a commander (until killed); optionally writing snapshots of its world
+//! that a restarted driver resumes from.
 
 use anyhow::{Context, Result, anyhow};
 use cairn_drivers::link::LinkConfig;
@@ -27,6 +29,15 @@ pub struct Args {
     /// Pace simulated time to wall time.
     #[arg(long)]
     realtime: bool,
+    /// Resume from a snapshot (the same world; the clock goes on from it).
+    #[arg(long, conflicts_with = "scenario")]
+    resume: Option<PathBuf>,
+    /// Write snapshots to this file (replaced atomically each time).
+    #[arg(long)]
+    snapshot: Option<PathBuf>,
+    /// Seconds of wall time between snapshots.
+    #[arg(long, default_value_t = 10.0, requires = "snapshot")]
+    every: f64,
 }
 
 /// Runs `cairn sim`.
@@ -51,10 +62,28 @@ pub fn run(a: Args) -> Result<ExitCode> {
         seed: world.seed,
         ..SimOptions::default()
     };
-    let driver = SimDriver::spawn(&session, MachineDescription::heap()?, &stones, opts)?;
-    println!("simulating `{}` with {} stones; listening on {}", a.machine, stones.len(), a.listen);
+    let driver = match &a.resume {
+        Some(f) => {
+            let bytes = std::fs::read(f).with_context(|| format!("reading {}", f.display()))?;
+            let d = SimDriver::resume(&session, MachineDescription::heap()?, &bytes, opts)
+                .with_context(|| format!("resuming from {}", f.display()))?;
+            println!("resumed `{}` from {}; listening on {}", a.machine, f.display(), a.listen);
+            d
+        }
+        None => {
+            let d = SimDriver::spawn(&session, MachineDescription::heap()?, &stones, opts)?;
+            println!("simulating `{}` with {} stones; listening on {}", a.machine, stones.len(), a.listen);
+            d
+        }
+    };
+    let every = std::time::Duration::from_secs_f64(if a.every > 0.1 { a.every } else { 0.1 });
     loop {
-        std::thread::sleep(std::time::Duration::from_secs(3600));
-        let _ = &driver;
+        std::thread::sleep(if a.snapshot.is_some() { every } else { std::time::Duration::from_secs(3600) });
+        if let Some(f) = &a.snapshot {
+            let bytes = driver.snapshot(std::time::Duration::from_secs(10))?;
+            let part = f.with_extension("part");
+            std::fs::write(&part, bytes).with_context(|| format!("writing {}", part.display()))?;
+            std::fs::rename(&part, f).with_context(|| format!("writing {}", f.display()))?;
+        }
     }
 }

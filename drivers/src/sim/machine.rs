@@ -39,6 +39,33 @@ pub struct SimMachine {
     commander_lost: bool,
 }
 
+/// A snapshot of the simulated machine and its world, to resume from: the clock, the joint
+/// state, the physical world whole (bodies, contacts, joints, solver state), the e-stop latch.
+/// Running commands are not kept: a restarted driver starts idle.
+#[derive(serde::Serialize, serde::Deserialize)]
+pub struct Snapshot {
+    /// [`crate::wire::messages::VERSION`] of the build that wrote it.
+    pub version: u16,
+    /// Simulated time, s.
+    pub now: f64,
+    /// The joint state.
+    pub q: Vec<f64>,
+    /// The e-stop latch.
+    pub estopped: bool,
+    /// The world.
+    pub world: SimWorld,
+}
+
+/// [`Snapshot`] by reference, for writing without a copy of the world.
+#[derive(serde::Serialize)]
+struct SnapshotRef<'a> {
+    version: u16,
+    now: f64,
+    q: &'a [f64],
+    estopped: bool,
+    world: &'a SimWorld,
+}
+
 /// Feedback to send: (command id, status).
 pub type Said = Vec<(u64, Status)>;
 
@@ -62,6 +89,48 @@ impl SimMachine {
             estopped: false,
             commander_lost: false,
         })
+    }
+
+    /// A snapshot at simulated time `now`. Running commands go on here; they are not in the
+    /// snapshot (a driver resumed from it starts idle).
+    pub fn snapshot(&self, now: f64) -> Result<Vec<u8>, String> {
+        let snap = SnapshotRef {
+            version: crate::wire::messages::VERSION,
+            now,
+            q: &self.q.0,
+            estopped: self.estopped,
+            world: &self.world,
+        };
+        serde_json::to_vec(&snap).map_err(|e| format!("snapshot: {e}"))
+    }
+
+    /// The machine resumed from a snapshot written by [`Self::snapshot`]; returns it and the
+    /// snapshot's simulated time.
+    pub fn resume(machine: MachineDescription, bytes: &[u8]) -> Result<(Self, f64), String> {
+        let snap: Snapshot = serde_json::from_slice(bytes).map_err(|e| format!("snapshot: {e}"))?;
+        if snap.version != crate::wire::messages::VERSION {
+            return Err(format!(
+                "snapshot version {}; this build reads {}",
+                snap.version,
+                crate::wire::messages::VERSION
+            ));
+        }
+        let kin = machine.kinematics().map_err(|e| e.to_string())?;
+        let q = JointState(snap.q);
+        kin.check_limits(&q).map_err(|e| format!("snapshot joint state: {e}"))?;
+        let m = SimMachine {
+            machine,
+            kin,
+            workspace: Workspace::default(),
+            q,
+            world: snap.world,
+            arm: None,
+            jaws: None,
+            still_since: None,
+            estopped: snap.estopped,
+            commander_lost: false,
+        };
+        Ok((m, snap.now))
     }
 
     /// The description.

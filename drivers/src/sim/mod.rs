@@ -135,6 +135,7 @@ pub struct SimDriver {
     stop: Arc<AtomicBool>,
     thread: Option<JoinHandle<()>>,
     events: Arc<Mutex<Vec<Event>>>,
+    inbox: Mutex<mpsc::Sender<Inbox>>,
 }
 
 enum Inbox {
@@ -142,6 +143,7 @@ enum Inbox {
     Heartbeat(Vec<u8>),
     Commander(bool),
     Capture(usize, zenoh::query::Query),
+    Snapshot(mpsc::Sender<Result<Vec<u8>, String>>),
 }
 
 impl SimDriver {
@@ -153,9 +155,38 @@ impl SimDriver {
         stones: &[(Stone, Pose)],
         opts: SimOptions,
     ) -> Result<SimDriver, SimError> {
-        let keys = Keys::new(&opts.machine_name).map_err(|e| SimError::Machine(e.to_string()))?;
         let q = opts.initial.clone().unwrap_or_else(carry_pose);
         let sim = SimMachine::new(machine, q, stones, opts.dt).map_err(SimError::Machine)?;
+        Self::start(session, sim, 0.0, opts)
+    }
+
+    /// Starts the driver from a snapshot ([`SimDriver::snapshot`]): the same world, the clock
+    /// going on from the snapshot's time (never back).
+    pub fn resume(
+        session: &Session,
+        machine: MachineDescription,
+        snapshot: &[u8],
+        opts: SimOptions,
+    ) -> Result<SimDriver, SimError> {
+        let (sim, now) = SimMachine::resume(machine, snapshot).map_err(SimError::Machine)?;
+        Self::start(session, sim, now, opts)
+    }
+
+    /// Writes the world as it is now (running commands go on, but are not in the snapshot).
+    pub fn snapshot(&self, timeout: Duration) -> Result<Vec<u8>, SimError> {
+        let (tx, rx) = mpsc::channel();
+        self.inbox
+            .lock()
+            .map_err(|_| SimError::Machine("driver gone".into()))?
+            .send(Inbox::Snapshot(tx))
+            .map_err(|_| SimError::Machine("driver gone".into()))?;
+        rx.recv_timeout(timeout)
+            .map_err(|_| SimError::Machine("no snapshot in time".into()))?
+            .map_err(SimError::Machine)
+    }
+
+    fn start(session: &Session, sim: SimMachine, now: f64, opts: SimOptions) -> Result<SimDriver, SimError> {
+        let keys = Keys::new(&opts.machine_name).map_err(|e| SimError::Machine(e.to_string()))?;
         let z = |e: zenoh::Error| SimError::Zenoh(e.to_string());
         let (tx, rx) = mpsc::channel::<Inbox>();
         let t = tx.clone();
@@ -187,6 +218,7 @@ impl SimDriver {
                     .map_err(z)?,
             );
         }
+        let inbox = Mutex::new(tx.clone());
         let t = tx;
         let commander = session
             .liveliness()
@@ -221,10 +253,10 @@ impl SimDriver {
             .name("cairn-sim".into())
             .spawn(move || {
                 let _keep = (commands, heartbeats, commander, token, captures);
-                run(sim, opts, rx, out, s, e);
+                run(sim, now, opts, rx, out, s, e);
             })
             .map_err(|e| SimError::Zenoh(e.to_string()))?;
-        Ok(SimDriver { stop, thread: Some(thread), events })
+        Ok(SimDriver { stop, thread: Some(thread), events, inbox })
     }
 
     /// What the driver has done so far.
@@ -357,18 +389,22 @@ impl Loop {
         let (mode, active) = sim.mode();
         let s = DriverState { version: VERSION, stamp: Time::from_secs(self.now), mode, active };
         let _ = self.out.state.put(encode(&s)).wait();
+        // The clock too, so that a commander learns the time even while time stands still
+        // (before its first heartbeat, and after a resume from a snapshot).
+        let _ = self.out.clock.put(encode(&Clock { clock: Time::from_secs(self.now) })).wait();
     }
 }
 
 fn run(
     mut sim: SimMachine,
+    now: f64,
     opts: SimOptions,
     rx: Receiver<Inbox>,
     out: Outputs,
     stop: Arc<AtomicBool>,
     events: Arc<Mutex<Vec<Event>>>,
 ) {
-    let mut l = Loop { opts, out, events, started: Instant::now(), now: 0.0, last_beat: None, token: None, steps: 0 };
+    let mut l = Loop { opts, out, events, started: Instant::now(), now, last_beat: None, token: None, steps: 0 };
     let mut was_lost = true;
     let mut last_mode = sim.mode();
     let mut mode_sent = Instant::now();
@@ -401,6 +437,9 @@ fn run(
                 },
                 Inbox::Commander(alive) => l.token = Some(alive),
                 Inbox::Capture(k, query) => l.capture(&sim, k, &query, &mut rng),
+                Inbox::Snapshot(reply) => {
+                    let _ = reply.send(sim.snapshot(l.now));
+                }
                 Inbox::Command(b) => match decode_versioned::<Command>(&b) {
                     Ok(c) => {
                         l.log(EventKind::Command(c.id, c.action.name()));

@@ -41,7 +41,7 @@ const CLOSING_SPEED: f32 = 0.4;
 const SERVO: (f32, f32) = (2.0e4, 2.0e3);
 
 /// The jaws' command.
-#[derive(Debug, Clone, Copy, PartialEq)]
+#[derive(Debug, Clone, Copy, PartialEq, serde::Serialize, serde::Deserialize)]
 pub enum JawDrive {
     /// Move to this jaw angle (rad) and hold it.
     Angle(f64),
@@ -50,6 +50,7 @@ pub enum JawDrive {
 }
 
 /// One stone in the world.
+#[derive(serde::Serialize, serde::Deserialize)]
 struct Body {
     id: StoneId,
     handle: RigidBodyHandle,
@@ -57,7 +58,8 @@ struct Body {
     mass: f64,
 }
 
-/// The physical world of the simulator.
+/// The physical world of the simulator (serialisable: a snapshot holds it whole).
+#[derive(serde::Serialize, serde::Deserialize)]
 pub struct SimWorld {
     /// The rapier world (public for tests and the evaluation key).
     pub physics: PhysicsWorld,
