@@ -303,7 +303,8 @@ struct Loop {
     last_beat: Option<(Instant, f64)>,
     /// Whether the commander's liveliness token is there (None: never seen).
     token: Option<bool>,
-    steps: u64,
+    /// Simulated time when the loop started (0, or a snapshot's time).
+    start_time: f64,
 }
 
 impl Loop {
@@ -321,6 +322,13 @@ impl Loop {
             }
             self.log(EventKind::Feedback(id, status));
         }
+    }
+
+    /// Whether the next step is allowed: a live commander, and simulated time no more than
+    /// the lead past its last heartbeat's stamp.
+    fn may_step(&self) -> bool {
+        let limit = self.last_beat.map_or(self.opts.lead, |(_, s)| s + self.opts.lead);
+        !self.commander_lost() && self.now + self.opts.dt <= limit + 1e-9
     }
 
     fn commander_lost(&self) -> bool {
@@ -404,7 +412,7 @@ fn run(
     stop: Arc<AtomicBool>,
     events: Arc<Mutex<Vec<Event>>>,
 ) {
-    let mut l = Loop { opts, out, events, started: Instant::now(), now, last_beat: None, token: None, steps: 0 };
+    let mut l = Loop { opts, out, events, started: Instant::now(), start_time: now, now, last_beat: None, token: None };
     let mut was_lost = true;
     let mut last_mode = sim.mode();
     let mut mode_sent = Instant::now();
@@ -414,10 +422,7 @@ fn run(
     while !stop.load(Ordering::SeqCst) {
         // Everything that arrived, in order.
         let mut inbox: Vec<Inbox> = rx.try_iter().collect();
-        let lost = l.commander_lost();
-        let limit = l.last_beat.map_or(l.opts.lead, |(_, s)| s + l.opts.lead);
-        let can_step = !lost && l.now + l.opts.dt <= limit + 1e-9;
-        if inbox.is_empty() && !can_step {
+        if inbox.is_empty() && !l.may_step() {
             // Nothing to do until a message arrives (a heartbeat lets time run on).
             match rx.recv_timeout(Duration::from_millis(2)) {
                 Ok(m) => inbox.push(m),
@@ -464,17 +469,15 @@ fn run(
             was_lost = lost;
         }
         // Time runs only as far as the heartbeat allows.
-        let limit = l.last_beat.map_or(l.opts.lead, |(_, s)| s + l.opts.lead);
-        if !lost && l.now + l.opts.dt <= limit + 1e-9 {
+        if l.may_step() {
             if l.opts.realtime {
-                let due = Duration::from_secs_f64(l.now + l.opts.dt);
+                let due = Duration::from_secs_f64(l.now + l.opts.dt - l.start_time);
                 if let Some(wait) = due.checked_sub(l.started.elapsed()) {
                     std::thread::sleep(wait);
                 }
             }
             let q0 = sim.q.clone();
             l.now += l.opts.dt;
-            l.steps += 1;
             // Progress at 10 Hz and states at 50 Hz of simulated time.
             let crossed = |rate: f64| (l.now * rate).floor() > ((l.now - l.opts.dt) * rate).floor();
             let progress = crossed(10.0);
