@@ -34,6 +34,17 @@ impl Default for LinkConfig {
     }
 }
 
+impl std::str::FromStr for LinkMode {
+    type Err = LinkError;
+    fn from_str(s: &str) -> Result<Self, LinkError> {
+        match s {
+            "peer" => Ok(LinkMode::Peer),
+            "client" => Ok(LinkMode::Client),
+            _ => Err(LinkError::Config(format!("mode `{s}`: want `peer` or `client` (of a zenohd router)"))),
+        }
+    }
+}
+
 impl LinkConfig {
     /// A peer listening on `endpoint`.
     pub fn listening(endpoint: &str) -> Self {
@@ -119,5 +130,8 @@ mod tests {
             assert!(check_endpoint(bad).is_err(), "{bad}");
         }
         assert!(LinkConfig::listening("tcp/127.0.0.1:7447").to_zenoh().is_ok());
+        let router = LinkConfig { mode: "client".parse().unwrap(), ..LinkConfig::connecting("tcp/10.0.0.2:7447") };
+        assert!(router.to_zenoh().is_ok());
+        assert!("router".parse::<LinkMode>().is_err());
     }
 }

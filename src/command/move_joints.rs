@@ -15,6 +15,9 @@ pub struct Args {
     /// The driver's endpoint.
     #[arg(long, default_value = "tcp/127.0.0.1:7447")]
     connect: String,
+    /// `peer` (default: talk directly) or `client` (of a zenohd router, for several hosts).
+    #[arg(long, default_value = "peer")]
+    mode: String,
     /// The machine's name in the keys.
     #[arg(long, default_value = "heap")]
     machine: String,
@@ -38,7 +41,8 @@ pub fn run(a: Args) -> Result<ExitCode> {
     if !(a.seconds > 0.0 && a.seconds.is_finite()) {
         bail!("--seconds must be positive");
     }
-    let session = LinkConfig::connecting(&a.connect).open()?;
+    let link = LinkConfig { mode: a.mode.parse()?, ..LinkConfig::connecting(&a.connect) };
+    let session = link.open()?;
     let client = MachineClient::connect(&session, &a.machine, Pacing::Free, Duration::from_secs(10))?;
     let move_ = client.send(Action::Trajectory(JointTrajectory::to(&names, &values, a.seconds)))?;
     println!("sent command {}", move_.id);

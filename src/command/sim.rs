@@ -1,5 +1,5 @@
 //! `cairn sim [--scenario FILE | --seed N | --resume SNAPSHOT] [--snapshot FILE [--every S]]
-//! [--listen ENDPOINT] [--machine NAME] [--realtime]`: run the simulation driver as its own
+//! [--listen ENDPOINT] [--mode peer|client --connect ROUTER] [--machine NAME] [--realtime]`: run the simulation driver as its own
 //! process, listening for a commander (until killed); optionally writing snapshots of its world
 //! that a restarted driver resumes from.
 
@@ -23,6 +23,12 @@ pub struct Args {
     /// Where to listen for the commander.
     #[arg(long, default_value = "tcp/127.0.0.1:7447")]
     listen: String,
+    /// `peer` (default: talk directly) or `client` (of a zenohd router, for several hosts).
+    #[arg(long, default_value = "peer")]
+    mode: String,
+    /// Also connect to this endpoint (a zenohd router; required with `--mode client`).
+    #[arg(long)]
+    connect: Option<String>,
     /// The machine's name in the keys.
     #[arg(long, default_value = "heap")]
     machine: String,
@@ -54,7 +60,19 @@ pub fn run(a: Args) -> Result<ExitCode> {
         }
     };
     let stones = world_stones(&world, &catalog).map_err(|e| anyhow!(e))?;
-    let session = LinkConfig::listening(&a.listen).open()?;
+    let mode: cairn_drivers::link::LinkMode = a.mode.parse()?;
+    let client = mode == cairn_drivers::link::LinkMode::Client;
+    if client && a.connect.is_none() {
+        anyhow::bail!("--mode client needs --connect ROUTER (tcp/HOST:PORT of a zenohd)");
+    }
+    let link = LinkConfig {
+        mode,
+        // A client does not listen: it reaches everyone through the router.
+        listen: if client { Vec::new() } else { vec![a.listen.clone()] },
+        connect: a.connect.iter().cloned().collect(),
+        ..LinkConfig::default()
+    };
+    let session = link.open()?;
     let opts = SimOptions {
         machine_name: a.machine.clone(),
         realtime: a.realtime,
@@ -67,12 +85,12 @@ pub fn run(a: Args) -> Result<ExitCode> {
             let bytes = std::fs::read(f).with_context(|| format!("reading {}", f.display()))?;
             let d = SimDriver::resume(&session, MachineDescription::heap()?, &bytes, opts)
                 .with_context(|| format!("resuming from {}", f.display()))?;
-            println!("resumed `{}` from {}; listening on {}", a.machine, f.display(), a.listen);
+            println!("resumed `{}` from {}; {}", a.machine, f.display(), where_(&link));
             d
         }
         None => {
             let d = SimDriver::spawn(&session, MachineDescription::heap()?, &stones, opts)?;
-            println!("simulating `{}` with {} stones; listening on {}", a.machine, stones.len(), a.listen);
+            println!("simulating `{}` with {} stones; {}", a.machine, stones.len(), where_(&link));
             d
         }
     };
@@ -85,5 +103,15 @@ pub fn run(a: Args) -> Result<ExitCode> {
             std::fs::write(&part, bytes).with_context(|| format!("writing {}", part.display()))?;
             std::fs::rename(&part, f).with_context(|| format!("writing {}", f.display()))?;
         }
+    }
+}
+
+/// Where the driver can be reached, for the start-up line.
+fn where_(link: &LinkConfig) -> String {
+    match (link.listen.first(), link.connect.first()) {
+        (Some(l), Some(c)) => format!("listening on {l}, connected to {c}"),
+        (Some(l), None) => format!("listening on {l}"),
+        (None, Some(c)) => format!("through the router at {c}"),
+        (None, None) => "not reachable (no endpoint)".into(),
     }
 }
