@@ -27,8 +27,10 @@ const STONES: Group = Group::GROUP_3;
 const GROUND: Group = Group::GROUP_4;
 
 /// The physics step, s: 240 Hz; with 64 solver iterations while a stone is held, 1 t stones
-/// clamped at 25 kN across the centre of mass creep 0.5–1.8 mm in a 10 s lift (measured on
-/// three: 32 iterations gave 1.5–6.8 mm, 16 gave 5.9 mm, 8 gave 7.9 mm; 100 Hz steps 68 mm).
+/// clamped at 25 kN across the centre of mass creep 0.6–3.5 mm in a 10 s lift. Measured on
+/// the way: 100 Hz steps 220 mm; 240 Hz 68 mm; with friction in the bias pass and warm-started
+/// joints 7.9 mm (8 iterations); then at μ 0.6 without contact recycling 10.9 mm (8), 5.9 mm
+/// (16), 3.1–6.8 mm (32), 0.5–4.9 mm (48).
 pub const PHYSICS_DT: f64 = 1.0 / 240.0;
 
 /// Friction of the jaws on stone (as stone on stone).
