@@ -9,7 +9,7 @@ use super::icp::{IcpParams, IcpResult};
 use super::index::PointIndex;
 use cairn_drivers::cloud::PointCloud;
 use cairn_drivers::geometry::{Pose, Vector};
-use nalgebra::{Matrix3, Matrix6, Vector6};
+use nalgebra::Matrix3;
 
 /// Thickness of a surface covariance relative to its extent along the surface.
 pub const EPSILON: f64 = 1e-3;
@@ -58,53 +58,28 @@ pub fn gicp(
     if target.len() < need || target_cov.len() != target.len() || index.len() != target.len() {
         return Err(PerceptionError::TooFewPoints { what: "target", got: target.len().min(target_cov.len()), need });
     }
-    // Morton order and coarse-to-fine subsampling, as in point-to-plane ICP.
-    let order = super::morton_order(&source.points);
-    let coarse = super::icp::coarse_stride(source.len(), need);
-    let (t, iterations, converged) = super::icp::gauss_newton(initial, p, need, |t, d2max| {
-        let r = t.rotation.to_rotation_matrix().into_inner();
-        let stride = if d2max > (super::icp::COARSE_UNTIL * p.end_distance).powi(2) { coarse } else { 1 };
-        let parts = super::par_chunks(source.len(), 1024, |range| {
-            let mut h = Matrix6::<f64>::zeros();
-            let mut g = Vector6::<f64>::zeros();
-            let mut used = 0usize;
-            for &i in order[range].iter().step_by(stride) {
-                let q = t * source.points[i];
-                let (j, d2) = index.nearest(&q);
-                if d2 > d2max {
-                    continue;
-                }
-                let d = q - target.points[j];
-                let w = p.kernel.weight(d.norm());
-                if w <= 0.0 {
-                    continue;
-                }
-                let c = target_cov[j] + r * source_cov[i] * r.transpose();
-                let Some(m) = c.try_inverse() else { continue };
-                let mut jac = nalgebra::Matrix3x6::<f64>::zeros();
-                jac.fixed_view_mut::<3, 3>(0, 0).copy_from(&(-skew(&q.coords)));
-                jac.fixed_view_mut::<3, 3>(0, 3).copy_from(&Matrix3::identity());
-                let jtm = jac.transpose() * m;
-                h += w * jtm * jac;
-                g += w * jtm * d;
-                used += 1;
+    let (t, iterations, converged) =
+        super::icp::gauss_newton(&source.points, initial, p, need, |t, r, i, d2max, sums| {
+            let q = t * source.points[i];
+            let (j, d2) = index.nearest(&q);
+            if d2 > d2max {
+                return;
             }
-            (h, g, used)
-        });
-        let (h, g, used) =
-            parts.into_iter().fold((Matrix6::zeros(), Vector6::zeros(), 0), |a, b| (a.0 + b.0, a.1 + b.1, a.2 + b.2));
-        (h, g, used)
-    })?;
-    let lim2 = p.inlier_distance * p.inlier_distance;
-    let (mut inliers, mut sq) = (0usize, 0.0);
-    for s in &source.points {
-        let (_, d2) = index.nearest(&(t * s));
-        if d2 <= lim2 {
-            inliers += 1;
-            sq += d2;
-        }
-    }
-    let fitness = inliers as f64 / source.len() as f64;
-    let rmse = if inliers > 0 { (sq / inliers as f64).sqrt() } else { f64::INFINITY };
+            let d = q - target.points[j];
+            let w = p.kernel.weight(d.norm());
+            if w <= 0.0 {
+                return;
+            }
+            let c = target_cov[j] + r * source_cov[i] * r.transpose();
+            let Some(m) = c.try_inverse() else { return };
+            let mut jac = nalgebra::Matrix3x6::<f64>::zeros();
+            jac.fixed_view_mut::<3, 3>(0, 0).copy_from(&(-skew(&q.coords)));
+            jac.fixed_view_mut::<3, 3>(0, 3).copy_from(&Matrix3::identity());
+            let jtm = jac.transpose() * m;
+            sums.0 += w * jtm * jac;
+            sums.1 += w * jtm * d;
+            sums.2 += 1;
+        })?;
+    let (fitness, rmse) = super::icp::score(&source.points, index, &t, p.inlier_distance, |_, _, d2| d2);
     Ok(IcpResult { t_target_source: t, fitness, rmse, iterations, converged })
 }

@@ -11,8 +11,9 @@
 use super::PerceptionError;
 use super::index::PointIndex;
 use cairn_drivers::cloud::PointCloud;
+use cairn_drivers::geometry::Point;
 use cairn_drivers::geometry::{Pose, Rotation, Vector};
-use nalgebra::{Matrix6, Vector6};
+use nalgebra::{Matrix3, Matrix6, Vector6};
 
 /// Robust kernels on the point-to-plane residual (metres).
 #[derive(Debug, Clone, Copy, PartialEq)]
@@ -103,16 +104,38 @@ pub struct IcpResult {
     pub converged: bool,
 }
 
-/// The Gauss–Newton loop shared by point-to-plane ICP and GICP. `normal_equations(t, d2max)`
-/// sums `(H, g, pairs used)` at the estimate `t` over pairs closer than `sqrt(d2max)`; the loop
-/// damps and solves for a small motion, applies it on the left, shrinks the correspondence
-/// distance and tests convergence. Returns the pose, the iterations run and whether it converged.
+/// The normal equations of one pass: `H`, `g` and the pairs used.
+type Sums = (Matrix6<f64>, Vector6<f64>, usize);
+
+/// The Gauss–Newton loop shared by point-to-plane ICP and GICP, over the source points
+/// `points`. Each iteration visits the points in Morton order (successive kd-tree queries stay
+/// in the same leaves), every `coarse_stride`-th one while correspondences are loose (coarse to
+/// fine), split over the cores; `add(t, R, i, d2max, sums)` adds point `i`'s pair at the estimate
+/// `t` (rotation matrix `R`) when it is closer than `sqrt(d2max)`. The loop damps and solves for a
+/// small motion, applies it on the left, shrinks the correspondence distance and tests
+/// convergence. Returns the pose, the iterations run and whether it converged.
 pub(crate) fn gauss_newton(
+    points: &[Point],
     initial: &Pose,
     p: &IcpParams,
     need: usize,
-    normal_equations: impl Fn(&Pose, f64) -> (Matrix6<f64>, Vector6<f64>, usize),
+    add: impl Fn(&Pose, &Matrix3<f64>, usize, f64, &mut Sums) + Sync,
 ) -> Result<(Pose, usize, bool), PerceptionError> {
+    let order = super::morton_order(points);
+    let coarse = coarse_stride(points.len(), need);
+    let normal_equations = |t: &Pose, d2max: f64| -> Sums {
+        let r = t.rotation.to_rotation_matrix().into_inner();
+        let stride = if d2max > (COARSE_UNTIL * p.end_distance).powi(2) { coarse } else { 1 };
+        super::par_chunks(order.len(), 1024, |range| {
+            let mut sums = (Matrix6::zeros(), Vector6::zeros(), 0);
+            for &i in order[range].iter().step_by(stride) {
+                add(t, &r, i, d2max, &mut sums);
+            }
+            sums
+        })
+        .into_iter()
+        .fold((Matrix6::zeros(), Vector6::zeros(), 0), |a, b| (a.0 + b.0, a.1 + b.1, a.2 + b.2))
+    };
     if !(p.start_distance > 0.0 && p.end_distance > 0.0 && p.shrink > 0.0 && p.shrink <= 1.0) {
         return Err(PerceptionError::Invalid("ICP distances must be positive and shrink in (0, 1]".into()));
     }
@@ -142,11 +165,35 @@ pub(crate) fn gauss_newton(
     Ok((t, p.max_iterations, false))
 }
 
+/// Fitness (share of `points` within `inlier_distance` of the target under `t`) and the RMS of
+/// `residual2(target index, moved point, squared distance)` over those inliers.
+pub(crate) fn score(
+    points: &[Point],
+    index: &PointIndex,
+    t: &Pose,
+    inlier_distance: f64,
+    residual2: impl Fn(usize, &Point, f64) -> f64,
+) -> (f64, f64) {
+    let lim2 = inlier_distance * inlier_distance;
+    let (mut inliers, mut sq) = (0usize, 0.0);
+    for s in points {
+        let q = t * s;
+        let (j, d2) = index.nearest(&q);
+        if d2 <= lim2 {
+            inliers += 1;
+            sq += residual2(j, &q, d2);
+        }
+    }
+    let fitness = inliers as f64 / points.len().max(1) as f64;
+    let rmse = if inliers > 0 { (sq / inliers as f64).sqrt() } else { f64::INFINITY };
+    (fitness, rmse)
+}
+
 /// Correspondence distances above this multiple of the final one use a subsample.
-pub(crate) const COARSE_UNTIL: f64 = 3.0;
+const COARSE_UNTIL: f64 = 3.0;
 
 /// The subsampling stride of the coarse iterations: 4, or less when the source is small.
-pub(crate) fn coarse_stride(len: usize, need: usize) -> usize {
+fn coarse_stride(len: usize, need: usize) -> usize {
     (len / (need * 50).max(1)).clamp(1, 4)
 }
 
@@ -169,53 +216,25 @@ pub fn point_to_plane(
         return Err(PerceptionError::TooFewPoints { what: "target", got: target.len(), need });
     }
     let normals = target.normals.as_ref().ok_or(PerceptionError::NoNormals("target"))?;
-    // Visiting the source in Morton order keeps successive queries in the same kd-tree leaves.
-    let ordered: Vec<_> = super::morton_order(&source.points).into_iter().map(|i| source.points[i]).collect();
-    let coarse = coarse_stride(source.len(), need);
-    let (t, iterations, converged) = gauss_newton(initial, p, need, |t, d2max| {
-        // Coarse to fine: while correspondences are loose, every `coarse`-th point suffices.
-        let stride = if d2max > (COARSE_UNTIL * p.end_distance).powi(2) { coarse } else { 1 };
-        let parts = super::par_chunks(source.len(), 1024, |range| {
-            let mut h = Matrix6::<f64>::zeros();
-            let mut g = Vector6::<f64>::zeros();
-            let mut used = 0usize;
-            for s in ordered[range].iter().step_by(stride) {
-                let q = t * s;
-                let (j, d2) = index.nearest(&q);
-                if d2 > d2max {
-                    continue;
-                }
-                let n = normals[j];
-                let r = n.dot(&(q - target.points[j]));
-                let w = p.kernel.weight(r);
-                if w <= 0.0 {
-                    continue;
-                }
-                let c = q.coords.cross(&n);
-                let jac = Vector6::new(c.x, c.y, c.z, n.x, n.y, n.z);
-                h += w * jac * jac.transpose();
-                g += w * r * jac;
-                used += 1;
-            }
-            (h, g, used)
-        });
-        let (h, g, used) =
-            parts.into_iter().fold((Matrix6::zeros(), Vector6::zeros(), 0), |a, b| (a.0 + b.0, a.1 + b.1, a.2 + b.2));
-        (h, g, used)
-    })?;
-    // Fitness and RMSE at the result.
-    let mut inliers = 0usize;
-    let mut sq = 0.0;
-    let lim2 = p.inlier_distance * p.inlier_distance;
-    for s in &source.points {
-        let q = t * s;
+    let (t, iterations, converged) = gauss_newton(&source.points, initial, p, need, |t, _, i, d2max, sums| {
+        let q = t * source.points[i];
         let (j, d2) = index.nearest(&q);
-        if d2 <= lim2 {
-            inliers += 1;
-            sq += normals[j].dot(&(q - target.points[j])).powi(2);
+        if d2 > d2max {
+            return;
         }
-    }
-    let fitness = inliers as f64 / source.len() as f64;
-    let rmse = if inliers > 0 { (sq / inliers as f64).sqrt() } else { f64::INFINITY };
+        let n = normals[j];
+        let r = n.dot(&(q - target.points[j]));
+        let w = p.kernel.weight(r);
+        if w <= 0.0 {
+            return;
+        }
+        let c = q.coords.cross(&n);
+        let jac = Vector6::new(c.x, c.y, c.z, n.x, n.y, n.z);
+        sums.0 += w * jac * jac.transpose();
+        sums.1 += w * r * jac;
+        sums.2 += 1;
+    })?;
+    let (fitness, rmse) =
+        score(&source.points, index, &t, p.inlier_distance, |j, q, _| normals[j].dot(&(q - target.points[j])).powi(2));
     Ok(IcpResult { t_target_source: t, fitness, rmse, iterations, converged })
 }
