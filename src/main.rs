@@ -31,6 +31,8 @@ enum Command {
     Tick(command::tick::Args),
     /// Run the simulation driver as its own process.
     Sim(command::sim::Args),
+    /// Run the hardware bridge to a machine's ROS 2 controllers.
+    Hardware(command::hardware::Args),
     /// Send one joint trajectory to a driver and follow it (a minimal commander).
     Move(command::move_joints::Args),
 }
@@ -51,6 +53,7 @@ fn main() -> ExitCode {
         Command::Tick(a) => command::tick::run(a),
         Command::Sim(a) => command::sim::run(a),
         Command::Move(a) => command::move_joints::run(a),
+        Command::Hardware(a) => command::hardware::run(a),
     };
     match result {
         Ok(code) => code,

@@ -5,6 +5,7 @@
 mod cli;
 mod formats;
 mod grasp_physics;
+mod hardware;
 mod kinematics;
 mod never_panics;
 mod schemas;

@@ -2,6 +2,11 @@
 //! .cairn/py venv from scripts/setup exists), and decoders that never panic.
 
 use cairn_drivers::geometry::{Point, Pose, Rotation};
+use cairn_drivers::wire::action::{
+    Bool, CancelGoalRequest, CancelGoalResponse, FeedbackMessage, Float64, FollowJointTrajectoryFeedback,
+    FollowJointTrajectoryGoal, FollowJointTrajectoryResult, GetResultRequest, GetResultResponse, GoalInfo,
+    GripperCommand, JointTolerance, SendGoalRequest, SendGoalResponse,
+};
 use cairn_drivers::wire::messages::{self, Command, Feedback, GripperState, Heartbeat, Truth};
 use cairn_drivers::wire::ros::{
     Clock, Header, JointState, JointTrajectory, JointTrajectoryPoint, PointCloud2, PoseStamped, RosPose, Time,
@@ -57,7 +62,44 @@ fn samples() -> BTreeMap<&'static str, Vec<u8>> {
         }),
     );
     m.insert("clock", encode(&Clock { clock: Time { sec: 42, nanosec: 7 } }));
+    action_samples(&mut m);
     m
+}
+
+/// The hardware bridge's ROS 2 messages, as in the second half of rosbags_samples.py.
+fn action_samples(m: &mut BTreeMap<&'static str, Vec<u8>>) {
+    let trajectory: JointTrajectory = decode(&m["joint_trajectory"]).unwrap();
+    let goal = FollowJointTrajectoryGoal {
+        trajectory,
+        path_tolerance: vec![JointTolerance { name: "turn".into(), position: 0.05, ..Default::default() }],
+        goal_time_tolerance: Time { sec: 1, nanosec: 0 },
+        ..Default::default()
+    };
+    m.insert("send_goal_request", encode(&SendGoalRequest { goal_id: [7; 16], goal }));
+    m.insert("send_goal_response", encode(&SendGoalResponse { accepted: true, stamp: Time { sec: 5, nanosec: 6 } }));
+    m.insert("get_result_request", encode(&GetResultRequest { goal_id: [9; 16] }));
+    let result = FollowJointTrajectoryResult { error_code: -4, error_string: "path".into() };
+    m.insert("get_result_response", encode(&GetResultResponse { status: 6, result }));
+    let info = |stamp| GoalInfo { goal_id: [3; 16], stamp };
+    m.insert("cancel_goal_request", encode(&CancelGoalRequest { goal_info: info(Time::default()) }));
+    let canceling = vec![info(Time { sec: 1, nanosec: 2 })];
+    m.insert("cancel_goal_response", encode(&CancelGoalResponse { return_code: 0, goals_canceling: canceling }));
+    let p = JointTrajectoryPoint {
+        positions: vec![0.25],
+        time_from_start: Time { sec: 1, nanosec: 500_000_000 },
+        ..Default::default()
+    };
+    let feedback = FollowJointTrajectoryFeedback {
+        header: Header { stamp: Time { sec: 2, nanosec: 0 }, frame_id: String::new() },
+        joint_names: vec!["turn".into()],
+        desired: p.clone(),
+        actual: p,
+        ..Default::default()
+    };
+    m.insert("feedback_message", encode(&FeedbackMessage { goal_id: [1; 16], feedback }));
+    m.insert("gripper_command", encode(&GripperCommand { position: -0.25, max_effort: 40_000.0 }));
+    m.insert("float64", encode(&Float64 { data: 9000.5 }));
+    m.insert("bool", encode(&Bool { data: true }));
 }
 
 fn hex(b: &[u8]) -> String {
@@ -118,6 +160,11 @@ mod never_panics {
         let _ = messages::decode_versioned::<GripperState>(bytes);
         let _ = messages::decode_versioned::<Heartbeat>(bytes);
         let _ = messages::decode_versioned::<Truth>(bytes);
+        let _ = decode::<SendGoalRequest<FollowJointTrajectoryGoal>>(bytes).map(|g| g.goal.trajectory.validate());
+        let _ = decode::<GetResultResponse<FollowJointTrajectoryResult>>(bytes);
+        let _ = decode::<CancelGoalResponse>(bytes);
+        let _ = decode::<FeedbackMessage<FollowJointTrajectoryFeedback>>(bytes);
+        let _ = decode::<GripperCommand>(bytes);
     }
 
     proptest! {
@@ -132,7 +179,7 @@ mod never_panics {
         }
 
         #[test]
-        fn mutated_valid_messages(which in 0usize..5, flips in proptest::collection::vec((any::<usize>(), any::<u8>()), 1..8), cut in any::<usize>()) {
+        fn mutated_valid_messages(which in 0usize..15, flips in proptest::collection::vec((any::<usize>(), any::<u8>()), 1..8), cut in any::<usize>()) {
             let s: Vec<Vec<u8>> = samples().into_values().collect();
             let mut b = s[which].clone();
             for (at, v) in flips {

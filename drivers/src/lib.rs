@@ -13,7 +13,11 @@
 //! - [`format`]: the files a user writes (catalog manifest, wall plan, scenario), versioned,
 //!   with JSON Schemas and `file:line:column` errors;
 //! - [`scene`]: a seeded scene generator (dump area and wall course), the shared fixture;
-//! - [`wire`]: the zenoh protocol's messages (CDR, ROS 2 layouts) and keys.
+//! - [`wire`]: the zenoh protocol's messages (CDR, ROS 2 layouts) and keys;
+//! - [`link`], [`client`]: zenoh sessions, and the commander's side of the protocol;
+//! - [`serve`], [`safety`]: what every driver does on its side (ports, watchdog, checks);
+//! - [`physics`], [`sim`]: the rapier world and the simulation driver;
+//! - [`hardware`]: the bridge to a real machine's ROS 2 controllers.
 //!
 //! ```
 //! use cairn_drivers::machine::MachineDescription;
@@ -33,12 +37,14 @@ pub mod client;
 pub mod cloud;
 pub mod format;
 pub mod geometry;
+pub mod hardware;
 pub mod link;
 pub mod machine;
 pub mod mesh;
 pub mod physics;
 pub mod safety;
 pub mod scene;
+pub mod serve;
 pub mod sim;
 pub mod stone;
 pub mod wire;

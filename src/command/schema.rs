@@ -8,7 +8,7 @@ use std::process::ExitCode;
 #[derive(clap::Args)]
 pub struct Args {
     /// `tree` (default: every registered node type and its ports, for editors), or one of
-    /// the file formats: catalog, wall-plan, scenario, machine.
+    /// the file formats: catalog, wall-plan, scenario, machine, hardware.
     #[arg(default_value = "tree")]
     kind: String,
 }

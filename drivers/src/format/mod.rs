@@ -11,6 +11,7 @@
 //! position matters after parsing are wrapped in [`At`].
 
 pub mod catalog;
+pub mod hardware;
 pub mod plan;
 pub mod pose;
 pub mod scenario;
@@ -281,6 +282,9 @@ pub fn parse_yaml<T: DeserializeOwned>(text: &str, file: &str) -> Result<T, Form
         if path == "." {
             path.clear();
         }
+        // A positioned value (`At`) reads through serde-saphyr's `Spanned`, whose inner field
+        // is `value`: not a name the user wrote.
+        let path = path.replace(".value.", ".").trim_end_matches(".value").to_owned();
         FormatError::Invalid(vec![Diagnostic {
             location: Location { file: file.to_owned(), line, column },
             field: path,
@@ -320,7 +324,7 @@ pub fn schema_json<T: JsonSchema>() -> String {
 }
 
 /// The kinds of file that have a schema, by the name `cairn schema` takes.
-pub const SCHEMA_KINDS: [&str; 4] = ["catalog", "wall-plan", "scenario", "machine"];
+pub const SCHEMA_KINDS: [&str; 5] = ["catalog", "wall-plan", "scenario", "machine", "hardware"];
 
 /// The JSON Schema of a kind in [`SCHEMA_KINDS`].
 pub fn schema_for_kind(kind: &str) -> Option<String> {
@@ -329,6 +333,7 @@ pub fn schema_for_kind(kind: &str) -> Option<String> {
         "wall-plan" => schema_json::<plan::WallPlan>(),
         "scenario" => schema_json::<scenario::Scenario>(),
         "machine" => schema_json::<crate::machine::MachineDescription>(),
+        "hardware" => schema_json::<hardware::HardwareConfig>(),
         _ => return None,
     })
 }

@@ -15,12 +15,11 @@ pub mod world;
 use crate::format::scenario::SensorNoise;
 use crate::geometry::Pose;
 use crate::machine::{JointState, MachineDescription};
+use crate::serve::{Inbound, Outputs, Ports, Watchdog, publisher};
 use crate::stone::Stone;
 use crate::wire::keys::Keys;
-use crate::wire::messages::{
-    Command, DriverState, Feedback, GripperState, Heartbeat, Status, StoneTruth, Truth, VERSION,
-};
-use crate::wire::ros::{Clock, Header, JointState as RosJointState, PointCloud2, PoseStamped, RosPose, Time};
+use crate::wire::messages::{Command, GripperState, Status, StoneTruth, Truth, VERSION};
+use crate::wire::ros::{Header, JointState as RosJointState, PointCloud2, PoseStamped, RosPose, Time};
 use crate::wire::{encode, messages::decode_versioned};
 use machine::{Said, SimMachine};
 use rand::SeedableRng;
@@ -29,8 +28,8 @@ use std::sync::mpsc::{self, Receiver, RecvTimeoutError};
 use std::sync::{Arc, Mutex};
 use std::thread::JoinHandle;
 use std::time::{Duration, Instant};
-use zenoh::qos::{CongestionControl, Priority};
-use zenoh::sample::SampleKind;
+use zenoh::pubsub::Publisher;
+use zenoh::qos::CongestionControl;
 use zenoh::{Session, Wait};
 
 /// Settings of the simulation driver.
@@ -139,9 +138,7 @@ pub struct SimDriver {
 }
 
 enum Inbox {
-    Command(Vec<u8>),
-    Heartbeat(Vec<u8>),
-    Commander(bool),
+    Ours(Inbound),
     Capture(usize, zenoh::query::Query),
     Snapshot(mpsc::Sender<Result<Vec<u8>, String>>),
 }
@@ -189,22 +186,7 @@ impl SimDriver {
         let keys = Keys::new(&opts.machine_name).map_err(|e| SimError::Machine(e.to_string()))?;
         let z = |e: zenoh::Error| SimError::Zenoh(e.to_string());
         let (tx, rx) = mpsc::channel::<Inbox>();
-        let t = tx.clone();
-        let commands = session
-            .declare_subscriber(keys.command())
-            .callback(move |s| {
-                let _ = t.send(Inbox::Command(s.payload().to_bytes().into_owned()));
-            })
-            .wait()
-            .map_err(z)?;
-        let t = tx.clone();
-        let heartbeats = session
-            .declare_subscriber(keys.heartbeat())
-            .callback(move |s| {
-                let _ = t.send(Inbox::Heartbeat(s.payload().to_bytes().into_owned()));
-            })
-            .wait()
-            .map_err(z)?;
+        let (ports, out) = Ports::declare(session, &keys, tx.clone(), Inbox::Ours).map_err(z)?;
         let mut captures = Vec::new();
         for (k, l) in sim.description().lidars.iter().enumerate() {
             let t = tx.clone();
@@ -218,42 +200,18 @@ impl SimDriver {
                     .map_err(z)?,
             );
         }
-        let inbox = Mutex::new(tx.clone());
-        let t = tx;
-        let commander = session
-            .liveliness()
-            .declare_subscriber(keys.commander_alive())
-            .history(true)
-            .callback(move |s| {
-                let _ = t.send(Inbox::Commander(s.kind() == SampleKind::Put));
-            })
-            .wait()
-            .map_err(z)?;
-        let token = session.liveliness().declare_token(keys.driver_alive()).wait().map_err(z)?;
-        let publisher = |key: String, cc: CongestionControl| {
-            session
-                .declare_publisher(key)
-                .congestion_control(cc)
-                .priority(Priority::InteractiveHigh)
-                .express(true)
-                .wait()
-        };
-        let out = Outputs {
-            feedback: publisher(keys.feedback(), CongestionControl::Block).map_err(z)?,
-            joints: publisher(keys.joint_states(), CongestionControl::Drop).map_err(z)?,
-            gripper: publisher(keys.gripper_state(), CongestionControl::Drop).map_err(z)?,
-            state: publisher(keys.driver_state(), CongestionControl::Block).map_err(z)?,
-            clock: publisher(keys.clock(), CongestionControl::Block).map_err(z)?,
-            truth: publisher(keys.truth(), CongestionControl::Block).map_err(z)?,
-        };
+        let inbox = Mutex::new(tx);
+        let truth = publisher(session, keys.truth(), CongestionControl::Block).map_err(z)?;
         let stop = Arc::new(AtomicBool::new(false));
         let events = Arc::new(Mutex::new(Vec::new()));
         let (s, e) = (stop.clone(), events.clone());
         let thread = std::thread::Builder::new()
             .name("cairn-sim".into())
             .spawn(move || {
-                let _keep = (commands, heartbeats, commander, token, captures);
-                run(sim, now, opts, rx, out, s, e);
+                let _keep = (ports, captures);
+                let watchdog = Watchdog::new(opts.heartbeat_timeout);
+                let l = Loop { opts, out, truth, events: e, started: Instant::now(), start_time: now, now, watchdog };
+                run(sim, l, rx, s);
             })
             .map_err(|e| SimError::Zenoh(e.to_string()))?;
         Ok(SimDriver { stop, thread: Some(thread), events, inbox })
@@ -283,26 +241,16 @@ impl Drop for SimDriver {
     }
 }
 
-struct Outputs {
-    feedback: zenoh::pubsub::Publisher<'static>,
-    joints: zenoh::pubsub::Publisher<'static>,
-    gripper: zenoh::pubsub::Publisher<'static>,
-    state: zenoh::pubsub::Publisher<'static>,
-    clock: zenoh::pubsub::Publisher<'static>,
-    truth: zenoh::pubsub::Publisher<'static>,
-}
-
 /// The driver loop's state beyond the machine.
 struct Loop {
     opts: SimOptions,
     out: Outputs,
+    truth: Publisher<'static>,
     events: Arc<Mutex<Vec<Event>>>,
     started: Instant,
     now: f64,
-    /// Wall time and stamp of the last heartbeat.
-    last_beat: Option<(Instant, f64)>,
-    /// Whether the commander's liveliness token is there (None: never seen).
-    token: Option<bool>,
+    /// Heartbeats and the commander's token.
+    watchdog: Watchdog,
     /// Simulated time when the loop started (0, or a snapshot's time).
     start_time: f64,
 }
@@ -316,10 +264,7 @@ impl Loop {
 
     fn say(&self, said: Said) {
         for (id, status) in said {
-            let f = Feedback { version: VERSION, id, stamp: Time::from_secs(self.now), status: status.clone() };
-            if let Err(e) = self.out.feedback.put(encode(&f)).wait() {
-                tracing::warn!("feedback for command {id} not sent: {e}");
-            }
+            self.out.feedback(id, self.now, status.clone());
             self.log(EventKind::Feedback(id, status));
         }
     }
@@ -327,13 +272,8 @@ impl Loop {
     /// Whether the next step is allowed: a live commander, and simulated time no more than
     /// the lead past its last heartbeat's stamp.
     fn may_step(&self) -> bool {
-        let limit = self.last_beat.map_or(self.opts.lead, |(_, s)| s + self.opts.lead);
-        !self.commander_lost() && self.now + self.opts.dt <= limit + 1e-9
-    }
-
-    fn commander_lost(&self) -> bool {
-        let stale = self.last_beat.is_none_or(|(wall, _)| wall.elapsed() > self.opts.heartbeat_timeout);
-        stale || self.token == Some(false)
+        let limit = self.watchdog.last_stamp().map_or(self.opts.lead, |s| s + self.opts.lead);
+        !self.watchdog.lost() && self.now + self.opts.dt <= limit + 1e-9
     }
 
     fn publish_state(&self, sim: &SimMachine) {
@@ -345,7 +285,7 @@ impl Loop {
             velocity: Vec::new(),
             effort: Vec::new(),
         };
-        let _ = self.out.joints.put(encode(&js)).wait();
+        self.out.joints(&js);
         let g = GripperState {
             version: VERSION,
             stamp: Time::from_secs(self.now),
@@ -353,7 +293,7 @@ impl Loop {
             clamp_force: sim.clamp_force(),
             load: sim.load(),
         };
-        let _ = self.out.gripper.put(encode(&g)).wait();
+        self.out.gripper(&g);
     }
 
     /// Takes one scan with LiDAR `k` at the current state and answers `query` with it.
@@ -390,29 +330,17 @@ impl Loop {
             })
             .collect();
         let t = Truth { version: VERSION, stamp: Time::from_secs(self.now), stones };
-        let _ = self.out.truth.put(encode(&t)).wait();
+        let _ = self.truth.put(encode(&t)).wait();
     }
 
     fn publish_mode(&self, sim: &SimMachine) {
         let (mode, active) = sim.mode();
-        let s = DriverState { version: VERSION, stamp: Time::from_secs(self.now), mode, active };
-        let _ = self.out.state.put(encode(&s)).wait();
-        // The clock too, so that a commander learns the time even while time stands still
-        // (before its first heartbeat, and after a resume from a snapshot).
-        let _ = self.out.clock.put(encode(&Clock { clock: Time::from_secs(self.now) })).wait();
+        self.out.mode(self.now, mode, active);
     }
 }
 
-fn run(
-    mut sim: SimMachine,
-    now: f64,
-    opts: SimOptions,
-    rx: Receiver<Inbox>,
-    out: Outputs,
-    stop: Arc<AtomicBool>,
-    events: Arc<Mutex<Vec<Event>>>,
-) {
-    let mut l = Loop { opts, out, events, started: Instant::now(), start_time: now, now, last_beat: None, token: None };
+fn run(mut sim: SimMachine, mut l: Loop, rx: Receiver<Inbox>, stop: Arc<AtomicBool>) {
+    l.started = Instant::now();
     let mut was_lost = true;
     let mut last_mode = sim.mode();
     let mut mode_sent = Instant::now();
@@ -432,25 +360,21 @@ fn run(
         }
         for m in inbox {
             match m {
-                Inbox::Heartbeat(b) => match decode_versioned::<Heartbeat>(&b) {
-                    Ok(h) => {
-                        let stamp = h.stamp.as_secs();
-                        l.last_beat = Some((Instant::now(), l.last_beat.map_or(stamp, |(_, s)| s.max(stamp))));
-                        l.log(EventKind::Heartbeat(stamp));
-                    }
+                Inbox::Ours(Inbound::Heartbeat(b)) => match l.watchdog.beat(&b) {
+                    Ok(stamp) => l.log(EventKind::Heartbeat(stamp)),
                     Err(e) => tracing::warn!("bad heartbeat: {e}"),
                 },
-                Inbox::Commander(alive) => l.token = Some(alive),
+                Inbox::Ours(Inbound::Commander(alive)) => l.watchdog.token(alive),
                 Inbox::Capture(k, query) => l.capture(&sim, k, &query, &mut rng),
                 Inbox::Snapshot(reply) => {
                     let _ = reply.send(sim.snapshot(l.now));
                 }
-                Inbox::Command(b) => match decode_versioned::<Command>(&b) {
+                Inbox::Ours(Inbound::Command(b)) => match decode_versioned::<Command>(&b) {
                     Ok(c) => {
                         l.log(EventKind::Command(c.id, c.action.name()));
                         let mut said = Vec::new();
                         // A command is judged with the commander's liveness as of now.
-                        let lost = l.commander_lost();
+                        let lost = l.watchdog.lost();
                         sim.set_commander_lost(lost, &mut said);
                         said.extend(sim.apply(c.id, &c.action, l.now));
                         l.say(said);
@@ -460,7 +384,7 @@ fn run(
             }
         }
         // The commander's liveness.
-        let lost = l.commander_lost();
+        let lost = l.watchdog.lost();
         if lost != was_lost {
             let mut said = Vec::new();
             sim.set_commander_lost(lost, &mut said);
@@ -487,7 +411,7 @@ fn run(
                 l.log(EventKind::Moved);
             }
             l.say(said);
-            let _ = l.out.clock.put(encode(&Clock { clock: Time::from_secs(l.now) })).wait();
+            l.out.clock(l.now);
             if crossed(50.0) {
                 l.publish_state(&sim);
             }

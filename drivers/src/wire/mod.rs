@@ -8,11 +8,14 @@
 //!   carry them into a ROS 2 graph;
 //! - [`messages`]: our own messages (commands, feedback, gripper state, heartbeat), each with
 //!   a version field;
+//! - [`action`]: the ROS 2 action and controller messages the hardware bridge speaks
+//!   (control_msgs/FollowJointTrajectory as zenoh-bridge-ros2dds maps actions, GripperCommand);
 //! - [`keys`]: the key expressions under `cairn/<machine>/...`.
 //!
 //! docs/protocol.md is the reference: every key, who publishes or answers it, its message and
 //! its rate.
 
+pub mod action;
 pub mod cdr;
 pub mod keys;
 pub mod messages;
