@@ -213,3 +213,27 @@ fn a_resumed_driver_continues_the_same_world_and_clock() {
     drop(c);
     resumed.stop();
 }
+
+#[test]
+fn a_height_field_terrain_is_the_ground_the_lidars_see() {
+    use cairn_drivers::format::At;
+    use cairn_drivers::format::scenario::Terrain;
+    let h = |x: f64, y: f64| 0.04 * x + 0.3 * (y / 3.0).sin();
+    let (ox, oy, s) = (-14.0, -14.0, 0.5);
+    let heights = (0..57).map(|i| (0..57).map(|j| h(ox + j as f64 * s, oy + i as f64 * s)).collect()).collect();
+    let terrain = Terrain::Heightfield { origin: [ox, oy], spacing: At::new(s), heights: At::new(heights) };
+    let ep = free_loopback_endpoint().unwrap();
+    let ds = LinkConfig::listening(&ep).open().unwrap();
+    let opts = SimOptions { machine_name: "sim-f".into(), terrain, ..SimOptions::default() };
+    let driver = SimDriver::spawn(&ds, MachineDescription::heap().unwrap(), &[], opts).unwrap();
+    let cs = LinkConfig::connecting(&ep).open().unwrap();
+    let c = MachineClient::connect(&cs, "sim-f", Pacing::Free, T).unwrap();
+    let (cloud, _, _) = c.scan("cabin_right", T).unwrap();
+    // Below 1 m (the field's heights are within ±0.9 m; the arm is higher), every point lies on it.
+    let low: Vec<_> = cloud.points.iter().filter(|p| p.z < 1.0).collect();
+    let on = low.iter().filter(|p| (p.z - h(p.x, p.y)).abs() < 0.03).count();
+    eprintln!("{on} of {} low points on the height field ({} in all)", low.len(), cloud.len());
+    assert!(low.len() > 1000 && on as f64 > 0.99 * low.len() as f64);
+    drop(c);
+    driver.stop();
+}

@@ -28,8 +28,14 @@ fn machine_among_ten() -> SimMachine {
             .unwrap_or_else(|e| panic!("{e}"));
     let stones = world_stones(&scene.scenario.world, &scene.catalog).unwrap_or_else(|e| panic!("{e}"));
     assert_eq!(stones.len(), 10);
-    SimMachine::new(MachineDescription::heap().unwrap_or_else(|e| panic!("{e}")), carry_pose(), &stones, PHYSICS_DT)
-        .unwrap_or_else(|e| panic!("{e}"))
+    SimMachine::new(
+        MachineDescription::heap().unwrap_or_else(|e| panic!("{e}")),
+        carry_pose(),
+        &Default::default(),
+        &stones,
+        PHYSICS_DT,
+    )
+    .unwrap_or_else(|e| panic!("{e}"))
 }
 
 fn sim(c: &mut Criterion) {

@@ -76,6 +76,7 @@ pub fn run(a: Args) -> Result<ExitCode> {
     let opts = SimOptions {
         machine_name: a.machine.clone(),
         realtime: a.realtime,
+        terrain: world.terrain.clone(),
         noise: world.sensor_noise.clone(),
         seed: world.seed,
         ..SimOptions::default()

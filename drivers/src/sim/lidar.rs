@@ -66,7 +66,8 @@ mod tests {
         let lowest = stone.mesh().vertices().iter().map(|v| v.z).fold(f64::INFINITY, f64::min);
         let t_world_stone = Pose::translation(4.0, 2.5, -lowest);
         let q = super::super::carry_pose();
-        let world = SimWorld::new(&m, &kin, &[(stone.clone(), t_world_stone)], &q, 0.5, 0.01).unwrap();
+        let world =
+            SimWorld::new(&m, &kin, &Default::default(), &[(stone.clone(), t_world_stone)], &q, 0.5, 0.01).unwrap();
         let lidar = m.lidars.iter().find(|l| l.name.value == "cabin_left").unwrap();
         let t_world_sensor = kin.sensor_pose(&q, "cabin_left").unwrap();
         let mut rng = rand_chacha::ChaCha8Rng::seed_from_u64(1);

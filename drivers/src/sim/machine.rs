@@ -5,6 +5,7 @@
 //! threads.
 
 use super::world::{JawDrive, SimWorld};
+use crate::format::scenario::Terrain;
 use crate::geometry::Pose;
 use crate::machine::{JointState, Kinematics, MachineDescription};
 use crate::safety::{self, ArmPlan, Workspace};
@@ -70,13 +71,19 @@ struct SnapshotRef<'a> {
 pub type Said = Vec<(u64, Status)>;
 
 impl SimMachine {
-    /// The machine at rest in `q` with the jaws open, among `stones` (at their poses), stepping
-    /// `dt` seconds.
-    pub fn new(machine: MachineDescription, q: JointState, stones: &[(Stone, Pose)], dt: f64) -> Result<Self, String> {
+    /// The machine at rest in `q` with the jaws open, on `terrain` among `stones` (at their
+    /// poses), stepping `dt` seconds.
+    pub fn new(
+        machine: MachineDescription,
+        q: JointState,
+        terrain: &Terrain,
+        stones: &[(Stone, Pose)],
+        dt: f64,
+    ) -> Result<Self, String> {
         let kin = machine.kinematics().map_err(|e| e.to_string())?;
         kin.check_limits(&q).map_err(|e| format!("initial state: {e}"))?;
         let open = machine.gripper.angle_for_aperture(machine.gripper.max_aperture.value * 0.95).unwrap_or(0.0);
-        let world = SimWorld::new(&machine, &kin, stones, &q, open, dt)?;
+        let world = SimWorld::new(&machine, &kin, terrain, stones, &q, open, dt)?;
         Ok(SimMachine {
             machine,
             kin,
@@ -294,7 +301,8 @@ mod tests {
 
     fn machine() -> SimMachine {
         let m = MachineDescription::heap().unwrap();
-        SimMachine::new(m, JointState(vec![0.0, -0.8, 1.2, 0.5, 0.6, 0.0, 0.0]), &[], 0.01).unwrap()
+        SimMachine::new(m, JointState(vec![0.0, -0.8, 1.2, 0.5, 0.6, 0.0, 0.0]), &Terrain::default(), &[], 0.01)
+            .unwrap()
     }
 
     fn turn(to: f64, secs: f64) -> Action {

@@ -14,6 +14,7 @@
 //! stiffly to the mirror of jaw 0, so that the pair cannot drift sideways together (two
 //! independent force-limited jaws let a held stone walk out).
 
+use crate::format::scenario::Terrain;
 use crate::geometry::Pose;
 use crate::geometry::convert::{from_glam_pose, to_glam_point, to_glam_pose, to_glam_vector};
 use crate::machine::{GripperDesc, JointState, Kinematics, MachineDescription};
@@ -77,11 +78,12 @@ pub struct SimWorld {
 }
 
 impl SimWorld {
-    /// A world with flat ground at z = 0, `stones` at their poses, and the machine at `q` with
+    /// A world with the scenario's ground, `stones` at their poses, and the machine at `q` with
     /// jaw angle `jaw`; `dt` is the step (s).
     pub fn new(
         machine: &MachineDescription,
         kin: &Kinematics,
+        terrain: &Terrain,
         stones: &[(Stone, Pose)],
         q: &JointState,
         jaw: f64,
@@ -90,7 +92,7 @@ impl SimWorld {
         let poses = kin.link_poses(q).map_err(|e| e.to_string())?;
         let gi = kin.link_names().iter().position(|n| *n == machine.gripper.link.value).ok_or("no gripper link")?;
         let links: Vec<(usize, Pose)> = (0..poses.len()).map(|i| (i, poses[i])).collect();
-        Self::build(machine, kin.link_names(), &links, &poses[gi], stones, jaw, dt)
+        Self::build(machine, terrain, kin.link_names(), &links, &poses[gi], stones, jaw, dt)
     }
 
     /// A world with only the gripper, its palm at `t_world_gripper` (for calibrating grasps
@@ -102,11 +104,13 @@ impl SimWorld {
         jaw: f64,
         dt: f64,
     ) -> Result<SimWorld, String> {
-        Self::build(machine, &[], &[], t_world_gripper, stones, jaw, dt)
+        Self::build(machine, &Terrain::default(), &[], &[], t_world_gripper, stones, jaw, dt)
     }
 
+    #[allow(clippy::too_many_arguments)] // the world's parts, each once
     fn build(
         machine: &MachineDescription,
+        terrain: &Terrain,
         link_names: &[String],
         link_poses: &[(usize, Pose)],
         t_world_gripper: &Pose,
@@ -120,7 +124,7 @@ impl SimWorld {
         w.integration_parameters.friction_in_bias_pass = true;
         w.integration_parameters.warmstart_joints = true;
         w.integration_parameters.contact_recycling = false;
-        let (gb, gc) = physics::flat_ground(0.0);
+        let (gb, gc) = physics::ground(terrain)?;
         let g = w.insert_body(gb);
         w.insert_collider(
             gc.collision_groups(InteractionGroups::new(GROUND, STONES | JAWS, Default::default())),
