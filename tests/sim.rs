@@ -224,7 +224,8 @@ fn a_height_field_terrain_is_the_ground_the_lidars_see() {
     let terrain = Terrain::Heightfield { origin: [ox, oy], spacing: At::new(s), heights: At::new(heights) };
     let ep = free_loopback_endpoint().unwrap();
     let ds = LinkConfig::listening(&ep).open().unwrap();
-    let opts = SimOptions { machine_name: "sim-f".into(), terrain, ..SimOptions::default() };
+    let around = cairn_drivers::sim::world::Surroundings { terrain, ..Default::default() };
+    let opts = SimOptions { machine_name: "sim-f".into(), around, ..SimOptions::default() };
     let driver = SimDriver::spawn(&ds, MachineDescription::heap().unwrap(), &[], opts).unwrap();
     let cs = LinkConfig::connecting(&ep).open().unwrap();
     let c = MachineClient::connect(&cs, "sim-f", Pacing::Free, T).unwrap();

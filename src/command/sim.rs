@@ -76,7 +76,11 @@ pub fn run(a: Args) -> Result<ExitCode> {
     let opts = SimOptions {
         machine_name: a.machine.clone(),
         realtime: a.realtime,
-        terrain: world.terrain.clone(),
+        dt: 1.0 / world.physics.step_hz,
+        around: cairn_drivers::sim::world::Surroundings {
+            terrain: world.terrain.clone(),
+            physics: world.physics.clone(),
+        },
         noise: world.sensor_noise.clone(),
         seed: world.seed,
         ..SimOptions::default()

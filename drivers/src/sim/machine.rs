@@ -4,8 +4,7 @@
 //! come in through [`SimMachine::apply`] and their outcomes go out as feedback. No zenoh, no
 //! threads.
 
-use super::world::{JawDrive, SimWorld};
-use crate::format::scenario::Terrain;
+use super::world::{JawDrive, SimWorld, Surroundings};
 use crate::geometry::Pose;
 use crate::machine::{JointState, Kinematics, MachineDescription};
 use crate::safety::{self, ArmPlan, Workspace};
@@ -71,19 +70,19 @@ struct SnapshotRef<'a> {
 pub type Said = Vec<(u64, Status)>;
 
 impl SimMachine {
-    /// The machine at rest in `q` with the jaws open, on `terrain` among `stones` (at their
+    /// The machine at rest in `q` with the jaws open, in `around` among `stones` (at their
     /// poses), stepping `dt` seconds.
     pub fn new(
         machine: MachineDescription,
         q: JointState,
-        terrain: &Terrain,
+        around: &Surroundings,
         stones: &[(Stone, Pose)],
         dt: f64,
     ) -> Result<Self, String> {
         let kin = machine.kinematics().map_err(|e| e.to_string())?;
         kin.check_limits(&q).map_err(|e| format!("initial state: {e}"))?;
         let open = machine.gripper.angle_for_aperture(machine.gripper.max_aperture.value * 0.95).unwrap_or(0.0);
-        let world = SimWorld::new(&machine, &kin, terrain, stones, &q, open, dt)?;
+        let world = SimWorld::new(&machine, &kin, around, stones, &q, open, dt)?;
         Ok(SimMachine {
             machine,
             kin,
@@ -301,7 +300,7 @@ mod tests {
 
     fn machine() -> SimMachine {
         let m = MachineDescription::heap().unwrap();
-        SimMachine::new(m, JointState(vec![0.0, -0.8, 1.2, 0.5, 0.6, 0.0, 0.0]), &Terrain::default(), &[], 0.01)
+        SimMachine::new(m, JointState(vec![0.0, -0.8, 1.2, 0.5, 0.6, 0.0, 0.0]), &Surroundings::default(), &[], 0.01)
             .unwrap()
     }
 

@@ -12,7 +12,7 @@ pub mod lidar;
 pub mod machine;
 pub mod world;
 
-use crate::format::scenario::{SensorNoise, Terrain};
+use crate::format::scenario::SensorNoise;
 use crate::geometry::Pose;
 use crate::machine::{JointState, MachineDescription};
 use crate::serve::{Inbound, Outputs, Ports, Watchdog, publisher};
@@ -47,8 +47,8 @@ pub struct SimOptions {
     pub lead: f64,
     /// Initial joint state (None: a carry pose, gripper high in front of the cabin).
     pub initial: Option<JointState>,
-    /// The ground.
-    pub terrain: Terrain,
+    /// The ground and the physics.
+    pub around: world::Surroundings,
     /// LiDAR noise.
     pub noise: SensorNoise,
     /// Seed of the sensor noise.
@@ -64,7 +64,7 @@ impl Default for SimOptions {
             heartbeat_timeout: Duration::from_millis(250),
             lead: 0.25,
             initial: None,
-            terrain: Terrain::default(),
+            around: world::Surroundings::default(),
             noise: SensorNoise::default(),
             seed: 0,
         }
@@ -156,7 +156,7 @@ impl SimDriver {
         opts: SimOptions,
     ) -> Result<SimDriver, SimError> {
         let q = opts.initial.clone().unwrap_or_else(carry_pose);
-        let sim = SimMachine::new(machine, q, &opts.terrain, stones, opts.dt).map_err(SimError::Machine)?;
+        let sim = SimMachine::new(machine, q, &opts.around, stones, opts.dt).map_err(SimError::Machine)?;
         Self::start(session, sim, 0.0, opts)
     }
 

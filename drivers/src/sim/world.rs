@@ -14,7 +14,7 @@
 //! stiffly to the mirror of jaw 0, so that the pair cannot drift sideways together (two
 //! independent force-limited jaws let a held stone walk out).
 
-use crate::format::scenario::Terrain;
+use crate::format::scenario::{Physics, Terrain};
 use crate::geometry::Pose;
 use crate::geometry::convert::{from_glam_pose, to_glam_point, to_glam_pose, to_glam_vector};
 use crate::machine::{GripperDesc, JointState, Kinematics, MachineDescription};
@@ -33,6 +33,16 @@ const GROUND: Group = Group::GROUP_4;
 /// joints 7.9 mm (8 iterations); then at μ 0.6 without contact recycling 10.9 mm (8), 5.9 mm
 /// (16), 3.1–6.8 mm (32), 0.5–4.9 mm (48).
 pub const PHYSICS_DT: f64 = 1.0 / 240.0;
+
+/// What a scenario says of the world besides its stones: the ground and the physics.
+#[derive(Debug, Clone, Default, PartialEq)]
+pub struct Surroundings {
+    /// The ground.
+    pub terrain: Terrain,
+    /// Gravity, friction (stone on stone and ground), restitution, solver iterations (while
+    /// nothing is held; a held stone gets 64). The step is the driver's `dt`.
+    pub physics: Physics,
+}
 
 /// Friction of the jaws on stone (as stone on stone).
 pub const JAW_FRICTION: f32 = 0.6;
@@ -78,12 +88,12 @@ pub struct SimWorld {
 }
 
 impl SimWorld {
-    /// A world with the scenario's ground, `stones` at their poses, and the machine at `q` with
-    /// jaw angle `jaw`; `dt` is the step (s).
+    /// A world with the scenario's ground and physics, `stones` at their poses, and the
+    /// machine at `q` with jaw angle `jaw`; `dt` is the step (s).
     pub fn new(
         machine: &MachineDescription,
         kin: &Kinematics,
-        terrain: &Terrain,
+        around: &Surroundings,
         stones: &[(Stone, Pose)],
         q: &JointState,
         jaw: f64,
@@ -92,7 +102,7 @@ impl SimWorld {
         let poses = kin.link_poses(q).map_err(|e| e.to_string())?;
         let gi = kin.link_names().iter().position(|n| *n == machine.gripper.link.value).ok_or("no gripper link")?;
         let links: Vec<(usize, Pose)> = (0..poses.len()).map(|i| (i, poses[i])).collect();
-        Self::build(machine, terrain, kin.link_names(), &links, &poses[gi], stones, jaw, dt)
+        Self::build(machine, around, kin.link_names(), &links, &poses[gi], stones, jaw, dt)
     }
 
     /// A world with only the gripper, its palm at `t_world_gripper` (for calibrating grasps
@@ -104,13 +114,13 @@ impl SimWorld {
         jaw: f64,
         dt: f64,
     ) -> Result<SimWorld, String> {
-        Self::build(machine, &Terrain::default(), &[], &[], t_world_gripper, stones, jaw, dt)
+        Self::build(machine, &Surroundings::default(), &[], &[], t_world_gripper, stones, jaw, dt)
     }
 
     #[allow(clippy::too_many_arguments)] // the world's parts, each once
     fn build(
         machine: &MachineDescription,
-        terrain: &Terrain,
+        around: &Surroundings,
         link_names: &[String],
         link_poses: &[(usize, Pose)],
         t_world_gripper: &Pose,
@@ -118,13 +128,17 @@ impl SimWorld {
         jaw: f64,
         dt: f64,
     ) -> Result<SimWorld, String> {
-        let mut w = physics::world(dt, 4);
+        let p = &around.physics;
+        let base_iterations = (p.solver_iterations as usize).clamp(1, 64);
+        let mut w = physics::world(dt, base_iterations);
+        w.gravity = Vector::new(0.0, 0.0, -p.gravity as f32);
         // Friction in the bias pass too, and warm-started joints: without them a clamped stone
         // creeps down the jaws under its weight (5 mm/s for 1 t at 25 kN).
         w.integration_parameters.friction_in_bias_pass = true;
         w.integration_parameters.warmstart_joints = true;
         w.integration_parameters.contact_recycling = false;
-        let (gb, gc) = physics::ground(terrain)?;
+        let (gb, gc) = physics::ground(&around.terrain)?;
+        let gc = gc.friction(p.friction as f32);
         let g = w.insert_body(gb);
         w.insert_collider(
             gc.collision_groups(InteractionGroups::new(GROUND, STONES | JAWS, Default::default())),
@@ -199,11 +213,14 @@ impl SimWorld {
         for (s, t) in stones {
             let h = w.insert_body(RigidBodyBuilder::dynamic().pose(to_glam_pose(t)));
             let c = w.insert_collider(
-                physics::stone_collider(s).collision_groups(InteractionGroups::new(
-                    STONES,
-                    STONES | GROUND | JAWS | MACHINE,
-                    Default::default(),
-                )),
+                physics::stone_collider(s)
+                    .friction(p.friction as f32)
+                    .restitution(p.restitution as f32)
+                    .collision_groups(InteractionGroups::new(
+                        STONES,
+                        STONES | GROUND | JAWS | MACHINE,
+                        Default::default(),
+                    )),
                 Some(h),
             );
             bodies.push(Body { id: s.id().clone(), handle: h, collider: c, mass: s.mass() });
@@ -217,7 +234,7 @@ impl SimWorld {
             stones: bodies,
             drive: JawDrive::Angle(jaw),
             dt,
-            iterations: (4, 64),
+            iterations: (base_iterations, 64),
         };
         world.drive_jaws(JawDrive::Angle(jaw));
         // One step builds the broad phase, so that ray casts work at once. (Detecting collisions
