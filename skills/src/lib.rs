@@ -5,6 +5,7 @@
 //! nodes of [`cairn_bt`] that wrap them. Each skill arrives with its own issue; this crate
 //! fixes its place in the dependency order.
 
+pub mod grasp;
 pub mod perception;
 
 pub use cairn_bt as bt;
