@@ -1,0 +1,317 @@
+//! Grasp detection (Section III-B): at surface samples of the target, local frames; at each,
+//! the gripper in several orientations and openings, moved along its approach until a part
+//! touches the cloud; kept when its closing region then holds points of the target only, and
+//! enough of them.
+//!
+//! Orientations: the frame turned about its z (the axis of least curvature) by
+//! `turns_z` angles spread over (−π/2, π/2), times `turns_y` tilts about its y over
+//! [0, π/4] — by default 5 × 2 = 10 per sample. The gripper approaches along −x of the
+//! turned frame (into the surface), closes along its y.
+
+use super::frames::{LocalFrame, local_frame, sample_indices};
+use super::gripper::{GripperError, GripperModel};
+use crate::perception::index::PointIndex;
+use cairn_drivers::cloud::{PointCloud, SourceLabel};
+use cairn_drivers::geometry::{Point, Pose, Rotation, Vector};
+use cairn_drivers::machine::GripperDesc;
+use nalgebra::{Matrix3, Rotation3, Translation3};
+
+/// Detection settings; the paper's where it gives them.
+#[derive(Debug, Clone, PartialEq)]
+pub struct DetectParams {
+    /// Surface samples on the target (paper: 2000).
+    pub samples: usize,
+    /// Radius of the ball the local frame is computed over, m (0.1).
+    pub frame_radius: f64,
+    /// Turns about the frame's z per sample (5).
+    pub turns_z: usize,
+    /// Tilts about the frame's y per sample (2).
+    pub turns_y: usize,
+    /// Openings tried, evenly up to the full aperture (3).
+    pub openings: usize,
+    /// Fewest target points the closing region must hold (10).
+    pub min_points: usize,
+    /// The jaw tips start this far before the sample, m (0.05).
+    pub stand_off: f64,
+    /// Seed of the sampling.
+    pub seed: u64,
+}
+
+impl Default for DetectParams {
+    fn default() -> Self {
+        DetectParams {
+            samples: 2000,
+            frame_radius: 0.1,
+            turns_z: 5,
+            turns_y: 2,
+            openings: 3,
+            min_points: 10,
+            stand_off: 0.05,
+            seed: 0,
+        }
+    }
+}
+
+/// A grasp hypothesis in the cloud's frame.
+#[derive(Debug, Clone, PartialEq)]
+pub struct Hypothesis {
+    /// Index of the sample point in the cloud.
+    pub sample: usize,
+    /// `T_cloud_grasp`: the TCP at the grasp, x the approach, y the closing direction.
+    pub pose: Pose,
+    /// Opening, m, and jaw angle, rad.
+    pub aperture: f64,
+    /// Jaw angle for it, rad.
+    pub angle: f64,
+    /// Target points in the closing region.
+    pub enclosed: usize,
+}
+
+impl Hypothesis {
+    /// The approach direction (unit, cloud frame).
+    pub fn approach(&self) -> Vector {
+        self.pose.rotation * Vector::x()
+    }
+
+    /// The closing direction (unit, cloud frame).
+    pub fn closing(&self) -> Vector {
+        self.pose.rotation * Vector::y()
+    }
+}
+
+/// What detection found, with the counts per stage.
+#[derive(Debug, Clone, PartialEq, Default)]
+pub struct Detection {
+    /// Hypotheses kept.
+    pub kept: Vec<Hypothesis>,
+    /// Samples with a local frame.
+    pub frames: usize,
+    /// Hypotheses tried (frames × orientations × openings).
+    pub tried: usize,
+    /// Dropped: the gripper collides where the sweep starts.
+    pub start_collides: usize,
+    /// Dropped: the closing region holds points of something else.
+    pub foreign_points: usize,
+    /// Dropped: the closing region holds too few target points.
+    pub too_few_points: usize,
+}
+
+/// Why detection cannot run.
+#[derive(Debug, Clone, PartialEq, thiserror::Error)]
+pub enum DetectError {
+    /// The cloud has no normals or no labels, or is empty.
+    #[error("the grasp planning cloud needs points with normals and labels: {0}")]
+    Cloud(String),
+    /// The target has no points.
+    #[error("no points of the target (label {0}) in the cloud")]
+    NoTarget(u16),
+    /// An opening is impossible.
+    #[error(transparent)]
+    Gripper(#[from] GripperError),
+    /// A parameter is out of range.
+    #[error("{0}")]
+    Params(String),
+}
+
+/// The openings tried: `n` evenly spaced up to the full aperture (the largest first).
+pub fn openings(g: &GripperDesc, n: usize) -> Vec<f64> {
+    let max = g.max_aperture.value;
+    (0..n).map(|k| max * (n - k) as f64 / n as f64).collect()
+}
+
+/// The orientations tried at a frame: rotations applied in the frame (about z, then y).
+pub fn orientations(p: &DetectParams) -> Vec<Rotation3<f64>> {
+    let mut out = Vec::with_capacity(p.turns_z * p.turns_y);
+    for i in 0..p.turns_z {
+        let a = -std::f64::consts::FRAC_PI_2 + std::f64::consts::PI * (i as f64 + 0.5) / p.turns_z as f64;
+        for k in 0..p.turns_y {
+            let b = if p.turns_y > 1 { std::f64::consts::FRAC_PI_4 * k as f64 / (p.turns_y - 1) as f64 } else { 0.0 };
+            out.push(
+                Rotation3::from_axis_angle(&Vector::z_axis(), a) * Rotation3::from_axis_angle(&Vector::y_axis(), b),
+            );
+        }
+    }
+    out
+}
+
+/// The grasp frame's rotation for a local frame turned by `turn`: approach = −x', closing =
+/// y', and z = approach × closing = −z'.
+fn grasp_rotation(f: &LocalFrame, turn: &Rotation3<f64>) -> Rotation {
+    let m = (f.axes * turn).into_inner();
+    let (x, y, z) = (m.column(0).into_owned(), m.column(1).into_owned(), m.column(2).into_owned());
+    let r = Rotation3::from_matrix_unchecked(Matrix3::from_columns(&[-x, y, -z]));
+    Rotation::from_rotation_matrix(&r)
+}
+
+/// Detects grasp hypotheses on the points labelled `target` of `cloud` (with normals and
+/// labels; everything else is obstacle), for gripper `g`.
+pub fn detect(
+    cloud: &PointCloud,
+    target: SourceLabel,
+    g: &GripperDesc,
+    p: &DetectParams,
+) -> Result<Detection, DetectError> {
+    let (Some(_), Some(labels)) = (&cloud.normals, &cloud.labels) else {
+        return Err(DetectError::Cloud("normals or labels missing".into()));
+    };
+    cloud.validate().map_err(|e| DetectError::Cloud(e.to_string()))?;
+    if !(p.frame_radius.is_finite() && p.frame_radius > 0.0 && p.stand_off.is_finite() && p.stand_off >= 0.0) {
+        return Err(DetectError::Params("frame_radius must be positive, stand_off not negative".into()));
+    }
+    let on_target: Vec<usize> = (0..cloud.len()).filter(|&i| labels[i] == target).collect();
+    if on_target.is_empty() {
+        return Err(DetectError::NoTarget(target.0));
+    }
+    let index = PointIndex::new(&cloud.points).ok_or_else(|| DetectError::Cloud("empty".into()))?;
+    let models: Vec<GripperModel> =
+        openings(g, p.openings).into_iter().map(|a| GripperModel::new(g, a)).collect::<Result<_, _>>()?;
+    let turns = orientations(p);
+    let mut out = Detection::default();
+    for s in sample_indices(&on_target, p.samples, p.seed) {
+        let Some(frame) = local_frame(cloud, &index, &cloud.points[s], p.frame_radius) else { continue };
+        out.frames += 1;
+        for turn in &turns {
+            let rotation = grasp_rotation(&frame, turn);
+            for m in &models {
+                out.tried += 1;
+                // The jaw tips start `stand_off` before the sample, on the approach line.
+                let back = m.closing.x.1 + p.stand_off;
+                let start =
+                    Pose::from_parts(Translation3::from(frame.origin.coords - rotation * Vector::x() * back), rotation);
+                // Every point the gripper can touch on its way: within its reach of the start
+                // or of the sample (it travels at most `back − palm front` to the sample).
+                let travel = back - m.closing.x.0;
+                let near = index.within(
+                    &Point::from(start.translation.vector + rotation * Vector::x() * travel / 2.0),
+                    m.reach() + travel / 2.0,
+                );
+                let local: Vec<Point> = near.iter().map(|&i| start.inverse_transform_point(&cloud.points[i])).collect();
+                let Some(advance) = m.free_advance(&local) else {
+                    out.start_collides += 1;
+                    continue;
+                };
+                let d = advance.min(travel);
+                let (mut inside, mut foreign) = (0, false);
+                for (k, q) in local.iter().enumerate() {
+                    if m.closing.contains(&(q - Vector::x() * d)) {
+                        if labels[near[k]] == target {
+                            inside += 1;
+                        } else {
+                            foreign = true;
+                            break;
+                        }
+                    }
+                }
+                if foreign {
+                    out.foreign_points += 1;
+                } else if inside < p.min_points {
+                    out.too_few_points += 1;
+                } else {
+                    let pose = start * Pose::translation(d, 0.0, 0.0);
+                    out.kept.push(Hypothesis {
+                        sample: s,
+                        pose,
+                        aperture: m.aperture,
+                        angle: m.angle,
+                        enclosed: inside,
+                    });
+                }
+            }
+        }
+    }
+    Ok(out)
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+    use cairn_drivers::machine::MachineDescription;
+
+    /// A box target of size `s` standing on a ground patch, surface points every `step`,
+    /// normals outward; labels 1 (target) and 0 (ground).
+    pub(crate) fn box_on_ground(s: [f64; 3], step: f64) -> PointCloud {
+        let (mut pts, mut nrm, mut lab) = (Vec::new(), Vec::new(), Vec::new());
+        let n = |l: f64| (l / step).round() as usize;
+        let grid =
+            |u: f64, v: f64| (0..=n(u)).flat_map(move |i| (0..=n(v)).map(move |k| (i as f64 * step, k as f64 * step)));
+        let [a, b, c] = s;
+        for (u, v) in grid(a, b) {
+            pts.push(Point::new(u - a / 2.0, v - b / 2.0, c));
+            nrm.push(Vector::z());
+        }
+        for (u, w) in grid(a, c) {
+            for (y, ny) in [(-b / 2.0, -1.0), (b / 2.0, 1.0)] {
+                pts.push(Point::new(u - a / 2.0, y, w));
+                nrm.push(Vector::new(0.0, ny, 0.0));
+            }
+        }
+        for (v, w) in grid(b, c) {
+            for (x, nx) in [(-a / 2.0, -1.0), (a / 2.0, 1.0)] {
+                pts.push(Point::new(x, v - b / 2.0, w));
+                nrm.push(Vector::new(nx, 0.0, 0.0));
+            }
+        }
+        lab.resize(pts.len(), SourceLabel(1));
+        for (u, v) in grid(6.0, 6.0) {
+            let p = Point::new(u - 3.0, v - 3.0, 0.0);
+            if p.x.abs() > a / 2.0 + 0.01 || p.y.abs() > b / 2.0 + 0.01 {
+                pts.push(p);
+                nrm.push(Vector::z());
+                lab.push(SourceLabel(0));
+            }
+        }
+        PointCloud::new(pts, Some(nrm), Some(lab)).unwrap()
+    }
+
+    #[test]
+    fn grasps_on_a_box_enclose_it_collide_with_nothing_and_approach_into_it() {
+        let g = MachineDescription::heap().unwrap().gripper;
+        let cloud = box_on_ground([0.8, 0.6, 0.7], 0.04);
+        let p = DetectParams { samples: 120, ..DetectParams::default() };
+        let d = detect(&cloud, SourceLabel(1), &g, &p).unwrap();
+        eprintln!(
+            "{} frames, {} tried: {} kept, {} start collides, {} foreign, {} too few",
+            d.frames,
+            d.tried,
+            d.kept.len(),
+            d.start_collides,
+            d.foreign_points,
+            d.too_few_points
+        );
+        assert_eq!(d.tried, d.frames * 30);
+        assert!(d.kept.len() > 20, "{}", d.kept.len());
+        for h in &d.kept {
+            let m = GripperModel::new(&g, h.aperture).unwrap();
+            // Nothing inside a part: the sweep stopped at contact (touching, so back by 1 µm).
+            let touching = h.pose * Pose::translation(-1e-6, 0.0, 0.0);
+            let local: Vec<Point> = cloud.points.iter().map(|q| touching.inverse_transform_point(q)).collect();
+            for part in &m.parts {
+                assert!(local.iter().all(|q| !part.contains(q)));
+            }
+            // The closing region holds the target only.
+            let labels = cloud.labels.as_ref().unwrap();
+            let enclosed: Vec<usize> = (0..local.len()).filter(|&i| m.closing.contains(&local[i])).collect();
+            assert!(enclosed.len() >= 10 && enclosed.iter().all(|&i| labels[i] == SourceLabel(1)));
+        }
+        // Approaches go into the surface (at edges the frame's averaged normal and the turns
+        // let a few graze it).
+        let normals = cloud.normals.as_ref().unwrap();
+        let into = d.kept.iter().filter(|h| h.approach().dot(&normals[h.sample]) < 0.0).count();
+        assert!(into as f64 > 0.9 * d.kept.len() as f64, "{into} of {}", d.kept.len());
+        // Grasps from above exist (the box stands on the ground: from the side the jaws would
+        // have to go into it).
+        assert!(d.kept.iter().any(|h| h.approach().z < -0.9));
+    }
+
+    #[test]
+    fn bad_clouds_and_targets_are_errors() {
+        let g = MachineDescription::heap().unwrap().gripper;
+        let cloud = box_on_ground([0.8, 0.6, 0.7], 0.1);
+        assert!(matches!(detect(&cloud, SourceLabel(9), &g, &DetectParams::default()), Err(DetectError::NoTarget(9))));
+        let bare = PointCloud { normals: None, ..cloud.clone() };
+        assert!(matches!(detect(&bare, SourceLabel(1), &g, &DetectParams::default()), Err(DetectError::Cloud(_))));
+        let p = DetectParams { frame_radius: -1.0, ..DetectParams::default() };
+        assert!(matches!(detect(&cloud, SourceLabel(1), &g, &p), Err(DetectError::Params(_))));
+        assert!(detect(&PointCloud::default(), SourceLabel(1), &g, &DetectParams::default()).is_err());
+    }
+}
