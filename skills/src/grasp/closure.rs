@@ -1,0 +1,229 @@
+//! Analytic force closure on the stone's mesh: where each jaw's inner face first touches the
+//! stone as the jaws close (rays from a grid on the face along the closing direction; the
+//! hits within `patch` of the first make the contact patch), friction cones of `cone_edges`
+//! edges at coefficient `mu`, wrenches with torques divided by the stone's radius of gyration,
+//! and the Ferrari–Canny epsilon: the distance from the origin to the boundary of the convex
+//! hull of those wrenches in 6-D ([`super::hull`]). A grasp is force-closed when it is antipodal (the
+//! line between the two patches lies inside both friction cones) and epsilon is positive.
+
+use super::gripper::GripperModel;
+use cairn_drivers::geometry::convert::{from_glam_vector, to_glam_point, to_glam_pose, to_glam_vector};
+use cairn_drivers::geometry::{Point, Pose, Vector};
+use cairn_drivers::mesh::TriMesh;
+use parry3d::query::{Ray, RayCast};
+
+/// Force-closure settings.
+#[derive(Debug, Clone, PartialEq)]
+pub struct ClosureParams {
+    /// Coulomb friction coefficient, stone on jaw (0.5).
+    pub mu: f64,
+    /// Edges of the linearised friction cone (8).
+    pub cone_edges: usize,
+    /// Ray grid on each jaw face: along the jaw, across it (6 × 3).
+    pub grid: (usize, usize),
+    /// Hits within this distance of a jaw's first contact belong to its patch, m (0.02).
+    pub patch: f64,
+    /// Contacts kept per jaw, the first touched (4).
+    pub contacts_per_jaw: usize,
+}
+
+impl Default for ClosureParams {
+    fn default() -> Self {
+        ClosureParams { mu: 0.5, cone_edges: 8, grid: (6, 3), patch: 0.02, contacts_per_jaw: 4 }
+    }
+}
+
+/// A contact: where, and the normal pointing into the stone (the way the jaw pushes).
+#[derive(Debug, Clone, Copy, PartialEq)]
+pub struct Contact {
+    /// Contact point, grasp frame.
+    pub point: Point,
+    /// Unit inward normal, grasp frame.
+    pub normal: Vector,
+}
+
+/// The verdict on one grasp.
+#[derive(Debug, Clone, PartialEq)]
+pub struct Closure {
+    /// The contacts of jaw 0 and of jaw 1.
+    pub contacts: [Vec<Contact>; 2],
+    /// The line between the patches lies in both friction cones.
+    pub antipodal: bool,
+    /// Ferrari–Canny epsilon (≤ 0: the origin is not inside the wrench hull).
+    pub epsilon: f64,
+}
+
+impl Closure {
+    /// Antipodal, and the wrench hull holds the origin inside.
+    pub fn force_closed(&self) -> bool {
+        self.antipodal && self.epsilon > 0.0
+    }
+}
+
+/// The verdict for gripper `m` at a grasp whose frame sees the stone at `t_grasp_stone`; the
+/// stone's mesh is in its own frame with the centre of mass at `com` and radius of gyration
+/// `rho`.
+pub fn force_closure(
+    mesh: &parry3d::shape::TriMesh,
+    t_grasp_stone: &Pose,
+    com: &Point,
+    rho: f64,
+    m: &GripperModel,
+    p: &ClosureParams,
+) -> Closure {
+    let pose = to_glam_pose(t_grasp_stone);
+    let contacts = [0, 1].map(|j| jaw_contacts(mesh, &pose, m, j + 1, p));
+    let com = t_grasp_stone * com;
+    let antipodal = antipodal(&contacts, p.mu);
+    let epsilon =
+        if contacts.iter().any(Vec::is_empty) || !(rho > 0.0) { 0.0 } else { ferrari_canny(&contacts, &com, rho, p) };
+    Closure { contacts, antipodal, epsilon }
+}
+
+/// The patch jaw `part` (1 or 2 in `m.parts`) touches first as it closes.
+fn jaw_contacts(
+    mesh: &parry3d::shape::TriMesh,
+    pose: &parry3d::math::Pose,
+    m: &GripperModel,
+    part: usize,
+    p: &ClosureParams,
+) -> Vec<Contact> {
+    let jaw = &m.parts[part];
+    let other = &m.parts[3 - part];
+    // The jaw's inner side: its local y towards the other jaw.
+    let towards = jaw.pose.inverse_transform_point(&Point::from(other.pose.translation.vector)).y.signum();
+    let dir = jaw.pose.rotation * Vector::new(0.0, towards, 0.0);
+    let max = (other.pose.translation.vector - jaw.pose.translation.vector).norm() + jaw.half.x;
+    let (nu, nv) = (p.grid.0.max(1), p.grid.1.max(1));
+    let mut hits = Vec::new();
+    for i in 0..nu {
+        for k in 0..nv {
+            let u = -jaw.half.x + 2.0 * jaw.half.x * (i as f64 + 0.5) / nu as f64;
+            let v = -jaw.half.z + 2.0 * jaw.half.z * (k as f64 + 0.5) / nv as f64;
+            let origin = jaw.pose * Point::new(u, towards * jaw.half.y, v);
+            let ray = Ray::new(to_glam_point(&origin), to_glam_vector(&dir));
+            if let Some(hit) = mesh.cast_ray_and_get_normal(pose, &ray, max as f32, false) {
+                let mut n = from_glam_vector(hit.normal);
+                if n.dot(&dir) < 0.0 {
+                    n = -n;
+                }
+                let normal = n.try_normalize(1e-9).unwrap_or(dir);
+                hits.push((
+                    hit.time_of_impact as f64,
+                    Contact { point: origin + dir * hit.time_of_impact as f64, normal },
+                ));
+            }
+        }
+    }
+    hits.sort_by(|a, b| a.0.total_cmp(&b.0));
+    let first = hits.first().map_or(0.0, |h| h.0);
+    hits.into_iter().filter(|h| h.0 <= first + p.patch).take(p.contacts_per_jaw).map(|h| h.1).collect()
+}
+
+/// The line between the two patches' centres lies inside both patches' friction cones.
+fn antipodal(contacts: &[Vec<Contact>; 2], mu: f64) -> bool {
+    let centre = |c: &[Contact]| -> Option<(Point, Vector)> {
+        let n = c.len() as f64;
+        if c.is_empty() {
+            return None;
+        }
+        let p = c.iter().fold(Vector::zeros(), |a, x| a + x.point.coords) / n;
+        let v = c.iter().fold(Vector::zeros(), |a, x| a + x.normal).try_normalize(1e-9)?;
+        Some((Point::from(p), v))
+    };
+    let (Some((p0, n0)), Some((p1, n1))) = (centre(&contacts[0]), centre(&contacts[1])) else { return false };
+    let Some(line) = (p1 - p0).try_normalize(1e-9) else { return false };
+    let half_angle = mu.atan();
+    n0.angle(&line) <= half_angle && n1.angle(&-line) <= half_angle
+}
+
+/// Ferrari–Canny epsilon of the contacts' wrench space, torques over `rho`.
+fn ferrari_canny(contacts: &[Vec<Contact>; 2], com: &Point, rho: f64, p: &ClosureParams) -> f64 {
+    let mut wrenches: Vec<super::hull::W6> = Vec::new();
+    for c in contacts.iter().flatten() {
+        let n = c.normal;
+        let t1 = n.cross(&if n.x.abs() < 0.9 { Vector::x() } else { Vector::y() }).normalize();
+        let t2 = n.cross(&t1);
+        for e in 0..p.cone_edges.max(3) {
+            let a = std::f64::consts::TAU * e as f64 / p.cone_edges.max(3) as f64;
+            let f = (n + (t1 * a.cos() + t2 * a.sin()) * p.mu).normalize();
+            let tau = (c.point - com).cross(&f) / rho;
+            wrenches.push(super::hull::W6::from_column_slice(&[f.x, f.y, f.z, tau.x, tau.y, tau.z]));
+        }
+    }
+    super::hull::epsilon(&wrenches)
+}
+
+/// The parry mesh of a stone for ray casts.
+pub fn ray_mesh(mesh: &TriMesh) -> Option<parry3d::shape::TriMesh> {
+    mesh.to_parry().ok()
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+    use cairn_drivers::machine::MachineDescription;
+    use cairn_drivers::mesh::box_mesh;
+
+    /// A prism along z whose cross-section is a trapezoid in x–y: `near` wide at x = −h/2
+    /// (towards the palm), `far` wide at x = +h/2.
+    fn trapezoid(near: f64, far: f64, h: f64, depth: f64) -> TriMesh {
+        let (a, b, d) = (near / 2.0, far / 2.0, depth / 2.0);
+        let v = vec![
+            Point::new(-h / 2.0, -a, -d),
+            Point::new(-h / 2.0, a, -d),
+            Point::new(h / 2.0, b, -d),
+            Point::new(h / 2.0, -b, -d),
+            Point::new(-h / 2.0, -a, d),
+            Point::new(-h / 2.0, a, d),
+            Point::new(h / 2.0, b, d),
+            Point::new(h / 2.0, -b, d),
+        ];
+        let t = vec![
+            [0, 2, 1],
+            [0, 3, 2],
+            [4, 5, 6],
+            [4, 6, 7],
+            [0, 1, 5],
+            [0, 5, 4],
+            [1, 2, 6],
+            [1, 6, 5],
+            [2, 3, 7],
+            [2, 7, 6],
+            [3, 0, 4],
+            [3, 4, 7],
+        ];
+        TriMesh::new(v, t).unwrap().flipped() // written clockwise; outward after the flip
+    }
+
+    fn verdict(mesh: &TriMesh, aperture: f64, at: Pose, mu: f64) -> Closure {
+        let g = MachineDescription::heap().unwrap().gripper;
+        let m = GripperModel::new(&g, aperture).unwrap();
+        let props = cairn_drivers::mesh::mass::mass_properties(mesh).unwrap();
+        let p = ClosureParams { mu, ..ClosureParams::default() };
+        force_closure(&ray_mesh(mesh).unwrap(), &at, &props.center_of_mass, props.radius_of_gyration(), &m, &p)
+    }
+
+    #[test]
+    fn a_box_squeezed_across_its_centre_is_force_closed() {
+        let c = verdict(&box_mesh([0.5, 0.7, 0.5]), 1.2, Pose::identity(), 0.5);
+        assert!(c.contacts.iter().all(|j| j.len() >= 2), "{:?}", c.contacts);
+        assert!(c.antipodal && c.epsilon > 0.01 && c.force_closed(), "{c:?}");
+        // Off to one side, beyond the other jaw's reach: one jaw touches nothing.
+        let aside = verdict(&box_mesh([0.5, 0.7, 0.5]), 1.2, Pose::translation(0.0, 1.2, 0.0), 0.5);
+        assert!(!aside.force_closed(), "{aside:?}");
+    }
+
+    #[test]
+    fn a_wedge_steeper_than_the_friction_cone_squirts_out_unless_friction_is_high() {
+        // Faces 39.8° off the closing plane: outside a μ = 0.5 cone (26.6°), inside μ = 1 (45°).
+        let wedge = trapezoid(0.2, 1.2, 0.6, 0.5);
+        let low = verdict(&wedge, 1.6, Pose::identity(), 0.5);
+        assert!(!low.antipodal && !low.force_closed(), "{low:?}");
+        let high = verdict(&wedge, 1.6, Pose::identity(), 1.0);
+        assert!(high.antipodal && high.force_closed(), "{high:?}");
+        // A gentle taper (9.5°) holds at μ = 0.5.
+        let taper = verdict(&trapezoid(0.6, 0.8, 0.6, 0.5), 1.2, Pose::identity(), 0.5);
+        assert!(taper.force_closed(), "{taper:?}");
+    }
+}

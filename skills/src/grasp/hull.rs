@@ -1,0 +1,223 @@
+//! Convex hulls in 6-D, for grasp wrench spaces: an incremental beneath–beyond hull with the
+//! input joggled by a tiny seeded perturbation (as Qhull's `QJ` does), so that no seven points
+//! are exactly co-hyperplanar. Written here because no crate fits: `chull` computes
+//! determinants only up to 3-D (it panics beyond), and qhull-rs runs bindgen at build time and
+//! needs libclang, which a fresh machine here lacks. Sized for what grasps give: tens to a few
+//! hundred wrenches.
+
+use nalgebra::{SMatrix, SVector};
+use rand::{Rng, SeedableRng};
+use std::collections::HashMap;
+
+/// A point in 6-D.
+pub type W6 = SVector<f64, 6>;
+
+/// A facet: its six vertices and its hyperplane `normal · x = offset`, the normal outward.
+#[derive(Debug, Clone, PartialEq)]
+pub struct Facet {
+    /// Indices into the input.
+    pub vertices: [usize; 6],
+    /// Unit outward normal.
+    pub normal: W6,
+    /// Offset: `normal · x ≤ offset` inside.
+    pub offset: f64,
+}
+
+/// Why there is no hull.
+#[derive(Debug, Clone, Copy, PartialEq, Eq, thiserror::Error)]
+pub enum HullError {
+    /// The points span less than 6-D.
+    #[error("the points span less than 6 dimensions")]
+    Degenerate,
+}
+
+/// Relative size of the joggle.
+const JOGGLE: f64 = 1e-9;
+
+/// The facets of the convex hull of `points`.
+pub fn hull(points: &[W6]) -> Result<Vec<Facet>, HullError> {
+    let scale = points.iter().map(|p| p.amax()).fold(0.0, f64::max);
+    if !(scale.is_finite() && scale > 0.0) || points.len() < 7 {
+        return Err(HullError::Degenerate);
+    }
+    let mut rng = rand_chacha::ChaCha8Rng::seed_from_u64(0x6d);
+    let p: Vec<W6> =
+        points.iter().map(|q| q + W6::from_fn(|_, _| rng.random_range(-1.0..1.0) * JOGGLE * scale)).collect();
+    let tol = 1e3 * JOGGLE * scale;
+    let simplex = initial_simplex(&p, tol).ok_or(HullError::Degenerate)?;
+    let inside = simplex.iter().fold(W6::zeros(), |a, &i| a + p[i]) / 7.0;
+    let mut facets: Vec<Facet> = Vec::new();
+    for skip in 0..7 {
+        let mut v = [0; 6];
+        let mut k = 0;
+        for (j, &s) in simplex.iter().enumerate() {
+            if j != skip {
+                v[k] = s;
+                k += 1;
+            }
+        }
+        facets.push(facet(&p, v, &inside).ok_or(HullError::Degenerate)?);
+    }
+    for (i, q) in p.iter().enumerate() {
+        if simplex.contains(&i) {
+            continue;
+        }
+        let visible: Vec<usize> =
+            (0..facets.len()).filter(|&f| facets[f].normal.dot(q) > facets[f].offset + tol).collect();
+        if visible.is_empty() {
+            continue;
+        }
+        // Horizon ridges: those of exactly one visible facet.
+        let mut ridges: HashMap<[usize; 5], usize> = HashMap::new();
+        for &f in &visible {
+            for drop in 0..6 {
+                *ridges.entry(ridge(&facets[f].vertices, drop)).or_insert(0) += 1;
+            }
+        }
+        let mut keep = vec![true; facets.len()];
+        for &f in &visible {
+            keep[f] = false;
+        }
+        let mut next: Vec<Facet> = facets.into_iter().zip(keep).filter(|(_, k)| *k).map(|(f, _)| f).collect();
+        for (r, n) in ridges {
+            if n == 1 {
+                let v = [r[0], r[1], r[2], r[3], r[4], i];
+                if let Some(f) = facet(&p, v, &inside) {
+                    next.push(f);
+                }
+            }
+        }
+        facets = next;
+    }
+    Ok(facets)
+}
+
+/// The ridge of a facet without vertex `drop`, sorted (a key).
+fn ridge(v: &[usize; 6], drop: usize) -> [usize; 5] {
+    let mut r = [0; 5];
+    let mut k = 0;
+    for (j, &x) in v.iter().enumerate() {
+        if j != drop {
+            r[k] = x;
+            k += 1;
+        }
+    }
+    r.sort_unstable();
+    r
+}
+
+/// The facet through `v`, its normal away from `inside`.
+fn facet(p: &[W6], v: [usize; 6], inside: &W6) -> Option<Facet> {
+    let edges = SMatrix::<f64, 6, 5>::from_fn(|r, c| p[v[c + 1]][r] - p[v[0]][r]);
+    // The normal is orthogonal to the five edges: the left singular vector of the smallest
+    // singular value of the 6 × 5 edge matrix completed to 6 × 6.
+    let m = SMatrix::<f64, 6, 6>::from_fn(|r, c| if c < 5 { edges[(r, c)] } else { 0.0 });
+    let svd = m.svd(true, false);
+    let u = svd.u?;
+    let k = (0..6).min_by(|&a, &b| svd.singular_values[a].total_cmp(&svd.singular_values[b]))?;
+    let mut normal: W6 = u.column(k).into_owned();
+    let mut offset = normal.dot(&p[v[0]]);
+    if normal.dot(inside) > offset {
+        normal = -normal;
+        offset = -offset;
+    }
+    Some(Facet { vertices: v, normal, offset })
+}
+
+/// Seven affinely independent points, greedily far apart; `None` if the points span less
+/// than 6-D (beyond `tol`).
+fn initial_simplex(p: &[W6], tol: f64) -> Option<[usize; 7]> {
+    let mut chosen = vec![0usize];
+    let mut basis: Vec<W6> = Vec::new();
+    // First the point farthest from point 0, then repeatedly the farthest from the affine
+    // span so far (Gram–Schmidt residual).
+    while chosen.len() < 7 {
+        let residual = |q: &W6| {
+            let mut r = q - p[chosen[0]];
+            for b in &basis {
+                r -= b * b.dot(&r);
+            }
+            r
+        };
+        let (best, r) =
+            p.iter().enumerate().map(|(i, q)| (i, residual(q))).max_by(|a, b| a.1.norm().total_cmp(&b.1.norm()))?;
+        if r.norm() <= tol {
+            return None;
+        }
+        basis.push(r.normalize());
+        chosen.push(best);
+    }
+    let mut out = [0; 7];
+    out.copy_from_slice(&chosen);
+    Some(out)
+}
+
+/// The Ferrari–Canny epsilon of a set of wrenches: the distance from the origin to the hull's
+/// boundary when the origin is inside; ≤ 0 when it is outside or on it; 0 when the wrenches
+/// span less than 6-D (some wrench cannot be resisted).
+pub fn epsilon(wrenches: &[W6]) -> f64 {
+    match hull(wrenches) {
+        Ok(facets) if !facets.is_empty() => facets.iter().map(|f| f.offset).fold(f64::INFINITY, f64::min),
+        Ok(_) => 0.0,
+        Err(HullError::Degenerate) => 0.0,
+    }
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    fn cube() -> Vec<W6> {
+        (0..64).map(|b: u32| W6::from_fn(|r, _| if b & (1 << r) == 0 { -1.0 } else { 1.0 })).collect()
+    }
+
+    #[test]
+    fn the_cube_and_the_cross_polytope_have_their_known_epsilons() {
+        let e = epsilon(&cube());
+        assert!((e - 1.0).abs() < 1e-6, "{e}");
+        assert!(hull(&cube()).unwrap().len() >= 12);
+        let mut cross: Vec<W6> = Vec::new();
+        for k in 0..6 {
+            for s in [-1.0, 1.0] {
+                cross.push(W6::from_fn(|r, _| if r == k { s } else { 0.0 }));
+            }
+        }
+        let e = epsilon(&cross);
+        assert!((e - 1.0 / 6f64.sqrt()).abs() < 1e-6, "{e}");
+        assert_eq!(hull(&cross).unwrap().len(), 64);
+    }
+
+    #[test]
+    fn an_origin_outside_or_a_flat_set_gives_no_positive_epsilon() {
+        let shifted: Vec<W6> = cube().into_iter().map(|p| p + W6::repeat(3.0)).collect();
+        assert!(epsilon(&shifted) < 0.0);
+        let flat: Vec<W6> = cube()
+            .into_iter()
+            .map(|mut p| {
+                p[5] = 0.0;
+                p
+            })
+            .collect();
+        assert_eq!(epsilon(&flat), 0.0);
+        assert_eq!(epsilon(&[]), 0.0);
+    }
+
+    #[test]
+    fn every_point_lies_inside_every_facet_of_a_random_hull() {
+        let mut rng = rand_chacha::ChaCha8Rng::seed_from_u64(5);
+        for _ in 0..5 {
+            let pts: Vec<W6> = (0..80).map(|_| W6::from_fn(|_, _| rng.random_range(-1.0..1.0))).collect();
+            let facets = hull(&pts).unwrap();
+            for f in &facets {
+                assert!((f.normal.norm() - 1.0).abs() < 1e-9);
+                for q in &pts {
+                    assert!(f.normal.dot(q) <= f.offset + 1e-6, "a point outside a facet");
+                }
+                // Each facet's vertices lie on it.
+                for &v in &f.vertices {
+                    assert!((f.normal.dot(&pts[v]) - f.offset).abs() < 1e-6);
+                }
+            }
+        }
+    }
+}
