@@ -11,7 +11,7 @@
 use super::frames::{LocalFrame, local_frame, sample_indices};
 use super::gripper::{GripperError, GripperModel};
 use crate::perception::index::PointIndex;
-use cairn_drivers::cloud::{PointCloud, SourceLabel};
+use cairn_drivers::cloud::PointCloud;
 use cairn_drivers::geometry::{Point, Pose, Rotation, Vector};
 use cairn_drivers::machine::GripperDesc;
 use nalgebra::{Matrix3, Rotation3, Translation3};
@@ -94,17 +94,19 @@ pub struct Detection {
     pub foreign_points: usize,
     /// Dropped: the closing region holds too few target points.
     pub too_few_points: usize,
+    /// Dropped: the gripper reaches beyond the constraint plane.
+    pub beyond_plane: usize,
 }
 
 /// Why detection cannot run.
 #[derive(Debug, Clone, PartialEq, thiserror::Error)]
 pub enum DetectError {
-    /// The cloud has no normals or no labels, or is empty.
-    #[error("the grasp planning cloud needs points with normals and labels: {0}")]
+    /// A cloud is malformed.
+    #[error("grasp planning cloud: {0}")]
     Cloud(String),
     /// The target has no points.
-    #[error("no points of the target (label {0}) in the cloud")]
-    NoTarget(u16),
+    #[error("the target has no surface points")]
+    NoTarget,
     /// An opening is impossible.
     #[error(transparent)]
     Gripper(#[from] GripperError),
@@ -143,32 +145,64 @@ fn grasp_rotation(f: &LocalFrame, turn: &Rotation3<f64>) -> Rotation {
     Rotation::from_rotation_matrix(&r)
 }
 
-/// Detects grasp hypotheses on the points labelled `target` of `cloud` (with normals and
-/// labels; everything else is obstacle), for gripper `g`.
+/// A half-space the gripper must stay out of: points `x` with `(x − point) · normal > 0`
+/// (the constraint plane at the object's lowest point along the placement direction).
+#[derive(Debug, Clone, Copy, PartialEq)]
+pub struct Forbidden {
+    /// A point on the plane.
+    pub point: Point,
+    /// Unit normal, pointing into the forbidden side.
+    pub normal: Vector,
+}
+
+impl Forbidden {
+    /// Whether any corner of the gripper at `pose` (grasp frame → cloud) is beyond the plane.
+    fn crossed_by(&self, m: &GripperModel, pose: &Pose) -> bool {
+        m.parts.iter().any(|b| {
+            (0..8).any(|c| {
+                let s = |bit: usize| if c & bit == 0 { -1.0 } else { 1.0 };
+                let corner = pose * (b.pose * Point::new(s(1) * b.half.x, s(2) * b.half.y, s(4) * b.half.z));
+                (corner - self.point).dot(&self.normal) > 1e-9
+            })
+        })
+    }
+}
+
+/// Detects grasp hypotheses on `target` (its surface points, with outward normals) among
+/// `obstacles` (every other point of the planning cloud), for gripper `g`; with `forbidden`,
+/// grasps reaching beyond that plane are dropped.
 pub fn detect(
-    cloud: &PointCloud,
-    target: SourceLabel,
+    target: &PointCloud,
+    obstacles: &[Point],
+    forbidden: Option<&Forbidden>,
     g: &GripperDesc,
     p: &DetectParams,
 ) -> Result<Detection, DetectError> {
-    let (Some(_), Some(labels)) = (&cloud.normals, &cloud.labels) else {
-        return Err(DetectError::Cloud("normals or labels missing".into()));
-    };
-    cloud.validate().map_err(|e| DetectError::Cloud(e.to_string()))?;
+    if target.normals.is_none() {
+        return Err(DetectError::Cloud("the target's points need normals".into()));
+    }
+    target.validate().map_err(|e| DetectError::Cloud(e.to_string()))?;
+    if target.is_empty() {
+        return Err(DetectError::NoTarget);
+    }
+    if let Some(i) = obstacles.iter().position(|q| !q.coords.iter().all(|c| c.is_finite())) {
+        return Err(DetectError::Cloud(format!("obstacle point {i} is not finite")));
+    }
     if !(p.frame_radius.is_finite() && p.frame_radius > 0.0 && p.stand_off.is_finite() && p.stand_off >= 0.0) {
         return Err(DetectError::Params("frame_radius must be positive, stand_off not negative".into()));
     }
-    let on_target: Vec<usize> = (0..cloud.len()).filter(|&i| labels[i] == target).collect();
-    if on_target.is_empty() {
-        return Err(DetectError::NoTarget(target.0));
-    }
-    let index = PointIndex::new(&cloud.points).ok_or_else(|| DetectError::Cloud("empty".into()))?;
+    let frames_index = PointIndex::new(&target.points).ok_or(DetectError::NoTarget)?;
+    // One index over everything the gripper can touch: target points first.
+    let nt = target.len();
+    let all: Vec<Point> = target.points.iter().chain(obstacles).copied().collect();
+    let index = PointIndex::new(&all).ok_or(DetectError::NoTarget)?;
     let models: Vec<GripperModel> =
         openings(g, p.openings).into_iter().map(|a| GripperModel::new(g, a)).collect::<Result<_, _>>()?;
     let turns = orientations(p);
     let mut out = Detection::default();
-    for s in sample_indices(&on_target, p.samples, p.seed) {
-        let Some(frame) = local_frame(cloud, &index, &cloud.points[s], p.frame_radius) else { continue };
+    let candidates: Vec<usize> = (0..nt).collect();
+    for s in sample_indices(&candidates, p.samples, p.seed) {
+        let Some(frame) = local_frame(target, &frames_index, &target.points[s], p.frame_radius) else { continue };
         out.frames += 1;
         for turn in &turns {
             let rotation = grasp_rotation(&frame, turn);
@@ -178,14 +212,12 @@ pub fn detect(
                 let back = m.closing.x.1 + p.stand_off;
                 let start =
                     Pose::from_parts(Translation3::from(frame.origin.coords - rotation * Vector::x() * back), rotation);
-                // Every point the gripper can touch on its way: within its reach of the start
-                // or of the sample (it travels at most `back − palm front` to the sample).
+                // Every point the gripper can touch on its way (it travels at most until the
+                // palm's front reaches the sample).
                 let travel = back - m.closing.x.0;
-                let near = index.within(
-                    &Point::from(start.translation.vector + rotation * Vector::x() * travel / 2.0),
-                    m.reach() + travel / 2.0,
-                );
-                let local: Vec<Point> = near.iter().map(|&i| start.inverse_transform_point(&cloud.points[i])).collect();
+                let centre = Point::from(start.translation.vector + rotation * Vector::x() * travel / 2.0);
+                let near = index.within(&centre, m.reach() + travel / 2.0);
+                let local: Vec<Point> = near.iter().map(|&i| start.inverse_transform_point(&all[i])).collect();
                 let Some(advance) = m.free_advance(&local) else {
                     out.start_collides += 1;
                     continue;
@@ -194,7 +226,7 @@ pub fn detect(
                 let (mut inside, mut foreign) = (0, false);
                 for (k, q) in local.iter().enumerate() {
                     if m.closing.contains(&(q - Vector::x() * d)) {
-                        if labels[near[k]] == target {
+                        if near[k] < nt {
                             inside += 1;
                         } else {
                             foreign = true;
@@ -202,12 +234,14 @@ pub fn detect(
                         }
                     }
                 }
+                let pose = start * Pose::translation(d, 0.0, 0.0);
                 if foreign {
                     out.foreign_points += 1;
                 } else if inside < p.min_points {
                     out.too_few_points += 1;
+                } else if forbidden.is_some_and(|f| f.crossed_by(m, &pose)) {
+                    out.beyond_plane += 1;
                 } else {
-                    let pose = start * Pose::translation(d, 0.0, 0.0);
                     out.kept.push(Hypothesis {
                         sample: s,
                         pose,
@@ -228,9 +262,9 @@ mod tests {
     use cairn_drivers::machine::MachineDescription;
 
     /// A box target of size `s` standing on a ground patch, surface points every `step`,
-    /// normals outward; labels 1 (target) and 0 (ground).
-    pub(crate) fn box_on_ground(s: [f64; 3], step: f64) -> PointCloud {
-        let (mut pts, mut nrm, mut lab) = (Vec::new(), Vec::new(), Vec::new());
+    /// normals outward; and the ground's points.
+    pub(crate) fn box_on_ground(s: [f64; 3], step: f64) -> (PointCloud, Vec<Point>) {
+        let (mut pts, mut nrm, mut ground) = (Vec::new(), Vec::new(), Vec::new());
         let n = |l: f64| (l / step).round() as usize;
         let grid =
             |u: f64, v: f64| (0..=n(u)).flat_map(move |i| (0..=n(v)).map(move |k| (i as f64 * step, k as f64 * step)));
@@ -251,24 +285,21 @@ mod tests {
                 nrm.push(Vector::new(nx, 0.0, 0.0));
             }
         }
-        lab.resize(pts.len(), SourceLabel(1));
         for (u, v) in grid(6.0, 6.0) {
             let p = Point::new(u - 3.0, v - 3.0, 0.0);
             if p.x.abs() > a / 2.0 + 0.01 || p.y.abs() > b / 2.0 + 0.01 {
-                pts.push(p);
-                nrm.push(Vector::z());
-                lab.push(SourceLabel(0));
+                ground.push(p);
             }
         }
-        PointCloud::new(pts, Some(nrm), Some(lab)).unwrap()
+        (PointCloud::new(pts, Some(nrm), None).unwrap(), ground)
     }
 
     #[test]
     fn grasps_on_a_box_enclose_it_collide_with_nothing_and_approach_into_it() {
         let g = MachineDescription::heap().unwrap().gripper;
-        let cloud = box_on_ground([0.8, 0.6, 0.7], 0.04);
+        let (target, ground) = box_on_ground([0.8, 0.6, 0.7], 0.04);
         let p = DetectParams { samples: 120, ..DetectParams::default() };
-        let d = detect(&cloud, SourceLabel(1), &g, &p).unwrap();
+        let d = detect(&target, &ground, None, &g, &p).unwrap();
         eprintln!(
             "{} frames, {} tried: {} kept, {} start collides, {} foreign, {} too few",
             d.frames,
@@ -284,34 +315,44 @@ mod tests {
             let m = GripperModel::new(&g, h.aperture).unwrap();
             // Nothing inside a part: the sweep stopped at contact (touching, so back by 1 µm).
             let touching = h.pose * Pose::translation(-1e-6, 0.0, 0.0);
-            let local: Vec<Point> = cloud.points.iter().map(|q| touching.inverse_transform_point(q)).collect();
+            let all: Vec<Point> = target.points.iter().chain(&ground).copied().collect();
+            let local: Vec<Point> = all.iter().map(|q| touching.inverse_transform_point(q)).collect();
             for part in &m.parts {
                 assert!(local.iter().all(|q| !part.contains(q)));
             }
             // The closing region holds the target only.
-            let labels = cloud.labels.as_ref().unwrap();
             let enclosed: Vec<usize> = (0..local.len()).filter(|&i| m.closing.contains(&local[i])).collect();
-            assert!(enclosed.len() >= 10 && enclosed.iter().all(|&i| labels[i] == SourceLabel(1)));
+            assert!(enclosed.len() >= 10 && enclosed.iter().all(|&i| i < target.len()));
         }
         // Approaches go into the surface (at edges the frame's averaged normal and the turns
         // let a few graze it).
-        let normals = cloud.normals.as_ref().unwrap();
+        let normals = target.normals.as_ref().unwrap();
         let into = d.kept.iter().filter(|h| h.approach().dot(&normals[h.sample]) < 0.0).count();
         assert!(into as f64 > 0.9 * d.kept.len() as f64, "{into} of {}", d.kept.len());
         // Grasps from above exist (the box stands on the ground: from the side the jaws would
         // have to go into it).
         assert!(d.kept.iter().any(|h| h.approach().z < -0.9));
+        // A constraint plane at the box's half height: no part may go below it.
+        let f = Forbidden { point: Point::new(0.0, 0.0, 0.35), normal: -Vector::z() };
+        let d2 = detect(&target, &ground, Some(&f), &g, &p).unwrap();
+        assert!(d2.beyond_plane > 0 && d2.kept.len() < d.kept.len());
+        for h in &d2.kept {
+            let m = GripperModel::new(&g, h.aperture).unwrap();
+            assert!(!f.crossed_by(&m, &h.pose));
+        }
     }
 
     #[test]
     fn bad_clouds_and_targets_are_errors() {
         let g = MachineDescription::heap().unwrap().gripper;
-        let cloud = box_on_ground([0.8, 0.6, 0.7], 0.1);
-        assert!(matches!(detect(&cloud, SourceLabel(9), &g, &DetectParams::default()), Err(DetectError::NoTarget(9))));
-        let bare = PointCloud { normals: None, ..cloud.clone() };
-        assert!(matches!(detect(&bare, SourceLabel(1), &g, &DetectParams::default()), Err(DetectError::Cloud(_))));
+        let (target, ground) = box_on_ground([0.8, 0.6, 0.7], 0.1);
+        let none = PointCloud { points: vec![], normals: Some(vec![]), labels: None };
+        assert!(matches!(detect(&none, &ground, None, &g, &DetectParams::default()), Err(DetectError::NoTarget)));
+        let bare = PointCloud { normals: None, ..target.clone() };
+        assert!(matches!(detect(&bare, &ground, None, &g, &DetectParams::default()), Err(DetectError::Cloud(_))));
         let p = DetectParams { frame_radius: -1.0, ..DetectParams::default() };
-        assert!(matches!(detect(&cloud, SourceLabel(1), &g, &p), Err(DetectError::Params(_))));
-        assert!(detect(&PointCloud::default(), SourceLabel(1), &g, &DetectParams::default()).is_err());
+        assert!(matches!(detect(&target, &ground, None, &g, &p), Err(DetectError::Params(_))));
+        let nan = [Point::new(f64::NAN, 0.0, 0.0)];
+        assert!(matches!(detect(&target, &nan, None, &g, &DetectParams::default()), Err(DetectError::Cloud(_))));
     }
 }

@@ -1,0 +1,296 @@
+//! Grasp planning as one function: the planning cloud at the desired pose, detection, force
+//! closure, collision at the pick pose, ranking. The result keeps every surviving grasp,
+//! ranked, in the stone's frame (so that after a slip the next one can be re-checked at the
+//! re-localized pose), with the counts and times per stage; or the reason nothing survived
+//! (the trigger for reorientation).
+
+use super::closure::{ClosureParams, force_closure, ray_mesh};
+use super::detect::{DetectError, DetectParams, Hypothesis, detect};
+use super::gripper::GripperModel;
+use super::rank::{Costs, RankParams, Tier, costs, rank};
+use super::scene::{CloudError, CloudParams, planning_cloud};
+use crate::perception::index::PointIndex;
+use crate::perception::par_chunks;
+use cairn_drivers::geometry::{Point, Pose, Vector};
+use cairn_drivers::machine::GripperDesc;
+use cairn_drivers::stone::Stone;
+use std::time::{Duration, Instant};
+
+/// Every setting of the planner.
+#[derive(Debug, Clone, PartialEq, Default)]
+pub struct PlanParams {
+    /// The planning cloud.
+    pub cloud: CloudParams,
+    /// Detection.
+    pub detect: DetectParams,
+    /// Force closure.
+    pub closure: ClosureParams,
+    /// Ranking.
+    pub rank: RankParams,
+}
+
+/// The stone where it lies now.
+#[derive(Debug, Clone, Copy)]
+pub struct PickSite<'a> {
+    /// `T_world_stone` at the pick location (localized).
+    pub pose: Pose,
+    /// The scan around it, without the stone's own points.
+    pub obstacles: &'a [Point],
+}
+
+/// A planned grasp.
+#[derive(Debug, Clone, PartialEq)]
+pub struct PlannedGrasp {
+    /// `T_stone_grasp`: the TCP at the grasp in the stone's frame (x approach, y closing).
+    pub t_stone_grasp: Pose,
+    /// Opening, m.
+    pub aperture: f64,
+    /// Jaw angle for it, rad.
+    pub angle: f64,
+    /// Its costs.
+    pub costs: Costs,
+    /// Where it left the ranking.
+    pub tier: Tier,
+    /// Ferrari–Canny epsilon of the analytic force-closure test.
+    pub epsilon: f64,
+}
+
+/// Why no grasp survived.
+#[derive(Debug, Clone, Copy, PartialEq, Eq)]
+pub enum NoGrasp {
+    /// Detection found no hypothesis.
+    NoneDetected,
+    /// None is force-closed.
+    NoneForceClosed,
+    /// Every force-closed one collides at the pick pose.
+    AllCollideAtPick,
+}
+
+impl std::fmt::Display for NoGrasp {
+    fn fmt(&self, f: &mut std::fmt::Formatter<'_>) -> std::fmt::Result {
+        f.write_str(match self {
+            NoGrasp::NoneDetected => "no grasp hypothesis fits the stone at its desired pose",
+            NoGrasp::NoneForceClosed => "no hypothesis is force-closed",
+            NoGrasp::AllCollideAtPick => "every force-closed grasp collides at the pick pose",
+        })
+    }
+}
+
+/// One stage's figures.
+#[derive(Debug, Clone, PartialEq)]
+pub struct StageReport {
+    /// Stage name.
+    pub name: &'static str,
+    /// What came out of it.
+    pub count: usize,
+    /// How long it took.
+    pub time: Duration,
+}
+
+/// The planner's answer.
+#[derive(Debug, Clone, PartialEq)]
+pub struct GraspPlan {
+    /// Surviving grasps, best first.
+    pub grasps: Vec<PlannedGrasp>,
+    /// Why there are none, if there are none.
+    pub none: Option<NoGrasp>,
+    /// The placement direction used.
+    pub placement: Vector,
+    /// Counts and times per stage, in order.
+    pub stages: Vec<StageReport>,
+    /// Detection's own drop counts: start collides, foreign points, too few, beyond the plane.
+    pub dropped: [usize; 4],
+}
+
+/// Why planning could not run.
+#[derive(Debug, Clone, PartialEq, thiserror::Error)]
+pub enum GraspError {
+    /// The planning cloud.
+    #[error(transparent)]
+    Cloud(#[from] CloudError),
+    /// Detection.
+    #[error(transparent)]
+    Detect(#[from] DetectError),
+    /// The stone's mesh cannot be ray cast.
+    #[error("the stone's mesh is unusable for contact search")]
+    Mesh,
+}
+
+/// Plans grasps for `stone`, to be placed at `place` among `map` points and `neighbours`
+/// (localized stones there), lying now at `pick`; `placement` is the wall plan's direction if
+/// it gives one.
+#[allow(clippy::too_many_arguments)] // the scene's parts, each once
+pub fn plan_grasps(
+    stone: &Stone,
+    place: &Pose,
+    map: &[Point],
+    neighbours: &[(&Stone, Pose)],
+    placement: Option<Vector>,
+    pick: &PickSite<'_>,
+    g: &GripperDesc,
+    p: &PlanParams,
+) -> Result<GraspPlan, GraspError> {
+    let mut stages = Vec::new();
+    let mut clock = Instant::now();
+    let mut lap = |name: &'static str, count: usize, stages: &mut Vec<StageReport>| {
+        stages.push(StageReport { name, count, time: clock.elapsed() });
+        clock = Instant::now();
+    };
+    let cloud = planning_cloud(stone, place, map, neighbours, placement, &p.cloud)?;
+    lap("planning cloud", cloud.target.len() + cloud.obstacles.len(), &mut stages);
+    let d = detect(&cloud.target, &cloud.obstacles, Some(&cloud.forbidden), g, &p.detect)?;
+    let dropped = [d.start_collides, d.foreign_points, d.too_few_points, d.beyond_plane];
+    lap("hypotheses", d.kept.len(), &mut stages);
+    let done = |none, grasps, stages| GraspPlan { grasps, none, placement: cloud.placement, stages, dropped };
+    if d.kept.is_empty() {
+        return Ok(done(Some(NoGrasp::NoneDetected), Vec::new(), stages));
+    }
+    // Force closure on the mesh, in parallel.
+    let mesh = ray_mesh(stone.mesh()).ok_or(GraspError::Mesh)?;
+    let rho = stone.mass_properties().radius_of_gyration();
+    let models: Vec<GripperModel> = {
+        let mut a: Vec<f64> = d.kept.iter().map(|h| h.aperture).collect();
+        a.sort_by(f64::total_cmp);
+        a.dedup();
+        a.iter().filter_map(|&x| GripperModel::new(g, x).ok()).collect()
+    };
+    let model = |h: &Hypothesis| models.iter().find(|m| m.aperture == h.aperture);
+    let verdicts: Vec<f64> = par_chunks(d.kept.len(), 16, |r| {
+        d.kept[r]
+            .iter()
+            .map(|h| {
+                let Some(m) = model(h) else { return 0.0 };
+                let c = force_closure(&mesh, &(h.pose.inverse() * place), &Point::origin(), rho, m, &p.closure);
+                if c.force_closed() { c.epsilon } else { 0.0 }
+            })
+            .collect::<Vec<_>>()
+    })
+    .into_iter()
+    .flatten()
+    .collect();
+    let closed: Vec<(Hypothesis, f64)> = d.kept.into_iter().zip(verdicts).filter(|(_, e)| *e > 0.0).collect();
+    lap("force-closed", closed.len(), &mut stages);
+    if closed.is_empty() {
+        return Ok(done(Some(NoGrasp::NoneForceClosed), Vec::new(), stages));
+    }
+    // Carried to the pick pose and swept in along the approach there.
+    let carry = pick.pose * place.inverse();
+    let pick_index = PointIndex::new(pick.obstacles);
+    let free: Vec<(Hypothesis, f64)> = closed
+        .into_iter()
+        .filter(|(h, _)| {
+            let Some(m) = model(h) else { return false };
+            let at_pick = carry * h.pose;
+            let back = m.closing.x.1 + p.detect.stand_off;
+            !collides(&pick_index, pick.obstacles, m, &at_pick, back)
+        })
+        .collect();
+    lap("free at pick", free.len(), &mut stages);
+    if free.is_empty() {
+        return Ok(done(Some(NoGrasp::AllCollideAtPick), Vec::new(), stages));
+    }
+    let with_costs: Vec<((Hypothesis, f64), Costs)> = free
+        .into_iter()
+        .map(|(h, e)| {
+            let c = costs(&h, &cloud.placement, &cloud.com);
+            ((h, e), c)
+        })
+        .collect();
+    let ranked = rank(with_costs, &p.rank);
+    let to_stone = place.inverse();
+    let grasps = ranked
+        .into_iter()
+        .map(|((h, epsilon), costs, tier)| PlannedGrasp {
+            t_stone_grasp: to_stone * h.pose,
+            aperture: h.aperture,
+            angle: h.angle,
+            costs,
+            tier,
+            epsilon,
+        })
+        .collect::<Vec<_>>();
+    lap("ranked", grasps.len(), &mut stages);
+    Ok(done(None, grasps, stages))
+}
+
+/// Whether the gripper, coming in along its approach from `back` before `pose`, touches one of
+/// `points` before it gets there.
+pub fn collides(index: &Option<PointIndex>, points: &[Point], m: &GripperModel, pose: &Pose, back: f64) -> bool {
+    let Some(index) = index else { return false };
+    let start = pose * Pose::translation(-back, 0.0, 0.0);
+    let centre = pose * Point::new(-back / 2.0, 0.0, 0.0);
+    let near = index.within(&centre, m.reach() + back / 2.0);
+    let local: Vec<Point> = near.iter().map(|&i| start.inverse_transform_point(&points[i])).collect();
+    match m.free_advance(&local) {
+        None => true,
+        Some(d) => d < back - 1e-9,
+    }
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+    use cairn_drivers::machine::MachineDescription;
+    use cairn_drivers::mesh::box_mesh;
+
+    fn block(id: &str, size: [f64; 3]) -> Stone {
+        Stone::from_mesh(id.parse().unwrap(), box_mesh(size), 2700.0).unwrap().0
+    }
+
+    fn ground(z: f64) -> Vec<Point> {
+        (0..121)
+            .flat_map(|i| (0..121).map(move |k| Point::new(-3.0 + i as f64 * 0.05, -3.0 + k as f64 * 0.05, z)))
+            .collect()
+    }
+
+    fn params() -> PlanParams {
+        PlanParams { detect: DetectParams { samples: 150, ..DetectParams::default() }, ..PlanParams::default() }
+    }
+
+    #[test]
+    fn a_block_between_two_neighbours_gets_only_grasps_whose_jaws_clear_them() {
+        let g = MachineDescription::heap().unwrap().gripper;
+        let s = block("t", [0.8, 0.6, 0.5]);
+        let n = block("n", [0.8, 0.6, 0.9]);
+        let place = Pose::translation(0.0, 0.0, 0.25);
+        let (left, right) = (Pose::translation(0.0, 0.65, 0.45), Pose::translation(0.0, -0.65, 0.45));
+        let pick_ground: Vec<Point> = ground(0.0).into_iter().map(|p| p + Vector::new(4.0, 0.0, 0.0)).collect();
+        let pick = PickSite { pose: Pose::translation(4.0, 0.0, 0.25), obstacles: &pick_ground };
+        let plan =
+            plan_grasps(&s, &place, &ground(0.0), &[(&n, left), (&n, right)], None, &pick, &g, &params()).unwrap();
+        for st in &plan.stages {
+            eprintln!("{:>15}: {:5} in {:?}", st.name, st.count, st.time);
+        }
+        eprintln!("dropped (start collides, foreign, too few, beyond plane): {:?}", plan.dropped);
+        assert_eq!(plan.none, None);
+        assert!(!plan.grasps.is_empty());
+        for gr in &plan.grasps {
+            let closing = place.rotation * (gr.t_stone_grasp.rotation * Vector::y());
+            // The jaws (0.3 m thick) cannot go into the 5 cm gaps: they close along x.
+            assert!(closing.y.abs() < 0.5, "closing {closing}");
+            assert!(gr.epsilon > 0.0);
+        }
+        // The best comes from above.
+        let best = &plan.grasps[0];
+        assert!((place.rotation * (best.t_stone_grasp.rotation * Vector::x())).z < -0.8);
+        // Without neighbours, grasps closing along y exist too.
+        let free = plan_grasps(&s, &place, &ground(0.0), &[], None, &pick, &g, &params()).unwrap();
+        assert!(free.grasps.iter().any(|gr| (gr.t_stone_grasp.rotation * Vector::y()).y.abs() > 0.8));
+    }
+
+    #[test]
+    fn a_pick_site_that_blocks_every_grasp_is_the_reason_given() {
+        let g = MachineDescription::heap().unwrap().gripper;
+        let s = block("t", [0.8, 0.6, 0.5]);
+        let place = Pose::translation(0.0, 0.0, 0.25);
+        // At the pick the stone lies under a low roof of points just above it.
+        let roof: Vec<Point> = (0..81)
+            .flat_map(|i| (0..81).map(move |k| Point::new(4.0 - 2.0 + i as f64 * 0.05, -2.0 + k as f64 * 0.05, 0.55)))
+            .chain(ground(0.0).into_iter().map(|p| p + Vector::new(4.0, 0.0, 0.0)))
+            .collect();
+        let pick = PickSite { pose: Pose::translation(4.0, 0.0, 0.25), obstacles: &roof };
+        let plan = plan_grasps(&s, &place, &ground(0.0), &[], None, &pick, &g, &params()).unwrap();
+        assert_eq!(plan.none, Some(NoGrasp::AllCollideAtPick));
+        assert!(plan.grasps.is_empty());
+    }
+}
