@@ -11,6 +11,7 @@
 use super::frames::{LocalFrame, local_frame, sample_indices};
 use super::gripper::{GripperError, GripperModel};
 use crate::perception::index::PointIndex;
+use crate::perception::par_chunks;
 use cairn_drivers::cloud::PointCloud;
 use cairn_drivers::geometry::{Point, Pose, Rotation, Vector};
 use cairn_drivers::machine::GripperDesc;
@@ -199,34 +200,107 @@ pub fn detect(
     let models: Vec<GripperModel> =
         openings(g, p.openings).into_iter().map(|a| GripperModel::new(g, a)).collect::<Result<_, _>>()?;
     let turns = orientations(p);
-    let mut out = Detection::default();
+    let bounds: Vec<[f64; 6]> = models.iter().map(part_bounds).collect();
     let candidates: Vec<usize> = (0..nt).collect();
-    for s in sample_indices(&candidates, p.samples, p.seed) {
-        let Some(frame) = local_frame(target, &frames_index, &target.points[s], p.frame_radius) else { continue };
+    let samples = sample_indices(&candidates, p.samples, p.seed);
+    let ctx = Context { target, all: &all, nt, index: &index, frames_index: &frames_index, models: &models, bounds: &bounds, turns: &turns, forbidden, p };
+    // Samples in parallel, merged in order (the result does not depend on the core count).
+    let parts = par_chunks(samples.len(), 8, |r| {
+        let mut out = Detection::default();
+        for &s in &samples[r] {
+            ctx.sample(s, &mut out);
+        }
+        out
+    });
+    let mut out = Detection::default();
+    for d in parts {
+        out.kept.extend(d.kept);
+        out.frames += d.frames;
+        out.tried += d.tried;
+        out.start_collides += d.start_collides;
+        out.foreign_points += d.foreign_points;
+        out.too_few_points += d.too_few_points;
+        out.beyond_plane += d.beyond_plane;
+    }
+    Ok(out)
+}
+
+/// The bounding box of a gripper's parts in the grasp frame: [x0, x1, y0, y1, z0, z1].
+fn part_bounds(m: &GripperModel) -> [f64; 6] {
+    let mut b = [f64::INFINITY, f64::NEG_INFINITY, f64::INFINITY, f64::NEG_INFINITY, f64::INFINITY, f64::NEG_INFINITY];
+    for part in &m.parts {
+        for c in 0..8 {
+            let s = |bit: usize| if c & bit == 0 { -1.0 } else { 1.0 };
+            let q = part.pose * Point::new(s(1) * part.half.x, s(2) * part.half.y, s(4) * part.half.z);
+            for k in 0..3 {
+                b[2 * k] = b[2 * k].min(q[k]);
+                b[2 * k + 1] = b[2 * k + 1].max(q[k]);
+            }
+        }
+    }
+    b
+}
+
+/// What every sample's search reads.
+struct Context<'a> {
+    target: &'a PointCloud,
+    /// Target points, then obstacles.
+    all: &'a [Point],
+    nt: usize,
+    index: &'a PointIndex,
+    frames_index: &'a PointIndex,
+    models: &'a [GripperModel],
+    bounds: &'a [[f64; 6]],
+    turns: &'a [Rotation3<f64>],
+    forbidden: Option<&'a Forbidden>,
+    p: &'a DetectParams,
+}
+
+impl Context<'_> {
+    /// Every hypothesis at sample `s`, counted into `out`.
+    fn sample(&self, s: usize, out: &mut Detection) {
+        let p = self.p;
+        let Some(frame) = local_frame(self.target, self.frames_index, &self.target.points[s], p.frame_radius) else {
+            return;
+        };
         out.frames += 1;
-        for turn in &turns {
+        // One neighbourhood for every hypothesis here: the TCP stays within `back` before and
+        // the palm's depth past the sample, and every part within its reach of the TCP.
+        let radius = self
+            .models
+            .iter()
+            .map(|m| m.reach() + (m.closing.x.1 + p.stand_off).max(-m.closing.x.0))
+            .fold(0.0, f64::max);
+        let near = self.index.within(&frame.origin, radius);
+        let rel: Vec<Vector> = near.iter().map(|&i| self.all[i] - frame.origin).collect();
+        let mut local: Vec<(Point, bool)> = Vec::with_capacity(rel.len());
+        for turn in self.turns {
             let rotation = grasp_rotation(&frame, turn);
-            for m in &models {
+            let inv = rotation.inverse();
+            for (m, b) in self.models.iter().zip(self.bounds) {
                 out.tried += 1;
                 // The jaw tips start `stand_off` before the sample, on the approach line.
                 let back = m.closing.x.1 + p.stand_off;
-                let start =
-                    Pose::from_parts(Translation3::from(frame.origin.coords - rotation * Vector::x() * back), rotation);
-                // Every point the gripper can touch on its way (it travels at most until the
-                // palm's front reaches the sample).
                 let travel = back - m.closing.x.0;
-                let centre = Point::from(start.translation.vector + rotation * Vector::x() * travel / 2.0);
-                let near = index.within(&centre, m.reach() + travel / 2.0);
-                let local: Vec<Point> = near.iter().map(|&i| start.inverse_transform_point(&all[i])).collect();
-                let Some(advance) = m.free_advance(&local) else {
+                // In the start frame: the sample at x = back. Only points in the parts' swept
+                // bounding box can be touched or enclosed.
+                local.clear();
+                for (k, r) in rel.iter().enumerate() {
+                    let q = inv * r;
+                    let q = Point::new(q.x + back, q.y, q.z);
+                    if q.y >= b[2] && q.y <= b[3] && q.z >= b[4] && q.z <= b[5] && q.x >= b[0] && q.x <= b[1] + travel {
+                        local.push((q, near[k] < self.nt));
+                    }
+                }
+                let Some(advance) = m.free_advance(local.iter().map(|(q, _)| q)) else {
                     out.start_collides += 1;
                     continue;
                 };
                 let d = advance.min(travel);
                 let (mut inside, mut foreign) = (0, false);
-                for (k, q) in local.iter().enumerate() {
+                for (q, on_target) in &local {
                     if m.closing.contains(&(q - Vector::x() * d)) {
-                        if near[k] < nt {
+                        if *on_target {
                             inside += 1;
                         } else {
                             foreign = true;
@@ -234,26 +308,20 @@ pub fn detect(
                         }
                     }
                 }
+                let start = Pose::from_parts(Translation3::from(frame.origin.coords - rotation * Vector::x() * back), rotation);
                 let pose = start * Pose::translation(d, 0.0, 0.0);
                 if foreign {
                     out.foreign_points += 1;
                 } else if inside < p.min_points {
                     out.too_few_points += 1;
-                } else if forbidden.is_some_and(|f| f.crossed_by(m, &pose)) {
+                } else if self.forbidden.is_some_and(|f| f.crossed_by(m, &pose)) {
                     out.beyond_plane += 1;
                 } else {
-                    out.kept.push(Hypothesis {
-                        sample: s,
-                        pose,
-                        aperture: m.aperture,
-                        angle: m.angle,
-                        enclosed: inside,
-                    });
+                    out.kept.push(Hypothesis { sample: s, pose, aperture: m.aperture, angle: m.angle, enclosed: inside });
                 }
             }
         }
     }
-    Ok(out)
 }
 
 #[cfg(test)]
