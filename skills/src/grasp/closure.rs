@@ -1,6 +1,7 @@
 //! Analytic force closure on the stone's mesh: where each jaw's inner face first touches the
-//! stone as the jaws close (rays from a grid on the face along the closing direction; the
-//! hits within `patch` of the first make the contact patch), friction cones of `cone_edges`
+//! stone as the jaw turns shut about its pivot (rays from a grid on the face along its inward
+//! normal, the jaw stepped closed by the least gap until it touches; the hits within `patch`
+//! of the first make the contact patch), friction cones of `cone_edges`
 //! edges at coefficient `mu`, wrenches with torques divided by the stone's radius of gyration,
 //! and the Ferrari–Canny epsilon: the distance from the origin to the boundary of the convex
 //! hull of those wrenches in 6-D ([`super::hull`]). A grasp is force-closed when it is antipodal (the
@@ -9,6 +10,7 @@
 use super::gripper::GripperModel;
 use cairn_drivers::geometry::convert::{from_glam_vector, to_glam_point, to_glam_pose, to_glam_vector};
 use cairn_drivers::geometry::{Point, Pose, Vector};
+use cairn_drivers::machine::GripperDesc;
 use cairn_drivers::mesh::TriMesh;
 use parry3d::query::{Ray, RayCast};
 
@@ -19,7 +21,7 @@ pub struct ClosureParams {
     pub mu: f64,
     /// Edges of the linearised friction cone (8).
     pub cone_edges: usize,
-    /// Ray grid on each jaw face: along the jaw, across it (6 × 3).
+    /// Ray grid on each jaw face: along the jaw (ends included), across it (8 × 3).
     pub grid: (usize, usize),
     /// Hits within this distance of a jaw's first contact belong to its patch, m (0.02).
     pub patch: f64,
@@ -29,7 +31,7 @@ pub struct ClosureParams {
 
 impl Default for ClosureParams {
     fn default() -> Self {
-        ClosureParams { mu: 0.5, cone_edges: 8, grid: (6, 3), patch: 0.02, contacts_per_jaw: 4 }
+        ClosureParams { mu: 0.5, cone_edges: 8, grid: (8, 3), patch: 0.02, contacts_per_jaw: 4 }
     }
 }
 
@@ -68,11 +70,12 @@ pub fn force_closure(
     t_grasp_stone: &Pose,
     com: &Point,
     rho: f64,
+    g: &GripperDesc,
     m: &GripperModel,
     p: &ClosureParams,
 ) -> Closure {
     let pose = to_glam_pose(t_grasp_stone);
-    let contacts = [0, 1].map(|j| jaw_contacts(mesh, &pose, m, j + 1, p));
+    let contacts = [0, 1].map(|j| closing_contacts(mesh, &pose, g, m.angle, j + 1, p));
     let com = t_grasp_stone * com;
     let antipodal = antipodal(&contacts, p.mu);
     let epsilon =
@@ -80,25 +83,59 @@ pub fn force_closure(
     Closure { contacts, antipodal, epsilon }
 }
 
-/// The patch jaw `part` (1 or 2 in `m.parts`) touches first as it closes.
+/// The jaw closes from `open` (rad) about its pivot until its face is within `TOUCH` of the
+/// stone; its contacts there. None if it closes to its limit without touching.
+fn closing_contacts(
+    mesh: &parry3d::shape::TriMesh,
+    pose: &parry3d::math::Pose,
+    g: &GripperDesc,
+    open: f64,
+    part: usize,
+    p: &ClosureParams,
+) -> Vec<Contact> {
+    const TOUCH: f64 = 0.01;
+    let lowest = g.jaw_angle_limits.value[0];
+    let reach = g.jaw.length + g.jaw.thickness;
+    let mut angle = open;
+    for _ in 0..200 {
+        let m = GripperModel::at_angle(g, angle);
+        let (gap, contacts) = jaw_contacts(mesh, pose, &m, part, p);
+        if gap <= TOUCH {
+            return contacts;
+        }
+        if angle <= lowest {
+            return Vec::new();
+        }
+        // No face point moves more than `reach` per radian: this step cannot pass the stone.
+        // (No hit at all: the face does not look at the stone yet; turn on by a small step.)
+        let step = if gap.is_finite() { (gap - TOUCH / 2.0).max(0.002) / reach } else { 0.05 };
+        angle = (angle - step).max(lowest);
+    }
+    Vec::new()
+}
+
+/// The least gap from jaw `part` (1 or 2 in `m.parts`) to the stone along its inward normal,
+/// and the patch within `patch` of it.
 fn jaw_contacts(
     mesh: &parry3d::shape::TriMesh,
     pose: &parry3d::math::Pose,
     m: &GripperModel,
     part: usize,
     p: &ClosureParams,
-) -> Vec<Contact> {
+) -> (f64, Vec<Contact>) {
     let jaw = &m.parts[part];
     let other = &m.parts[3 - part];
     // The jaw's inner side: its local y towards the other jaw.
     let towards = jaw.pose.inverse_transform_point(&Point::from(other.pose.translation.vector)).y.signum();
     let dir = jaw.pose.rotation * Vector::new(0.0, towards, 0.0);
-    let max = (other.pose.translation.vector - jaw.pose.translation.vector).norm() + jaw.half.x;
+    // Far enough to cross to the other jaw's line (the stone lies between).
+    let max = (other.pose.translation.vector - jaw.pose.translation.vector).norm() + 2.0 * jaw.half.x;
     let (nu, nv) = (p.grid.0.max(1), p.grid.1.max(1));
     let mut hits = Vec::new();
     for i in 0..nu {
         for k in 0..nv {
-            let u = -jaw.half.x + 2.0 * jaw.half.x * (i as f64 + 0.5) / nu as f64;
+            // Along the jaw from pivot to tip, both ends included (tip grasps touch there).
+            let u = -jaw.half.x + 2.0 * jaw.half.x * i as f64 / (nu.max(2) - 1) as f64;
             let v = -jaw.half.z + 2.0 * jaw.half.z * (k as f64 + 0.5) / nv as f64;
             let origin = jaw.pose * Point::new(u, towards * jaw.half.y, v);
             let ray = Ray::new(to_glam_point(&origin), to_glam_vector(&dir));
@@ -116,8 +153,8 @@ fn jaw_contacts(
         }
     }
     hits.sort_by(|a, b| a.0.total_cmp(&b.0));
-    let first = hits.first().map_or(0.0, |h| h.0);
-    hits.into_iter().filter(|h| h.0 <= first + p.patch).take(p.contacts_per_jaw).map(|h| h.1).collect()
+    let Some(first) = hits.first().map(|h| h.0) else { return (f64::INFINITY, Vec::new()) };
+    (first, hits.into_iter().filter(|h| h.0 <= first + p.patch).take(p.contacts_per_jaw).map(|h| h.1).collect())
 }
 
 /// The line between the two patches' centres lies inside both patches' friction cones.
@@ -201,7 +238,7 @@ mod tests {
         let m = GripperModel::new(&g, aperture).unwrap();
         let props = cairn_drivers::mesh::mass::mass_properties(mesh).unwrap();
         let p = ClosureParams { mu, ..ClosureParams::default() };
-        force_closure(&ray_mesh(mesh).unwrap(), &at, &props.center_of_mass, props.radius_of_gyration(), &m, &p)
+        force_closure(&ray_mesh(mesh).unwrap(), &at, &props.center_of_mass, props.radius_of_gyration(), &g, &m, &p)
     }
 
     #[test]

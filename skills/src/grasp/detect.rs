@@ -203,7 +203,18 @@ pub fn detect(
     let bounds: Vec<[f64; 6]> = models.iter().map(part_bounds).collect();
     let candidates: Vec<usize> = (0..nt).collect();
     let samples = sample_indices(&candidates, p.samples, p.seed);
-    let ctx = Context { target, all: &all, nt, index: &index, frames_index: &frames_index, models: &models, bounds: &bounds, turns: &turns, forbidden, p };
+    let ctx = Context {
+        target,
+        all: &all,
+        nt,
+        index: &index,
+        frames_index: &frames_index,
+        models: &models,
+        bounds: &bounds,
+        turns: &turns,
+        forbidden,
+        p,
+    };
     // Samples in parallel, merged in order (the result does not depend on the core count).
     let parts = par_chunks(samples.len(), 8, |r| {
         let mut out = Detection::default();
@@ -308,7 +319,8 @@ impl Context<'_> {
                         }
                     }
                 }
-                let start = Pose::from_parts(Translation3::from(frame.origin.coords - rotation * Vector::x() * back), rotation);
+                let start =
+                    Pose::from_parts(Translation3::from(frame.origin.coords - rotation * Vector::x() * back), rotation);
                 let pose = start * Pose::translation(d, 0.0, 0.0);
                 if foreign {
                     out.foreign_points += 1;
@@ -317,7 +329,13 @@ impl Context<'_> {
                 } else if self.forbidden.is_some_and(|f| f.crossed_by(m, &pose)) {
                     out.beyond_plane += 1;
                 } else {
-                    out.kept.push(Hypothesis { sample: s, pose, aperture: m.aperture, angle: m.angle, enclosed: inside });
+                    out.kept.push(Hypothesis {
+                        sample: s,
+                        pose,
+                        aperture: m.aperture,
+                        angle: m.angle,
+                        enclosed: inside,
+                    });
                 }
             }
         }

@@ -103,6 +103,13 @@ impl GripperModel {
     /// The gripper opened to `aperture` (m between the jaw tips' inner faces).
     pub fn new(g: &GripperDesc, aperture: f64) -> Result<Self, GripperError> {
         let angle = g.angle_for_aperture(aperture).ok_or(GripperError::Aperture(aperture, g.max_aperture.value))?;
+        Ok(Self::at_angle(g, angle))
+    }
+
+    /// The gripper with its jaws at `angle` (rad, outward positive; not checked against the
+    /// limits: closing sweeps use it).
+    pub fn at_angle(g: &GripperDesc, angle: f64) -> Self {
+        let aperture = g.aperture_at(angle);
         // The grasp frame is the gripper frame moved to the TCP (same axes).
         let to_grasp = Pose::translation(-g.tcp.xyz[0], -g.tcp.xyz[1], -g.tcp.xyz[2]);
         let palm = GripperBox {
@@ -129,7 +136,7 @@ impl GripperModel {
             half_z: j.width / 2.0,
             jaws: [(parts[1], inward(&parts[1])), (parts[2], inward(&parts[2]))],
         };
-        Ok(GripperModel { angle, aperture, parts, closing })
+        GripperModel { angle, aperture, parts, closing }
     }
 
     /// How far the gripper, starting where it is, can move along its approach (+x of the

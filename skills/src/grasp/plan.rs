@@ -160,7 +160,7 @@ pub fn plan_grasps(
             .iter()
             .map(|h| {
                 let Some(m) = model(h) else { return 0.0 };
-                let c = force_closure(&mesh, &(h.pose.inverse() * place), &Point::origin(), rho, m, &p.closure);
+                let c = force_closure(&mesh, &(h.pose.inverse() * place), &Point::origin(), rho, g, m, &p.closure);
                 if c.force_closed() { c.epsilon } else { 0.0 }
             })
             .collect::<Vec<_>>()

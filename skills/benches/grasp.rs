@@ -1,0 +1,77 @@
+//! Grasp planning speed on the workload: a procedural boulder placed in a wall course
+//! between two neighbours on flat ground, 2000 samples × 10 orientations × 3 openings, the
+//! planning cloud at 2 cm voxels; lying at a pick site on open ground. Timed: the planning
+//! cloud, detection, and the whole plan (with the analytic force-closure classifier; the
+//! learned one is still to come). The paper: 16.08 s on an 8-thread Xeon E3-1505M.
+//!
+//! Run: `cargo bench -p cairn-skills --bench grasp`. (Under `cargo test` / nextest, where this
+//! runs once as a smoke test in the debug profile, it plans from 200 samples.)
+
+use cairn_drivers::geometry::{Point, Pose};
+use cairn_drivers::machine::MachineDescription;
+use cairn_drivers::stone::Stone;
+use cairn_drivers::stone::procedural::{BoulderParams, boulder};
+use cairn_skills::grasp::detect::{DetectParams, detect};
+use cairn_skills::grasp::plan::{PickSite, PlanParams, plan_grasps};
+use cairn_skills::grasp::scene::{CloudParams, planning_cloud};
+use criterion::{Criterion, criterion_group, criterion_main};
+use std::hint::black_box;
+
+fn stone(seed: u64) -> Stone {
+    boulder(format!("g{seed}").parse().unwrap_or_else(|e| panic!("{e}")), seed, &BoulderParams::default())
+        .unwrap_or_else(|e| panic!("{e}"))
+}
+
+/// The lowest point of `s` lies on z = 0 at `xy`.
+fn resting(s: &Stone, x: f64, y: f64) -> Pose {
+    let low = s.mesh().vertices().iter().map(|v| v.z).fold(f64::INFINITY, f64::min);
+    Pose::translation(x, y, -low)
+}
+
+fn ground(cx: f64, cy: f64) -> Vec<Point> {
+    (0..181)
+        .flat_map(|i| (0..181).map(move |k| Point::new(cx - 1.8 + i as f64 * 0.02, cy - 1.8 + k as f64 * 0.02, 0.0)))
+        .collect()
+}
+
+fn bench(c: &mut Criterion) {
+    let g = MachineDescription::heap().unwrap_or_else(|e| panic!("{e}")).gripper;
+    let target = stone(11);
+    let (left, right) = (stone(12), stone(13));
+    let place = resting(&target, 0.0, 0.0);
+    let gap = 0.05;
+    let side = |s: &Stone| s.extents().y / 2.0;
+    let lp = resting(&left, 0.0, side(&target) + side(&left) + gap);
+    let rp = resting(&right, 0.0, -(side(&target) + side(&right) + gap));
+    let map = ground(0.0, 0.0);
+    let neighbours = [(&left, lp), (&right, rp)];
+    let pick_pose = resting(&target, 5.0, 2.0);
+    let pick_cloud = ground(5.0, 2.0);
+    let pick = PickSite { pose: pick_pose, obstacles: &pick_cloud };
+    let samples = if cfg!(debug_assertions) { 200 } else { 2000 };
+    let params = PlanParams { detect: DetectParams { samples, ..DetectParams::default() }, ..PlanParams::default() };
+    let cloud = planning_cloud(&target, &place, &map, &neighbours, None, &CloudParams::default())
+        .unwrap_or_else(|e| panic!("{e}"));
+    let mut group = c.benchmark_group("grasp_planning");
+    group.sample_size(10);
+    group.bench_function("planning_cloud", |b| {
+        b.iter(|| black_box(planning_cloud(&target, &place, &map, &neighbours, None, &params.cloud)))
+    });
+    group.bench_function("detection_2000x10x3", |b| {
+        b.iter(|| black_box(detect(&cloud.target, &cloud.obstacles, Some(&cloud.forbidden), &g, &params.detect)))
+    });
+    group.bench_function("plan_analytic", |b| {
+        b.iter(|| black_box(plan_grasps(&target, &place, &map, &neighbours, None, &pick, &g, &params)))
+    });
+    group.finish();
+    // The counts and per-stage times of one plan, for the record.
+    if let Ok(plan) = plan_grasps(&target, &place, &map, &neighbours, None, &pick, &g, &params) {
+        for s in &plan.stages {
+            eprintln!("{:>15}: {:6} in {:?}", s.name, s.count, s.time);
+        }
+        eprintln!("detection dropped (start collides, foreign, too few, beyond plane): {:?}", plan.dropped);
+    }
+}
+
+criterion_group!(benches, bench);
+criterion_main!(benches);
