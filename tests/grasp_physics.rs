@@ -103,3 +103,98 @@ fn far_off_the_centre_of_mass_with_a_low_force_it_slips() {
         assert!(moved > 0.05 && !held, "moved only {:.1} mm", moved * 1e3);
     }
 }
+
+/// The planner's part (`CAIRN_SEEDS=A-B` for other scenes): on generated scenes (a boulder to place between built neighbours, lying
+/// in the dump as it will lie in the wall — a direct case; arbitrary orientations at the pick
+/// mostly need reorientation, issue 7), the best planned grasp, executed at the pick pose in
+/// the simulator with the default clamp force, holds the stone through the lift.
+#[test]
+fn planned_grasps_hold_when_lifted_in_the_simulator() {
+    use cairn_drivers::scene::{SceneParams, generate};
+    use cairn_skills::grasp::case::case_from_scene;
+    use cairn_skills::grasp::detect::DetectParams;
+    use cairn_skills::grasp::plan::{PlanParams, plan_grasps};
+    let m = MachineDescription::heap().unwrap();
+    let params =
+        PlanParams { detect: DetectParams { samples: 400, ..DetectParams::default() }, ..PlanParams::default() };
+    let (mut planned, mut held_ok) = (0, 0);
+    let seeds: Vec<u64> = std::env::var("CAIRN_SEEDS")
+        .ok()
+        .and_then(|v| {
+            let (a, b) = v.split_once('-')?;
+            Some((a.parse().ok()?..=b.parse().ok()?).collect())
+        })
+        .unwrap_or((1..=10).collect());
+    for &seed in &seeds {
+        let scene = generate(&SceneParams { seed, ..SceneParams::default() }).unwrap();
+        let mut case = case_from_scene(&scene, None).unwrap();
+        let lying = Pose::from_parts(case.pick.translation, case.place.rotation);
+        case.pick = cairn_skills::grasp::case::resting(&case.stone, &lying, 0.0);
+        let plan = plan_grasps(
+            &case.stone,
+            &case.place,
+            &case.map,
+            &case.neighbour_refs(),
+            case.placement,
+            &case.pick_site(),
+            &m.gripper,
+            &params,
+        )
+        .unwrap();
+        let Some(best) = plan.grasps.first() else {
+            eprintln!("seed {seed}: no grasp ({:?})", plan.none);
+            continue;
+        };
+        planned += 1;
+        let t_world_grasp = case.pick * best.t_stone_grasp;
+        let tcp = Vector::from(m.gripper.tcp.xyz);
+        let grip = t_world_grasp * Pose::translation(-tcp.x, -tcp.y, -tcp.z);
+        let mut w = SimWorld::gripper_only(&m, &grip, &[(case.stone.clone(), case.pick)], best.angle, DT).unwrap();
+        for _ in 0..(0.5 / DT) as usize {
+            w.set_gripper_pose(&grip);
+            w.step();
+        }
+        w.drive_jaws(JawDrive::Clamp(m.gripper.clamp_force.default.value));
+        for _ in 0..(2.5 / DT) as usize {
+            w.set_gripper_pose(&grip);
+            w.step();
+        }
+        let before = w.gripper_pose().inverse() * w.stone_pose(0);
+        let n = (8.0 / DT) as usize;
+        for k in 1..=n {
+            let t = k as f64 * DT;
+            let up = 0.5 - 0.5 * (std::f64::consts::PI * (t / 2.0).min(1.0)).cos();
+            w.set_gripper_pose(&(Pose::translation(0.0, 0.0, up) * grip));
+            w.step();
+        }
+        let after = w.gripper_pose().inverse() * w.stone_pose(0);
+        let creep = (after.translation.vector - before.translation.vector).norm();
+        let held = !w.held().is_empty() && w.load() > 0.0 && creep < 0.05;
+        eprintln!(
+            "seed {seed}: {:.0} kg, best of {} grasps (aperture {:.2} m, ε {:.3}): {} (moved {:.1} mm)",
+            case.stone.mass(),
+            plan.grasps.len(),
+            best.aperture,
+            best.epsilon,
+            if held { "held" } else { "DROPPED" },
+            creep * 1e3
+        );
+        let a = t_world_grasp.rotation * Vector::x();
+        let cl = t_world_grasp.rotation * Vector::y();
+        eprintln!(
+            "   approach {:.2?} closing {:.2?} costs {:?} tier {:?}; stone at z {:.2}, tcp at z {:.2}",
+            a.as_slice(),
+            cl.as_slice(),
+            best.costs,
+            best.tier,
+            case.pick.translation.vector.z,
+            t_world_grasp.translation.vector.z
+        );
+        held_ok += held as usize;
+    }
+    eprintln!("{held_ok} of {planned} planned grasps held ({planned} of {} scenes planned)", seeds.len());
+    // (Without a grasp: every force-closed one collides at the pick site, among the dump's
+    // other stones — with 400 samples; the reorientation planner's case.)
+    assert!(planned as f64 >= 0.7 * seeds.len() as f64, "only {planned} of {} scenes got a grasp", seeds.len());
+    assert!(held_ok as f64 >= 0.8 * planned as f64, "{held_ok} of {planned} held");
+}

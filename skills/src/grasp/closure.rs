@@ -1,13 +1,13 @@
 //! Analytic force closure on the stone's mesh: where each jaw's inner face first touches the
-//! stone as the jaw turns shut about its pivot (rays from a grid on the face along its inward
-//! normal, the jaw stepped closed by the least gap until it touches; the hits within `patch`
-//! of the first make the contact patch), friction cones of `cone_edges`
+//! stone as the jaws close (rays from a grid on the face along its inward normal; parallel
+//! jaws slide along it, pivoting ones are stepped shut by the least gap until they touch; the
+//! hits within `patch` of the first make the contact patch), friction cones of `cone_edges`
 //! edges at coefficient `mu`, wrenches with torques divided by the stone's radius of gyration,
 //! and the Ferrari–Canny epsilon: the distance from the origin to the boundary of the convex
 //! hull of those wrenches in 6-D ([`super::hull`]). A grasp is force-closed when it is antipodal (the
 //! line between the two patches lies inside both friction cones) and epsilon is positive.
 
-use super::gripper::GripperModel;
+use super::gripper::{GripperModel, Jaws};
 use cairn_drivers::geometry::convert::{from_glam_vector, to_glam_point, to_glam_pose, to_glam_vector};
 use cairn_drivers::geometry::{Point, Pose, Vector};
 use cairn_drivers::machine::GripperDesc;
@@ -75,7 +75,11 @@ pub fn force_closure(
     p: &ClosureParams,
 ) -> Closure {
     let pose = to_glam_pose(t_grasp_stone);
-    let contacts = [0, 1].map(|j| closing_contacts(mesh, &pose, g, m.angle, j + 1, p));
+    let contacts = [0, 1].map(|j| match m.jaws {
+        // Plates slide along their normals: the first touch is the least gap, as they stand.
+        Jaws::Parallel => jaw_contacts(mesh, &pose, m, j + 1, p).1,
+        Jaws::Pivoting => closing_contacts(mesh, &pose, g, m.angle, j + 1, p),
+    });
     let com = t_grasp_stone * com;
     let antipodal = antipodal(&contacts, p.mu);
     let epsilon =

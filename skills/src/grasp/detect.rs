@@ -3,13 +3,16 @@
 //! touches the cloud; kept when its closing region then holds points of the target only, and
 //! enough of them.
 //!
-//! Orientations: the frame turned about its z (the axis of least curvature) by
-//! `turns_z` angles spread over (−π/2, π/2), times `turns_y` tilts about its y over
-//! [0, π/4] — by default 5 × 2 = 10 per sample. The gripper approaches along −x of the
-//! turned frame (into the surface), closes along its y.
+//! Orientations: the frame turned about its z (the axis of least curvature) by `turns_z`
+//! angles spread over (−π/2, π/2), times `turns_y` tilts about its y over [0, π/4], times
+//! `rolls` about its x (the approach) over [0, π/2] — by default 5 × 1 × 2 = 10 per sample.
+//! The gripper approaches along −x of the turned frame (into the surface), closes along its y.
+//! The rolls are ours: on flat faces the axis of least curvature is arbitrary, and with it the
+//! closing direction; a stone set between wall neighbours must be gripped closing across the
+//! wall, which turns about y and z alone would find only by chance.
 
 use super::frames::{LocalFrame, local_frame, sample_indices};
-use super::gripper::{GripperError, GripperModel};
+use super::gripper::{GripperError, GripperModel, Jaws};
 use crate::perception::index::PointIndex;
 use crate::perception::par_chunks;
 use cairn_drivers::cloud::PointCloud;
@@ -26,14 +29,18 @@ pub struct DetectParams {
     pub frame_radius: f64,
     /// Turns about the frame's z per sample (5).
     pub turns_z: usize,
-    /// Tilts about the frame's y per sample (2).
+    /// Tilts about the frame's y per sample (1: none).
     pub turns_y: usize,
+    /// Rolls about the approach per sample (2: 0 and π/2).
+    pub rolls: usize,
     /// Openings tried, evenly up to the full aperture (3).
     pub openings: usize,
     /// Fewest target points the closing region must hold (10).
     pub min_points: usize,
     /// The jaw tips start this far before the sample, m (0.05).
     pub stand_off: f64,
+    /// How the jaws move (parallel, as the simulator moves them).
+    pub jaws: Jaws,
     /// Seed of the sampling.
     pub seed: u64,
 }
@@ -44,10 +51,12 @@ impl Default for DetectParams {
             samples: 2000,
             frame_radius: 0.1,
             turns_z: 5,
-            turns_y: 2,
+            turns_y: 1,
+            rolls: 2,
             openings: 3,
             min_points: 10,
             stand_off: 0.05,
+            jaws: Jaws::Parallel,
             seed: 0,
         }
     }
@@ -124,14 +133,20 @@ pub fn openings(g: &GripperDesc, n: usize) -> Vec<f64> {
 
 /// The orientations tried at a frame: rotations applied in the frame (about z, then y).
 pub fn orientations(p: &DetectParams) -> Vec<Rotation3<f64>> {
-    let mut out = Vec::with_capacity(p.turns_z * p.turns_y);
+    let spread = |n: usize, k: usize, max: f64| if n > 1 { max * k as f64 / (n - 1) as f64 } else { 0.0 };
+    let mut out = Vec::with_capacity(p.turns_z * p.turns_y.max(1) * p.rolls.max(1));
     for i in 0..p.turns_z {
         let a = -std::f64::consts::FRAC_PI_2 + std::f64::consts::PI * (i as f64 + 0.5) / p.turns_z as f64;
-        for k in 0..p.turns_y {
-            let b = if p.turns_y > 1 { std::f64::consts::FRAC_PI_4 * k as f64 / (p.turns_y - 1) as f64 } else { 0.0 };
-            out.push(
-                Rotation3::from_axis_angle(&Vector::z_axis(), a) * Rotation3::from_axis_angle(&Vector::y_axis(), b),
-            );
+        for k in 0..p.turns_y.max(1) {
+            let b = spread(p.turns_y, k, std::f64::consts::FRAC_PI_4);
+            for r in 0..p.rolls.max(1) {
+                let c = spread(p.rolls, r, std::f64::consts::FRAC_PI_2);
+                out.push(
+                    Rotation3::from_axis_angle(&Vector::z_axis(), a)
+                        * Rotation3::from_axis_angle(&Vector::y_axis(), b)
+                        * Rotation3::from_axis_angle(&Vector::x_axis(), c),
+                );
+            }
         }
     }
     out
@@ -146,7 +161,7 @@ fn grasp_rotation(f: &LocalFrame, turn: &Rotation3<f64>) -> Rotation {
     Rotation::from_rotation_matrix(&r)
 }
 
-/// A half-space the gripper must stay out of: points `x` with `(x − point) · normal > 0`
+/// A half-space the gripper must stay out of: points `x` with `(x − point) · normal > margin`
 /// (the constraint plane at the object's lowest point along the placement direction).
 #[derive(Debug, Clone, Copy, PartialEq)]
 pub struct Forbidden {
@@ -154,6 +169,10 @@ pub struct Forbidden {
     pub point: Point,
     /// Unit normal, pointing into the forbidden side.
     pub normal: Vector,
+    /// How far past the plane a part may reach, m: a ray-cast placement direction is a few
+    /// degrees uncertain, which tilts the plane by centimetres across the jaws (the planning
+    /// cloud uses 0.03; the map's own points still stop the gripper at the real support).
+    pub margin: f64,
 }
 
 impl Forbidden {
@@ -163,7 +182,7 @@ impl Forbidden {
             (0..8).any(|c| {
                 let s = |bit: usize| if c & bit == 0 { -1.0 } else { 1.0 };
                 let corner = pose * (b.pose * Point::new(s(1) * b.half.x, s(2) * b.half.y, s(4) * b.half.z));
-                (corner - self.point).dot(&self.normal) > 1e-9
+                (corner - self.point).dot(&self.normal) > self.margin + 1e-9
             })
         })
     }
@@ -198,11 +217,12 @@ pub fn detect(
     let all: Vec<Point> = target.points.iter().chain(obstacles).copied().collect();
     let index = PointIndex::new(&all).ok_or(DetectError::NoTarget)?;
     let models: Vec<GripperModel> =
-        openings(g, p.openings).into_iter().map(|a| GripperModel::new(g, a)).collect::<Result<_, _>>()?;
+        openings(g, p.openings).into_iter().map(|a| GripperModel::with_jaws(g, a, p.jaws)).collect::<Result<_, _>>()?;
     let turns = orientations(p);
     let bounds: Vec<[f64; 6]> = models.iter().map(part_bounds).collect();
     let candidates: Vec<usize> = (0..nt).collect();
     let samples = sample_indices(&candidates, p.samples, p.seed);
+    let major = major_axis(&target.points);
     let ctx = Context {
         target,
         all: &all,
@@ -214,6 +234,7 @@ pub fn detect(
         turns: &turns,
         forbidden,
         p,
+        major,
     };
     // Samples in parallel, merged in order (the result does not depend on the core count).
     let parts = par_chunks(samples.len(), 8, |r| {
@@ -234,6 +255,19 @@ pub fn detect(
         out.beyond_plane += d.beyond_plane;
     }
     Ok(out)
+}
+
+/// The principal axis of largest spread of `points`.
+fn major_axis(points: &[Point]) -> Vector {
+    let n = points.len().max(1) as f64;
+    let c = points.iter().fold(Vector::zeros(), |a, p| a + p.coords) / n;
+    let cov = points.iter().fold(Matrix3::zeros(), |a, p| {
+        let d = p.coords - c;
+        a + d * d.transpose()
+    });
+    let e = nalgebra::SymmetricEigen::new(cov);
+    let k = (0..3).max_by(|&a, &b| e.eigenvalues[a].total_cmp(&e.eigenvalues[b])).unwrap_or(0);
+    e.eigenvectors.column(k).into_owned()
 }
 
 /// The bounding box of a gripper's parts in the grasp frame: [x0, x1, y0, y1, z0, z1].
@@ -265,13 +299,17 @@ struct Context<'a> {
     turns: &'a [Rotation3<f64>],
     forbidden: Option<&'a Forbidden>,
     p: &'a DetectParams,
+    /// The target's longest principal axis (frames on flat faces follow it).
+    major: Vector,
 }
 
 impl Context<'_> {
     /// Every hypothesis at sample `s`, counted into `out`.
     fn sample(&self, s: usize, out: &mut Detection) {
         let p = self.p;
-        let Some(frame) = local_frame(self.target, self.frames_index, &self.target.points[s], p.frame_radius) else {
+        let Some(frame) =
+            local_frame(self.target, self.frames_index, &self.target.points[s], p.frame_radius, Some(&self.major))
+        else {
             return;
         };
         out.frames += 1;
@@ -344,6 +382,7 @@ impl Context<'_> {
 
 #[cfg(test)]
 mod tests {
+    use super::super::gripper::GripperBox;
     use super::*;
     use cairn_drivers::machine::MachineDescription;
 
@@ -351,7 +390,7 @@ mod tests {
     /// normals outward; and the ground's points.
     pub(crate) fn box_on_ground(s: [f64; 3], step: f64) -> (PointCloud, Vec<Point>) {
         let (mut pts, mut nrm, mut ground) = (Vec::new(), Vec::new(), Vec::new());
-        let n = |l: f64| (l / step).round() as usize;
+        let n = |l: f64| (l / step + 1e-9).floor() as usize;
         let grid =
             |u: f64, v: f64| (0..=n(u)).flat_map(move |i| (0..=n(v)).map(move |k| (i as f64 * step, k as f64 * step)));
         let [a, b, c] = s;
@@ -395,20 +434,22 @@ mod tests {
             d.foreign_points,
             d.too_few_points
         );
-        assert_eq!(d.tried, d.frames * 30);
+        assert_eq!(d.tried, d.frames * orientations(&p).len() * p.openings);
         assert!(d.kept.len() > 20, "{}", d.kept.len());
         for h in &d.kept {
-            let m = GripperModel::new(&g, h.aperture).unwrap();
+            let m = GripperModel::with_jaws(&g, h.aperture, p.jaws).unwrap();
             // Nothing inside a part: the sweep stopped at contact (touching, so back by 1 µm).
             let touching = h.pose * Pose::translation(-1e-6, 0.0, 0.0);
             let all: Vec<Point> = target.points.iter().chain(&ground).copied().collect();
             let local: Vec<Point> = all.iter().map(|q| touching.inverse_transform_point(q)).collect();
             for part in &m.parts {
-                assert!(local.iter().all(|q| !part.contains(q)));
+                // (A jaw may slide flush along a face: shrink it by a micrometre.)
+                let inner = GripperBox { half: part.half - Vector::repeat(1e-6), ..*part };
+                assert!(local.iter().all(|q| !inner.contains(q)));
             }
             // The closing region holds the target only.
             let enclosed: Vec<usize> = (0..local.len()).filter(|&i| m.closing.contains(&local[i])).collect();
-            assert!(enclosed.len() >= 10 && enclosed.iter().all(|&i| i < target.len()));
+            assert!(enclosed.len() >= 10 && enclosed.iter().all(|&i| i < target.len()), "{} enclosed", enclosed.len());
         }
         // Approaches go into the surface (at edges the frame's averaged normal and the turns
         // let a few graze it).
@@ -419,11 +460,11 @@ mod tests {
         // have to go into it).
         assert!(d.kept.iter().any(|h| h.approach().z < -0.9));
         // A constraint plane at the box's half height: no part may go below it.
-        let f = Forbidden { point: Point::new(0.0, 0.0, 0.35), normal: -Vector::z() };
+        let f = Forbidden { point: Point::new(0.0, 0.0, 0.35), normal: -Vector::z(), margin: 0.0 };
         let d2 = detect(&target, &ground, Some(&f), &g, &p).unwrap();
         assert!(d2.beyond_plane > 0 && d2.kept.len() < d.kept.len());
         for h in &d2.kept {
-            let m = GripperModel::new(&g, h.aperture).unwrap();
+            let m = GripperModel::with_jaws(&g, h.aperture, p.jaws).unwrap();
             assert!(!f.crossed_by(&m, &h.pose));
         }
     }

@@ -20,8 +20,17 @@ pub struct LocalFrame {
 }
 
 /// The frame at `p` from the normals of `cloud` within `radius` (indexed by `index`); `None`
-/// when fewer than 3 points with normals are there.
-pub fn local_frame(cloud: &PointCloud, index: &PointIndex, p: &Point, radius: f64) -> Option<LocalFrame> {
+/// when fewer than 3 points with normals are there. On a flat patch the axis of least
+/// curvature is undetermined (the two smaller eigenvalues are equal); there z is `flat_z`
+/// projected onto the tangent plane (the planner passes the object's longest axis), so that
+/// frames on one face agree.
+pub fn local_frame(
+    cloud: &PointCloud,
+    index: &PointIndex,
+    p: &Point,
+    radius: f64,
+    flat_z: Option<&Vector>,
+) -> Option<LocalFrame> {
     let normals = cloud.normals.as_ref()?;
     let near = index.within(p, radius);
     if near.len() < 3 {
@@ -52,7 +61,12 @@ pub fn local_frame(cloud: &PointCloud, index: &PointIndex, p: &Point, radius: f6
         x = -x;
     }
     // z orthogonal to x exactly (the eigenvectors are, up to rounding).
-    let z0: Vector = e.eigenvectors.column(small).into();
+    let mid = 3 - big - small;
+    let flat = e.eigenvalues[mid] - e.eigenvalues[small] < 0.05 * e.eigenvalues[big];
+    let z0: Vector = match flat_z {
+        Some(f) if flat && (f - x * x.dot(f)).norm() > 0.1 => *f,
+        _ => e.eigenvectors.column(small).into(),
+    };
     let z = (z0 - x * x.dot(&z0)).try_normalize(1e-9)?;
     let y = z.cross(&x);
     Some(LocalFrame { origin: *p, axes: Rotation3::from_matrix_unchecked(Matrix3::from_columns(&[x, y, z])) })
@@ -93,7 +107,7 @@ mod tests {
         let c = cloud(pts, |p| p - Point::new(1.0, 2.0, 0.5));
         let index = PointIndex::new(&c.points).unwrap();
         for &s in &sample_indices(&(0..c.len()).collect::<Vec<_>>(), 50, 3) {
-            let f = local_frame(&c, &index, &c.points[s], 0.1).unwrap();
+            let f = local_frame(&c, &index, &c.points[s], 0.1, None).unwrap();
             let radial = (c.points[s] - Point::new(1.0, 2.0, 0.5)).normalize();
             let dot = f.axes.matrix().column(0).dot(&radial);
             assert!(dot > 0.999, "{s}: {dot}");
@@ -113,7 +127,7 @@ mod tests {
         }
         let c = cloud(pts, |p| Vector::new(p.x, p.y, 0.0));
         let index = PointIndex::new(&c.points).unwrap();
-        let f = local_frame(&c, &index, &c.points[40 * 90 + 7], 0.12).unwrap();
+        let f = local_frame(&c, &index, &c.points[40 * 90 + 7], 0.12, None).unwrap();
         assert!(f.axes.matrix().column(2).z.abs() > 0.999);
         assert!(
             f.axes
@@ -123,9 +137,22 @@ mod tests {
                 > 0.999
         );
         // Too few points, or no normals: no frame.
-        assert!(local_frame(&c, &index, &Point::new(5.0, 5.0, 5.0), 0.1).is_none());
+        assert!(local_frame(&c, &index, &Point::new(5.0, 5.0, 5.0), 0.1, None).is_none());
         let bare = PointCloud { normals: None, ..c.clone() };
-        assert!(local_frame(&bare, &index, &c.points[0], 0.1).is_none());
+        assert!(local_frame(&bare, &index, &c.points[0], 0.1, None).is_none());
+    }
+
+    #[test]
+    fn on_a_flat_patch_z_follows_the_given_axis() {
+        let pts: Vec<Point> =
+            (0..400).map(|i| Point::new((i % 20) as f64 * 0.02, (i / 20) as f64 * 0.02, 0.3)).collect();
+        let c = cloud(pts, |_| Vector::z());
+        let index = PointIndex::new(&c.points).unwrap();
+        let axis = Vector::new(1.0, 1.0, 0.2).normalize();
+        let f = local_frame(&c, &index, &c.points[210], 0.1, Some(&axis)).unwrap();
+        let z = f.axes.matrix().column(2).into_owned();
+        assert!(z.dot(&Vector::new(1.0, 1.0, 0.0).normalize()).abs() > 0.999, "{z}");
+        assert!(f.axes.matrix().column(0).z > 0.999);
     }
 
     #[test]

@@ -56,9 +56,24 @@ impl GripperBox {
     }
 }
 
+/// How the planner moves the jaws.
+#[derive(Debug, Clone, Copy, PartialEq, Eq, Default)]
+pub enum Jaws {
+    /// Parallel plates sliding along y, their inner faces at ±aperture/2 over their whole
+    /// length from the pivots to the tips: how the simulator moves HEAP's jaws (see
+    /// `cairn_drivers::sim::world`), so that what is planned is what is executed.
+    #[default]
+    Parallel,
+    /// Turning about their pivots, as HEAP's jaws do: open, they form a wedge that narrows
+    /// towards the palm.
+    Pivoting,
+}
+
 /// The gripper at one opening.
 #[derive(Debug, Clone, PartialEq)]
 pub struct GripperModel {
+    /// How the jaws move.
+    pub jaws: Jaws,
     /// Jaw angle, rad (outward positive).
     pub angle: f64,
     /// Opening between the jaw tips' inner faces, m.
@@ -82,9 +97,10 @@ pub struct ClosingRegion {
 }
 
 impl ClosingRegion {
-    /// Whether `p` (grasp frame) lies between the jaws.
+    /// Whether `p` (grasp frame) lies between the jaws. The tips' plane is not inside: a point
+    /// there is touched end-on by a jaw (the jaw stands on it), not enclosed.
     pub fn contains(&self, p: &Point) -> bool {
-        if p.x < self.x.0 || p.x > self.x.1 || p.z.abs() > self.half_z {
+        if p.x < self.x.0 || p.x >= self.x.1 - 1e-9 || p.z.abs() > self.half_z {
             return false;
         }
         self.jaws.iter().all(|(b, inward)| b.pose.inverse_transform_point(p).y * inward > b.half.y)
@@ -100,16 +116,34 @@ pub enum GripperError {
 }
 
 impl GripperModel {
-    /// The gripper opened to `aperture` (m between the jaw tips' inner faces).
+    /// The gripper opened to `aperture` (m between the jaw tips' inner faces), jaws parallel.
     pub fn new(g: &GripperDesc, aperture: f64) -> Result<Self, GripperError> {
+        Self::with_jaws(g, aperture, Jaws::Parallel)
+    }
+
+    /// The gripper opened to `aperture`, its jaws moving as `jaws` says.
+    pub fn with_jaws(g: &GripperDesc, aperture: f64, jaws: Jaws) -> Result<Self, GripperError> {
         let angle = g.angle_for_aperture(aperture).ok_or(GripperError::Aperture(aperture, g.max_aperture.value))?;
-        Ok(Self::at_angle(g, angle))
+        Ok(match jaws {
+            Jaws::Pivoting => Self::at_angle(g, angle),
+            Jaws::Parallel => {
+                let j = &g.jaw;
+                let half = aperture / 2.0 + j.thickness / 2.0;
+                let plate = |side: f64| Pose::translation(g.pivot_x, side * half, g.tcp.xyz[2]);
+                Self::build(g, angle, aperture, [plate(1.0), plate(-1.0)], Jaws::Parallel)
+            }
+        })
     }
 
     /// The gripper with its jaws at `angle` (rad, outward positive; not checked against the
     /// limits: closing sweeps use it).
     pub fn at_angle(g: &GripperDesc, angle: f64) -> Self {
-        let aperture = g.aperture_at(angle);
+        Self::build(g, angle, g.aperture_at(angle), g.jaw_poses(angle), Jaws::Pivoting)
+    }
+
+    /// The model with the jaw frames at `jaw_frames` (gripper frame; at the pivot, x along the
+    /// jaw).
+    fn build(g: &GripperDesc, angle: f64, aperture: f64, jaw_frames: [Pose; 2], jaws: Jaws) -> Self {
         // The grasp frame is the gripper frame moved to the TCP (same axes).
         let to_grasp = Pose::translation(-g.tcp.xyz[0], -g.tcp.xyz[1], -g.tcp.xyz[2]);
         let palm = GripperBox {
@@ -123,7 +157,7 @@ impl GripperModel {
             pose: to_grasp * t_gripper_jaw * Pose::translation(j.length / 2.0, 0.0, 0.0),
             half: Vector::new(j.length / 2.0, j.thickness / 2.0, j.width / 2.0),
         };
-        let [p0, p1] = g.jaw_poses(angle);
+        let [p0, p1] = jaw_frames;
         let parts = [palm, jaw(p0), jaw(p1)];
         let front = palm.pose.translation.vector.x + palm.half.x;
         let tips = parts[1].pose * Point::new(parts[1].half.x, 0.0, 0.0);
@@ -136,7 +170,7 @@ impl GripperModel {
             half_z: j.width / 2.0,
             jaws: [(parts[1], inward(&parts[1])), (parts[2], inward(&parts[2]))],
         };
-        GripperModel { angle, aperture, parts, closing }
+        GripperModel { jaws, angle, aperture, parts, closing }
     }
 
     /// How far the gripper, starting where it is, can move along its approach (+x of the
@@ -178,28 +212,35 @@ mod tests {
 
     #[test]
     fn the_closing_region_lies_between_the_jaws_and_in_front_of_the_palm() {
-        let m = GripperModel::new(&heap(), 1.2).unwrap();
-        let c = &m.closing;
-        // The TCP (the grasp frame's origin) is inside the closing region.
-        assert!(c.contains(&Point::origin()), "{c:?}");
-        // No point of the region is inside a part: a grid through it.
-        let mut inside = 0;
-        for i in 0..=40 {
-            for k in 0..=40 {
-                for l in [-0.25, 0.0, 0.25] {
-                    let p = Point::new(c.x.0 + (c.x.1 - c.x.0) * i as f64 / 40.0, -0.9 + 1.8 * k as f64 / 40.0, l);
-                    if c.contains(&p) {
-                        inside += 1;
-                        assert!(m.parts.iter().all(|b| !b.contains(&p)), "{p}");
+        for jaws in [Jaws::Parallel, Jaws::Pivoting] {
+            let m = GripperModel::with_jaws(&heap(), 1.2, jaws).unwrap();
+            let c = &m.closing;
+            // The TCP (the grasp frame's origin) is inside the closing region.
+            assert!(c.contains(&Point::origin()), "{c:?}");
+            // No point of the region is inside a part: a grid through it.
+            let mut inside = 0;
+            for i in 0..=40 {
+                for k in 0..=40 {
+                    for l in [-0.25, 0.0, 0.25] {
+                        let p = Point::new(c.x.0 + (c.x.1 - c.x.0) * i as f64 / 40.0, -0.9 + 1.8 * k as f64 / 40.0, l);
+                        if c.contains(&p) {
+                            inside += 1;
+                            assert!(m.parts.iter().all(|b| !b.contains(&p)), "{p}");
+                        }
                     }
                 }
             }
+            assert!(inside > 500, "{inside}");
+            // The jaws are on either side in y; the region is about as wide as the aperture at
+            // the tips (the aperture is measured at the inner tip corners, a little further out).
+            assert!(m.parts[1].pose.translation.vector.y > 0.3 && m.parts[2].pose.translation.vector.y < -0.3);
+            assert!(
+                c.contains(&Point::new(c.x.1 - 1e-6, 0.55, 0.0)) && !c.contains(&Point::new(c.x.1 - 1e-6, 0.62, 0.0))
+            );
+            // Parallel plates keep the aperture down to the palm; pivoting jaws narrow towards it.
+            let near_palm = Point::new(c.x.0 + 0.05, 0.55, 0.0);
+            assert_eq!(c.contains(&near_palm), jaws == Jaws::Parallel);
         }
-        assert!(inside > 500, "{inside}");
-        // The jaws are on either side in y; the region is about as wide as the aperture at
-        // the tips (the aperture is measured at the inner tip corners, a little further out).
-        assert!(m.parts[1].pose.translation.vector.y > 0.3 && m.parts[2].pose.translation.vector.y < -0.3);
-        assert!(c.contains(&Point::new(c.x.1 - 1e-6, 0.55, 0.0)) && !c.contains(&Point::new(c.x.1 - 1e-6, 0.62, 0.0)));
         assert!(GripperModel::new(&heap(), -0.1).is_err() && GripperModel::new(&heap(), 2.5).is_err());
     }
 

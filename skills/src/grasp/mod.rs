@@ -5,6 +5,7 @@
 //! direction ([`scene`]), ranking ([`rank`]), and the whole pipeline with collision at the
 //! pick pose ([`plan`]). The learned classifier (ONNX) is still to come (issue 6).
 
+pub mod case;
 pub mod closure;
 pub mod detect;
 pub mod frames;

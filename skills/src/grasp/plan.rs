@@ -17,7 +17,7 @@ use cairn_drivers::stone::Stone;
 use std::time::{Duration, Instant};
 
 /// Every setting of the planner.
-#[derive(Debug, Clone, PartialEq, Default)]
+#[derive(Debug, Clone, PartialEq)]
 pub struct PlanParams {
     /// The planning cloud.
     pub cloud: CloudParams,
@@ -27,6 +27,23 @@ pub struct PlanParams {
     pub closure: ClosureParams,
     /// Ranking.
     pub rank: RankParams,
+    /// Least Ferrari–Canny epsilon a grasp must have (0.05): force closure with a margin. A
+    /// grasp barely closed (epsilon near 0) holds in theory and drops in the simulator: on
+    /// generated scenes, best grasps with epsilon 0.02–0.04 dropped their stones and those
+    /// with 0.08–0.14 held.
+    pub min_epsilon: f64,
+}
+
+impl Default for PlanParams {
+    fn default() -> Self {
+        PlanParams {
+            cloud: CloudParams::default(),
+            detect: DetectParams::default(),
+            closure: ClosureParams::default(),
+            rank: RankParams::default(),
+            min_epsilon: 0.05,
+        }
+    }
 }
 
 /// The stone where it lies now.
@@ -60,7 +77,7 @@ pub struct PlannedGrasp {
 pub enum NoGrasp {
     /// Detection found no hypothesis.
     NoneDetected,
-    /// None is force-closed.
+    /// None is force-closed (with the margin `min_epsilon`).
     NoneForceClosed,
     /// Every force-closed one collides at the pick pose.
     AllCollideAtPick,
@@ -152,7 +169,7 @@ pub fn plan_grasps(
         let mut a: Vec<f64> = d.kept.iter().map(|h| h.aperture).collect();
         a.sort_by(f64::total_cmp);
         a.dedup();
-        a.iter().filter_map(|&x| GripperModel::new(g, x).ok()).collect()
+        a.iter().filter_map(|&x| GripperModel::with_jaws(g, x, p.detect.jaws).ok()).collect()
     };
     let model = |h: &Hypothesis| models.iter().find(|m| m.aperture == h.aperture);
     let verdicts: Vec<f64> = par_chunks(d.kept.len(), 16, |r| {
@@ -161,7 +178,7 @@ pub fn plan_grasps(
             .map(|h| {
                 let Some(m) = model(h) else { return 0.0 };
                 let c = force_closure(&mesh, &(h.pose.inverse() * place), &Point::origin(), rho, g, m, &p.closure);
-                if c.force_closed() { c.epsilon } else { 0.0 }
+                if c.force_closed() && c.epsilon >= p.min_epsilon { c.epsilon } else { 0.0 }
             })
             .collect::<Vec<_>>()
     })

@@ -159,7 +159,7 @@ pub fn planning_cloud(
     };
     let lowest = tc.points.iter().copied().max_by(|a, b| a.coords.dot(&placement).total_cmp(&b.coords.dot(&placement)));
     let lowest = lowest.ok_or_else(|| CloudError::Invalid("the target has no surface".into()))?;
-    let forbidden = Forbidden { point: lowest, normal: placement };
+    let forbidden = Forbidden { point: lowest, normal: placement, margin: 0.03 };
     let obstacles = obstacles.into_iter().filter(|q| (q - lowest).dot(&placement) <= 0.0).collect();
     Ok(PlanningCloud { target: tc, obstacles, placement, forbidden, com })
 }

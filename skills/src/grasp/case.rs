@@ -1,0 +1,163 @@
+//! A grasp planning case from a generated scene (the foundations' scene generator): the
+//! plan's last stone, to be placed in the wall course between built neighbours, lying loose
+//! in the dump; the map at both sites as the flat terrain sampled on a grid (what a scan of
+//! bare ground gives) plus the models of the stones there. Optionally another stone replaces
+//! the scene's: it takes the slot (neighbours moved apart along the course to keep the gap)
+//! and the pick pose's orientation, resting on the ground.
+
+use super::plan::PickSite;
+use super::scene::surface_cloud;
+use cairn_drivers::format::scenario::Source;
+use cairn_drivers::geometry::{Point, Pose, Vector};
+use cairn_drivers::scene::Scene;
+use cairn_drivers::stone::Stone;
+
+/// Everything [`super::plan::plan_grasps`] needs, owned.
+#[derive(Debug, Clone)]
+pub struct GraspCase {
+    /// The stone.
+    pub stone: Stone,
+    /// Its desired pose.
+    pub place: Pose,
+    /// Its pose where it lies now.
+    pub pick: Pose,
+    /// Built stones near the desired pose.
+    pub neighbours: Vec<(Stone, Pose)>,
+    /// The map around the desired pose (no stones).
+    pub map: Vec<Point>,
+    /// What lies around the pick pose (ground and other stones, not the stone itself).
+    pub pick_obstacles: Vec<Point>,
+    /// The wall plan's placement direction, if it gives one.
+    pub placement: Option<Vector>,
+}
+
+impl GraspCase {
+    /// The pick site, borrowed.
+    pub fn pick_site(&self) -> PickSite<'_> {
+        PickSite { pose: self.pick, obstacles: &self.pick_obstacles }
+    }
+
+    /// The neighbours as the planner takes them.
+    pub fn neighbour_refs(&self) -> Vec<(&Stone, Pose)> {
+        self.neighbours.iter().map(|(s, p)| (s, *p)).collect()
+    }
+}
+
+/// Ground points every `step` over the square of half-size `half` around `(x, y)` at `z`.
+pub fn ground_grid(x: f64, y: f64, z: f64, half: f64, step: f64) -> Vec<Point> {
+    let n = (2.0 * half / step).round() as usize;
+    (0..=n)
+        .flat_map(|i| (0..=n).map(move |k| Point::new(x - half + i as f64 * step, y - half + k as f64 * step, z)))
+        .collect()
+}
+
+/// `pose` moved so that `stone`'s lowest point is at height `z`, keeping x, y and rotation.
+pub fn resting(stone: &Stone, pose: &Pose, z: f64) -> Pose {
+    let low = stone.mesh().vertices().iter().map(|v| (pose.rotation * v).z).fold(f64::INFINITY, f64::min);
+    let mut t = *pose;
+    t.translation.vector.z = z - low;
+    t
+}
+
+/// World y-range of `stone` at `pose`.
+fn y_range(stone: &Stone, pose: &Pose) -> (f64, f64) {
+    stone
+        .mesh()
+        .vertices()
+        .iter()
+        .map(|v| (pose * v).y)
+        .fold((f64::INFINITY, f64::NEG_INFINITY), |(a, b), y| (a.min(y), b.max(y)))
+}
+
+/// The case the scene poses; `replace` takes the target's place.
+pub fn case_from_scene(scene: &Scene, replace: Option<Stone>) -> Result<GraspCase, String> {
+    let target = scene.target().ok_or("the scene's wall plan is not inline")?;
+    let id = target.id.value.clone();
+    let original = scene.catalog.get(&id).ok_or_else(|| format!("stone {} is not in the catalog", id.as_str()))?;
+    let world = &scene.scenario.world;
+    let ground_z = match &world.terrain {
+        cairn_drivers::format::scenario::Terrain::Flat { height } => *height,
+        cairn_drivers::format::scenario::Terrain::Heightfield { .. } => {
+            return Err("grasp cases are built on flat terrain".into());
+        }
+    };
+    let pick0 = world
+        .stones
+        .iter()
+        .find(|s| s.id.value == id)
+        .map(|s| s.pose.to_pose())
+        .ok_or("the target is not in the world")?;
+    let place0 = target.t_world_stone();
+    let (stone, place, pick) = match replace {
+        None => (original.clone(), place0, pick0),
+        Some(s) => {
+            let place =
+                resting(&s, &Pose::from_parts(place0.translation, nalgebra::UnitQuaternion::identity()), ground_z);
+            let pick = resting(&s, &pick0, ground_z);
+            (s, place, pick)
+        }
+    };
+    let (y0, y1) = y_range(&stone, &place);
+    let built: Vec<&cairn_drivers::stone::StoneId> = scene.scenario.task.built.iter().map(|b| &b.value).collect();
+    let mut neighbours = Vec::new();
+    for ws in &world.stones {
+        if ws.id.value == id || !built.contains(&&ws.id.value) {
+            continue;
+        }
+        let Some(s) = scene.catalog.get(&ws.id.value) else { continue };
+        let mut pose = ws.pose.to_pose();
+        if (pose.translation.vector - place.translation.vector).norm() > 3.0 {
+            continue;
+        }
+        // Keep the course's gap to a replacement of another size.
+        let gap = 0.05;
+        let (n0, n1) = y_range(s, &pose);
+        if pose.translation.vector.y > place.translation.vector.y {
+            pose.translation.vector.y += (y1 + gap - n0).max(0.0);
+        } else {
+            pose.translation.vector.y -= (n1 - (y0 - gap)).max(0.0);
+        }
+        neighbours.push((s.clone(), pose));
+    }
+    let placement = match &scene.scenario.task.wall_plan {
+        Source::Inline(p) => p.stones.last().and_then(|s| s.placement_direction()).map(|d| d.into_inner()),
+        Source::File(_) => None,
+    };
+    let map = ground_grid(place.translation.vector.x, place.translation.vector.y, ground_z, 1.8, 0.02);
+    let mut pick_obstacles = ground_grid(pick.translation.vector.x, pick.translation.vector.y, ground_z, 2.2, 0.02);
+    for ws in &world.stones {
+        let pose = ws.pose.to_pose();
+        if ws.id.value == id || (pose.translation.vector - pick.translation.vector).norm() > 4.0 {
+            continue;
+        }
+        if let Some(s) = scene.catalog.get(&ws.id.value) {
+            let c = surface_cloud(s, &pose, 0.02, 7).map_err(|e| e.to_string())?;
+            pick_obstacles.extend(c.points);
+        }
+    }
+    Ok(GraspCase { stone, place, pick, neighbours, map, pick_obstacles, placement })
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+    use cairn_drivers::scene::{SceneParams, generate};
+
+    #[test]
+    fn a_scene_gives_a_case_with_neighbours_and_a_replacement_keeps_the_gap() {
+        let scene = generate(&SceneParams { seed: 4, ..SceneParams::default() }).unwrap();
+        let case = case_from_scene(&scene, None).unwrap();
+        assert_eq!(case.neighbours.len(), 2);
+        assert!(case.map.len() > 10_000 && case.pick_obstacles.len() > case.map.len());
+        let big =
+            Stone::from_mesh("big".parse().unwrap(), cairn_drivers::mesh::box_mesh([1.0, 1.6, 0.8]), 2700.0).unwrap().0;
+        let c2 = case_from_scene(&scene, Some(big)).unwrap();
+        let (t0, t1) = y_range(&c2.stone, &c2.place);
+        for (s, p) in &c2.neighbours {
+            let (n0, n1) = y_range(s, p);
+            assert!(n0 >= t1 + 0.05 - 1e-9 || n1 <= t0 - 0.05 + 1e-9, "{n0}..{n1} vs {t0}..{t1}");
+        }
+        let low = c2.stone.mesh().vertices().iter().map(|v| (c2.pick * v).z).fold(f64::INFINITY, f64::min);
+        assert!(low.abs() < 1e-9);
+    }
+}
