@@ -31,6 +31,8 @@ enum Command {
     Tick(command::tick::Args),
     /// Run the simulation driver as its own process.
     Sim(command::sim::Args),
+    /// Plan grasps for one stone in a generated scene; print the stages and the best grasps.
+    PlanGrasp(command::plan_grasp::Args),
     /// Run the hardware bridge to a machine's ROS 2 controllers.
     Hardware(command::hardware::Args),
     /// Send one joint trajectory to a driver and follow it (a minimal commander).
@@ -54,6 +56,7 @@ fn main() -> ExitCode {
         Command::Sim(a) => command::sim::run(a),
         Command::Move(a) => command::move_joints::run(a),
         Command::Hardware(a) => command::hardware::run(a),
+        Command::PlanGrasp(a) => command::plan_grasp::run(a),
     };
     match result {
         Ok(code) => code,

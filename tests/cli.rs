@@ -73,3 +73,41 @@ fn schema_and_machine_commands_work() {
     let (ok, _, err) = cairn(&["machine", "--joints", "0,1.0,1.2,0.5,1.0,0,0"]);
     assert!(!ok && err.contains("outside its limits"), "{err}");
 }
+
+#[test]
+fn plan_grasp_prints_stages_and_grasps_as_json_and_refuses_bad_input() {
+    let dir = std::env::temp_dir().join(format!("cairn-plan-grasp-{}", std::process::id()));
+    std::fs::create_dir_all(&dir).unwrap();
+    let svg = dir.join("g.svg");
+    let real = real_stones();
+    let (_, out, err) = cairn(&[
+        "plan-grasp",
+        "--stone",
+        real[0].to_str().unwrap(),
+        "--size",
+        "1.0",
+        "--samples",
+        "150",
+        "--json",
+        "--picture",
+        svg.to_str().unwrap(),
+    ]);
+    let v: serde_json::Value = serde_json::from_str(&out).unwrap_or_else(|e| panic!("{e}: {out} {err}"));
+    let stages: Vec<&str> = v["stages"].as_array().unwrap().iter().map(|s| s["name"].as_str().unwrap()).collect();
+    assert_eq!(stages[..2], ["planning cloud", "hypotheses"]);
+    assert!(
+        (v["stone"]["extents"].as_array().unwrap().iter().map(|e| e.as_f64().unwrap()).fold(0.0, f64::max) - 1.0).abs()
+            < 1e-6
+    );
+    assert!(v["grasps_total"].as_u64().unwrap() > 0 || v["none"].is_string());
+    if let Some(g) = v["grasps"].as_array().unwrap().first() {
+        assert!(g["analytic"]["force_closed"].as_bool().unwrap());
+    }
+    assert!(std::fs::read_to_string(&svg).unwrap().starts_with("<svg"));
+    let _ = std::fs::remove_dir_all(&dir);
+    // Bad input: a missing mesh is named; a negative size is refused.
+    let (ok, _, err) = cairn(&["plan-grasp", "--stone", "no/such/stone.obj"]);
+    assert!(!ok && err.contains("no/such/stone.obj"), "{err}");
+    let (ok, _, err) = cairn(&["plan-grasp", "--stone", real[0].to_str().unwrap(), "--size=-1"]);
+    assert!(!ok && err.contains("--size"), "{err}");
+}

@@ -5,6 +5,7 @@
 mod cli;
 mod formats;
 mod grasp_physics;
+mod grasp_planning;
 mod hardware;
 mod kinematics;
 mod never_panics;

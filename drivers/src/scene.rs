@@ -143,7 +143,7 @@ pub fn generate(p: &SceneParams) -> Result<Scene, MeshError> {
 
 /// A rotation that lays the stone flat (its axis of largest inertia, the shortest, vertical)
 /// and then turns it by `yaw` about z.
-fn lying_flat(s: &Stone, yaw: f64) -> Rotation {
+pub fn lying_flat(s: &Stone, yaw: f64) -> Rotation {
     let eig = s.inertia().symmetric_eigen();
     let k = eig.eigenvalues.imax();
     let short = UnitVector::new_normalize(eig.eigenvectors.column(k).into_owned());

@@ -4,6 +4,7 @@ pub mod check;
 pub mod hardware;
 pub mod machine;
 pub mod move_joints;
+pub mod plan_grasp;
 pub mod scene;
 pub mod schema;
 pub mod sim;

@@ -322,29 +322,80 @@ impl Context<'_> {
             .fold(0.0, f64::max);
         let near = self.index.within(&frame.origin, radius);
         let rel: Vec<Vector> = near.iter().map(|&i| self.all[i] - frame.origin).collect();
+        // What any opening could touch or enclose: the union of the parts' swept boxes, the
+        // sample at x = back (each model's own `back`).
+        let backs: Vec<f64> = self.models.iter().map(|m| m.closing.x.1 + p.stand_off).collect();
+        let travels: Vec<f64> = self.models.iter().zip(&backs).map(|(m, b)| b - m.closing.x.0).collect();
+        let union = self.bounds.iter().zip(backs.iter().zip(&travels)).fold(
+            [f64::INFINITY, f64::NEG_INFINITY, f64::INFINITY, f64::NEG_INFINITY, f64::INFINITY, f64::NEG_INFINITY],
+            |u, (b, (back, travel))| {
+                [
+                    u[0].min(b[0] - back),
+                    u[1].max(b[1] + travel - back),
+                    u[2].min(b[2]),
+                    u[3].max(b[3]),
+                    u[4].min(b[4]),
+                    u[5].max(b[5]),
+                ]
+            },
+        );
+        let mut turned: Vec<(Vector, bool)> = Vec::with_capacity(rel.len());
         let mut local: Vec<(Point, bool)> = Vec::with_capacity(rel.len());
         for turn in self.turns {
             let rotation = grasp_rotation(&frame, turn);
-            let inv = rotation.inverse();
-            for (m, b) in self.models.iter().zip(self.bounds) {
+            let inv = rotation.inverse().to_rotation_matrix();
+            // Each point turned once per orientation, relative to the sample.
+            turned.clear();
+            for (k, r) in rel.iter().enumerate() {
+                let q = inv * r;
+                if q.y >= union[2]
+                    && q.y <= union[3]
+                    && q.z >= union[4]
+                    && q.z <= union[5]
+                    && q.x >= union[0]
+                    && q.x <= union[1]
+                {
+                    turned.push((q, near[k] < self.nt));
+                }
+            }
+            for (((m, b), back), travel) in self.models.iter().zip(self.bounds).zip(&backs).zip(&travels) {
+                let (back, travel) = (*back, *travel);
                 out.tried += 1;
-                // The jaw tips start `stand_off` before the sample, on the approach line.
-                let back = m.closing.x.1 + p.stand_off;
-                let travel = back - m.closing.x.0;
                 // In the start frame: the sample at x = back. Only points in the parts' swept
                 // bounding box can be touched or enclosed.
+                // The sweep, point by point: the first contact ahead, or a collision at the
+                // start (most hypotheses end there, so stop at the first such point).
                 local.clear();
-                for (k, r) in rel.iter().enumerate() {
-                    let q = inv * r;
-                    let q = Point::new(q.x + back, q.y, q.z);
-                    if q.y >= b[2] && q.y <= b[3] && q.z >= b[4] && q.z <= b[5] && q.x >= b[0] && q.x <= b[1] + travel {
-                        local.push((q, near[k] < self.nt));
+                let mut advance = f64::INFINITY;
+                let mut collides = false;
+                'points: for (r, on_target) in &turned {
+                    let q = Point::new(r.x + back, r.y, r.z);
+                    if !(q.y >= b[2]
+                        && q.y <= b[3]
+                        && q.z >= b[4]
+                        && q.z <= b[5]
+                        && q.x >= b[0]
+                        && q.x <= b[1] + travel)
+                    {
+                        continue;
                     }
+                    for part in &m.parts {
+                        if let Some((lo, hi)) = part.sweep_interval(&q) {
+                            if lo <= 0.0 && hi >= 0.0 {
+                                collides = true;
+                                break 'points;
+                            }
+                            if lo > 0.0 {
+                                advance = advance.min(lo);
+                            }
+                        }
+                    }
+                    local.push((q, *on_target));
                 }
-                let Some(advance) = m.free_advance(local.iter().map(|(q, _)| q)) else {
+                if collides {
                     out.start_collides += 1;
                     continue;
-                };
+                }
                 let d = advance.min(travel);
                 let (mut inside, mut foreign) = (0, false);
                 for (q, on_target) in &local {

@@ -117,6 +117,17 @@ pub struct GraspPlan {
     pub stages: Vec<StageReport>,
     /// Detection's own drop counts: start collides, foreign points, too few, beyond the plane.
     pub dropped: [usize; 4],
+    /// Hypotheses removed after detection: `T_stone_grasp` and the stage that removed them.
+    pub removed: Vec<(Pose, Removed)>,
+}
+
+/// The stage that removed a detected hypothesis.
+#[derive(Debug, Clone, Copy, PartialEq, Eq)]
+pub enum Removed {
+    /// Not force-closed (with the margin).
+    NotForceClosed,
+    /// Collides at the pick pose.
+    CollidesAtPick,
 }
 
 /// Why planning could not run.
@@ -158,9 +169,18 @@ pub fn plan_grasps(
     let d = detect(&cloud.target, &cloud.obstacles, Some(&cloud.forbidden), g, &p.detect)?;
     let dropped = [d.start_collides, d.foreign_points, d.too_few_points, d.beyond_plane];
     lap("hypotheses", d.kept.len(), &mut stages);
-    let done = |none, grasps, stages| GraspPlan { grasps, none, placement: cloud.placement, stages, dropped };
+    let to_stone = place.inverse();
+    let mut removed: Vec<(Pose, Removed)> = Vec::new();
+    let done = |none, grasps, stages, removed| GraspPlan {
+        grasps,
+        none,
+        placement: cloud.placement,
+        stages,
+        dropped,
+        removed,
+    };
     if d.kept.is_empty() {
-        return Ok(done(Some(NoGrasp::NoneDetected), Vec::new(), stages));
+        return Ok(done(Some(NoGrasp::NoneDetected), Vec::new(), stages, removed));
     }
     // Force closure on the mesh, in parallel.
     let mesh = ray_mesh(stone.mesh()).ok_or(GraspError::Mesh)?;
@@ -185,26 +205,26 @@ pub fn plan_grasps(
     .into_iter()
     .flatten()
     .collect();
-    let closed: Vec<(Hypothesis, f64)> = d.kept.into_iter().zip(verdicts).filter(|(_, e)| *e > 0.0).collect();
+    let (closed, open): (Vec<(Hypothesis, f64)>, Vec<_>) =
+        d.kept.into_iter().zip(verdicts).partition(|(_, e)| *e > 0.0);
+    removed.extend(open.iter().map(|(h, _)| (to_stone * h.pose, Removed::NotForceClosed)));
     lap("force-closed", closed.len(), &mut stages);
     if closed.is_empty() {
-        return Ok(done(Some(NoGrasp::NoneForceClosed), Vec::new(), stages));
+        return Ok(done(Some(NoGrasp::NoneForceClosed), Vec::new(), stages, removed));
     }
     // Carried to the pick pose and swept in along the approach there.
     let carry = pick.pose * place.inverse();
     let pick_index = PointIndex::new(pick.obstacles);
-    let free: Vec<(Hypothesis, f64)> = closed
-        .into_iter()
-        .filter(|(h, _)| {
-            let Some(m) = model(h) else { return false };
-            let at_pick = carry * h.pose;
-            let back = m.closing.x.1 + p.detect.stand_off;
-            !collides(&pick_index, pick.obstacles, m, &at_pick, back)
-        })
-        .collect();
+    let (free, blocked): (Vec<(Hypothesis, f64)>, Vec<_>) = closed.into_iter().partition(|(h, _)| {
+        let Some(m) = model(h) else { return false };
+        let at_pick = carry * h.pose;
+        let back = m.closing.x.1 + p.detect.stand_off;
+        !collides(&pick_index, pick.obstacles, m, &at_pick, back)
+    });
+    removed.extend(blocked.iter().map(|(h, _)| (to_stone * h.pose, Removed::CollidesAtPick)));
     lap("free at pick", free.len(), &mut stages);
     if free.is_empty() {
-        return Ok(done(Some(NoGrasp::AllCollideAtPick), Vec::new(), stages));
+        return Ok(done(Some(NoGrasp::AllCollideAtPick), Vec::new(), stages, removed));
     }
     let with_costs: Vec<((Hypothesis, f64), Costs)> = free
         .into_iter()
@@ -214,7 +234,6 @@ pub fn plan_grasps(
         })
         .collect();
     let ranked = rank(with_costs, &p.rank);
-    let to_stone = place.inverse();
     let grasps = ranked
         .into_iter()
         .map(|((h, epsilon), costs, tier)| PlannedGrasp {
@@ -227,7 +246,7 @@ pub fn plan_grasps(
         })
         .collect::<Vec<_>>();
     lap("ranked", grasps.len(), &mut stages);
-    Ok(done(None, grasps, stages))
+    Ok(done(None, grasps, stages, removed))
 }
 
 /// Whether the gripper, coming in along its approach from `back` before `pose`, touches one of
