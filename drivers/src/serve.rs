@@ -7,7 +7,10 @@ use crate::wire::keys::Keys;
 use crate::wire::messages::{DriverState, Feedback, GripperState, Heartbeat, Mode, Status, VERSION, decode_versioned};
 use crate::wire::ros::{Clock, JointState as RosJointState, Time};
 use crate::wire::{WireError, encode};
+use std::sync::Arc;
+use std::sync::atomic::{AtomicBool, Ordering};
 use std::sync::mpsc::Sender;
+use std::thread::JoinHandle;
 use std::time::{Duration, Instant};
 use zenoh::liveliness::LivelinessToken;
 use zenoh::pubsub::{Publisher, Subscriber};
@@ -119,6 +122,35 @@ impl Outputs {
     /// Publishes the clock.
     pub fn clock(&self, now: f64) {
         let _ = self.clock.put(encode(&Clock { clock: Time::from_secs(now) })).wait();
+    }
+}
+
+/// A driver's loop on its own thread and the flag that stops it; dropping it stops the loop
+/// and waits for the thread.
+pub struct LoopThread {
+    stop: Arc<AtomicBool>,
+    thread: Option<JoinHandle<()>>,
+}
+
+impl LoopThread {
+    /// Runs `body` on a thread named `name`; `body` returns when the flag it is given is set.
+    pub fn spawn(name: &str, body: impl FnOnce(&AtomicBool) + Send + 'static) -> std::io::Result<Self> {
+        let stop = Arc::new(AtomicBool::new(false));
+        let s = stop.clone();
+        let thread = std::thread::Builder::new().name(name.into()).spawn(move || body(&s))?;
+        Ok(LoopThread { stop, thread: Some(thread) })
+    }
+
+    /// Stops the loop and waits for its thread.
+    pub fn stop(self) {}
+}
+
+impl Drop for LoopThread {
+    fn drop(&mut self) {
+        self.stop.store(true, Ordering::SeqCst);
+        if let Some(t) = self.thread.take() {
+            let _ = t.join();
+        }
     }
 }
 

@@ -9,6 +9,7 @@
 use crate::format::hardware::ControllerDoc;
 use crate::geometry::Point;
 use crate::hardware::ActionKeys;
+use crate::serve::LoopThread;
 use crate::wire::action::Float64;
 use crate::wire::action::{
     Bool, CancelGoalRequest, CancelGoalResponse, FeedbackMessage, FollowJointTrajectoryFeedback,
@@ -20,7 +21,6 @@ use crate::wire::{decode, encode};
 use std::sync::atomic::{AtomicBool, Ordering};
 use std::sync::mpsc::{self, Receiver, RecvTimeoutError};
 use std::sync::{Arc, Mutex};
-use std::thread::JoinHandle;
 use std::time::{Duration, Instant};
 use zenoh::query::Query;
 use zenoh::{Session, Wait};
@@ -91,8 +91,7 @@ pub struct FakeLog {
 
 /// A running fake; dropping it stops it.
 pub struct FakeController {
-    stop: Arc<AtomicBool>,
-    thread: Option<JoinHandle<()>>,
+    _worker: LoopThread,
     log: Arc<Mutex<FakeLog>>,
 }
 
@@ -140,30 +139,18 @@ impl FakeController {
         };
         let log =
             Arc::new(Mutex::new(FakeLog { q: machine.joints.iter().map(|j| j.1).collect(), ..Default::default() }));
-        let stop = Arc::new(AtomicBool::new(false));
-        let (s, l) = (stop.clone(), log.clone());
-        let thread = std::thread::Builder::new()
-            .name("cairn-fake-controller".into())
-            .spawn(move || {
-                let _keep = (queryables, subscribers);
-                run(machine, out, rx, &s, &l);
-            })
-            .map_err(|e| zenoh::Error::from(e.to_string()))?;
-        Ok(FakeController { stop, thread: Some(thread), log })
+        let l = log.clone();
+        let worker = LoopThread::spawn("cairn-fake-controller", move |stop| {
+            let _keep = (queryables, subscribers);
+            run(machine, out, rx, stop, &l);
+        })
+        .map_err(|e| zenoh::Error::from(e.to_string()))?;
+        Ok(FakeController { _worker: worker, log })
     }
 
     /// What it has been told so far.
     pub fn log(&self) -> FakeLog {
         self.log.lock().map(|l| l.clone()).unwrap_or_default()
-    }
-}
-
-impl Drop for FakeController {
-    fn drop(&mut self) {
-        self.stop.store(true, Ordering::SeqCst);
-        if let Some(t) = self.thread.take() {
-            let _ = t.join();
-        }
     }
 }
 

@@ -19,7 +19,7 @@ pub mod fake;
 use crate::format::hardware::HardwareConfig;
 use crate::machine::{JointState, Kinematics, MachineDescription};
 use crate::safety::{self, Workspace};
-use crate::serve::{Inbound, Outputs, Ports, Watchdog, publisher};
+use crate::serve::{Inbound, LoopThread, Outputs, Ports, Watchdog, publisher};
 use crate::wire::action::{Bool, Float64};
 use crate::wire::action::{
     CancelGoalRequest, FeedbackMessage, FollowJointTrajectoryFeedback, FollowJointTrajectoryGoal,
@@ -31,10 +31,8 @@ use crate::wire::messages::{Action, Command, GripperState, Mode, Status, VERSION
 use crate::wire::ros::{Header, JointState as RosJointState, JointTrajectory, JointTrajectoryPoint, PointCloud2};
 use crate::wire::ros::{PoseStamped, RosPose, Time};
 use crate::wire::{decode, encode};
-use std::sync::Arc;
 use std::sync::atomic::{AtomicBool, Ordering};
 use std::sync::mpsc::{self, Receiver, RecvTimeoutError, Sender};
-use std::thread::JoinHandle;
 use std::time::{Duration, Instant};
 use zenoh::pubsub::{Publisher, Subscriber};
 use zenoh::qos::CongestionControl;
@@ -88,8 +86,7 @@ pub enum HardwareError {
 
 /// A running bridge; dropping it stops it.
 pub struct HardwareBridge {
-    stop: Arc<AtomicBool>,
-    thread: Option<JoinHandle<()>>,
+    worker: LoopThread,
 }
 
 enum Inbox {
@@ -215,34 +212,17 @@ impl HardwareBridge {
             goals: 0,
             warned_names: false,
         };
-        let stop = Arc::new(AtomicBool::new(false));
-        let s = stop.clone();
-        let thread = std::thread::Builder::new()
-            .name("cairn-hardware".into())
-            .spawn(move || {
-                let _keep: (Vec<Subscriber<()>>, Vec<Queryable<()>>, Ports) = (subs, captures, ports);
-                bridge.run(rx, &s);
-            })
-            .map_err(|e| HardwareError::Zenoh(e.to_string()))?;
-        Ok(HardwareBridge { stop, thread: Some(thread) })
+        let worker = LoopThread::spawn("cairn-hardware", move |stop| {
+            let _keep: (Vec<Subscriber<()>>, Vec<Queryable<()>>, Ports) = (subs, captures, ports);
+            bridge.run(rx, stop);
+        })
+        .map_err(|e| HardwareError::Zenoh(e.to_string()))?;
+        Ok(HardwareBridge { worker })
     }
 
     /// Stops the bridge (cancelling a running goal) and waits for its thread.
-    pub fn stop(mut self) {
-        self.shutdown();
-    }
-
-    fn shutdown(&mut self) {
-        self.stop.store(true, Ordering::SeqCst);
-        if let Some(t) = self.thread.take() {
-            let _ = t.join();
-        }
-    }
-}
-
-impl Drop for HardwareBridge {
-    fn drop(&mut self) {
-        self.shutdown();
+    pub fn stop(self) {
+        self.worker.stop();
     }
 }
 

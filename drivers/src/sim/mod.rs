@@ -15,7 +15,7 @@ pub mod world;
 use crate::format::scenario::SensorNoise;
 use crate::geometry::Pose;
 use crate::machine::{JointState, MachineDescription};
-use crate::serve::{Inbound, Outputs, Ports, Watchdog, publisher};
+use crate::serve::{Inbound, LoopThread, Outputs, Ports, Watchdog, publisher};
 use crate::stone::Stone;
 use crate::wire::keys::Keys;
 use crate::wire::messages::{Command, GripperState, Status, StoneTruth, Truth, VERSION};
@@ -26,7 +26,6 @@ use rand::SeedableRng;
 use std::sync::atomic::{AtomicBool, Ordering};
 use std::sync::mpsc::{self, Receiver, RecvTimeoutError};
 use std::sync::{Arc, Mutex};
-use std::thread::JoinHandle;
 use std::time::{Duration, Instant};
 use zenoh::pubsub::Publisher;
 use zenoh::qos::CongestionControl;
@@ -134,8 +133,7 @@ pub enum SimError {
 
 /// A running simulation driver; dropping it stops the driver.
 pub struct SimDriver {
-    stop: Arc<AtomicBool>,
-    thread: Option<JoinHandle<()>>,
+    worker: LoopThread,
     events: Arc<Mutex<Vec<Event>>>,
     inbox: Mutex<mpsc::Sender<Inbox>>,
 }
@@ -205,19 +203,16 @@ impl SimDriver {
         }
         let inbox = Mutex::new(tx);
         let truth = publisher(session, keys.truth(), CongestionControl::Block).map_err(z)?;
-        let stop = Arc::new(AtomicBool::new(false));
         let events = Arc::new(Mutex::new(Vec::new()));
-        let (s, e) = (stop.clone(), events.clone());
-        let thread = std::thread::Builder::new()
-            .name("cairn-sim".into())
-            .spawn(move || {
-                let _keep = (ports, captures);
-                let watchdog = Watchdog::new(opts.heartbeat_timeout);
-                let l = Loop { opts, out, truth, events: e, started: Instant::now(), start_time: now, now, watchdog };
-                run(sim, l, rx, s);
-            })
-            .map_err(|e| SimError::Zenoh(e.to_string()))?;
-        Ok(SimDriver { stop, thread: Some(thread), events, inbox })
+        let e = events.clone();
+        let worker = LoopThread::spawn("cairn-sim", move |stop| {
+            let _keep = (ports, captures);
+            let watchdog = Watchdog::new(opts.heartbeat_timeout);
+            let l = Loop { opts, out, truth, events: e, started: Instant::now(), start_time: now, now, watchdog };
+            run(sim, l, rx, stop);
+        })
+        .map_err(|e| SimError::Zenoh(e.to_string()))?;
+        Ok(SimDriver { worker, events, inbox })
     }
 
     /// What the driver has done so far.
@@ -226,21 +221,8 @@ impl SimDriver {
     }
 
     /// Stops the driver and waits for its thread.
-    pub fn stop(mut self) {
-        self.shutdown();
-    }
-
-    fn shutdown(&mut self) {
-        self.stop.store(true, Ordering::SeqCst);
-        if let Some(t) = self.thread.take() {
-            let _ = t.join();
-        }
-    }
-}
-
-impl Drop for SimDriver {
-    fn drop(&mut self) {
-        self.shutdown();
+    pub fn stop(self) {
+        self.worker.stop();
     }
 }
 
@@ -342,7 +324,7 @@ impl Loop {
     }
 }
 
-fn run(mut sim: SimMachine, mut l: Loop, rx: Receiver<Inbox>, stop: Arc<AtomicBool>) {
+fn run(mut sim: SimMachine, mut l: Loop, rx: Receiver<Inbox>, stop: &AtomicBool) {
     l.started = Instant::now();
     let mut was_lost = true;
     let mut last_mode = sim.mode();

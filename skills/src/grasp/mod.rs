@@ -14,3 +14,23 @@ pub mod hull;
 pub mod plan;
 pub mod rank;
 pub mod scene;
+
+/// Fixtures shared by the grasp tests.
+#[cfg(test)]
+pub(crate) mod fixtures {
+    use cairn_drivers::geometry::Point;
+    use cairn_drivers::mesh::box_mesh;
+    use cairn_drivers::stone::Stone;
+
+    /// A box-shaped stone of edge lengths `size`.
+    pub fn block(id: &str, size: [f64; 3]) -> Stone {
+        Stone::from_mesh(id.parse().unwrap(), box_mesh(size), 2700.0).unwrap().0
+    }
+
+    /// Ground points every 5 cm over 6 m × 6 m around the origin at height `z`.
+    pub fn ground(z: f64) -> Vec<Point> {
+        (0..121)
+            .flat_map(|i| (0..121).map(move |k| Point::new(-3.0 + i as f64 * 0.05, -3.0 + k as f64 * 0.05, z)))
+            .collect()
+    }
+}

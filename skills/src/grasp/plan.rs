@@ -267,17 +267,8 @@ pub fn collides(index: &Option<PointIndex>, points: &[Point], m: &GripperModel, 
 mod tests {
     use super::*;
     use cairn_drivers::machine::MachineDescription;
-    use cairn_drivers::mesh::box_mesh;
 
-    fn block(id: &str, size: [f64; 3]) -> Stone {
-        Stone::from_mesh(id.parse().unwrap(), box_mesh(size), 2700.0).unwrap().0
-    }
-
-    fn ground(z: f64) -> Vec<Point> {
-        (0..121)
-            .flat_map(|i| (0..121).map(move |k| Point::new(-3.0 + i as f64 * 0.05, -3.0 + k as f64 * 0.05, z)))
-            .collect()
-    }
+    use crate::grasp::fixtures::{block, ground};
 
     fn params() -> PlanParams {
         PlanParams { detect: DetectParams { samples: 150, ..DetectParams::default() }, ..PlanParams::default() }
