@@ -113,7 +113,7 @@ fn planned_grasps_hold_when_lifted_in_the_simulator() {
     use cairn_drivers::scene::{SceneParams, generate};
     use cairn_skills::grasp::case::case_from_scene;
     use cairn_skills::grasp::detect::DetectParams;
-    use cairn_skills::grasp::plan::{PlanParams, plan_grasps};
+    use cairn_skills::grasp::plan::PlanParams;
     let m = MachineDescription::heap().unwrap();
     let params =
         PlanParams { detect: DetectParams { samples: 400, ..DetectParams::default() }, ..PlanParams::default() };
@@ -130,17 +130,7 @@ fn planned_grasps_hold_when_lifted_in_the_simulator() {
         let mut case = case_from_scene(&scene, None).unwrap();
         let lying = Pose::from_parts(case.pick.translation, case.place.rotation);
         case.pick = cairn_skills::grasp::case::resting(&case.stone, &lying, 0.0);
-        let plan = plan_grasps(
-            &case.stone,
-            &case.place,
-            &case.map,
-            &case.neighbour_refs(),
-            case.placement,
-            &case.pick_site(),
-            &m.gripper,
-            &params,
-        )
-        .unwrap();
+        let plan = case.plan(&m.gripper, &params).unwrap();
         let Some(best) = plan.grasps.first() else {
             eprintln!("seed {seed}: no grasp ({:?})", plan.none);
             continue;

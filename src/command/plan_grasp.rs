@@ -13,7 +13,7 @@ use cairn_skills::grasp::case::{GraspCase, case_from_scene};
 use cairn_skills::grasp::closure::{ClosureParams, force_closure, ray_mesh};
 use cairn_skills::grasp::detect::DetectParams;
 use cairn_skills::grasp::gripper::GripperModel;
-use cairn_skills::grasp::plan::{GraspPlan, PlanParams, Removed, plan_grasps};
+use cairn_skills::grasp::plan::{GraspPlan, PlanParams, Removed};
 use cairn_skills::grasp::rank::Tier;
 use serde_json::json;
 use std::path::PathBuf;
@@ -62,16 +62,7 @@ pub fn run(a: Args) -> Result<ExitCode> {
     let params =
         PlanParams { detect: DetectParams { samples: a.samples, ..DetectParams::default() }, ..PlanParams::default() };
     let t0 = Instant::now();
-    let plan = plan_grasps(
-        &case.stone,
-        &case.place,
-        &case.map,
-        &case.neighbour_refs(),
-        case.placement,
-        &case.pick_site(),
-        &machine.gripper,
-        &params,
-    )?;
+    let plan = case.plan(&machine.gripper, &params)?;
     let total = t0.elapsed();
     if let Some(f) = &a.picture {
         std::fs::write(f, picture(&case, &plan)).with_context(|| format!("writing {}", f.display()))?;

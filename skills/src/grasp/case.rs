@@ -5,10 +5,11 @@
 //! the scene's: it takes the slot (neighbours moved apart along the course to keep the gap)
 //! and the pick pose's orientation, resting on the ground.
 
-use super::plan::PickSite;
+use super::plan::{GraspError, GraspPlan, PickSite, PlanParams, plan_grasps};
 use super::scene::surface_cloud;
 use cairn_drivers::format::scenario::Source;
 use cairn_drivers::geometry::{Point, Pose, Vector};
+use cairn_drivers::machine::GripperDesc;
 use cairn_drivers::scene::Scene;
 use cairn_drivers::stone::Stone;
 
@@ -40,6 +41,20 @@ impl GraspCase {
     /// The neighbours as the planner takes them.
     pub fn neighbour_refs(&self) -> Vec<(&Stone, Pose)> {
         self.neighbours.iter().map(|(s, p)| (s, *p)).collect()
+    }
+
+    /// Plans grasps for this case with gripper `g`.
+    pub fn plan(&self, g: &GripperDesc, p: &PlanParams) -> Result<GraspPlan, GraspError> {
+        plan_grasps(
+            &self.stone,
+            &self.place,
+            &self.map,
+            &self.neighbour_refs(),
+            self.placement,
+            &self.pick_site(),
+            g,
+            p,
+        )
     }
 }
 
