@@ -105,6 +105,10 @@ fn plan_grasp_prints_stages_and_grasps_as_json_and_refuses_bad_input() {
     }
     assert!(std::fs::read_to_string(&svg).unwrap().starts_with("<svg"));
     let _ = std::fs::remove_dir_all(&dir);
+    // A direct case (lying as it will in the wall) gets grasps; exit 0.
+    let (ok, out, err) = cairn(&["plan-grasp", "--seed", "6", "--direct", "--samples", "300", "--json"]);
+    let v: serde_json::Value = serde_json::from_str(&out).unwrap_or_else(|e| panic!("{e}: {err}"));
+    assert!(ok && v["grasps_total"].as_u64().unwrap() > 0, "{v}");
     // Bad input: a missing mesh is named; a negative size is refused.
     let (ok, _, err) = cairn(&["plan-grasp", "--stone", "no/such/stone.obj"]);
     assert!(!ok && err.contains("no/such/stone.obj"), "{err}");

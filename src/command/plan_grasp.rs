@@ -1,4 +1,4 @@
-//! `cairn plan-grasp [--stone MESH [--size METRES] | --seed N] [--samples N] [--json]
+//! `cairn plan-grasp [--stone MESH [--size METRES] | --seed N] [--direct] [--samples N] [--json]
 //! [--picture FILE]`: plan grasps for one stone in a generated scene — to be placed in the wall
 //! course between built neighbours, lying in the dump — and print the time and count of each
 //! stage and the best grasps. Exit 1 when no grasp survives (with the reason).
@@ -32,6 +32,10 @@ pub struct Args {
     /// Seed of the generated scene (and of its procedural stone).
     #[arg(long, default_value_t = 1)]
     seed: u64,
+    /// Let the stone lie at the pick site as it will in the wall (a direct case; by default it
+    /// lies as the scene left it, which mostly needs reorientation).
+    #[arg(long)]
+    direct: bool,
     /// Surface samples (the paper's 2000).
     #[arg(long, default_value_t = 2000)]
     samples: usize,
@@ -57,7 +61,11 @@ pub fn run(a: Args) -> Result<ExitCode> {
         None => None,
         Some(path) => Some(load_stone(path, a.size)?),
     };
-    let case = case_from_scene(&scene, replacement).map_err(anyhow::Error::msg)?;
+    let mut case = case_from_scene(&scene, replacement).map_err(anyhow::Error::msg)?;
+    if a.direct {
+        let lying = Pose::from_parts(case.pick.translation, case.place.rotation);
+        case.pick = cairn_skills::grasp::case::resting(&case.stone, &lying, case.place_ground());
+    }
     let machine = MachineDescription::heap()?;
     let params =
         PlanParams { detect: DetectParams { samples: a.samples, ..DetectParams::default() }, ..PlanParams::default() };

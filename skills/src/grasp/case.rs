@@ -43,6 +43,11 @@ impl GraspCase {
         self.neighbours.iter().map(|(s, p)| (s, *p)).collect()
     }
 
+    /// The ground height at the desired pose (the lowest point of the stone there).
+    pub fn place_ground(&self) -> f64 {
+        self.stone.mesh().vertices().iter().map(|v| (self.place * v).z).fold(f64::INFINITY, f64::min)
+    }
+
     /// Plans grasps for this case with gripper `g`.
     pub fn plan(&self, g: &GripperDesc, p: &PlanParams) -> Result<GraspPlan, GraspError> {
         plan_grasps(
