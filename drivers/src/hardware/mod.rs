@@ -316,16 +316,7 @@ impl Bridge {
 
     fn mode(&self) -> (Mode, u64) {
         let active = self.arm.as_ref().map(|a| a.cmd).or(self.jaws.as_ref().map(|j| j.cmd)).unwrap_or(0);
-        let mode = if self.estopped {
-            Mode::EStopped
-        } else if self.lost {
-            Mode::CommanderLost
-        } else if active != 0 {
-            Mode::Moving
-        } else {
-            Mode::Ready
-        };
-        (mode, active)
+        (Mode::of(self.estopped, self.lost, active), active)
     }
 
     fn say(&self, id: u64, status: Status) {

@@ -152,16 +152,7 @@ impl SimMachine {
     /// The mode and the active command id (0 for none).
     pub fn mode(&self) -> (Mode, u64) {
         let active = self.arm.as_ref().map(|r| r.id).or(self.jaws.as_ref().map(|r| r.id)).unwrap_or(0);
-        let mode = if self.estopped {
-            Mode::EStopped
-        } else if self.commander_lost {
-            Mode::CommanderLost
-        } else if active != 0 {
-            Mode::Moving
-        } else {
-            Mode::Ready
-        };
-        (mode, active)
+        (Mode::of(self.estopped, self.commander_lost, active), active)
     }
 
     /// Current aperture between the jaws, m.

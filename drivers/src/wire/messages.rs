@@ -160,6 +160,22 @@ pub enum Mode {
     EStopped,
 }
 
+impl Mode {
+    /// A driver's mode: the e-stop latch first, then a lost commander, then whether a command
+    /// (`active`, 0 for none) runs.
+    pub fn of(estopped: bool, commander_lost: bool, active: u64) -> Mode {
+        if estopped {
+            Mode::EStopped
+        } else if commander_lost {
+            Mode::CommanderLost
+        } else if active != 0 {
+            Mode::Moving
+        } else {
+            Mode::Ready
+        }
+    }
+}
+
 /// Ground truth from a simulator, for evaluation only (skills never read it).
 #[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
 pub struct Truth {
