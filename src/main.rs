@@ -33,6 +33,8 @@ enum Command {
     Sim(command::sim::Args),
     /// Plan grasps for one stone in a generated scene; print the stages and the best grasps.
     PlanGrasp(command::plan_grasp::Args),
+    /// Write the learned grasp classifier's training data (hypotheses, images, analytic labels).
+    GraspData(command::grasp_data::Args),
     /// Run the hardware bridge to a machine's ROS 2 controllers.
     Hardware(command::hardware::Args),
     /// Send one joint trajectory to a driver and follow it (a minimal commander).
@@ -57,6 +59,7 @@ fn main() -> ExitCode {
         Command::Move(a) => command::move_joints::run(a),
         Command::Hardware(a) => command::hardware::run(a),
         Command::PlanGrasp(a) => command::plan_grasp::run(a),
+        Command::GraspData(a) => command::grasp_data::run(a),
     };
     match result {
         Ok(code) => code,

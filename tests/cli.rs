@@ -109,6 +109,18 @@ fn plan_grasp_prints_stages_and_grasps_as_json_and_refuses_bad_input() {
     let (ok, out, err) = cairn(&["plan-grasp", "--seed", "6", "--direct", "--samples", "300", "--json"]);
     let v: serde_json::Value = serde_json::from_str(&out).unwrap_or_else(|e| panic!("{e}: {err}"));
     assert!(ok && v["grasps_total"].as_u64().unwrap() > 0, "{v}");
+    // The learned classifier plans the same case (scripts/test provides ONNX Runtime) ...
+    let learned = ["plan-grasp", "--seed", "6", "--direct", "--samples", "300", "--classifier", "learned", "--json"];
+    let (ok, out, err) = cairn(&learned);
+    let v: serde_json::Value = serde_json::from_str(&out).unwrap_or_else(|e| panic!("{e}: {err}"));
+    assert!(ok && v["grasps_total"].as_u64().unwrap() > 0, "{v}");
+    let p = v["grasps"][0]["probability"].as_f64().unwrap();
+    assert!((0.0..=1.0).contains(&p) && v["grasps"][0]["epsilon"].is_null(), "{v}");
+    // ... and without it says how to install it, in one message.
+    let out = Command::new(env!("CARGO_BIN_EXE_cairn")).args(learned).env_remove("ORT_DYLIB_PATH").output().unwrap();
+    let err = String::from_utf8_lossy(&out.stderr);
+    assert!(!out.status.success() && err.contains("ONNX Runtime") && err.contains("scripts/setup"), "{err}");
+    assert_eq!(err.lines().count(), 1, "{err}");
     // Bad input: a missing mesh is named; a negative size is refused.
     let (ok, _, err) = cairn(&["plan-grasp", "--stone", "no/such/stone.obj"]);
     assert!(!ok && err.contains("no/such/stone.obj"), "{err}");

@@ -161,7 +161,7 @@ fn planned_grasps_hold_when_lifted_in_the_simulator() {
         let creep = (after.translation.vector - before.translation.vector).norm();
         let held = !w.held().is_empty() && w.load() > 0.0 && creep < 0.05;
         eprintln!(
-            "seed {seed}: {:.0} kg, best of {} grasps (aperture {:.2} m, ε {:.3}): {} (moved {:.1} mm)",
+            "seed {seed}: {:.0} kg, best of {} grasps (aperture {:.2} m, ε {:?}): {} (moved {:.1} mm)",
             case.stone.mass(),
             plan.grasps.len(),
             best.aperture,

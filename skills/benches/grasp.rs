@@ -1,21 +1,27 @@
 //! Grasp planning speed on the workload: a procedural boulder placed in a wall course
 //! between two neighbours on flat ground, 2000 samples × 10 orientations × 3 openings, the
 //! planning cloud at 2 cm voxels; lying at a pick site on open ground. Timed: the planning
-//! cloud, detection, and the whole plan (with the analytic force-closure classifier; the
-//! learned one is still to come). The paper: 16.08 s on an 8-thread Xeon E3-1505M.
+//! cloud, detection, the learned classifier's stage alone (grasp images and one batched ONNX
+//! Runtime call for every detected hypothesis), and the whole plan with each classifier. The
+//! paper: 16.08 s on an 8-thread Xeon E3-1505M.
 //!
-//! Run: `cargo bench -p cairn-skills --bench grasp`. (Under `cargo test` / nextest, where this
-//! runs once as a smoke test in the debug profile, it plans from 200 samples.)
+//! Run: `. .cairn/env && cargo bench -p cairn-skills --bench grasp` (ONNX Runtime from
+//! scripts/setup). (Under `cargo test` / nextest, where this runs once as a smoke test in the
+//! debug profile, it plans from 200 samples.)
 
 use cairn_drivers::geometry::{Point, Pose};
 use cairn_drivers::machine::MachineDescription;
 use cairn_drivers::stone::Stone;
 use cairn_drivers::stone::procedural::{BoulderParams, boulder};
 use cairn_skills::grasp::detect::{DetectParams, detect};
-use cairn_skills::grasp::plan::{PickSite, PlanParams, plan_grasps};
+use cairn_skills::grasp::image::ImageSource;
+use cairn_skills::grasp::learned::GraspNet;
+use cairn_skills::grasp::plan::{Classifier, Models, PickSite, PlanParams, plan_grasps};
 use cairn_skills::grasp::scene::{CloudParams, planning_cloud};
+use cairn_skills::perception::index::PointIndex;
 use criterion::{Criterion, criterion_group, criterion_main};
 use std::hint::black_box;
+use std::sync::Arc;
 
 fn stone(seed: u64) -> Stone {
     boulder(format!("g{seed}").parse().unwrap_or_else(|e| panic!("{e}")), seed, &BoulderParams::default())
@@ -60,16 +66,38 @@ fn bench(c: &mut Criterion) {
     group.bench_function("detection_2000x10x3", |b| {
         b.iter(|| black_box(detect(&cloud.target, &cloud.obstacles, Some(&cloud.forbidden), &g, &params.detect)))
     });
+    let net = Arc::new(GraspNet::shipped().unwrap_or_else(|e| panic!("{e}")));
+    let learned = PlanParams { classifier: Classifier::Learned(net.clone()), ..params.clone() };
+    let d = detect(&cloud.target, &cloud.obstacles, Some(&cloud.forbidden), &g, &params.detect)
+        .unwrap_or_else(|e| panic!("{e}"));
+    let models = Models::for_hypotheses(&d.kept, &g, params.detect.jaws);
+    let index = PointIndex::new(&cloud.target.points).unwrap_or_else(|| panic!("no target points"));
+    let src = ImageSource {
+        target: &cloud.target,
+        index: &index,
+        com: cloud.com,
+        rho: target.mass_properties().radius_of_gyration(),
+        max_aperture: g.max_aperture.value,
+    };
+    group.bench_function("grasp_images", |b| b.iter(|| black_box(src.batch(&d.kept, |h| models.of(h)))));
+    let batch = src.batch(&d.kept, |h| models.of(h));
+    group.bench_function("learned_inference", |b| b.iter(|| black_box(net.probabilities(&batch))));
+    group.bench_function("plan_learned", |b| {
+        b.iter(|| black_box(plan_grasps(&target, &place, &map, &neighbours, None, &pick, &g, &learned)))
+    });
     group.bench_function("plan_analytic", |b| {
         b.iter(|| black_box(plan_grasps(&target, &place, &map, &neighbours, None, &pick, &g, &params)))
     });
     group.finish();
-    // The counts and per-stage times of one plan, for the record.
-    if let Ok(plan) = plan_grasps(&target, &place, &map, &neighbours, None, &pick, &g, &params) {
-        for s in &plan.stages {
-            eprintln!("{:>15}: {:6} in {:?}", s.name, s.count, s.time);
+    // The counts and per-stage times of one plan each, for the record.
+    for (name, p) in [("learned", &learned), ("analytic", &params)] {
+        if let Ok(plan) = plan_grasps(&target, &place, &map, &neighbours, None, &pick, &g, p) {
+            eprintln!("{name} ({} hypotheses classified):", d.kept.len());
+            for s in &plan.stages {
+                eprintln!("{:>15}: {:6} in {:?}", s.name, s.count, s.time);
+            }
+            eprintln!("detection dropped (start collides, foreign, too few, beyond plane): {:?}", plan.dropped);
         }
-        eprintln!("detection dropped (start collides, foreign, too few, beyond plane): {:?}", plan.dropped);
     }
 }
 

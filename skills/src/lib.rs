@@ -6,6 +6,7 @@
 //! fixes its place in the dependency order.
 
 pub mod grasp;
+pub mod kinematics;
 pub mod perception;
 
 pub use cairn_bt as bt;

@@ -1,6 +1,7 @@
 //! One module per subcommand; each has `Args` (clap) and `run`.
 
 pub mod check;
+pub mod grasp_data;
 pub mod hardware;
 pub mod machine;
 pub mod move_joints;

@@ -10,14 +10,16 @@ use cairn_drivers::mesh::{self, repair};
 use cairn_drivers::scene::{SceneParams, generate};
 use cairn_drivers::stone::{GRANITE_DENSITY, Stone};
 use cairn_skills::grasp::case::{GraspCase, case_from_scene};
-use cairn_skills::grasp::closure::{ClosureParams, force_closure, ray_mesh};
+use cairn_skills::grasp::closure::{force_closure, ray_mesh};
 use cairn_skills::grasp::detect::DetectParams;
 use cairn_skills::grasp::gripper::GripperModel;
-use cairn_skills::grasp::plan::{GraspPlan, PlanParams, Removed};
+use cairn_skills::grasp::learned::GraspNet;
+use cairn_skills::grasp::plan::{Classifier, GraspPlan, PlanParams, PlannedGrasp, Removed};
 use cairn_skills::grasp::rank::Tier;
 use serde_json::json;
 use std::path::PathBuf;
 use std::process::ExitCode;
+use std::sync::Arc;
 use std::time::Instant;
 
 /// Arguments of `cairn plan-grasp`.
@@ -39,6 +41,13 @@ pub struct Args {
     /// Surface samples (the paper's 2000).
     #[arg(long, default_value_t = 2000)]
     samples: usize,
+    /// The force-closure test: the analytic one on the mesh, or the learned classifier (needs
+    /// ONNX Runtime: scripts/setup).
+    #[arg(long, value_enum, default_value_t = ClassifierArg::Analytic)]
+    classifier: ClassifierArg,
+    /// With --classifier learned: an ONNX model instead of the shipped one.
+    #[arg(long)]
+    model: Option<PathBuf>,
     /// Print JSON instead of text.
     #[arg(long)]
     json: bool,
@@ -46,6 +55,15 @@ pub struct Args {
     /// the chosen grasp.
     #[arg(long)]
     picture: Option<PathBuf>,
+}
+
+/// The force-closure tests.
+#[derive(Clone, Copy, PartialEq, Eq, clap::ValueEnum)]
+pub enum ClassifierArg {
+    /// Contacts on the mesh, friction cones, Ferrari–Canny epsilon.
+    Analytic,
+    /// The CNN over grasp images, through ONNX Runtime.
+    Learned,
 }
 
 /// Runs `cairn plan-grasp`.
@@ -67,8 +85,17 @@ pub fn run(a: Args) -> Result<ExitCode> {
         case.pick = cairn_skills::grasp::case::resting(&case.stone, &lying, case.place_ground());
     }
     let machine = MachineDescription::heap()?;
-    let params =
-        PlanParams { detect: DetectParams { samples: a.samples, ..DetectParams::default() }, ..PlanParams::default() };
+    let classifier = match (a.classifier, &a.model) {
+        (ClassifierArg::Analytic, None) => Classifier::Analytic,
+        (ClassifierArg::Analytic, Some(_)) => bail!("--model needs --classifier learned"),
+        (ClassifierArg::Learned, None) => Classifier::Learned(Arc::new(GraspNet::shipped()?)),
+        (ClassifierArg::Learned, Some(f)) => Classifier::Learned(Arc::new(GraspNet::from_file(f)?)),
+    };
+    let params = PlanParams {
+        detect: DetectParams { samples: a.samples, ..DetectParams::default() },
+        classifier,
+        ..PlanParams::default()
+    };
     let t0 = Instant::now();
     let plan = case.plan(&machine.gripper, &params)?;
     let total = t0.elapsed();
@@ -83,7 +110,7 @@ pub fn run(a: Args) -> Result<ExitCode> {
     Ok(if plan.grasps.is_empty() { ExitCode::FAILURE } else { ExitCode::SUCCESS })
 }
 
-fn load_stone(path: &std::path::Path, size: f64) -> Result<Stone> {
+pub(crate) fn load_stone(path: &std::path::Path, size: f64) -> Result<Stone> {
     let raw = mesh::read(path)?;
     let (fixed, _) = repair::repair(&raw, &repair::RepairOptions::default())?;
     let longest = fixed.longest_side();
@@ -127,12 +154,12 @@ fn print_text(case: &GraspCase, plan: &GraspPlan, total: std::time::Duration) {
     }
     println!(
         "  {:>2} {:>8} {:>22} {:>8} {:>7} {:>7} {:>8}  tier",
-        "#", "aperture", "approach (world)", "c_align", "c_enc", "c_dist", "epsilon"
+        "#", "aperture", "approach (world)", "c_align", "c_enc", "c_dist", "closure"
     );
     for (i, g) in plan.grasps.iter().take(5).enumerate() {
         let ap = world_dir(case, &g.t_stone_grasp, Vector::x());
         println!(
-            "  {:>2} {:>6.2} m [{:>5.2} {:>5.2} {:>5.2}] {:>8.3} {:>7.3} {:>7.3} {:>8.3}  {}",
+            "  {:>2} {:>6.2} m [{:>5.2} {:>5.2} {:>5.2}] {:>8.3} {:>7.3} {:>7.3} {:>8}  {}",
             i + 1,
             g.aperture,
             ap.x,
@@ -141,9 +168,18 @@ fn print_text(case: &GraspCase, plan: &GraspPlan, total: std::time::Duration) {
             g.costs.align,
             g.costs.enc,
             g.costs.dist,
-            g.epsilon,
+            closure(g),
             tier(g.tier)
         );
+    }
+}
+
+/// The deciding test's score: `ε 0.083` (analytic) or `p 0.97` (learned).
+fn closure(g: &PlannedGrasp) -> String {
+    match (g.epsilon, g.probability) {
+        (Some(e), _) => format!("ε {e:.3}"),
+        (None, Some(p)) => format!("p {p:.2}"),
+        (None, None) => "-".into(),
     }
 }
 
@@ -180,6 +216,8 @@ fn as_json(
                 "closing_world": world_dir(case, &g.t_stone_grasp, Vector::y()).as_slice(),
                 "costs": {"align": g.costs.align, "enc": g.costs.enc, "dist": g.costs.dist},
                 "tier": tier(g.tier),
+                "epsilon": g.epsilon,
+                "probability": g.probability,
             });
             // The analytic force-closure verdict of each of the top five.
             if let (true, Some(mesh), Ok(m)) =
@@ -192,7 +230,7 @@ fn as_json(
                     rho,
                     &machine.gripper,
                     &m,
-                    &ClosureParams::default(),
+                    &params.closure,
                 );
                 v["analytic"] = json!({
                     "force_closed": c.force_closed(),

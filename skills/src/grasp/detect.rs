@@ -432,7 +432,7 @@ impl Context<'_> {
 }
 
 #[cfg(test)]
-mod tests {
+pub(crate) mod tests {
     use super::super::gripper::GripperBox;
     use super::*;
     use cairn_drivers::machine::MachineDescription;

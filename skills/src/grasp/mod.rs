@@ -3,14 +3,18 @@
 //! surface samples ([`frames`]), hypothesis detection ([`detect`]), analytic force closure on
 //! the mesh ([`closure`]) over 6-D wrench hulls ([`hull`]), the planning cloud and placement
 //! direction ([`scene`]), ranking ([`rank`]), and the whole pipeline with collision at the
-//! pick pose ([`plan`]). The learned classifier (ONNX) is still to come (issue 6).
+//! pick pose ([`plan`]); the learned force-closure classifier: grasp images ([`image`]), its
+//! ONNX Runtime inference ([`learned`]) and its training data ([`dataset`]).
 
 pub mod case;
 pub mod closure;
+pub mod dataset;
 pub mod detect;
 pub mod frames;
 pub mod gripper;
 pub mod hull;
+pub mod image;
+pub mod learned;
 pub mod plan;
 pub mod rank;
 pub mod scene;

@@ -6,7 +6,9 @@
 
 use super::closure::{ClosureParams, force_closure, ray_mesh};
 use super::detect::{DetectError, DetectParams, Hypothesis, detect};
-use super::gripper::GripperModel;
+use super::gripper::{GripperModel, Jaws};
+use super::image::ImageSource;
+use super::learned::{GraspNet, LearnedError};
 use super::rank::{Costs, RankParams, Tier, costs, rank};
 use super::scene::{CloudError, CloudParams, planning_cloud};
 use crate::perception::index::PointIndex;
@@ -14,6 +16,7 @@ use crate::perception::par_chunks;
 use cairn_drivers::geometry::{Point, Pose, Vector};
 use cairn_drivers::machine::GripperDesc;
 use cairn_drivers::stone::Stone;
+use std::sync::Arc;
 use std::time::{Duration, Instant};
 
 /// Every setting of the planner.
@@ -27,6 +30,8 @@ pub struct PlanParams {
     pub closure: ClosureParams,
     /// Ranking.
     pub rank: RankParams,
+    /// Which force-closure test decides (analytic by default).
+    pub classifier: Classifier,
     /// Least Ferrari–Canny epsilon a grasp must have (0.05): force closure with a margin. A
     /// grasp barely closed (epsilon near 0) holds in theory and drops in the simulator: on
     /// generated scenes, best grasps with epsilon 0.02–0.04 dropped their stones and those
@@ -41,7 +46,29 @@ impl Default for PlanParams {
             detect: DetectParams::default(),
             closure: ClosureParams::default(),
             rank: RankParams::default(),
+            classifier: Classifier::Analytic,
             min_epsilon: 0.05,
+        }
+    }
+}
+
+/// The force-closure test a plan uses.
+#[derive(Debug, Clone, Default)]
+pub enum Classifier {
+    /// The analytic test on the mesh ([`super::closure`]): exact for the model, slower.
+    #[default]
+    Analytic,
+    /// The learned classifier over grasp images ([`super::learned`]), trained on the analytic
+    /// test's labels: one batched ONNX Runtime call per plan.
+    Learned(Arc<GraspNet>),
+}
+
+impl PartialEq for Classifier {
+    fn eq(&self, other: &Self) -> bool {
+        match (self, other) {
+            (Classifier::Analytic, Classifier::Analytic) => true,
+            (Classifier::Learned(a), Classifier::Learned(b)) => Arc::ptr_eq(a, b),
+            _ => false,
         }
     }
 }
@@ -68,8 +95,10 @@ pub struct PlannedGrasp {
     pub costs: Costs,
     /// Where it left the ranking.
     pub tier: Tier,
-    /// Ferrari–Canny epsilon of the analytic force-closure test.
-    pub epsilon: f64,
+    /// Ferrari–Canny epsilon, when the analytic test decided.
+    pub epsilon: Option<f64>,
+    /// The learned classifier's probability of force closure, when it decided.
+    pub probability: Option<f64>,
 }
 
 /// Why no grasp survived.
@@ -139,6 +168,9 @@ pub enum GraspError {
     /// Detection.
     #[error(transparent)]
     Detect(#[from] DetectError),
+    /// The learned classifier.
+    #[error(transparent)]
+    Learned(#[from] LearnedError),
     /// The stone's mesh cannot be ray cast.
     #[error("the stone's mesh is unusable for contact search")]
     Mesh,
@@ -182,29 +214,24 @@ pub fn plan_grasps(
     if d.kept.is_empty() {
         return Ok(done(Some(NoGrasp::NoneDetected), Vec::new(), stages, removed));
     }
-    // Force closure on the mesh, in parallel.
-    let mesh = ray_mesh(stone.mesh()).ok_or(GraspError::Mesh)?;
-    let rho = stone.mass_properties().radius_of_gyration();
-    let models: Vec<GripperModel> = {
-        let mut a: Vec<f64> = d.kept.iter().map(|h| h.aperture).collect();
-        a.sort_by(f64::total_cmp);
-        a.dedup();
-        a.iter().filter_map(|&x| GripperModel::with_jaws(g, x, p.detect.jaws).ok()).collect()
+    let models = Models::for_hypotheses(&d.kept, g, p.detect.jaws);
+    // Each hypothesis' score: positive when force-closed.
+    let verdicts = match &p.classifier {
+        Classifier::Analytic => analytic_verdicts(stone, place, &d.kept, &models, g, p)?,
+        Classifier::Learned(net) => {
+            let index = PointIndex::new(&cloud.target.points).ok_or(GraspError::Detect(DetectError::NoTarget))?;
+            let src = ImageSource {
+                target: &cloud.target,
+                index: &index,
+                com: cloud.com,
+                rho: stone.mass_properties().radius_of_gyration(),
+                max_aperture: g.max_aperture.value,
+            };
+            let probabilities = net.probabilities(&src.batch(&d.kept, |h| models.of(h)))?;
+            probabilities.into_iter().map(|q| if q >= net.threshold { f64::from(q) } else { 0.0 }).collect()
+        }
     };
-    let model = |h: &Hypothesis| models.iter().find(|m| m.aperture == h.aperture);
-    let verdicts: Vec<f64> = par_chunks(d.kept.len(), 16, |r| {
-        d.kept[r]
-            .iter()
-            .map(|h| {
-                let Some(m) = model(h) else { return 0.0 };
-                let c = force_closure(&mesh, &(h.pose.inverse() * place), &Point::origin(), rho, g, m, &p.closure);
-                if c.force_closed() && c.epsilon >= p.min_epsilon { c.epsilon } else { 0.0 }
-            })
-            .collect::<Vec<_>>()
-    })
-    .into_iter()
-    .flatten()
-    .collect();
+    let learned = matches!(p.classifier, Classifier::Learned(_));
     let (closed, open): (Vec<(Hypothesis, f64)>, Vec<_>) =
         d.kept.into_iter().zip(verdicts).partition(|(_, e)| *e > 0.0);
     removed.extend(open.iter().map(|(h, _)| (to_stone * h.pose, Removed::NotForceClosed)));
@@ -216,7 +243,7 @@ pub fn plan_grasps(
     let carry = pick.pose * place.inverse();
     let pick_index = PointIndex::new(pick.obstacles);
     let (free, blocked): (Vec<(Hypothesis, f64)>, Vec<_>) = closed.into_iter().partition(|(h, _)| {
-        let Some(m) = model(h) else { return false };
+        let Some(m) = models.of(h) else { return false };
         let at_pick = carry * h.pose;
         let back = m.closing.x.1 + p.detect.stand_off;
         !collides(&pick_index, pick.obstacles, m, &at_pick, back)
@@ -236,17 +263,65 @@ pub fn plan_grasps(
     let ranked = rank(with_costs, &p.rank);
     let grasps = ranked
         .into_iter()
-        .map(|((h, epsilon), costs, tier)| PlannedGrasp {
+        .map(|((h, score), costs, tier)| PlannedGrasp {
             t_stone_grasp: to_stone * h.pose,
             aperture: h.aperture,
             angle: h.angle,
             costs,
             tier,
-            epsilon,
+            epsilon: (!learned).then_some(score),
+            probability: learned.then_some(score),
         })
         .collect::<Vec<_>>();
     lap("ranked", grasps.len(), &mut stages);
     Ok(done(None, grasps, stages, removed))
+}
+
+/// The gripper models of a set of hypotheses, one per opening.
+#[derive(Debug, Clone, Default)]
+pub struct Models(Vec<GripperModel>);
+
+impl Models {
+    /// One model per distinct opening among `hypotheses`.
+    pub fn for_hypotheses(hypotheses: &[Hypothesis], g: &GripperDesc, jaws: Jaws) -> Self {
+        let mut a: Vec<f64> = hypotheses.iter().map(|h| h.aperture).collect();
+        a.sort_by(f64::total_cmp);
+        a.dedup();
+        Models(a.iter().filter_map(|&x| GripperModel::with_jaws(g, x, jaws).ok()).collect())
+    }
+
+    /// The model at `h`'s opening.
+    pub fn of(&self, h: &Hypothesis) -> Option<&GripperModel> {
+        self.0.iter().find(|m| m.aperture == h.aperture)
+    }
+}
+
+/// The analytic verdict on each hypothesis (cloud frame = world, the stone at `place`): its
+/// Ferrari–Canny epsilon when it is force-closed with the margin `min_epsilon`, else 0. In
+/// parallel.
+pub fn analytic_verdicts(
+    stone: &Stone,
+    place: &Pose,
+    hypotheses: &[Hypothesis],
+    models: &Models,
+    g: &GripperDesc,
+    p: &PlanParams,
+) -> Result<Vec<f64>, GraspError> {
+    let mesh = ray_mesh(stone.mesh()).ok_or(GraspError::Mesh)?;
+    let rho = stone.mass_properties().radius_of_gyration();
+    Ok(par_chunks(hypotheses.len(), 16, |r| {
+        hypotheses[r]
+            .iter()
+            .map(|h| {
+                let Some(m) = models.of(h) else { return 0.0 };
+                let c = force_closure(&mesh, &(h.pose.inverse() * place), &Point::origin(), rho, g, m, &p.closure);
+                if c.force_closed() && c.epsilon >= p.min_epsilon { c.epsilon } else { 0.0 }
+            })
+            .collect::<Vec<_>>()
+    })
+    .into_iter()
+    .flatten()
+    .collect())
 }
 
 /// Whether the gripper, coming in along its approach from `back` before `pose`, touches one of
@@ -295,7 +370,7 @@ mod tests {
             let closing = place.rotation * (gr.t_stone_grasp.rotation * Vector::y());
             // The jaws (0.3 m thick) cannot go into the 5 cm gaps: they close along x.
             assert!(closing.y.abs() < 0.5, "closing {closing}");
-            assert!(gr.epsilon > 0.0);
+            assert!(gr.epsilon.is_some_and(|e| e > 0.0));
         }
         // The best comes from above.
         let best = &plan.grasps[0];

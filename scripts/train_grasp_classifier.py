@@ -1,0 +1,181 @@
+"""Trains Cairn's learned force-closure classifier and exports it to ONNX.
+
+Reads the `.npy` sets `cairn grasp-data` writes (grasp images, scalars, analytic labels),
+trains a small CNN to predict the analytic label, picks the decision threshold on a
+validation split of the training cases, reports accuracy, precision and recall on held-out
+sets (other stones than those trained on), and writes the model and its figures.
+
+    python scripts/train_grasp_classifier.py --train DIR --test NAME=DIR ... --out MODEL.onnx
+
+The network (about 1.5 MFLOP per grasp): conv 3x3 20->12, max-pool, conv 3x3 12->24, max-pool,
+the 24x4x4 features with the 4 scalars -> 64 -> 1, sigmoid. Its input layout is fixed by
+skills/src/grasp/image.rs: 4 views (along z, along x, from the +y jaw, from the -y jaw) x
+(occupancy, depth, normal x, y, z) of 16x16 cells.
+"""
+
+import argparse
+import json
+import time
+
+import numpy as np
+import torch
+from torch import nn
+
+SIDE, PER, CH, EXTRAS = 16, 5, 20, 4
+
+
+class GraspNet(nn.Module):
+    def __init__(self):
+        super().__init__()
+        self.conv = nn.Sequential(
+            nn.Conv2d(CH, 12, 3, padding=1), nn.ReLU(), nn.MaxPool2d(2),
+            nn.Conv2d(12, 24, 3, padding=1), nn.ReLU(), nn.MaxPool2d(2),
+        )
+        self.fc = nn.Sequential(nn.Linear(24 * 4 * 4 + EXTRAS, 64), nn.ReLU(), nn.Linear(64, 1))
+
+    def logits(self, images, extras):
+        return self.fc(torch.cat([self.conv(images).flatten(1), extras], 1)).squeeze(1)
+
+    def forward(self, images, extras):
+        return torch.sigmoid(self.logits(images, extras))
+
+
+def load(d):
+    return (np.load(f"{d}/images.npy"), np.load(f"{d}/extras.npy"),
+            np.load(f"{d}/label.npy").astype(np.float32), np.load(f"{d}/case.npy"))
+
+
+def flip(images, extras, axis):
+    """The gripper's mirror symmetries: z (across the jaws' width) or y (the jaws swapped)."""
+    im = images.copy()
+    ex = extras.copy()
+    def view(k):
+        return slice(k * PER, (k + 1) * PER)
+    if axis == "z":
+        # View 0: rows x, cols y, depth z; view 1: rows y, cols z; jaw views: rows x, cols z.
+        occ = im[:, 0] > 0
+        im[:, 1] = np.where(occ, 1.0 - im[:, 1], 0.0)
+        for k in (1, 2, 3):
+            im[:, view(k)] = im[:, view(k), :, ::-1]
+        for k in range(4):
+            im[:, k * PER + 4] *= -1
+        ex[:, 2] *= -1
+    else:
+        im[:, view(0)] = im[:, view(0), :, ::-1]
+        im[:, view(1)] = im[:, view(1), ::-1, :]
+        jaw_plus = im[:, view(2)].copy()
+        im[:, view(2)] = im[:, view(3)]
+        im[:, view(3)] = jaw_plus
+        for k in range(4):
+            im[:, k * PER + 3] *= -1
+        ex[:, 1] *= -1
+    return np.ascontiguousarray(im), ex
+
+
+def scores(model, images, extras, batch=4096):
+    model.eval()
+    out = []
+    with torch.no_grad():
+        for i in range(0, len(images), batch):
+            out.append(model(torch.from_numpy(images[i:i + batch]), torch.from_numpy(extras[i:i + batch])).numpy())
+    return np.concatenate(out) if out else np.zeros(0, np.float32)
+
+
+def figures(p, y, threshold):
+    pred = p >= threshold
+    pos = y > 0.5
+    tp = int((pred & pos).sum()); fp = int((pred & ~pos).sum())
+    fn = int((~pred & pos).sum()); tn = int((~pred & ~pos).sum())
+    n = max(len(y), 1)
+    recall = tp / max(tp + fn, 1); specificity = tn / max(tn + fp, 1)
+    return {
+        "hypotheses": len(y), "force_closed": int(pos.sum()),
+        "accuracy": (tp + tn) / n, "precision": tp / max(tp + fp, 1), "recall": recall,
+        "balanced_accuracy": (recall + specificity) / 2,
+        "tp": tp, "fp": fp, "fn": fn, "tn": tn,
+    }
+
+
+def main():
+    ap = argparse.ArgumentParser()
+    ap.add_argument("--train", required=True)
+    ap.add_argument("--test", action="append", default=[], help="NAME=DIR, held-out stones")
+    ap.add_argument("--out", required=True)
+    ap.add_argument("--figures", required=True)
+    ap.add_argument("--epochs", type=int, default=30)
+    ap.add_argument("--seed", type=int, default=1)
+    a = ap.parse_args()
+    torch.manual_seed(a.seed)
+    rng = np.random.default_rng(a.seed)
+    images, extras, labels, cases = load(a.train)
+    # Validation: a tenth of the training cases (whole cases, so whole stones).
+    ids = np.unique(cases)
+    val_ids = rng.choice(ids, size=max(1, len(ids) // 10), replace=False)
+    val = np.isin(cases, val_ids)
+    tr_i, tr_e, tr_y = images[~val], extras[~val], labels[~val]
+    va_i, va_e, va_y = images[val], extras[val], labels[val]
+    # The symmetries, four-fold.
+    zi, ze = flip(tr_i, tr_e, "z")
+    yi, ye = flip(tr_i, tr_e, "y")
+    zyi, zye = flip(zi, ze, "y")
+    tr_i = np.concatenate([tr_i, zi, yi, zyi]); tr_e = np.concatenate([tr_e, ze, ye, zye])
+    tr_y = np.concatenate([tr_y] * 4)
+    del zi, ze, yi, ye, zyi, zye
+    print(f"train {len(tr_y)} (with mirrors; {int(tr_y.sum())} force-closed), validation {len(va_y)}", flush=True)
+    model = GraspNet()
+    pos = max(float(tr_y.mean()), 1e-3)
+    loss_fn = nn.BCEWithLogitsLoss(pos_weight=torch.tensor(min((1 - pos) / pos, 10.0) ** 0.5))
+    opt = torch.optim.AdamW(model.parameters(), lr=2e-3, weight_decay=1e-4)
+    sched = torch.optim.lr_scheduler.OneCycleLR(opt, max_lr=3e-3, total_steps=a.epochs * (len(tr_y) // 256 + 1))
+    ti, te, ty = torch.from_numpy(tr_i), torch.from_numpy(tr_e), torch.from_numpy(tr_y)
+    t0 = time.time()
+    for epoch in range(a.epochs):
+        model.train()
+        order = torch.randperm(len(ty))
+        total = 0.0
+        for i in range(0, len(ty), 256):
+            b = order[i:i + 256]
+            opt.zero_grad()
+            loss = loss_fn(model.logits(ti[b], te[b]), ty[b])
+            loss.backward()
+            opt.step()
+            sched.step()
+            total += float(loss) * len(b)
+        pv = scores(model, va_i, va_e)
+        f = figures(pv, va_y, 0.5)
+        print(f"epoch {epoch + 1}: loss {total / len(ty):.4f}; validation accuracy {f['accuracy']:.4f} "
+              f"precision {f['precision']:.3f} recall {f['recall']:.3f} ({time.time() - t0:.0f} s)", flush=True)
+    # The threshold: the best validation accuracy among those with precision >= 0.9 (a grasp
+    # the classifier passes should hold), else the best accuracy.
+    pv = scores(model, va_i, va_e)
+    grid = np.linspace(0.05, 0.95, 91)
+    cand = [(figures(pv, va_y, t), t) for t in grid]
+    good = [(f["accuracy"], t) for f, t in cand if f["precision"] >= 0.9 and f["tp"] > 0]
+    threshold = float(max(good)[1] if good else max((f["accuracy"], t) for f, t in cand)[1])
+    report = {"threshold": threshold, "epochs": a.epochs, "train_hypotheses": int(len(labels) - val.sum()),
+              "train_cases": int(len(ids) - len(val_ids)), "validation": figures(pv, va_y, threshold), "held_out": {}}
+    for spec in a.test:
+        name, d = spec.split("=", 1)
+        i, e, y, c = load(d)
+        f = figures(scores(model, i, e), y, threshold)
+        f["cases"] = int(len(np.unique(c)))
+        report["held_out"][name] = f
+    # Export: inputs `images` [n,15,16,16] and `extras` [n,4], output `probability` [n].
+    model.eval()
+    torch.onnx.export(model, (torch.zeros(2, CH, SIDE, SIDE), torch.zeros(2, EXTRAS)), a.out,
+                      input_names=["images", "extras"], output_names=["probability"],
+                      dynamic_axes={"images": {0: "n"}, "extras": {0: "n"}, "probability": {0: "n"}},
+                      opset_version=17, dynamo=False)
+    # The chosen threshold travels with the model (skills/src/grasp/learned.rs reads it).
+    import onnx
+    m = onnx.load(a.out)
+    prop = m.metadata_props.add()
+    prop.key, prop.value = "threshold", f"{threshold:.4f}"
+    onnx.save(m, a.out)
+    with open(a.figures, "w") as fh:
+        json.dump(report, fh, indent=2)
+    print(json.dumps(report, indent=2))
+
+
+if __name__ == "__main__":
+    main()

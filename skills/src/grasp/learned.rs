@@ -1,0 +1,188 @@
+//! The learned force-closure classifier: a small CNN over grasp images ([`super::image`]),
+//! trained on the analytic test's labels (`scripts/train-grasp-classifier`), run by ONNX
+//! Runtime through `ort` — one batched call per plan.
+//!
+//! ONNX Runtime is loaded at run time (`load-dynamic`): from `ORT_DYLIB_PATH`, which
+//! `scripts/setup` fetches and `scripts/run` / `scripts/test` export. The model ships inside
+//! the crate ([`GraspNet::shipped`]); another can be loaded from a file.
+
+use super::image::{Batch, CHANNELS, EXTRAS, IMAGE_LEN, SIDE};
+use std::path::{Path, PathBuf};
+use std::sync::{Mutex, OnceLock};
+
+/// The shipped model (`skills/models/grasp_closure.onnx`).
+pub const SHIPPED_MODEL: &[u8] = include_bytes!("../../models/grasp_closure.onnx");
+/// The decision threshold when a model does not carry one (training stores the one it chose
+/// in the model's metadata, key `threshold`).
+pub const DEFAULT_THRESHOLD: f32 = 0.5;
+
+/// Why the learned classifier cannot run.
+#[derive(Debug, Clone, PartialEq, thiserror::Error)]
+pub enum LearnedError {
+    /// ONNX Runtime's library is missing or unusable.
+    #[error(
+        "ONNX Runtime is not available ({0}); the learned grasp classifier needs its library: run \
+         scripts/setup (it fetches onnxruntime 1.31.1 from PyPI into .cairn/onnxruntime) and set \
+         ORT_DYLIB_PATH to .cairn/onnxruntime/libonnxruntime.so.1.31.1 (scripts/run and scripts/test \
+         do), or use the analytic classifier"
+    )]
+    Runtime(String),
+    /// The model cannot be read or is not one this code can feed.
+    #[error("grasp classifier model {path}: {message}")]
+    Model {
+        /// Where it came from.
+        path: String,
+        /// What is wrong.
+        message: String,
+    },
+    /// Inference failed.
+    #[error("grasp classifier inference: {0}")]
+    Inference(String),
+}
+
+/// ONNX Runtime, loaded once per process, and its one environment.
+fn runtime() -> Result<&'static ort::environment::Environment, LearnedError> {
+    static LOADED: OnceLock<Result<ort::environment::Environment, String>> = OnceLock::new();
+    LOADED
+        .get_or_init(|| {
+            let path: PathBuf = match std::env::var_os("ORT_DYLIB_PATH") {
+                Some(p) if !p.is_empty() => p.into(),
+                _ => return Err("ORT_DYLIB_PATH is not set".into()),
+            };
+            if !path.is_file() {
+                return Err(format!("ORT_DYLIB_PATH={} is not a file", path.display()));
+            }
+            let builder = ort::init_from(&path).map_err(|e| e.to_string())?;
+            builder.with_name("cairn").build().map_err(|e| e.to_string())
+        })
+        .as_ref()
+        .map_err(|e| LearnedError::Runtime(e.clone()))
+}
+
+/// A loaded classifier.
+pub struct GraspNet {
+    session: Mutex<ort::session::Session>,
+    /// Probability at or above which a grasp counts as force-closed.
+    pub threshold: f32,
+    source: String,
+}
+
+impl std::fmt::Debug for GraspNet {
+    fn fmt(&self, f: &mut std::fmt::Formatter<'_>) -> std::fmt::Result {
+        f.debug_struct("GraspNet").field("source", &self.source).field("threshold", &self.threshold).finish()
+    }
+}
+
+impl GraspNet {
+    /// The model shipped with Cairn.
+    pub fn shipped() -> Result<Self, LearnedError> {
+        Self::from_bytes(SHIPPED_MODEL, "shipped")
+    }
+
+    /// A model from an ONNX file (inputs `images` [n, 15, 16, 16] and `extras` [n, 4], output
+    /// `probability` [n]).
+    pub fn from_file(path: &Path) -> Result<Self, LearnedError> {
+        let bytes = std::fs::read(path)
+            .map_err(|e| LearnedError::Model { path: path.display().to_string(), message: e.to_string() })?;
+        Self::from_bytes(&bytes, &path.display().to_string())
+    }
+
+    fn from_bytes(bytes: &[u8], source: &str) -> Result<Self, LearnedError> {
+        let env = runtime()?;
+        let bad = |e: ort::Error| LearnedError::Model { path: source.into(), message: e.to_string() };
+        let threads = std::thread::available_parallelism().map_or(1, |n| n.get());
+        let session = ort::session::Session::builder(env)
+            .map_err(bad)?
+            .with_intra_threads(threads)
+            .map_err(|e| bad(e.into()))?
+            .commit_from_memory(bytes)
+            .map_err(bad)?;
+        let names: Vec<&str> = session.inputs().iter().map(|i| i.name()).collect();
+        if names != ["images", "extras"] || session.outputs().len() != 1 {
+            return Err(LearnedError::Model {
+                path: source.into(),
+                message: format!("expected inputs [images, extras] and one output, found inputs {names:?}"),
+            });
+        }
+        // The image layout this code writes: [n, CHANNELS, SIDE, SIDE] and [n, EXTRAS].
+        let dims = |i: usize| -> Vec<i64> {
+            session.inputs()[i].dtype().tensor_shape().map(|s| s.iter().skip(1).copied().collect()).unwrap_or_default()
+        };
+        let want = [vec![CHANNELS as i64, SIDE as i64, SIDE as i64], vec![EXTRAS as i64]];
+        if dims(0) != want[0] || dims(1) != want[1] {
+            return Err(LearnedError::Model {
+                path: source.into(),
+                message: format!(
+                    "its inputs are [n, {:?}] and [n, {:?}]; this code writes grasp images [n, {:?}] and scalars [n, {:?}] (retrain with scripts/train-grasp-classifier)",
+                    dims(0),
+                    dims(1),
+                    want[0],
+                    want[1]
+                ),
+            });
+        }
+        let threshold = session
+            .metadata()
+            .ok()
+            .and_then(|m| m.custom("threshold"))
+            .and_then(|t| t.parse::<f32>().ok())
+            .filter(|t| (0.0..=1.0).contains(t))
+            .unwrap_or(DEFAULT_THRESHOLD);
+        Ok(GraspNet { session: Mutex::new(session), threshold, source: source.into() })
+    }
+
+    /// The probability that each grasp of `batch` is force-closed: one call for the batch.
+    pub fn probabilities(&self, batch: &Batch) -> Result<Vec<f32>, LearnedError> {
+        if batch.n == 0 {
+            return Ok(Vec::new());
+        }
+        if batch.images.len() != batch.n * IMAGE_LEN || batch.extras.len() != batch.n * EXTRAS {
+            return Err(LearnedError::Inference("batch arrays do not match its count".into()));
+        }
+        let err = |e: ort::Error| LearnedError::Inference(e.to_string());
+        let images = ort::value::TensorRef::from_array_view(([batch.n, CHANNELS, SIDE, SIDE], &batch.images[..]))
+            .map_err(err)?;
+        let extras = ort::value::TensorRef::from_array_view(([batch.n, EXTRAS], &batch.extras[..])).map_err(err)?;
+        let mut session = self.session.lock().unwrap_or_else(|p| p.into_inner());
+        let out = session.run(ort::inputs!["images" => images, "extras" => extras]).map_err(err)?;
+        let (_, p) = out[0].try_extract_tensor::<f32>().map_err(err)?;
+        if p.len() != batch.n {
+            return Err(LearnedError::Inference(format!("{} outputs for {} grasps", p.len(), batch.n)));
+        }
+        Ok(p.to_vec())
+    }
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    /// The shipped model; ONNX Runtime must be there (`scripts/test` sets it up).
+    fn shipped() -> GraspNet {
+        GraspNet::shipped().unwrap_or_else(|e| panic!("{e} (run the tests through scripts/test)"))
+    }
+
+    #[test]
+    fn the_shipped_model_scores_a_batch_in_one_call() {
+        let net = shipped();
+        assert!(net.threshold > 0.0 && net.threshold < 1.0);
+        let b = Batch { n: 3, images: vec![0.0; 3 * IMAGE_LEN], extras: vec![0.0; 3 * EXTRAS] };
+        let p = net.probabilities(&b).unwrap();
+        assert_eq!(p.len(), 3);
+        assert!(p.iter().all(|v| (0.0..=1.0).contains(v)));
+        assert_eq!(p[0], p[2]);
+        let wrong = Batch { n: 2, images: vec![0.0; IMAGE_LEN], extras: vec![0.0; 2 * EXTRAS] };
+        assert!(matches!(net.probabilities(&wrong), Err(LearnedError::Inference(_))));
+        assert_eq!(net.probabilities(&Batch::default()).unwrap(), Vec::<f32>::new());
+    }
+
+    #[test]
+    fn a_file_that_is_not_a_model_is_a_model_error() {
+        let _ = shipped();
+        let f = std::env::temp_dir().join(format!("cairn-not-a-model-{}.onnx", std::process::id()));
+        std::fs::write(&f, b"not onnx").unwrap();
+        let e = GraspNet::from_file(&f).unwrap_err();
+        std::fs::remove_file(&f).ok();
+        assert!(matches!(e, LearnedError::Model { .. }), "{e}");
+    }
+}
