@@ -9,6 +9,7 @@ mod grasp_planning;
 mod hardware;
 mod kinematics;
 mod never_panics;
+mod reorient;
 mod schemas;
 mod sim;
 mod stones;

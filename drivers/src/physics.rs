@@ -65,8 +65,8 @@ pub fn stone_collider(stone: &Stone) -> ColliderBuilder {
 
 /// Flat ground at height `z`: a fixed cuboid 200 m across, 1 m thick.
 pub fn flat_ground(z: f64) -> (RigidBodyBuilder, ColliderBuilder) {
-    let body = RigidBodyBuilder::fixed().translation(to_glam_point(&crate::geometry::Point::new(0.0, 0.0, z - 0.5)));
-    (body, ColliderBuilder::cuboid(100.0, 100.0, 0.5).friction(STONE_FRICTION))
+    let body = RigidBodyBuilder::fixed().translation(to_glam_point(&crate::geometry::Point::new(0.0, 0.0, z)));
+    (body, ColliderBuilder::new(SharedShape::halfspace(Vector::Z)).friction(STONE_FRICTION))
 }
 
 /// The ground of a scenario as a fixed body and its collider: a plane, or a height field as

@@ -68,6 +68,7 @@ fn bench(c: &mut Criterion) {
     });
     let net = Arc::new(GraspNet::shipped().unwrap_or_else(|e| panic!("{e}")));
     let learned = PlanParams { classifier: Classifier::Learned(net.clone()), ..params.clone() };
+    let cascade = PlanParams { classifier: Classifier::Cascade { net: net.clone(), sieve: 0.1 }, ..params.clone() };
     let d = detect(&cloud.target, &cloud.obstacles, Some(&cloud.forbidden), &g, &params.detect)
         .unwrap_or_else(|e| panic!("{e}"));
     let models = Models::for_hypotheses(&d.kept, &g, params.detect.jaws);
@@ -85,12 +86,15 @@ fn bench(c: &mut Criterion) {
     group.bench_function("plan_learned", |b| {
         b.iter(|| black_box(plan_grasps(&target, &place, &map, &neighbours, None, &pick, &g, &learned)))
     });
+    group.bench_function("plan_cascade", |b| {
+        b.iter(|| black_box(plan_grasps(&target, &place, &map, &neighbours, None, &pick, &g, &cascade)))
+    });
     group.bench_function("plan_analytic", |b| {
         b.iter(|| black_box(plan_grasps(&target, &place, &map, &neighbours, None, &pick, &g, &params)))
     });
     group.finish();
     // The counts and per-stage times of one plan each, for the record.
-    for (name, p) in [("learned", &learned), ("analytic", &params)] {
+    for (name, p) in [("learned", &learned), ("cascade", &cascade), ("analytic", &params)] {
         if let Ok(plan) = plan_grasps(&target, &place, &map, &neighbours, None, &pick, &g, p) {
             eprintln!("{name} ({} hypotheses classified):", d.kept.len());
             for s in &plan.stages {

@@ -8,6 +8,8 @@
 pub mod grasp;
 pub mod kinematics;
 pub mod perception;
+pub mod physics;
+pub mod reorient;
 
 pub use cairn_bt as bt;
 pub use cairn_drivers as drivers;

@@ -16,6 +16,7 @@ use cairn_skills::grasp::gripper::GripperModel;
 use cairn_skills::grasp::learned::GraspNet;
 use cairn_skills::grasp::plan::{Classifier, GraspPlan, PlanParams, PlannedGrasp, Removed};
 use cairn_skills::grasp::rank::Tier;
+use cairn_skills::kinematics::ArmIk;
 use serde_json::json;
 use std::path::PathBuf;
 use std::process::ExitCode;
@@ -45,9 +46,13 @@ pub struct Args {
     /// ONNX Runtime: scripts/setup).
     #[arg(long, value_enum, default_value_t = ClassifierArg::Analytic)]
     classifier: ClassifierArg,
-    /// With --classifier learned: an ONNX model instead of the shipped one.
+    /// With --classifier learned or cascade: an ONNX model instead of the shipped one.
     #[arg(long)]
     model: Option<PathBuf>,
+    /// Keep grasps the arm cannot reach (by default they are dropped: inverse kinematics at
+    /// the pick and at the desired pose).
+    #[arg(long)]
+    ignore_reach: bool,
     /// Print JSON instead of text.
     #[arg(long)]
     json: bool,
@@ -64,6 +69,8 @@ pub enum ClassifierArg {
     Analytic,
     /// The CNN over grasp images, through ONNX Runtime.
     Learned,
+    /// The CNN as a sieve (probability ≥ 0.1), then the analytic test on what passes.
+    Cascade,
 }
 
 /// Runs `cairn plan-grasp`.
@@ -87,13 +94,23 @@ pub fn run(a: Args) -> Result<ExitCode> {
     let machine = MachineDescription::heap()?;
     let classifier = match (a.classifier, &a.model) {
         (ClassifierArg::Analytic, None) => Classifier::Analytic,
-        (ClassifierArg::Analytic, Some(_)) => bail!("--model needs --classifier learned"),
-        (ClassifierArg::Learned, None) => Classifier::Learned(Arc::new(GraspNet::shipped()?)),
-        (ClassifierArg::Learned, Some(f)) => Classifier::Learned(Arc::new(GraspNet::from_file(f)?)),
+        (ClassifierArg::Analytic, Some(_)) => bail!("--model needs --classifier learned or cascade"),
+        (ClassifierArg::Learned | ClassifierArg::Cascade, model) => {
+            let net = Arc::new(match model {
+                None => GraspNet::shipped()?,
+                Some(f) => GraspNet::from_file(f)?,
+            });
+            if a.classifier == ClassifierArg::Learned {
+                Classifier::Learned(net)
+            } else {
+                Classifier::Cascade { net, sieve: 0.1 }
+            }
+        }
     };
     let params = PlanParams {
         detect: DetectParams { samples: a.samples, ..DetectParams::default() },
         classifier,
+        reach: if a.ignore_reach { None } else { Some(Arc::new(ArmIk::new(&machine)?)) },
         ..PlanParams::default()
     };
     let t0 = Instant::now();
@@ -291,7 +308,16 @@ fn picture(case: &GraspCase, plan: &GraspPlan) -> String {
             );
         };
         for (t, why) in &plan.removed {
-            line(&mut svg, t, if *why == Removed::NotForceClosed { "#d62728" } else { "#ff7f0e" }, 1.0);
+            line(
+                &mut svg,
+                t,
+                match why {
+                    Removed::NotForceClosed => "#d62728",
+                    Removed::CollidesAtPick => "#ff7f0e",
+                    Removed::Unreachable => "#9467bd",
+                },
+                1.0,
+            );
         }
         for g in plan.grasps.iter().skip(1) {
             line(&mut svg, &g.t_stone_grasp, if g.tier == Tier::Best { "#2ca02c" } else { "#888888" }, 1.0);
@@ -303,12 +329,13 @@ fn picture(case: &GraspCase, plan: &GraspPlan) -> String {
     let legend = [
         ("#d62728", "not force-closed"),
         ("#ff7f0e", "collides at pick"),
+        ("#9467bd", "unreachable"),
         ("#888888", "cut by ranking"),
         ("#2ca02c", "ranked"),
         ("#1f3fbf", "chosen"),
     ];
     for (i, (colour, what)) in legend.iter().enumerate() {
-        let x = 20.0 + i as f64 * 170.0;
+        let x = 20.0 + i as f64 * 145.0;
         svg += &format!(
             "<line x1=\"{x}\" y1=\"440\" x2=\"{}\" y2=\"440\" stroke=\"{colour}\" stroke-width=\"3\"/><text x=\"{}\" y=\"444\">{what}</text>\n",
             x + 20.0,

@@ -10,7 +10,8 @@ use super::gripper::{GripperModel, Jaws};
 use super::image::ImageSource;
 use super::learned::{GraspNet, LearnedError};
 use super::rank::{Costs, RankParams, Tier, costs, rank};
-use super::scene::{CloudError, CloudParams, planning_cloud};
+use super::scene::{CloudError, CloudParams, PlanningCloud, planning_cloud};
+use crate::kinematics::ArmIk;
 use crate::perception::index::PointIndex;
 use crate::perception::par_chunks;
 use cairn_drivers::geometry::{Point, Pose, Vector};
@@ -32,6 +33,9 @@ pub struct PlanParams {
     pub rank: RankParams,
     /// Which force-closure test decides (analytic by default).
     pub classifier: Classifier,
+    /// The arm's inverse kinematics: with it, grasps the arm cannot reach at the pick or at
+    /// the desired pose are dropped (the tilt limit of ±0.70 rad rules out many).
+    pub reach: Option<Arc<ArmIk>>,
     /// Least Ferrari–Canny epsilon a grasp must have (0.05): force closure with a margin. A
     /// grasp barely closed (epsilon near 0) holds in theory and drops in the simulator: on
     /// generated scenes, best grasps with epsilon 0.02–0.04 dropped their stones and those
@@ -47,6 +51,7 @@ impl Default for PlanParams {
             closure: ClosureParams::default(),
             rank: RankParams::default(),
             classifier: Classifier::Analytic,
+            reach: None,
             min_epsilon: 0.05,
         }
     }
@@ -61,6 +66,17 @@ pub enum Classifier {
     /// The learned classifier over grasp images ([`super::learned`]), trained on the analytic
     /// test's labels: one batched ONNX Runtime call per plan.
     Learned(Arc<GraspNet>),
+    /// The learned classifier as a sieve, then the analytic test on what passes it: exact
+    /// verdicts on the survivors at a fraction of the analytic cost. Hypotheses with a
+    /// probability below `sieve` are dropped unexamined.
+    Cascade {
+        /// The network.
+        net: Arc<GraspNet>,
+        /// Probability below which a hypothesis is not examined further (0.1 is a good value:
+        /// far below the network's own threshold, so that the sieve loses few force-closed
+        /// grasps).
+        sieve: f32,
+    },
 }
 
 impl PartialEq for Classifier {
@@ -68,6 +84,9 @@ impl PartialEq for Classifier {
         match (self, other) {
             (Classifier::Analytic, Classifier::Analytic) => true,
             (Classifier::Learned(a), Classifier::Learned(b)) => Arc::ptr_eq(a, b),
+            (Classifier::Cascade { net: a, sieve: x }, Classifier::Cascade { net: b, sieve: y }) => {
+                Arc::ptr_eq(a, b) && x == y
+            }
             _ => false,
         }
     }
@@ -110,6 +129,8 @@ pub enum NoGrasp {
     NoneForceClosed,
     /// Every force-closed one collides at the pick pose.
     AllCollideAtPick,
+    /// The arm reaches none of those free at the pick (at the pick or at the desired pose).
+    NoneReachable,
 }
 
 impl std::fmt::Display for NoGrasp {
@@ -118,6 +139,9 @@ impl std::fmt::Display for NoGrasp {
             NoGrasp::NoneDetected => "no grasp hypothesis fits the stone at its desired pose",
             NoGrasp::NoneForceClosed => "no hypothesis is force-closed",
             NoGrasp::AllCollideAtPick => "every force-closed grasp collides at the pick pose",
+            NoGrasp::NoneReachable => {
+                "the arm cannot reach any collision-free grasp at both the pick and the desired pose"
+            }
         })
     }
 }
@@ -157,6 +181,8 @@ pub enum Removed {
     NotForceClosed,
     /// Collides at the pick pose.
     CollidesAtPick,
+    /// The arm cannot reach it at the pick or at the desired pose.
+    Unreachable,
 }
 
 /// Why planning could not run.
@@ -218,17 +244,16 @@ pub fn plan_grasps(
     // Each hypothesis' score: positive when force-closed.
     let verdicts = match &p.classifier {
         Classifier::Analytic => analytic_verdicts(stone, place, &d.kept, &models, g, p)?,
-        Classifier::Learned(net) => {
-            let index = PointIndex::new(&cloud.target.points).ok_or(GraspError::Detect(DetectError::NoTarget))?;
-            let src = ImageSource {
-                target: &cloud.target,
-                index: &index,
-                com: cloud.com,
-                rho: stone.mass_properties().radius_of_gyration(),
-                max_aperture: g.max_aperture.value,
-            };
-            let probabilities = net.probabilities(&src.batch(&d.kept, |h| models.of(h)))?;
-            probabilities.into_iter().map(|q| if q >= net.threshold { f64::from(q) } else { 0.0 }).collect()
+        Classifier::Learned(net) => learned_probabilities(net, stone, &cloud, &d.kept, &models, g)?
+            .into_iter()
+            .map(|q| if q >= net.threshold { f64::from(q) } else { 0.0 })
+            .collect(),
+        Classifier::Cascade { net, sieve } => {
+            let q = learned_probabilities(net, stone, &cloud, &d.kept, &models, g)?;
+            let pass: Vec<Hypothesis> =
+                d.kept.iter().zip(&q).filter(|(_, q)| **q >= *sieve).map(|(h, _)| h.clone()).collect();
+            let mut analytic = analytic_verdicts(stone, place, &pass, &models, g, p)?.into_iter();
+            q.iter().map(|q| if *q >= *sieve { analytic.next().unwrap_or(0.0) } else { 0.0 }).collect()
         }
     };
     let learned = matches!(p.classifier, Classifier::Learned(_));
@@ -253,6 +278,21 @@ pub fn plan_grasps(
     if free.is_empty() {
         return Ok(done(Some(NoGrasp::AllCollideAtPick), Vec::new(), stages, removed));
     }
+    let free = match &p.reach {
+        None => free,
+        Some(ik) => {
+            let (ok, out): (Vec<(Hypothesis, f64)>, Vec<_>) = free.into_iter().partition(|(h, _)| {
+                let t_stone_grasp = to_stone * h.pose;
+                ik.reachable(&(pick.pose * t_stone_grasp)) && ik.reachable(&(place * t_stone_grasp))
+            });
+            removed.extend(out.iter().map(|(h, _)| (to_stone * h.pose, Removed::Unreachable)));
+            lap("reachable", ok.len(), &mut stages);
+            if ok.is_empty() {
+                return Ok(done(Some(NoGrasp::NoneReachable), Vec::new(), stages, removed));
+            }
+            ok
+        }
+    };
     let with_costs: Vec<((Hypothesis, f64), Costs)> = free
         .into_iter()
         .map(|(h, e)| {
@@ -294,6 +334,27 @@ impl Models {
     pub fn of(&self, h: &Hypothesis) -> Option<&GripperModel> {
         self.0.iter().find(|m| m.aperture == h.aperture)
     }
+}
+
+/// The learned classifier's probability for each hypothesis: grasp images over the target
+/// cloud, one batched call.
+fn learned_probabilities(
+    net: &GraspNet,
+    stone: &Stone,
+    cloud: &PlanningCloud,
+    hypotheses: &[Hypothesis],
+    models: &Models,
+    g: &GripperDesc,
+) -> Result<Vec<f32>, GraspError> {
+    let index = PointIndex::new(&cloud.target.points).ok_or(GraspError::Detect(DetectError::NoTarget))?;
+    let src = ImageSource {
+        target: &cloud.target,
+        index: &index,
+        com: cloud.com,
+        rho: stone.mass_properties().radius_of_gyration(),
+        max_aperture: g.max_aperture.value,
+    };
+    Ok(net.probabilities(&src.batch(hypotheses, |h| models.of(h)))?)
 }
 
 /// The analytic verdict on each hypothesis (cloud frame = world, the stone at `place`): its

@@ -95,7 +95,7 @@ struct Branch {
 }
 
 /// The solver for one machine.
-#[derive(Debug, Clone)]
+#[derive(Debug, Clone, PartialEq)]
 pub struct ArmIk {
     names: Vec<String>,
     limits: [[f64; 2]; 7],

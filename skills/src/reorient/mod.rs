@@ -1,0 +1,381 @@
+//! Object reorientation (the paper's Section IV): when no grasp is collision-free at both the
+//! pick and the desired pose, the stone is moved to the flipping zone, turned over into a
+//! settled intermediate pose from which a placement grasp exists, and grasped again.
+//!
+//! - Intermediate pose (IV-A): the nominal grasp is the best by cost with collisions at the
+//!   pick allowed; the stone is settled in rapier from an orientation in which that grasp's
+//!   approach points straight down, slightly above the zone's ground; the settled pose is
+//!   accepted if the grasp, carried to it, is clear of the ground and reachable; otherwise the
+//!   initial orientation is perturbed (seeded) and the stone settled again, up to a bound.
+//! - Reorientation grasp (IV-B): in the stone's frame, the ground planes at the zone pose and
+//!   at the intermediate pose meet along the flip axis; the approach lies in their middle plane
+//!   (along the flip axis, tilted down by at most π/4), the jaws close in that plane. The open
+//!   gripper moves along the approach until it touches the ground or the stone, then closes;
+//!   the grasp must hold the stone (closing region on the stone only, analytic force closure)
+//!   and be reachable at the zone pose, lifted by `lift`, and at the intermediate pose.
+//! - The whole ([`plan_stone`]): a direct plan when one exists; else pick → flipping zone →
+//!   reorientation grasp → intermediate pose → grasp for the final placement; or the reason.
+//!
+//! Joint-space motion between these poses is not planned here (see the issue notes): every
+//! pose a plan names is checked by inverse kinematics, not the paths between them.
+
+use crate::grasp::case::{GraspCase, ground_grid, resting};
+use crate::grasp::closure::{force_closure, ray_mesh};
+use crate::grasp::gripper::GripperModel;
+use crate::grasp::plan::{GraspError, GraspPlan, NoGrasp, PickSite, PlanParams, PlannedGrasp, plan_grasps};
+use crate::grasp::scene::surface_cloud;
+use crate::kinematics::ArmIk;
+use crate::physics::{SettleError, SettleParams, settle};
+use cairn_drivers::format::scenario::Terrain;
+use cairn_drivers::geometry::{Point, Pose, Rotation, Vector};
+use cairn_drivers::machine::MachineDescription;
+use nalgebra::{Matrix3, Rotation3, Translation3, UnitQuaternion};
+use rand::{Rng, SeedableRng};
+use std::f64::consts::{FRAC_PI_4, FRAC_PI_8, PI};
+
+/// Reorientation settings.
+#[derive(Debug, Clone, PartialEq)]
+pub struct ReorientParams {
+    /// Every grasp plan's settings (its `reach` is set from the machine).
+    pub grasp: PlanParams,
+    /// Settling.
+    pub settle: SettleParams,
+    /// The stone is released this far above the zone's ground, m (0.05).
+    pub drop_height: f64,
+    /// Settling attempts before giving up (12).
+    pub attempts: usize,
+    /// Largest perturbation of the initial orientation, rad (0.6; attempt k of n perturbs by
+    /// up to k/n of it).
+    pub perturbation: f64,
+    /// Lift height for the flip, m (1.5).
+    pub lift: f64,
+    /// Seed of the perturbations and yaw.
+    pub seed: u64,
+}
+
+impl Default for ReorientParams {
+    fn default() -> Self {
+        ReorientParams {
+            grasp: PlanParams::default(),
+            settle: SettleParams::default(),
+            drop_height: 0.05,
+            attempts: 12,
+            perturbation: 0.6,
+            lift: 1.5,
+            seed: 0,
+        }
+    }
+}
+
+/// The reorientation grasp.
+#[derive(Debug, Clone, PartialEq)]
+pub struct FlipGrasp {
+    /// `T_stone_grasp`.
+    pub t_stone_grasp: Pose,
+    /// Opening, m, and jaw angle, rad.
+    pub aperture: f64,
+    /// Jaw angle, rad.
+    pub angle: f64,
+    /// How far the approach points below horizontal at the zone pose, rad (0 to π/4).
+    pub approach_down: f64,
+    /// The flip: the angle between the two ground planes, rad.
+    pub flip: f64,
+    /// Ferrari–Canny epsilon of the analytic test.
+    pub epsilon: f64,
+}
+
+/// A reorientation plan.
+#[derive(Debug, Clone, PartialEq)]
+pub struct ReorientPlan {
+    /// Grasps from the pick to the flipping zone.
+    pub to_zone: GraspPlan,
+    /// `T_world_stone` set down in the zone (its pick orientation).
+    pub zone: Pose,
+    /// The nominal grasp (best by cost with collisions at the pick allowed).
+    pub nominal: PlannedGrasp,
+    /// `T_world_stone` settled in the zone, turned over.
+    pub intermediate: Pose,
+    /// Settling attempts used.
+    pub settle_attempts: usize,
+    /// The grasp that turns the stone over: none when the intermediate pose needs no flip
+    /// (its ground plane within 10° of the zone pose's), the stone only set down again.
+    pub flip: Option<FlipGrasp>,
+    /// Grasps from the intermediate pose to the desired pose.
+    pub placement: GraspPlan,
+}
+
+/// What to do with a stone.
+#[derive(Debug, Clone, PartialEq)]
+pub enum StonePlan {
+    /// Grasp at the pick, place: the ranked grasps.
+    Direct(GraspPlan),
+    /// Reorient first.
+    Reorient(Box<ReorientPlan>),
+}
+
+/// Why neither a direct nor a reorientation plan exists.
+#[derive(Debug, Clone, PartialEq, thiserror::Error)]
+pub enum NoPlan {
+    /// Grasp planning could not run.
+    #[error(transparent)]
+    Grasp(#[from] GraspError),
+    /// The machine's arm does not fit the IK solver.
+    #[error("{0}")]
+    Machine(String),
+    /// No grasp at all at the desired pose (even allowing collisions at the pick).
+    #[error("no nominal grasp: {0}")]
+    NoNominal(NoGrasp),
+    /// The stone cannot be carried to the flipping zone.
+    #[error("no grasp moves the stone to the flipping zone: {0}")]
+    ToZone(NoGrasp),
+    /// No settled pose kept the nominal grasp clear and reachable.
+    #[error("no intermediate pose after {attempts} settling attempts: {last}")]
+    NoIntermediate {
+        /// Attempts made.
+        attempts: usize,
+        /// Why the last was rejected.
+        last: String,
+    },
+    /// No reorientation grasp holds the stone and is reachable at both poses.
+    #[error("no reorientation grasp: {0}")]
+    NoFlipGrasp(String),
+    /// No grasp places the stone from the intermediate pose.
+    #[error("no placement grasp from the intermediate pose: {0}")]
+    NoPlacement(NoGrasp),
+}
+
+/// The zone's ground: flat at the pick's ground height, sampled where the planners look.
+struct Zone {
+    centre: Point,
+    ground_z: f64,
+    cloud: Vec<Point>,
+}
+
+/// Plans `case`: direct if a grasp is collision-free and reachable at both the pick and the
+/// desired pose; else a reorientation through the machine's flipping zone.
+pub fn plan_stone(case: &GraspCase, machine: &MachineDescription, p: &ReorientParams) -> Result<StonePlan, NoPlan> {
+    let ik = std::sync::Arc::new(ArmIk::new(machine).map_err(|e| NoPlan::Machine(e.to_string()))?);
+    let gp = PlanParams { reach: Some(ik.clone()), ..p.grasp.clone() };
+    let g = &machine.gripper;
+    let direct = case.plan(g, &gp)?;
+    if direct.none.is_none() {
+        return Ok(StonePlan::Direct(direct));
+    }
+    let refs = case.neighbour_refs();
+    // IV-A: the nominal grasp, collisions at the pick allowed (reachable at the desired pose).
+    let at_place = PickSite { pose: case.place, obstacles: &[] };
+    let nominal_plan = plan_grasps(&case.stone, &case.place, &case.map, &refs, case.placement, &at_place, g, &gp)?;
+    let nominal = nominal_plan
+        .grasps
+        .first()
+        .cloned()
+        .ok_or(NoPlan::NoNominal(nominal_plan.none.unwrap_or(NoGrasp::NoneDetected)))?;
+    // The zone: the stone set down there as it lies at the pick.
+    let ground_z = case.stone.mesh().vertices().iter().map(|v| (case.pick * v).z).fold(f64::INFINITY, f64::min);
+    let fz = &machine.flipping_zone;
+    let centre = Point::new(fz.center[0], fz.center[1], ground_z);
+    let zone = Zone { centre, ground_z, cloud: ground_grid(centre.x, centre.y, ground_z, 2.2, 0.02) };
+    let zone_pose = resting(
+        &case.stone,
+        &Pose::from_parts(Translation3::new(centre.x, centre.y, 0.0), case.pick.rotation),
+        ground_z,
+    );
+    let to_zone =
+        plan_grasps(&case.stone, &zone_pose, &zone.cloud, &[], Some(-Vector::z()), &case.pick_site(), g, &gp)?;
+    if let Some(why) = to_zone.none {
+        return Err(NoPlan::ToZone(why));
+    }
+    let (intermediate, settle_attempts) = intermediate_pose(case, &nominal, &zone, &ik, machine, p)?;
+    let flip = flip_grasp(case, &zone_pose, &intermediate, &zone, &ik, machine, p)?;
+    let site = PickSite { pose: intermediate, obstacles: &zone.cloud };
+    let placement = plan_grasps(&case.stone, &case.place, &case.map, &refs, case.placement, &site, g, &gp)?;
+    if let Some(why) = placement.none {
+        return Err(NoPlan::NoPlacement(why));
+    }
+    Ok(StonePlan::Reorient(Box::new(ReorientPlan {
+        to_zone,
+        zone: zone_pose,
+        nominal,
+        intermediate,
+        settle_attempts,
+        flip,
+        placement,
+    })))
+}
+
+/// The rotation taking unit `from` to unit `to` (any half turn when they are opposite).
+fn turn_between(from: &Vector, to: &Vector) -> Rotation {
+    UnitQuaternion::rotation_between(from, to).unwrap_or_else(|| {
+        let side = if from.x.abs() < 0.9 { Vector::x() } else { Vector::y() };
+        UnitQuaternion::from_axis_angle(&nalgebra::Unit::new_normalize(from.cross(&side)), PI)
+    })
+}
+
+/// IV-A: settles the stone with the nominal grasp's approach pointing down, perturbing until
+/// the grasp, carried to the settled pose, is clear of the ground and reachable.
+fn intermediate_pose(
+    case: &GraspCase,
+    nominal: &PlannedGrasp,
+    zone: &Zone,
+    ik: &ArmIk,
+    machine: &MachineDescription,
+    p: &ReorientParams,
+) -> Result<(Pose, usize), NoPlan> {
+    let mut rng = rand_chacha::ChaCha8Rng::seed_from_u64(p.seed);
+    let approach = nominal.t_stone_grasp.rotation * Vector::x();
+    let down = turn_between(&approach, &-Vector::z());
+    let model = GripperModel::with_jaws(&machine.gripper, nominal.aperture, p.grasp.detect.jaws)
+        .map_err(|e| NoPlan::Machine(e.to_string()))?;
+    let index = crate::perception::index::PointIndex::new(&zone.cloud);
+    let terrain = Terrain::Flat { height: zone.ground_z };
+    let mut last = String::from("no attempt");
+    for attempt in 0..p.attempts.max(1) {
+        let yaw = UnitQuaternion::from_axis_angle(&Vector::z_axis(), rng.random_range(-PI..PI));
+        let perturb = if attempt == 0 {
+            UnitQuaternion::identity()
+        } else {
+            let axis = Vector::new(rng.random_range(-1.0..1.0), rng.random_range(-1.0..1.0), 0.0);
+            let angle = p.perturbation * attempt as f64 / p.attempts.max(1) as f64;
+            match nalgebra::Unit::try_new(axis, 1e-6) {
+                Some(a) => UnitQuaternion::from_axis_angle(&a, rng.random_range(-angle..angle)),
+                None => UnitQuaternion::identity(),
+            }
+        };
+        let r = yaw * perturb * down;
+        let mut release = resting(
+            &case.stone,
+            &Pose::from_parts(Translation3::new(zone.centre.x, zone.centre.y, 0.0), r),
+            zone.ground_z,
+        );
+        release.translation.vector.z += p.drop_height;
+        let settled = match settle(&case.stone, &release, &terrain, &[], &p.settle) {
+            Ok(s) => s.pose,
+            Err(e @ (SettleError::Ground(_) | SettleError::Invalid(_))) => {
+                return Err(NoPlan::NoIntermediate { attempts: attempt + 1, last: e.to_string() });
+            }
+            Err(e) => {
+                last = e.to_string();
+                continue;
+            }
+        };
+        let grasp = settled * nominal.t_stone_grasp;
+        let back = model.closing.x.1 + p.grasp.detect.stand_off;
+        if crate::grasp::plan::collides(&index, &zone.cloud, &model, &grasp, back) {
+            last = "the nominal grasp collides with the ground at the settled pose".into();
+            continue;
+        }
+        if let Err(e) = ik.first(&grasp) {
+            last = format!("the nominal grasp is unreachable at the settled pose: {e}");
+            continue;
+        }
+        return Ok((settled, attempt + 1));
+    }
+    Err(NoPlan::NoIntermediate { attempts: p.attempts.max(1), last })
+}
+
+/// IV-B: the grasp that turns the stone from `zone_pose` to `intermediate`.
+#[allow(clippy::too_many_arguments)] // the plan's parts, each once
+fn flip_grasp(
+    case: &GraspCase,
+    zone_pose: &Pose,
+    intermediate: &Pose,
+    zone: &Zone,
+    ik: &ArmIk,
+    machine: &MachineDescription,
+    p: &ReorientParams,
+) -> Result<Option<FlipGrasp>, NoPlan> {
+    // The ground's normal in the stone's frame, before and after.
+    let n0 = zone_pose.rotation.inverse() * Vector::z();
+    let n1 = intermediate.rotation.inverse() * Vector::z();
+    let flip = n0.dot(&n1).clamp(-1.0, 1.0).acos();
+    if flip < 10f64.to_radians() {
+        return Ok(None);
+    }
+    // The middle plane's normal, the flip axis in it, and the in-plane direction up at the zone.
+    let m = (n0 - n1).normalize();
+    let axis = match (n0.cross(&n1)).try_normalize(1e-6) {
+        Some(a) => a,
+        // A half turn: any axis in the ground plane; the stone's longest horizontal extent, so
+        // that the jaws close across the narrower side.
+        None => {
+            let e = case.stone.extents();
+            let long = if e.x >= e.y { Vector::x() } else { Vector::y() };
+            let h = long - n0 * n0.dot(&long);
+            h.try_normalize(1e-6).unwrap_or_else(|| n0.cross(&Vector::x()).normalize())
+        }
+    };
+    let mut up = axis.cross(&m);
+    if up.dot(&n0) < 0.0 {
+        up = -up;
+    }
+    let g = &machine.gripper;
+    let model = GripperModel::with_jaws(g, g.max_aperture.value, p.grasp.detect.jaws)
+        .map_err(|e| NoPlan::Machine(e.to_string()))?;
+    let cloud = surface_cloud(&case.stone, &Pose::identity(), p.grasp.cloud.voxel, 3)
+        .map_err(|e| NoPlan::NoFlipGrasp(e.to_string()))?;
+    let stone_pts = cloud.points;
+    // The ground at both poses, in the stone's frame.
+    let ground_at =
+        |pose: &Pose| -> Vec<Point> { zone.cloud.iter().map(|q| pose.inverse_transform_point(q)).collect() };
+    let ground0 = ground_at(zone_pose);
+    let ground1 = ground_at(intermediate);
+    let mesh = ray_mesh(case.stone.mesh()).ok_or(NoPlan::Grasp(GraspError::Mesh))?;
+    let rho = case.stone.mass_properties().radius_of_gyration();
+    let radius = stone_pts.iter().map(|q| q.coords.norm()).fold(0.0, f64::max);
+    let mut last = String::from("no candidate");
+    for tilt in [0.0, FRAC_PI_8, FRAC_PI_4] {
+        for side in [1.0, -1.0] {
+            let a = (axis * side * tilt.cos() - up * tilt.sin()).normalize();
+            let y = m.cross(&a);
+            let r = Rotation3::from_matrix_unchecked(Matrix3::from_columns(&[a, y, m]));
+            let rot = Rotation::from_rotation_matrix(&r);
+            // Start well outside, the TCP on the line through the centre of mass; sweep in.
+            let start = Pose::from_parts((-a * (radius + model.reach())).into(), rot);
+            let local =
+                |pts: &[Point]| -> Vec<Point> { pts.iter().map(|q| start.inverse_transform_point(q)).collect() };
+            let (ls, lg) = (local(&stone_pts), local(&ground0));
+            let Some(d) = model.free_advance(ls.iter().chain(&lg)) else {
+                last = "the gripper starts inside the ground".into();
+                continue;
+            };
+            if !d.is_finite() {
+                continue;
+            }
+            let t_stone_grasp = start * Pose::translation(d, 0.0, 0.0);
+            let inside = |pts: &[Point]| {
+                pts.iter().filter(|q| model.closing.contains(&t_stone_grasp.inverse_transform_point(q))).count()
+            };
+            if inside(&ground0) > 0 || inside(&stone_pts) < p.grasp.detect.min_points {
+                last = "the closing region holds the ground or too little of the stone".into();
+                continue;
+            }
+            // Set down at the intermediate pose, the gripper must clear the ground there.
+            let at1: Vec<Point> = ground1.iter().map(|q| t_stone_grasp.inverse_transform_point(q)).collect();
+            if model.free_advance(&at1).is_none() {
+                last = "the gripper would go into the ground at the intermediate pose".into();
+                continue;
+            }
+            let c = force_closure(&mesh, &t_stone_grasp.inverse(), &Point::origin(), rho, g, &model, &p.grasp.closure);
+            if !(c.force_closed() && c.epsilon >= p.grasp.min_epsilon) {
+                last = format!("not force-closed (epsilon {:.3})", c.epsilon);
+                continue;
+            }
+            let lifted = |pose: &Pose| Pose::translation(0.0, 0.0, p.lift) * pose * t_stone_grasp;
+            let poses =
+                [*zone_pose * t_stone_grasp, lifted(zone_pose), lifted(intermediate), *intermediate * t_stone_grasp];
+            if let Some(e) = poses.iter().find_map(|t| ik.first(t).err()) {
+                last = format!("unreachable: {e}");
+                continue;
+            }
+            return Ok(Some(FlipGrasp {
+                t_stone_grasp,
+                aperture: model.aperture,
+                angle: model.angle,
+                approach_down: tilt,
+                flip,
+                epsilon: c.epsilon,
+            }));
+        }
+    }
+    Err(NoPlan::NoFlipGrasp(last))
+}

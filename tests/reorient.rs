@@ -1,0 +1,76 @@
+//! Reorientation on generated scenes: stones lying in the dump as the scene left them, to be
+//! set into a wall course between neighbours. Where no direct plan exists, the planner must
+//! produce a reorientation whose intermediate pose is stable in rapier (released again without
+//! damping it stays) and from which a collision-free, reachable placement grasp exists — in at
+//! least 90 % of the cases that need one. Seeds: `CAIRN_SEEDS=A-B` (default 1–12).
+
+use cairn_drivers::format::scenario::Terrain;
+use cairn_drivers::machine::MachineDescription;
+use cairn_drivers::scene::{SceneParams, generate};
+use cairn_skills::grasp::case::case_from_scene;
+use cairn_skills::grasp::detect::DetectParams;
+use cairn_skills::grasp::plan::PlanParams;
+use cairn_skills::physics::{SettleParams, settle};
+use cairn_skills::reorient::{ReorientParams, StonePlan, plan_stone};
+
+fn seeds() -> std::ops::RangeInclusive<u64> {
+    let s = std::env::var("CAIRN_SEEDS").unwrap_or_else(|_| "1-12".into());
+    let (a, b) = s.split_once('-').unwrap_or((&s, &s));
+    a.parse().unwrap()..=b.parse().unwrap()
+}
+
+#[test]
+fn stones_that_cannot_be_placed_directly_are_reoriented_into_stable_poses() {
+    let m = MachineDescription::heap().unwrap();
+    let p = ReorientParams {
+        grasp: PlanParams { detect: DetectParams { samples: 400, ..DetectParams::default() }, ..PlanParams::default() },
+        ..ReorientParams::default()
+    };
+    let (mut direct, mut reoriented, mut failed) = (0, 0, Vec::new());
+    for seed in seeds() {
+        let scene = generate(&SceneParams { seed, ..SceneParams::default() }).unwrap();
+        let case = case_from_scene(&scene, None).unwrap();
+        let t = std::time::Instant::now();
+        match plan_stone(&case, &m, &ReorientParams { seed, ..p.clone() }) {
+            Ok(StonePlan::Direct(plan)) => {
+                direct += 1;
+                assert!(!plan.grasps.is_empty());
+                eprintln!("seed {seed}: direct ({} grasps) in {:?}", plan.grasps.len(), t.elapsed());
+            }
+            Ok(StonePlan::Reorient(r)) => {
+                // Stable: released again where it settled, without damping, it stays.
+                let ground = Terrain::Flat {
+                    height: case
+                        .stone
+                        .mesh()
+                        .vertices()
+                        .iter()
+                        .map(|v| (case.pick * v).z)
+                        .fold(f64::INFINITY, f64::min),
+                };
+                let undamped = SettleParams { damping: (0.0, 0.0), ..SettleParams::default() };
+                let again = settle(&case.stone, &r.intermediate, &ground, &[], &undamped).unwrap();
+                let moved = (again.pose.translation.vector - r.intermediate.translation.vector).norm();
+                let turned = again.pose.rotation.angle_to(&r.intermediate.rotation);
+                assert!(moved < 0.01 && turned < 1f64.to_radians(), "seed {seed}: moved {moved} m, {turned} rad");
+                assert!(!r.placement.grasps.is_empty() && !r.to_zone.grasps.is_empty());
+                reoriented += 1;
+                eprintln!(
+                    "seed {seed}: reoriented (settled in {} attempts, flip {:?}; {} placement grasps) in {:?}",
+                    r.settle_attempts,
+                    r.flip.as_ref().map(|f| (f.flip.to_degrees().round(), f.approach_down.to_degrees().round())),
+                    r.placement.grasps.len(),
+                    t.elapsed()
+                );
+            }
+            Err(e) => {
+                eprintln!("seed {seed}: no plan: {e} ({:?})", t.elapsed());
+                failed.push(seed);
+            }
+        }
+    }
+    let needing = reoriented + failed.len();
+    eprintln!("{direct} direct, {reoriented} reoriented, {} failed ({failed:?})", failed.len());
+    assert!(needing > 0, "no case needed reorientation");
+    assert!(reoriented as f64 >= 0.9 * needing as f64, "{reoriented} of {needing} reoriented");
+}
