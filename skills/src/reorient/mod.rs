@@ -93,6 +93,9 @@ pub struct ReorientPlan {
     pub zone: Pose,
     /// The nominal grasp (best by cost with collisions at the pick allowed).
     pub nominal: PlannedGrasp,
+    /// `T_world_stone` where the flip lets the stone go (slightly above the ground, or as high
+    /// as the jaws need to clear it).
+    pub release: Pose,
     /// `T_world_stone` settled in the zone, turned over.
     pub intermediate: Pose,
     /// Settling attempts used.
@@ -136,9 +139,6 @@ pub enum NoPlan {
         /// Why the last was rejected.
         last: String,
     },
-    /// No reorientation grasp holds the stone and is reachable at both poses.
-    #[error("no reorientation grasp: {0}")]
-    NoFlipGrasp(String),
     /// No grasp places the stone from the intermediate pose.
     #[error("no placement grasp from the intermediate pose: {0}")]
     NoPlacement(NoGrasp),
@@ -180,27 +180,51 @@ pub fn plan_stone(case: &GraspCase, machine: &MachineDescription, p: &ReorientPa
         &Pose::from_parts(Translation3::new(centre.x, centre.y, 0.0), case.pick.rotation),
         ground_z,
     );
+    let radial = {
+        let base = machine.kinematics().map_err(|e| NoPlan::Machine(e.to_string()))?.t_world_base();
+        let d = Vector::new(centre.x - base.translation.vector.x, centre.y - base.translation.vector.y, 0.0);
+        d.try_normalize(1e-6).unwrap_or_else(Vector::x)
+    };
+    let found = intermediate_pose(case, &nominal, &zone, zone_pose.rotation, radial, &ik, machine, &gp, p)?;
+    // Carried to the zone with the flip axis pointing away from the machine, as at the
+    // intermediate pose: the flip is then a turn of the rotator.
+    let zone_pose = found.zone;
     let to_zone =
         plan_grasps(&case.stone, &zone_pose, &zone.cloud, &[], Some(-Vector::z()), &case.pick_site(), g, &gp)?;
     if let Some(why) = to_zone.none {
         return Err(NoPlan::ToZone(why));
     }
-    let (intermediate, settle_attempts) = intermediate_pose(case, &nominal, &zone, &ik, machine, p)?;
-    let flip = flip_grasp(case, &zone_pose, &intermediate, &zone, &ik, machine, p)?;
-    let site = PickSite { pose: intermediate, obstacles: &zone.cloud };
-    let placement = plan_grasps(&case.stone, &case.place, &case.map, &refs, case.placement, &site, g, &gp)?;
-    if let Some(why) = placement.none {
-        return Err(NoPlan::NoPlacement(why));
-    }
     Ok(StonePlan::Reorient(Box::new(ReorientPlan {
         to_zone,
         zone: zone_pose,
         nominal,
-        intermediate,
-        settle_attempts,
-        flip,
-        placement,
+        intermediate: found.pose,
+        release: found.release,
+        settle_attempts: found.attempts,
+        flip: found.flip.map(|(f, _)| f),
+        placement: found.placement,
     })))
+}
+
+/// `pose` turned about the vertical through its origin so that the stone-frame direction
+/// `axis` points along the horizontal `dir` (a settled stone stays settled).
+fn align(pose: &Pose, axis: &Vector, dir: &Vector) -> Pose {
+    let v = pose.rotation * axis;
+    let turn = dir.y.atan2(dir.x) - v.y.atan2(v.x);
+    Pose::from_parts(pose.translation, UnitQuaternion::from_axis_angle(&Vector::z_axis(), turn) * pose.rotation)
+}
+
+/// An accepted intermediate pose with what was planned for it.
+struct Intermediate {
+    pose: Pose,
+    /// The zone pose the flip starts from.
+    zone: Pose,
+    /// Where the flip releases the stone.
+    release: Pose,
+    attempts: usize,
+    /// The flip grasp and the flip axis (stone frame), if a flip is needed.
+    flip: Option<(FlipGrasp, Vector)>,
+    placement: GraspPlan,
 }
 
 /// The rotation taking unit `from` to unit `to` (any half turn when they are opposite).
@@ -212,15 +236,21 @@ fn turn_between(from: &Vector, to: &Vector) -> Rotation {
 }
 
 /// IV-A: settles the stone with the nominal grasp's approach pointing down, perturbing until
-/// the grasp, carried to the settled pose, is clear of the ground and reachable.
+/// the settled pose (turned about the vertical so that the flip axis points along `radial`)
+/// keeps the nominal grasp clear of the ground and reachable — or, failing that, until a
+/// placement grasp from it exists — and a reorientation grasp reaches it from the zone pose.
+#[allow(clippy::too_many_arguments)] // the plan's parts, each once
 fn intermediate_pose(
     case: &GraspCase,
     nominal: &PlannedGrasp,
     zone: &Zone,
+    zone_rotation: Rotation,
+    radial: Vector,
     ik: &ArmIk,
     machine: &MachineDescription,
+    gp: &PlanParams,
     p: &ReorientParams,
-) -> Result<(Pose, usize), NoPlan> {
+) -> Result<Intermediate, NoPlan> {
     let mut rng = rand_chacha::ChaCha8Rng::seed_from_u64(p.seed);
     let approach = nominal.t_stone_grasp.rotation * Vector::x();
     let down = turn_between(&approach, &-Vector::z());
@@ -228,6 +258,8 @@ fn intermediate_pose(
         .map_err(|e| NoPlan::Machine(e.to_string()))?;
     let index = crate::perception::index::PointIndex::new(&zone.cloud);
     let terrain = Terrain::Flat { height: zone.ground_z };
+    let n0 = zone_rotation.inverse() * Vector::z();
+    let refs = case.neighbour_refs();
     let mut last = String::from("no attempt");
     for attempt in 0..p.attempts.max(1) {
         let yaw = UnitQuaternion::from_axis_angle(&Vector::z_axis(), rng.random_range(-PI..PI));
@@ -242,13 +274,38 @@ fn intermediate_pose(
             }
         };
         let r = yaw * perturb * down;
-        let mut release = resting(
-            &case.stone,
-            &Pose::from_parts(Translation3::new(zone.centre.x, zone.centre.y, 0.0), r),
-            zone.ground_z,
-        );
+        let at_zone = |rot: Rotation| {
+            resting(
+                &case.stone,
+                &Pose::from_parts(Translation3::new(zone.centre.x, zone.centre.y, 0.0), rot),
+                zone.ground_z,
+            )
+        };
+        // The flip axis between the zone pose and the release orientation, pointed away from
+        // the machine at both (the flip is then a turn of the rotator).
+        let n1 = r.inverse() * Vector::z();
+        let axis = flip_axis(case, &n0, &n1);
+        let (zone_pose, mut release) = match axis {
+            Some(a) => (align(&at_zone(zone_rotation), &a, &radial), align(&at_zone(r), &a, &radial)),
+            None => (at_zone(zone_rotation), at_zone(r)),
+        };
         release.translation.vector.z += p.drop_height;
-        let settled = match settle(&case.stone, &release, &terrain, &[], &p.settle) {
+        // IV-B: the reorientation grasp; the stone is released from it high enough for the
+        // jaws to clear the ground.
+        let flip = match axis {
+            None => None,
+            Some(a) => match flip_grasp(case, &zone_pose, &release, &a, zone, ik, machine, p) {
+                Ok((f, raise)) => {
+                    release.translation.vector.z += raise;
+                    Some((f, a))
+                }
+                Err(e) => {
+                    last = e;
+                    continue;
+                }
+            },
+        };
+        let pose = match settle(&case.stone, &release, &terrain, &[], &p.settle) {
             Ok(s) => s.pose,
             Err(e @ (SettleError::Ground(_) | SettleError::Invalid(_))) => {
                 return Err(NoPlan::NoIntermediate { attempts: attempt + 1, last: e.to_string() });
@@ -258,84 +315,101 @@ fn intermediate_pose(
                 continue;
             }
         };
-        let grasp = settled * nominal.t_stone_grasp;
+        let grasp = pose * nominal.t_stone_grasp;
         let back = model.closing.x.1 + p.grasp.detect.stand_off;
-        if crate::grasp::plan::collides(&index, &zone.cloud, &model, &grasp, back) {
-            last = "the nominal grasp collides with the ground at the settled pose".into();
+        let nominal_ok =
+            !crate::grasp::plan::collides(&index, &zone.cloud, &model, &grasp, back) && ik.reachable(&grasp);
+        let site = PickSite { pose, obstacles: &zone.cloud };
+        let placement =
+            plan_grasps(&case.stone, &case.place, &case.map, &refs, case.placement, &site, &machine.gripper, gp)?;
+        if let Some(why) = placement.none {
+            last = if nominal_ok {
+                format!("no placement grasp: {why}")
+            } else {
+                format!("the nominal grasp is blocked and {why}")
+            };
             continue;
         }
-        if let Err(e) = ik.first(&grasp) {
-            last = format!("the nominal grasp is unreachable at the settled pose: {e}");
-            continue;
-        }
-        return Ok((settled, attempt + 1));
+        return Ok(Intermediate { pose, zone: zone_pose, release, attempts: attempt + 1, flip, placement });
     }
     Err(NoPlan::NoIntermediate { attempts: p.attempts.max(1), last })
 }
 
+/// The axis (stone frame) about which the stone turns from ground normal `n0` to `n1` (both
+/// in its frame), or none when they are within 10°. For a half turn, the stone's longest
+/// horizontal extent, so that the jaws close across the narrower side.
+fn flip_axis(case: &GraspCase, n0: &Vector, n1: &Vector) -> Option<Vector> {
+    if n0.dot(n1).clamp(-1.0, 1.0).acos() < 10f64.to_radians() {
+        return None;
+    }
+    n0.cross(n1).try_normalize(1e-6).or_else(|| {
+        let e = case.stone.extents();
+        let long = if e.x >= e.y { Vector::x() } else { Vector::y() };
+        (long - n0 * n0.dot(&long)).try_normalize(1e-6).or_else(|| n0.cross(&Vector::x()).try_normalize(1e-6))
+    })
+}
+
 /// IV-B: the grasp that turns the stone from `zone_pose` to `intermediate`.
+#[allow(clippy::too_many_arguments)] // the plan's parts, each once
 #[allow(clippy::too_many_arguments)] // the plan's parts, each once
 fn flip_grasp(
     case: &GraspCase,
     zone_pose: &Pose,
-    intermediate: &Pose,
+    release: &Pose,
+    axis: &Vector,
     zone: &Zone,
     ik: &ArmIk,
     machine: &MachineDescription,
     p: &ReorientParams,
-) -> Result<Option<FlipGrasp>, NoPlan> {
+) -> Result<(FlipGrasp, f64), String> {
     // The ground's normal in the stone's frame, before and after.
     let n0 = zone_pose.rotation.inverse() * Vector::z();
-    let n1 = intermediate.rotation.inverse() * Vector::z();
+    let n1 = release.rotation.inverse() * Vector::z();
     let flip = n0.dot(&n1).clamp(-1.0, 1.0).acos();
-    if flip < 10f64.to_radians() {
-        return Ok(None);
-    }
-    // The middle plane's normal, the flip axis in it, and the in-plane direction up at the zone.
+    // The middle plane's normal (the flip axis lies in it), and the in-plane direction that
+    // points up at the zone.
+    let axis = *axis;
     let m = (n0 - n1).normalize();
-    let axis = match (n0.cross(&n1)).try_normalize(1e-6) {
-        Some(a) => a,
-        // A half turn: any axis in the ground plane; the stone's longest horizontal extent, so
-        // that the jaws close across the narrower side.
-        None => {
-            let e = case.stone.extents();
-            let long = if e.x >= e.y { Vector::x() } else { Vector::y() };
-            let h = long - n0 * n0.dot(&long);
-            h.try_normalize(1e-6).unwrap_or_else(|| n0.cross(&Vector::x()).normalize())
-        }
-    };
     let mut up = axis.cross(&m);
     if up.dot(&n0) < 0.0 {
         up = -up;
     }
     let g = &machine.gripper;
-    let model = GripperModel::with_jaws(g, g.max_aperture.value, p.grasp.detect.jaws)
-        .map_err(|e| NoPlan::Machine(e.to_string()))?;
-    let cloud = surface_cloud(&case.stone, &Pose::identity(), p.grasp.cloud.voxel, 3)
-        .map_err(|e| NoPlan::NoFlipGrasp(e.to_string()))?;
+    let model = GripperModel::with_jaws(g, g.max_aperture.value, p.grasp.detect.jaws).map_err(|e| e.to_string())?;
+    let cloud = surface_cloud(&case.stone, &Pose::identity(), p.grasp.cloud.voxel, 3).map_err(|e| e.to_string())?;
     let stone_pts = cloud.points;
     // The ground at both poses, in the stone's frame.
     let ground_at =
         |pose: &Pose| -> Vec<Point> { zone.cloud.iter().map(|q| pose.inverse_transform_point(q)).collect() };
     let ground0 = ground_at(zone_pose);
-    let ground1 = ground_at(intermediate);
-    let mesh = ray_mesh(case.stone.mesh()).ok_or(NoPlan::Grasp(GraspError::Mesh))?;
+    // At the release, the ground under the stone, and the heights tried above it.
+    let raises = [0.0, 0.1, 0.2, 0.3, 0.4, 0.5];
+    let mesh = ray_mesh(case.stone.mesh()).ok_or("the stone's mesh is unusable for contact search")?;
     let rho = case.stone.mass_properties().radius_of_gyration();
     let radius = stone_pts.iter().map(|q| q.coords.norm()).fold(0.0, f64::max);
-    let mut last = String::from("no candidate");
-    for tilt in [0.0, FRAC_PI_8, FRAC_PI_4] {
-        for side in [1.0, -1.0] {
+    // Candidates, nearest the paper's first: the approach along the flip axis (either way),
+    // tilted down by up to π/4 in the middle plane; the TCP's line through the centre of mass
+    // or shifted up (along the plane) and across the jaws' width.
+    let candidates = [0.0, FRAC_PI_8 / 2.0, FRAC_PI_8, 3.0 * FRAC_PI_8 / 2.0, FRAC_PI_4]
+        .into_iter()
+        .flat_map(|tilt| [1.0, -1.0].into_iter().map(move |side| (tilt, side)))
+        .flat_map(|(tilt, side)| [0.0, 0.1, 0.2, 0.3, 0.45].into_iter().map(move |h| (tilt, side, h)))
+        .flat_map(|(tilt, side, h)| [0.0, 0.15, 0.3, -0.15, -0.3].into_iter().map(move |w| (tilt, side, h, w)));
+    let mut reasons: std::collections::BTreeMap<&'static str, usize> = Default::default();
+    for (tilt, side, higher, across) in candidates {
+        {
             let a = (axis * side * tilt.cos() - up * tilt.sin()).normalize();
             let y = m.cross(&a);
             let r = Rotation3::from_matrix_unchecked(Matrix3::from_columns(&[a, y, m]));
             let rot = Rotation::from_rotation_matrix(&r);
-            // Start well outside, the TCP on the line through the centre of mass; sweep in.
-            let start = Pose::from_parts((-a * (radius + model.reach())).into(), rot);
+            // Start well outside, the TCP on a line through (or above) the centre of mass;
+            // sweep in.
+            let start = Pose::from_parts((up * higher + m * across - a * (radius + model.reach())).into(), rot);
             let local =
                 |pts: &[Point]| -> Vec<Point> { pts.iter().map(|q| start.inverse_transform_point(q)).collect() };
             let (ls, lg) = (local(&stone_pts), local(&ground0));
             let Some(d) = model.free_advance(ls.iter().chain(&lg)) else {
-                last = "the gripper starts inside the ground".into();
+                *reasons.entry("starts in the ground").or_default() += 1;
                 continue;
             };
             if !d.is_finite() {
@@ -346,36 +420,45 @@ fn flip_grasp(
                 pts.iter().filter(|q| model.closing.contains(&t_stone_grasp.inverse_transform_point(q))).count()
             };
             if inside(&ground0) > 0 || inside(&stone_pts) < p.grasp.detect.min_points {
-                last = "the closing region holds the ground or too little of the stone".into();
+                *reasons.entry("encloses ground or too little").or_default() += 1;
                 continue;
             }
-            // Set down at the intermediate pose, the gripper must clear the ground there.
-            let at1: Vec<Point> = ground1.iter().map(|q| t_stone_grasp.inverse_transform_point(q)).collect();
-            if model.free_advance(&at1).is_none() {
-                last = "the gripper would go into the ground at the intermediate pose".into();
+            // At the release the gripper must clear the ground: raised as little as needed.
+            let Some(raise) = raises.iter().copied().find(|h| {
+                let up = Pose::translation(0.0, 0.0, *h) * release;
+                let at1: Vec<Point> =
+                    zone.cloud.iter().map(|q| (up * t_stone_grasp).inverse_transform_point(q)).collect();
+                model.free_advance(&at1).is_some()
+            }) else {
+                *reasons.entry("jaws in the ground at the release").or_default() += 1;
                 continue;
-            }
+            };
             let c = force_closure(&mesh, &t_stone_grasp.inverse(), &Point::origin(), rho, g, &model, &p.grasp.closure);
             if !(c.force_closed() && c.epsilon >= p.grasp.min_epsilon) {
-                last = format!("not force-closed (epsilon {:.3})", c.epsilon);
+                *reasons.entry("not force-closed").or_default() += 1;
                 continue;
             }
-            let lifted = |pose: &Pose| Pose::translation(0.0, 0.0, p.lift) * pose * t_stone_grasp;
+            let lifted = |pose: &Pose, h: f64| Pose::translation(0.0, 0.0, h) * pose * t_stone_grasp;
             let poses =
-                [*zone_pose * t_stone_grasp, lifted(zone_pose), lifted(intermediate), *intermediate * t_stone_grasp];
+                [lifted(zone_pose, 0.0), lifted(zone_pose, p.lift), lifted(release, p.lift), lifted(release, raise)];
             if let Some(e) = poses.iter().find_map(|t| ik.first(t).err()) {
-                last = format!("unreachable: {e}");
+                let _ = e;
+                *reasons.entry("unreachable").or_default() += 1;
                 continue;
             }
-            return Ok(Some(FlipGrasp {
+            let f = FlipGrasp {
                 t_stone_grasp,
                 aperture: model.aperture,
                 angle: model.angle,
                 approach_down: tilt,
                 flip,
                 epsilon: c.epsilon,
-            }));
+            };
+            return Ok((f, raise));
         }
     }
-    Err(NoPlan::NoFlipGrasp(last))
+    Err(format!(
+        "no reorientation grasp: {}",
+        reasons.iter().map(|(k, n)| format!("{n} {k}")).collect::<Vec<_>>().join(", ")
+    ))
 }
