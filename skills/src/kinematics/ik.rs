@@ -381,10 +381,10 @@ impl ArmIk {
             match eval(s) {
                 Err(e) => reach = Some(e),
                 Ok(q) => {
-                    if let Some((j, v, by)) = self.violation(&q, 0.0) {
-                        if limit.is_none_or(|(_, _, b)| by < b) {
-                            limit = Some((j, v, by));
-                        }
+                    if let Some((j, v, by)) = self.violation(&q, 0.0)
+                        && limit.is_none_or(|(_, _, b)| by < b)
+                    {
+                        limit = Some((j, v, by));
                     }
                 }
             }

@@ -351,7 +351,6 @@ fn flip_axis(case: &GraspCase, n0: &Vector, n1: &Vector) -> Option<Vector> {
 
 /// IV-B: the grasp that turns the stone from `zone_pose` to `intermediate`.
 #[allow(clippy::too_many_arguments)] // the plan's parts, each once
-#[allow(clippy::too_many_arguments)] // the plan's parts, each once
 fn flip_grasp(
     case: &GraspCase,
     zone_pose: &Pose,
