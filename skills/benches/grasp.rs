@@ -73,13 +73,7 @@ fn bench(c: &mut Criterion) {
         .unwrap_or_else(|e| panic!("{e}"));
     let models = Models::for_hypotheses(&d.kept, &g, params.detect.jaws);
     let index = PointIndex::new(&cloud.target.points).unwrap_or_else(|| panic!("no target points"));
-    let src = ImageSource {
-        target: &cloud.target,
-        index: &index,
-        com: cloud.com,
-        rho: target.mass_properties().radius_of_gyration(),
-        max_aperture: g.max_aperture.value,
-    };
+    let src = ImageSource::for_plan(&cloud, &index, &target, &g);
     group.bench_function("grasp_images", |b| b.iter(|| black_box(src.batch(&d.kept, |h| models.of(h)))));
     let batch = src.batch(&d.kept, |h| models.of(h));
     group.bench_function("learned_inference", |b| b.iter(|| black_box(net.probabilities(&batch))));

@@ -60,13 +60,7 @@ impl Dataset {
         let models = Models::for_hypotheses(&kept, g, p.detect.jaws);
         let verdicts = analytic_verdicts(&case.stone, &case.place, &kept, &models, g, p)?;
         let Some(index) = PointIndex::new(&cloud.target.points) else { return Ok(0) };
-        let src = ImageSource {
-            target: &cloud.target,
-            index: &index,
-            com: cloud.com,
-            rho: case.stone.mass_properties().radius_of_gyration(),
-            max_aperture: g.max_aperture.value,
-        };
+        let src = ImageSource::for_plan(&cloud, &index, &case.stone, g);
         let b = src.batch(&kept, |h| models.of(h));
         self.images.extend(b.images);
         self.extras.extend(b.extras);

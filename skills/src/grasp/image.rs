@@ -18,7 +18,10 @@ use super::gripper::GripperModel;
 use crate::perception::index::PointIndex;
 use crate::perception::par_chunks;
 use cairn_drivers::cloud::PointCloud;
+use super::scene::PlanningCloud;
 use cairn_drivers::geometry::{Point, Vector};
+use cairn_drivers::machine::GripperDesc;
+use cairn_drivers::stone::Stone;
 
 /// Cells along each side of a projection.
 pub const SIDE: usize = 16;
@@ -63,7 +66,19 @@ pub struct ImageSource<'a> {
     pub max_aperture: f64,
 }
 
-impl ImageSource<'_> {
+impl<'a> ImageSource<'a> {
+    /// The source for a plan: its planning cloud's target (indexed by `index`), the stone's
+    /// mass properties, gripper `g`'s aperture.
+    pub fn for_plan(cloud: &'a PlanningCloud, index: &'a PointIndex, stone: &Stone, g: &GripperDesc) -> Self {
+        ImageSource {
+            target: &cloud.target,
+            index,
+            com: cloud.com,
+            rho: stone.mass_properties().radius_of_gyration(),
+            max_aperture: g.max_aperture.value,
+        }
+    }
+
     /// The image and scalars of hypothesis `h` with gripper `m` (at `h`'s opening), appended
     /// to `image` and `extras`.
     pub fn write(&self, h: &Hypothesis, m: &GripperModel, image: &mut Vec<f32>, extras: &mut Vec<f32>) {

@@ -347,13 +347,7 @@ fn learned_probabilities(
     g: &GripperDesc,
 ) -> Result<Vec<f32>, GraspError> {
     let index = PointIndex::new(&cloud.target.points).ok_or(GraspError::Detect(DetectError::NoTarget))?;
-    let src = ImageSource {
-        target: &cloud.target,
-        index: &index,
-        com: cloud.com,
-        rho: stone.mass_properties().radius_of_gyration(),
-        max_aperture: g.max_aperture.value,
-    };
+    let src = ImageSource::for_plan(cloud, &index, stone, g);
     Ok(net.probabilities(&src.batch(hypotheses, |h| models.of(h)))?)
 }
 
