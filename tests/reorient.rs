@@ -3,10 +3,11 @@
 //! produce a reorientation whose intermediate pose is stable in rapier (released again without
 //! damping it stays) and from which a collision-free, reachable placement grasp exists.
 //!
-//! The target is 90 % of the cases that need one; the planner reaches about 25 % today
-//! (2 of 8 on seeds 2–9: most failures are reorientation grasps whose jaws, 0.6 m wide, reach
-//! the ground when the approach is near horizontal). The floor asserted below (20 %) guards
-//! against regression; every plan produced must pass the checks. Seeds: `CAIRN_SEEDS=A-B`
+//! The target is 90 % of the cases that need one; the planner reaches about 40 % today
+//! (3 of 8 on seeds 2–9: most failures are reorientation grasps that are not force-closed or
+//! whose jaws, 0.6 m wide, reach the ground; one stone cannot be picked at all where it lies).
+//! The floor asserted below (20 %) guards against regression; every plan produced must pass
+//! the checks. Seeds: `CAIRN_SEEDS=A-B`
 //! (default 2–7).
 
 use cairn_drivers::format::scenario::Terrain;

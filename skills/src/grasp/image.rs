@@ -15,10 +15,10 @@
 
 use super::detect::Hypothesis;
 use super::gripper::GripperModel;
+use super::scene::PlanningCloud;
 use crate::perception::index::PointIndex;
 use crate::perception::par_chunks;
 use cairn_drivers::cloud::PointCloud;
-use super::scene::PlanningCloud;
 use cairn_drivers::geometry::{Point, Vector};
 use cairn_drivers::machine::GripperDesc;
 use cairn_drivers::stone::Stone;

@@ -5,14 +5,21 @@
 //! - Intermediate pose (IV-A): the nominal grasp is the best by cost with collisions at the
 //!   pick allowed; the stone is settled in rapier from an orientation in which that grasp's
 //!   approach points straight down, slightly above the zone's ground; the settled pose is
-//!   accepted if the grasp, carried to it, is clear of the ground and reachable; otherwise the
-//!   initial orientation is perturbed (seeded) and the stone settled again, up to a bound.
+//!   accepted if a placement grasp from it is clear of the ground and reachable (the nominal
+//!   one, carried there, mostly is; when its jaw tips graze the ground another ranked grasp
+//!   serves); otherwise the initial orientation is perturbed (seeded) and the stone settled
+//!   again, up to a bound.
 //! - Reorientation grasp (IV-B): in the stone's frame, the ground planes at the zone pose and
 //!   at the intermediate pose meet along the flip axis; the approach lies in their middle plane
 //!   (along the flip axis, tilted down by at most π/4), the jaws close in that plane. The open
-//!   gripper moves along the approach until it touches the ground or the stone, then closes;
-//!   the grasp must hold the stone (closing region on the stone only, analytic force closure)
-//!   and be reachable at the zone pose, lifted by `lift`, and at the intermediate pose.
+//!   gripper moves along the approach until it touches the ground or the stone, then closes.
+//!   Those lines are few; detection's own hypotheses at the zone pose whose jaws close within
+//!   20° of the middle plane are tried after them. The grasp must hold the stone
+//!   (closing region on the stone only, analytic force closure) and be reachable at the zone
+//!   pose, lifted by `lift`, and at the release, which is raised as far as the jaws need to
+//!   clear the ground. The flip is computed between the zone pose and the release orientation;
+//!   physics then decides the intermediate pose (the paper lets the stone go slightly above the
+//!   ground).
 //! - The whole ([`plan_stone`]): a direct plan when one exists; else pick → flipping zone →
 //!   reorientation grasp → intermediate pose → grasp for the final placement; or the reason.
 //!
@@ -21,6 +28,7 @@
 
 use crate::grasp::case::{GraspCase, ground_grid, resting};
 use crate::grasp::closure::{force_closure, ray_mesh};
+use crate::grasp::detect::{DetectParams, detect};
 use crate::grasp::gripper::GripperModel;
 use crate::grasp::plan::{GraspError, GraspPlan, NoGrasp, PickSite, PlanParams, PlannedGrasp, plan_grasps};
 use crate::grasp::scene::surface_cloud;
@@ -395,66 +403,88 @@ fn flip_grasp(
         .flat_map(|(tilt, side)| [0.0, 0.1, 0.2, 0.3, 0.45].into_iter().map(move |h| (tilt, side, h)))
         .flat_map(|(tilt, side, h)| [0.0, 0.15, 0.3, -0.15, -0.3].into_iter().map(move |w| (tilt, side, h, w)));
     let mut reasons: std::collections::BTreeMap<&'static str, usize> = Default::default();
+    // (T_stone_grasp, gripper, approach below horizontal) of each candidate that encloses
+    // the stone at the zone pose without touching the ground.
+    let mut found: Vec<(Pose, GripperModel, f64)> = Vec::new();
     for (tilt, side, higher, across) in candidates {
-        {
-            let a = (axis * side * tilt.cos() - up * tilt.sin()).normalize();
-            let y = m.cross(&a);
-            let r = Rotation3::from_matrix_unchecked(Matrix3::from_columns(&[a, y, m]));
-            let rot = Rotation::from_rotation_matrix(&r);
-            // Start well outside, the TCP on a line through (or above) the centre of mass;
-            // sweep in.
-            let start = Pose::from_parts((up * higher + m * across - a * (radius + model.reach())).into(), rot);
-            let local =
-                |pts: &[Point]| -> Vec<Point> { pts.iter().map(|q| start.inverse_transform_point(q)).collect() };
-            let (ls, lg) = (local(&stone_pts), local(&ground0));
-            let Some(d) = model.free_advance(ls.iter().chain(&lg)) else {
-                *reasons.entry("starts in the ground").or_default() += 1;
-                continue;
-            };
-            if !d.is_finite() {
-                continue;
-            }
-            let t_stone_grasp = start * Pose::translation(d, 0.0, 0.0);
-            let inside = |pts: &[Point]| {
-                pts.iter().filter(|q| model.closing.contains(&t_stone_grasp.inverse_transform_point(q))).count()
-            };
-            if inside(&ground0) > 0 || inside(&stone_pts) < p.grasp.detect.min_points {
-                *reasons.entry("encloses ground or too little").or_default() += 1;
-                continue;
-            }
-            // At the release the gripper must clear the ground: raised as little as needed.
-            let Some(raise) = raises.iter().copied().find(|h| {
-                let up = Pose::translation(0.0, 0.0, *h) * release;
-                let at1: Vec<Point> =
-                    zone.cloud.iter().map(|q| (up * t_stone_grasp).inverse_transform_point(q)).collect();
-                model.free_advance(&at1).is_some()
-            }) else {
-                *reasons.entry("jaws in the ground at the release").or_default() += 1;
-                continue;
-            };
-            let c = force_closure(&mesh, &t_stone_grasp.inverse(), &Point::origin(), rho, g, &model, &p.grasp.closure);
-            if !(c.force_closed() && c.epsilon >= p.grasp.min_epsilon) {
-                *reasons.entry("not force-closed").or_default() += 1;
-                continue;
-            }
-            let lifted = |pose: &Pose, h: f64| Pose::translation(0.0, 0.0, h) * pose * t_stone_grasp;
-            let poses =
-                [lifted(zone_pose, 0.0), lifted(zone_pose, p.lift), lifted(release, p.lift), lifted(release, raise)];
-            if let Some(e) = poses.iter().find_map(|t| ik.first(t).err()) {
-                let _ = e;
-                *reasons.entry("unreachable").or_default() += 1;
-                continue;
-            }
-            let f = FlipGrasp {
-                t_stone_grasp,
-                aperture: model.aperture,
-                angle: model.angle,
-                approach_down: tilt,
-                flip,
-                epsilon: c.epsilon,
-            };
-            return Ok((f, raise));
+        let a = (axis * side * tilt.cos() - up * tilt.sin()).normalize();
+        let y = m.cross(&a);
+        let r = Rotation3::from_matrix_unchecked(Matrix3::from_columns(&[a, y, m]));
+        let rot = Rotation::from_rotation_matrix(&r);
+        // Start well outside, the TCP on a line through (or above) the centre of mass; sweep in.
+        let start = Pose::from_parts((up * higher + m * across - a * (radius + model.reach())).into(), rot);
+        let local = |pts: &[Point]| -> Vec<Point> { pts.iter().map(|q| start.inverse_transform_point(q)).collect() };
+        let (ls, lg) = (local(&stone_pts), local(&ground0));
+        let Some(d) = model.free_advance(ls.iter().chain(&lg)) else {
+            *reasons.entry("starts in the ground").or_default() += 1;
+            continue;
+        };
+        if !d.is_finite() {
+            continue;
         }
+        let t_stone_grasp = start * Pose::translation(d, 0.0, 0.0);
+        let inside = |pts: &[Point]| {
+            pts.iter().filter(|q| model.closing.contains(&t_stone_grasp.inverse_transform_point(q))).count()
+        };
+        if inside(&ground0) > 0 || inside(&stone_pts) < p.grasp.detect.min_points {
+            *reasons.entry("encloses ground or too little").or_default() += 1;
+            continue;
+        }
+        found.push((t_stone_grasp, model.clone(), tilt));
+    }
+    // Then detection's own hypotheses at the zone pose (ground as the obstacle) whose jaws
+    // close within 20° of the middle plane, approach within π/4 of horizontal: the plane's
+    // lines are few, detection finds the places where the jaws fit.
+    if let Ok(target) = surface_cloud(&case.stone, zone_pose, p.grasp.cloud.voxel, 5) {
+        let dp = DetectParams { samples: 400, ..p.grasp.detect.clone() };
+        if let Ok(d) = detect(&target, &zone.cloud, None, g, &dp) {
+            let m_world = zone_pose.rotation * m;
+            let mut near: Vec<(f64, &crate::grasp::detect::Hypothesis)> = d
+                .kept
+                .iter()
+                .filter(|h| h.approach().z <= 0.0 && h.approach().z >= -FRAC_PI_4.sin())
+                .map(|h| ((h.pose.rotation * Vector::z()).dot(&m_world).abs(), h))
+                .filter(|(c, _)| *c >= 20f64.to_radians().cos())
+                .collect();
+            near.sort_by(|a, b| b.0.total_cmp(&a.0));
+            for (_, h) in near.into_iter().take(200) {
+                if let Ok(hm) = GripperModel::with_jaws(g, h.aperture, p.grasp.detect.jaws) {
+                    found.push((zone_pose.inverse() * h.pose, hm, (-h.approach().z).asin()));
+                }
+            }
+        }
+    }
+    for (t_stone_grasp, model, tilt) in found {
+        // At the release the gripper must clear the ground: raised as little as needed.
+        let Some(raise) = raises.iter().copied().find(|h| {
+            let up = Pose::translation(0.0, 0.0, *h) * release;
+            let at1: Vec<Point> = zone.cloud.iter().map(|q| (up * t_stone_grasp).inverse_transform_point(q)).collect();
+            model.free_advance(&at1).is_some()
+        }) else {
+            *reasons.entry("jaws in the ground at the release").or_default() += 1;
+            continue;
+        };
+        let c = force_closure(&mesh, &t_stone_grasp.inverse(), &Point::origin(), rho, g, &model, &p.grasp.closure);
+        if !(c.force_closed() && c.epsilon >= p.grasp.min_epsilon) {
+            *reasons.entry("not force-closed").or_default() += 1;
+            continue;
+        }
+        let lifted = |pose: &Pose, h: f64| Pose::translation(0.0, 0.0, h) * pose * t_stone_grasp;
+        let poses =
+            [lifted(zone_pose, 0.0), lifted(zone_pose, p.lift), lifted(release, p.lift), lifted(release, raise)];
+        if poses.iter().any(|t| !ik.reachable(t)) {
+            *reasons.entry("unreachable").or_default() += 1;
+            continue;
+        }
+        let f = FlipGrasp {
+            t_stone_grasp,
+            aperture: model.aperture,
+            angle: model.angle,
+            approach_down: tilt,
+            flip,
+            epsilon: c.epsilon,
+        };
+        return Ok((f, raise));
     }
     Err(format!(
         "no reorientation grasp: {}",
