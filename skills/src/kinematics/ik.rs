@@ -82,6 +82,13 @@ pub struct Solution {
     pub elbow_up: bool,
 }
 
+/// A branch that found no solution: the reason at once, or what to work it out from later
+/// (only when no branch succeeds).
+enum Miss {
+    Now(Unreachable),
+    Arm((f64, f64), f64, bool),
+}
+
 /// One turn root of a pose and what follows from it.
 #[derive(Debug, Clone, Copy)]
 struct Branch {
@@ -226,7 +233,7 @@ impl ArmIk {
                 false
             }
         })?;
-        if out.is_empty() { Err(pick_reason(failures)) } else { Ok(out) }
+        if out.is_empty() { Err(self.reason(failures)) } else { Ok(out) }
     }
 
     /// The first solution (by the order of [`ArmIk::solve`]), or why there is none; stops at
@@ -244,7 +251,7 @@ impl ArmIk {
                 false
             }
         })?;
-        found.ok_or_else(|| pick_reason(failures))
+        found.ok_or_else(|| self.reason(failures))
     }
 
     /// Whether the pose is reachable.
@@ -253,33 +260,31 @@ impl ArmIk {
     }
 
     /// Calls `f` with each branch's result until it returns true.
-    fn each(
-        &self,
-        t_world_tcp: &Pose,
-        f: &mut dyn FnMut(Result<Solution, Unreachable>) -> bool,
-    ) -> Result<(), Unreachable> {
+    fn each(&self, t_world_tcp: &Pose, f: &mut dyn FnMut(Result<Solution, Miss>) -> bool) -> Result<(), Unreachable> {
         for branch in self.turn_branches(t_world_tcp)? {
             let b = match branch {
                 Ok(b) => b,
                 Err(e) => {
-                    if f(Err(e)) {
+                    if f(Err(Miss::Now(e))) {
                         return Ok(());
                     }
                     continue;
                 }
             };
             for elbow_up in [true, false] {
-                let r = self.arm(b.target, b.phi, elbow_up).map(|[boom, dipper, tele, pitch]| {
-                    let mut q = vec![0.0; 7];
-                    q[TURN] = b.turn;
-                    q[BOOM] = boom;
-                    q[DIPPER] = dipper;
-                    q[TELE] = tele;
-                    q[PITCH] = pitch;
-                    q[TILT] = b.tilt;
-                    q[ROTATOR] = b.yaw;
-                    Solution { q: JointState(q), forward: b.forward, elbow_up }
-                });
+                let r = self.arm(b.target, b.phi, elbow_up).ok_or(Miss::Arm(b.target, b.phi, elbow_up)).map(
+                    |[boom, dipper, tele, pitch]| {
+                        let mut q = vec![0.0; 7];
+                        q[TURN] = b.turn;
+                        q[BOOM] = boom;
+                        q[DIPPER] = dipper;
+                        q[TELE] = tele;
+                        q[PITCH] = pitch;
+                        q[TILT] = b.tilt;
+                        q[ROTATOR] = b.yaw;
+                        Solution { q: JointState(q), forward: b.forward, elbow_up }
+                    },
+                );
                 if f(r) {
                     return Ok(());
                 }
@@ -338,41 +343,73 @@ impl ArmIk {
         Ok(out)
     }
 
+    /// Why no branch fits, from the misses of a call (computed only when no branch fits).
+    fn reason(&self, misses: Vec<Miss>) -> Unreachable {
+        pick_reason(
+            misses
+                .into_iter()
+                .map(|m| match m {
+                    Miss::Now(e) => e,
+                    Miss::Arm(target, phi, elbow_up) => self.arm_reason(target, phi, elbow_up),
+                })
+                .collect(),
+        )
+    }
+
     /// Boom, dipper, telescope, pitch putting the pitch pivot at `target` (x, z in the arm
     /// plane from the boom pivot) with the pitch chain at total angle `phi`, by the
-    /// redundancy rule.
-    fn arm(&self, target: (f64, f64), phi: f64, elbow_up: bool) -> Result<[f64; 4], Unreachable> {
+    /// redundancy rule; none when no extension fits.
+    fn arm(&self, target: (f64, f64), phi: f64, elbow_up: bool) -> Option<[f64; 4]> {
         let [lo, hi] = self.limits[TELE];
-        let eval = |tele: f64| self.planar(target, phi, tele, elbow_up);
-        // With the margin, then without: the least extension that fits.
-        for margin in [self.margin, 0.0] {
-            let fits = |q: &[f64; 4]| self.violation(q, margin).is_none();
-            let first = |s: f64| eval(s).ok().filter(fits);
-            if let Some(q) = first(lo) {
-                return Ok(q);
+        let eval = |tele: f64| self.planar(target, phi, tele, elbow_up).ok();
+        let fits = |q: &[f64; 4], margin: f64| self.violation(q, margin).is_none();
+        // One scan for both rules: the first extension that fits with the margin, and the first
+        // that fits at all (used only if none fits with the margin).
+        let steps = 18;
+        let at = |k: usize| lo + (hi - lo) * k as f64 / steps as f64;
+        let mut any: Option<usize> = None;
+        for k in 0..=steps {
+            let Some(q) = eval(at(k)) else { continue };
+            if fits(&q, self.margin) {
+                return Some(if k == 0 { q } else { self.boundary(at(k - 1), at(k), q, self.margin, &eval) });
             }
-            // Scan, then bisect to the boundary from the first extension that fits.
-            let steps = 18;
-            let mut prev = lo;
-            for k in 1..=steps {
-                let s = lo + (hi - lo) * k as f64 / steps as f64;
-                if let Some(mut best) = first(s) {
-                    let (mut a, mut b) = (prev, s);
-                    for _ in 0..8 {
-                        let mid = 0.5 * (a + b);
-                        match first(mid) {
-                            Some(q) => {
-                                best = q;
-                                b = mid;
-                            }
-                            None => a = mid,
-                        }
-                    }
-                    return Ok(best);
-                }
-                prev = s;
+            if any.is_none() && fits(&q, 0.0) {
+                any = Some(k);
             }
         }
+        let k = any?;
+        let q = eval(at(k))?;
+        Some(if k == 0 { q } else { self.boundary(at(k - 1), at(k), q, 0.0, &eval) })
+    }
+
+    /// Bisects between an extension `a` that does not fit (with `margin`) and one, `b`, that
+    /// does (giving `best`), to the least that fits.
+    fn boundary(
+        &self,
+        mut a: f64,
+        mut b: f64,
+        mut best: [f64; 4],
+        margin: f64,
+        eval: &dyn Fn(f64) -> Option<[f64; 4]>,
+    ) -> [f64; 4] {
+        for _ in 0..7 {
+            let mid = 0.5 * (a + b);
+            match eval(mid).filter(|q| self.violation(q, margin).is_none()) {
+                Some(q) => {
+                    best = q;
+                    b = mid;
+                }
+                None => a = mid,
+            }
+        }
+        best
+    }
+
+    /// Why [`ArmIk::arm`] found nothing: the joint nearest its limits over the extensions, or
+    /// the reach.
+    fn arm_reason(&self, target: (f64, f64), phi: f64, elbow_up: bool) -> Unreachable {
+        let [lo, hi] = self.limits[TELE];
+        let eval = |tele: f64| self.planar(target, phi, tele, elbow_up);
         // No extension fits: the reason from the extensions tried.
         let mut reach = None;
         let mut limit: Option<(usize, f64, f64)> = None;
@@ -390,14 +427,14 @@ impl ArmIk {
             }
         }
         match (limit, reach) {
-            (Some((j, v, _)), _) => Err(Unreachable::JointLimit {
+            (Some((j, v, _)), _) => Unreachable::JointLimit {
                 joint: self.names[j].clone(),
                 value: v,
                 lo: self.limits[j][0],
                 hi: self.limits[j][1],
-            }),
-            (None, Some(e)) => Err(e),
-            (None, None) => Err(Unreachable::OutOfReach { distance: f64::NAN, min: 0.0, max: 0.0 }),
+            },
+            (None, Some(e)) => e,
+            (None, None) => Unreachable::OutOfReach { distance: f64::NAN, min: 0.0, max: 0.0 },
         }
     }
 
