@@ -7,6 +7,7 @@
 
 pub mod grasp;
 pub mod kinematics;
+pub mod motion;
 pub mod perception;
 pub mod physics;
 pub mod reorient;

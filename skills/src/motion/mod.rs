@@ -1,0 +1,478 @@
+//! Motion: joint-space trajectories between tool poses at the machine's rates.
+//!
+//! A move is a chain of segments, each a path of joint states timed as one smooth stroke
+//! (cosine velocity profile: starts and ends at rest, no joint above its share of its rate):
+//! straight lines of the tool centre point (lift, approach, set down, retreat) are solved by
+//! IK every `line_step`, each solution nearest the one before; transits are joint-space
+//! interpolations at a safe height. [`MotionPlanner::via`] builds the paper's sequence —
+//! lift, transit above the map, pre-pose on the approach axis, approach — and checks the tool
+//! (and what hangs below it) against a height map of the scan at every sample.
+
+use crate::kinematics::{ArmIk, Unreachable};
+use cairn_drivers::geometry::{Point, Pose, Vector};
+use cairn_drivers::machine::{JointState, Kinematics, MachineDescription};
+use cairn_drivers::wire::ros::{JointTrajectory, JointTrajectoryPoint, Time};
+use std::f64::consts::PI;
+use std::sync::Arc;
+
+/// Settings of the motion planner.
+#[derive(Debug, Clone, Copy, PartialEq)]
+pub struct MotionParams {
+    /// Share of each joint's rate limit a stroke may use at its peak.
+    pub rate_fraction: f64,
+    /// Spacing of IK solutions along a straight tool line, m.
+    pub line_step: f64,
+    /// Distance of the pre-pose from the target along the approach axis, m.
+    pub pre_distance: f64,
+    /// Height of transits above the highest point of the map under the path, m.
+    pub clearance: f64,
+    /// Samples per second of trajectory checked against the map.
+    pub check_rate: f64,
+}
+
+impl Default for MotionParams {
+    fn default() -> Self {
+        MotionParams { rate_fraction: 0.8, line_step: 0.1, pre_distance: 0.6, clearance: 0.5, check_rate: 10.0 }
+    }
+}
+
+/// Why a motion cannot be planned.
+#[derive(Debug, Clone, PartialEq, thiserror::Error)]
+pub enum MotionError {
+    /// A pose on the way is out of the arm's reach.
+    #[error("{what}: {reason}")]
+    Unreachable {
+        /// Which pose.
+        what: &'static str,
+        /// Why.
+        reason: Unreachable,
+    },
+    /// A sample of the motion passes through the map.
+    #[error("{what}: the tool would pass {depth:.2} m into the map at ({x:.2}, {y:.2})")]
+    Collision {
+        /// Which segment.
+        what: &'static str,
+        /// Where.
+        x: f64,
+        /// Where.
+        y: f64,
+        /// How deep below the clearance.
+        depth: f64,
+    },
+    /// A joint state is not valid for the machine.
+    #[error("kinematics: {0}")]
+    Kinematics(String),
+}
+
+/// A timed path: (seconds from the start, joint state), the first at time 0 being the start.
+#[derive(Debug, Clone, PartialEq, Default)]
+pub struct Trajectory {
+    /// The knots, strictly increasing in time.
+    pub knots: Vec<(f64, JointState)>,
+}
+
+impl Trajectory {
+    /// Its length in time, s.
+    pub fn duration(&self) -> f64 {
+        self.knots.last().map_or(0.0, |k| k.0)
+    }
+
+    /// The last joint state.
+    pub fn end(&self) -> Option<&JointState> {
+        self.knots.last().map(|k| &k.1)
+    }
+
+    /// Appends `other` (which starts where this ends) after this one.
+    pub fn then(mut self, other: Trajectory) -> Trajectory {
+        let t0 = self.duration();
+        let skip = usize::from(!self.knots.is_empty());
+        self.knots.extend(other.knots.into_iter().skip(skip).map(|(t, q)| (t0 + t, q)));
+        self
+    }
+
+    /// The command for it (the knot at time 0 is where the machine is, so it is left out).
+    pub fn to_ros(&self, joint_names: &[String]) -> JointTrajectory {
+        JointTrajectory {
+            header: Default::default(),
+            joint_names: joint_names.to_vec(),
+            points: self
+                .knots
+                .iter()
+                .filter(|(t, _)| *t > 0.0)
+                .map(|(t, q)| JointTrajectoryPoint {
+                    positions: q.0.clone(),
+                    time_from_start: Time::from_secs(*t),
+                    ..Default::default()
+                })
+                .collect(),
+        }
+    }
+}
+
+/// A height map of a scan: the highest point per square cell, for transit checks.
+#[derive(Debug, Clone, PartialEq, Default)]
+pub struct HeightMap {
+    cell: f64,
+    cells: std::collections::HashMap<(i64, i64), f64>,
+}
+
+impl HeightMap {
+    /// The height map of `points` on cells of `cell` metres.
+    pub fn new(points: &[Point], cell: f64) -> HeightMap {
+        let mut cells = std::collections::HashMap::new();
+        for p in points.iter().filter(|p| p.coords.iter().all(|v| v.is_finite())) {
+            let k = ((p.x / cell).floor() as i64, (p.y / cell).floor() as i64);
+            let h = cells.entry(k).or_insert(f64::NEG_INFINITY);
+            *h = f64::max(*h, p.z);
+        }
+        HeightMap { cell, cells }
+    }
+
+    /// The highest point within `radius` of (x, y), or −∞ where the map has nothing.
+    pub fn top(&self, x: f64, y: f64, radius: f64) -> f64 {
+        if self.cells.is_empty() {
+            return f64::NEG_INFINITY;
+        }
+        let r = (radius / self.cell).ceil() as i64;
+        let (cx, cy) = ((x / self.cell).floor() as i64, (y / self.cell).floor() as i64);
+        let mut top = f64::NEG_INFINITY;
+        for i in -r..=r {
+            for j in -r..=r {
+                if let Some(h) = self.cells.get(&(cx + i, cy + j)) {
+                    top = top.max(*h);
+                }
+            }
+        }
+        top
+    }
+}
+
+/// What the tool carries into a transit: how far below the TCP the gripper (and a held
+/// stone) reach, and how far out sideways, m.
+#[derive(Debug, Clone, Copy, PartialEq)]
+pub struct Load {
+    /// Depth below the TCP.
+    pub below: f64,
+    /// Radius around the TCP.
+    pub radius: f64,
+}
+
+impl Load {
+    /// The open gripper alone (jaw tips near the TCP).
+    pub const EMPTY: Load = Load { below: 0.3, radius: 1.0 };
+}
+
+/// The motion planner of one machine.
+#[derive(Debug, Clone)]
+pub struct MotionPlanner {
+    kin: Kinematics,
+    ik: Arc<ArmIk>,
+    rates: Vec<f64>,
+    continuous: Vec<bool>,
+    /// Its settings.
+    pub params: MotionParams,
+}
+
+impl MotionPlanner {
+    /// The planner for `machine`.
+    pub fn new(machine: &MachineDescription, ik: Arc<ArmIk>, params: MotionParams) -> Result<Self, MotionError> {
+        let kin = machine.kinematics().map_err(|e| MotionError::Kinematics(e.to_string()))?;
+        let rates = kin.max_rates();
+        if rates.iter().any(|r| !(*r > 0.0 && r.is_finite())) {
+            return Err(MotionError::Kinematics("every joint needs a positive rate limit".into()));
+        }
+        let continuous = kin.limits().iter().map(Option::is_none).collect();
+        Ok(MotionPlanner { kin, ik, rates, continuous, params })
+    }
+
+    /// The forward kinematics.
+    pub fn kinematics(&self) -> &Kinematics {
+        &self.kin
+    }
+
+    /// The inverse kinematics.
+    pub fn ik(&self) -> &Arc<ArmIk> {
+        &self.ik
+    }
+
+    /// The TCP pose at `q`.
+    pub fn tcp(&self, q: &JointState) -> Result<Pose, MotionError> {
+        self.kin.tcp_pose(q).map_err(|e| MotionError::Kinematics(e.to_string()))
+    }
+
+    /// The IK solution for `t_world_tcp` nearest `near` in joint space, continuous joints
+    /// unwrapped to the turn nearest `near`. With `symmetric`, the pose turned half a turn
+    /// about its approach axis is tried too (the two-jaw gripper grips the same either way).
+    pub fn solve_near(
+        &self,
+        t_world_tcp: &Pose,
+        near: &JointState,
+        symmetric: bool,
+        what: &'static str,
+    ) -> Result<JointState, MotionError> {
+        let flip = Pose::from_parts(Default::default(), nalgebra::UnitQuaternion::from_axis_angle(&Vector::x_axis(), PI));
+        let poses: &[Pose] = if symmetric { &[*t_world_tcp, t_world_tcp * flip] } else { &[*t_world_tcp] };
+        let mut best: Option<(f64, JointState)> = None;
+        let mut reason = None;
+        for p in poses {
+            match self.ik.solve(p) {
+                Ok(sols) => {
+                    for s in sols {
+                        let q = self.unwrap_near(s.q, near);
+                        let d = self.stroke_time(near, &q);
+                        if best.as_ref().is_none_or(|(b, _)| d < *b) {
+                            best = Some((d, q));
+                        }
+                    }
+                }
+                Err(e) => reason = Some(e),
+            }
+        }
+        best.map(|b| b.1).ok_or(MotionError::Unreachable { what, reason: reason.unwrap_or(Unreachable::NotFinite) })
+    }
+
+    fn unwrap_near(&self, mut q: JointState, near: &JointState) -> JointState {
+        for (i, c) in self.continuous.iter().enumerate() {
+            if *c {
+                let d = q.0[i] - near.0[i];
+                q.0[i] -= (d / (2.0 * PI)).round() * 2.0 * PI;
+            }
+        }
+        q
+    }
+
+    /// The time a linear joint move needs at the allowed rates (the slowest joint's).
+    fn stroke_time(&self, a: &JointState, b: &JointState) -> f64 {
+        a.0.iter()
+            .zip(&b.0)
+            .zip(&self.rates)
+            .map(|((x, y), r)| (y - x).abs() / (r * self.params.rate_fraction))
+            .fold(0.0, f64::max)
+    }
+
+    /// Times `path` (starting at its first state) as one smooth stroke: a cosine velocity
+    /// profile over the path's linear-time length, resampled so that the piecewise-linear
+    /// command never exceeds the allowed rates.
+    pub fn time(&self, path: &[JointState]) -> Trajectory {
+        let Some(first) = path.first() else { return Trajectory::default() };
+        let mut u = vec![0.0];
+        for w in path.windows(2) {
+            u.push(u[u.len() - 1] + self.stroke_time(&w[0], &w[1]));
+        }
+        let total = u[u.len() - 1];
+        if total < 1e-6 {
+            return Trajectory { knots: vec![(0.0, first.clone())] };
+        }
+        // u(t) = U (1 − cos(π t / T)) / 2 has peak du/dt = 1 when T = π U / 2.
+        let duration = PI * total / 2.0;
+        let n = (path.len() * 2).max(8).max((duration * 4.0).ceil() as usize);
+        let knots = (0..=n)
+            .map(|k| {
+                let t = duration * k as f64 / n as f64;
+                let s = total * (1.0 - (PI * t / duration).cos()) / 2.0;
+                (t, interpolate(path, &u, s))
+            })
+            .collect();
+        Trajectory { knots }
+    }
+
+    /// The joint states along a straight TCP line from `q0`'s pose to `to` (position and
+    /// orientation interpolated), every `line_step`, each solved nearest the previous.
+    pub fn line(&self, q0: &JointState, to: &Pose, what: &'static str) -> Result<Vec<JointState>, MotionError> {
+        let from = self.tcp(q0)?;
+        let dist = (to.translation.vector - from.translation.vector).norm();
+        let angle = from.rotation.angle_to(&to.rotation);
+        let n = ((dist / self.params.line_step).max(angle / 0.1)).ceil().max(1.0) as usize;
+        let mut path = vec![q0.clone()];
+        for k in 1..=n {
+            let s = k as f64 / n as f64;
+            let p = from.translation.vector.lerp(&to.translation.vector, s);
+            let r = from.rotation.slerp(&to.rotation, s);
+            let pose = Pose::from_parts(p.into(), r);
+            let q = self.solve_near(&pose, &path[path.len() - 1], false, what)?;
+            path.push(q);
+        }
+        Ok(path)
+    }
+
+    /// A straight TCP line from `q0` to `to`, timed.
+    pub fn straight(&self, q0: &JointState, to: &Pose, what: &'static str) -> Result<Trajectory, MotionError> {
+        Ok(self.time(&self.line(q0, to, what)?))
+    }
+
+    /// The full move from `q0` to the tool pose `target` approached along its x axis: lift
+    /// straight up to the transit height (when below it), transit in joint space to above the
+    /// pre-pose, down to the pre-pose (`pre_distance` back along the approach), then along
+    /// the approach to the target. `carry` is what hangs below the tool; every transit sample
+    /// is checked against `map`. `symmetric` allows the half turn about the approach.
+    pub fn via(
+        &self,
+        q0: &JointState,
+        target: &Pose,
+        map: &HeightMap,
+        carry: Load,
+        symmetric: bool,
+    ) -> Result<Trajectory, MotionError> {
+        let p = &self.params;
+        let start = self.tcp(q0)?;
+        let approach = target.rotation * Vector::x();
+        let pre = Pose::from_parts((target.translation.vector - approach * p.pre_distance).into(), target.rotation);
+        let q_target = self.solve_near(target, q0, symmetric, "the target")?;
+        let t_target = self.tcp(&q_target)?; // the orientation chosen (maybe turned half a turn)
+        let pre = Pose::from_parts(pre.translation, t_target.rotation);
+        let top = |a: &Pose| map.top(a.translation.x, a.translation.y, carry.radius);
+        let transit_z = [start, pre]
+            .iter()
+            .map(|a| top(a))
+            .fold(f64::NEG_INFINITY, f64::max)
+            .max(transit_floor(map, &start, &pre, carry.radius))
+            + carry.below
+            + p.clearance;
+        let transit_z = transit_z.max(pre.translation.z).max(start.translation.z);
+        let mut traj = Trajectory { knots: vec![(0.0, q0.clone())] };
+        let mut q = q0.clone();
+        if start.translation.z < transit_z - 1e-3 {
+            let up = Pose::from_parts(
+                nalgebra::Translation3::new(start.translation.x, start.translation.y, transit_z),
+                start.rotation,
+            );
+            let seg = self.straight(&q, &up, "the lift")?;
+            q = seg.end().cloned().unwrap_or(q);
+            traj = traj.then(seg);
+        }
+        let above = Pose::from_parts(
+            nalgebra::Translation3::new(pre.translation.x, pre.translation.y, transit_z),
+            t_target.rotation,
+        );
+        let q_above = self.solve_near(&above, &q, false, "the transit")?;
+        let transit = self.time(&[q.clone(), q_above.clone()]);
+        self.check(&transit, map, carry, "the transit")?;
+        traj = traj.then(transit);
+        q = q_above;
+        if transit_z > pre.translation.z + 1e-3 {
+            let seg = self.straight(&q, &pre, "the descent to the pre-pose")?;
+            q = seg.end().cloned().unwrap_or(q);
+            traj = traj.then(seg);
+        }
+        Ok(traj.then(self.straight(&q, &t_target, "the approach")?))
+    }
+
+    /// Checks every sample of `traj` (at `check_rate`) against `map`: the tool, with `carry`
+    /// below it, must stay `clearance / 2` above the map.
+    pub fn check(&self, traj: &Trajectory, map: &HeightMap, carry: Load, what: &'static str) -> Result<(), MotionError> {
+        let n = (traj.duration() * self.params.check_rate).ceil() as usize;
+        let plan = cairn_drivers::safety::ArmPlan { knots: traj.knots.clone() };
+        for k in 0..=n {
+            let t = traj.duration() * k as f64 / n.max(1) as f64;
+            let tcp = self.tcp(&plan.at(t))?.translation.vector;
+            let floor = map.top(tcp.x, tcp.y, carry.radius) + carry.below + self.params.clearance / 2.0;
+            if tcp.z < floor {
+                return Err(MotionError::Collision { what, x: tcp.x, y: tcp.y, depth: floor - tcp.z });
+            }
+        }
+        Ok(())
+    }
+}
+
+/// The highest map point along the straight line (in plan view) between two poses.
+fn transit_floor(map: &HeightMap, a: &Pose, b: &Pose, radius: f64) -> f64 {
+    let (pa, pb) = (a.translation.vector, b.translation.vector);
+    let n = ((pb - pa).xy().norm() / 0.25).ceil().max(1.0) as usize;
+    (0..=n)
+        .map(|k| {
+            let p = pa.lerp(&pb, k as f64 / n as f64);
+            map.top(p.x, p.y, radius)
+        })
+        .fold(f64::NEG_INFINITY, f64::max)
+}
+
+/// The joint state at linear-time `s` along `path` whose knots sit at `u`.
+fn interpolate(path: &[JointState], u: &[f64], s: f64) -> JointState {
+    let k = u.partition_point(|&x| x <= s).clamp(1, path.len().max(2) - 1);
+    if path.len() == 1 {
+        return path[0].clone();
+    }
+    let (u0, u1) = (u[k - 1], u[k]);
+    let f = if u1 > u0 { ((s - u0) / (u1 - u0)).clamp(0.0, 1.0) } else { 1.0 };
+    JointState(path[k - 1].0.iter().zip(&path[k].0).map(|(a, b)| a + (b - a) * f).collect())
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+    use cairn_drivers::safety::{Workspace, check_trajectory};
+
+    fn planner() -> (MachineDescription, MotionPlanner) {
+        let m = MachineDescription::heap().unwrap();
+        let ik = Arc::new(ArmIk::new(&m).unwrap());
+        let p = MotionPlanner::new(&m, ik, MotionParams::default()).unwrap();
+        (m, p)
+    }
+
+    fn down_at(x: f64, y: f64, z: f64) -> Pose {
+        crate::kinematics::tool_pose(Point::new(x, y, z), -Vector::z(), Vector::y()).unwrap()
+    }
+
+    #[test]
+    fn a_via_move_reaches_its_target_within_the_rates_and_above_the_map() {
+        let (m, p) = planner();
+        let q0 = cairn_drivers::sim::carry_pose();
+        // A stone-sized bump under the transit between the start and the target.
+        let mut pts: Vec<Point> = Vec::new();
+        for i in 0..40 {
+            for j in 0..40 {
+                pts.push(Point::new(2.0 + i as f64 * 0.1, -4.0 + j as f64 * 0.2, 0.0));
+            }
+        }
+        pts.push(Point::new(4.5, -1.5, 1.2));
+        let map = HeightMap::new(&pts, 0.25);
+        let target = down_at(4.0, -3.0, 0.6);
+        let traj = p.via(&q0, &target, &map, Load::EMPTY, true).unwrap();
+        let end = p.tcp(traj.end().unwrap()).unwrap();
+        assert!((end.translation.vector - target.translation.vector).norm() < 1e-3);
+        assert!((end.rotation * Vector::x()).dot(&-Vector::z()) > 0.9999);
+        // The driver's own safety check accepts it.
+        let kin = m.kinematics().unwrap();
+        let ros = traj.to_ros(p.ik().joint_names());
+        check_trajectory(&m, &kin, &Workspace::default(), &q0, 0.0, &ros).unwrap();
+        // The approach ends along a line: the last 0.6 m straight down onto the target.
+        let plan = cairn_drivers::safety::ArmPlan { knots: traj.knots.clone() };
+        let tail = traj.duration() * 0.97;
+        let near = p.tcp(&plan.at(tail)).unwrap().translation.vector;
+        assert!((near.xy() - target.translation.vector.xy()).norm() < 0.02, "{near}");
+    }
+
+    #[test]
+    fn a_target_out_of_reach_is_refused_with_the_reason() {
+        let (_, p) = planner();
+        let q0 = cairn_drivers::sim::carry_pose();
+        let e = p.via(&q0, &down_at(14.0, 0.0, 0.5), &HeightMap::default(), Load::EMPTY, true).unwrap_err();
+        assert!(matches!(e, MotionError::Unreachable { what: "the target", .. }), "{e}");
+    }
+
+    #[test]
+    fn a_transit_through_a_tall_obstacle_is_refused() {
+        let (_, p) = planner();
+        let q0 = cairn_drivers::sim::carry_pose();
+        let start = p.tcp(&q0).unwrap().translation.vector;
+        let map = HeightMap::new(&[Point::new(start.x, start.y, start.z + 0.2)], 0.25);
+        let traj = p.time(&[q0.clone(), q0.clone()]);
+        assert_eq!(traj.duration(), 0.0);
+        let e = p.check(&p.time(&[q0.clone(), p.solve_near(&down_at(4.0, -3.0, 0.6), &q0, true, "t").unwrap()]), &map, Load::EMPTY, "x");
+        assert!(matches!(e, Err(MotionError::Collision { .. })), "{e:?}");
+    }
+
+    #[test]
+    fn timing_respects_every_rate() {
+        let (_, p) = planner();
+        let a = JointState(vec![0.0, -0.8, 1.2, 0.5, 0.6, 0.0, 0.0]);
+        let b = JointState(vec![1.5, -0.2, 2.0, 1.2, 1.0, 0.3, 2.0]);
+        let t = p.time(&[a, b]);
+        for w in t.knots.windows(2) {
+            let dt = w[1].0 - w[0].0;
+            for (j, r) in p.rates.iter().enumerate() {
+                assert!((w[1].1.0[j] - w[0].1.0[j]).abs() / dt <= r * 0.8 * 1.001, "joint {j}");
+            }
+        }
+    }
+}
