@@ -5,6 +5,8 @@
 /// The zenoh session type, and the trait that resolves its builders synchronously (`.wait()`),
 /// so that users need not name zenoh themselves.
 pub use zenoh::{Session, Wait};
+/// A subscriber whose samples go to a callback.
+pub type Subscriber = zenoh::pubsub::Subscriber<()>;
 
 /// Where a session listens and what it connects to.
 #[derive(Debug, Clone, PartialEq)]

@@ -6,3 +6,4 @@ mod icp;
 mod identify;
 mod in_hand;
 mod localize;
+mod pick_place;

@@ -28,11 +28,22 @@ pub struct MotionParams {
     pub clearance: f64,
     /// Samples per second of trajectory checked against the map.
     pub check_rate: f64,
+    /// Least time for a joint to reach its full rate from rest, s: bounds the acceleration
+    /// (a hydraulic arm's is limited, and a held stone slips under a jerk; 0.5 s let a
+    /// 0.3 m check lift shake a 1.5 t stone out of a 30 kN grip in the simulator).
+    pub ramp: f64,
 }
 
 impl Default for MotionParams {
     fn default() -> Self {
-        MotionParams { rate_fraction: 0.8, line_step: 0.1, pre_distance: 0.6, clearance: 0.5, check_rate: 10.0 }
+        MotionParams {
+            rate_fraction: 0.8,
+            line_step: 0.1,
+            pre_distance: 0.6,
+            clearance: 0.5,
+            check_rate: 10.0,
+            ramp: 1.5,
+        }
     }
 }
 
@@ -210,7 +221,8 @@ impl MotionPlanner {
         symmetric: bool,
         what: &'static str,
     ) -> Result<JointState, MotionError> {
-        let flip = Pose::from_parts(Default::default(), nalgebra::UnitQuaternion::from_axis_angle(&Vector::x_axis(), PI));
+        let flip =
+            Pose::from_parts(Default::default(), nalgebra::UnitQuaternion::from_axis_angle(&Vector::x_axis(), PI));
         let poses: &[Pose] = if symmetric { &[*t_world_tcp, t_world_tcp * flip] } else { &[*t_world_tcp] };
         let mut best: Option<(f64, JointState)> = None;
         let mut reason = None;
@@ -263,8 +275,10 @@ impl MotionPlanner {
         if total < 1e-6 {
             return Trajectory { knots: vec![(0.0, first.clone())] };
         }
-        // u(t) = U (1 − cos(π t / T)) / 2 has peak du/dt = 1 when T = π U / 2.
-        let duration = PI * total / 2.0;
+        // u(t) = U (1 − cos(π t / T)) / 2 has peak du/dt = 1 when T = π U / 2; its peak
+        // acceleration π² U / (2 T²) stays below 1 / ramp (in rate units) when
+        // T ≥ π √(U ramp / 2).
+        let duration = (PI * total / 2.0).max(PI * (total * self.params.ramp / 2.0).sqrt());
         let n = (path.len() * 2).max(8).max((duration * 4.0).ceil() as usize);
         let knots = (0..=n)
             .map(|k| {
@@ -300,35 +314,59 @@ impl MotionPlanner {
         Ok(self.time(&self.line(q0, to, what)?))
     }
 
-    /// The full move from `q0` to the tool pose `target` approached along its x axis: lift
-    /// straight up to the transit height (when below it), transit in joint space to above the
-    /// pre-pose, down to the pre-pose (`pre_distance` back along the approach), then along
-    /// the approach to the target. `carry` is what hangs below the tool; every transit sample
-    /// is checked against `map`. `symmetric` allows the half turn about the approach.
+    /// The full move from `q0` to the tool pose `target`, arriving along `along` (None: the
+    /// tool's approach, its x axis): lift straight up to the transit height (when below it),
+    /// transit in joint space to above the pre-pose, down to the pre-pose (`pre_distance`
+    /// back along the arrival direction), then straight to the target. `carry` is what hangs
+    /// below the tool; every transit sample is checked against `map`. `symmetric` allows the
+    /// half turn about the approach.
     pub fn via(
         &self,
         q0: &JointState,
         target: &Pose,
+        along: Option<Vector>,
         map: &HeightMap,
         carry: Load,
         symmetric: bool,
     ) -> Result<Trajectory, MotionError> {
         let p = &self.params;
         let start = self.tcp(q0)?;
-        let approach = target.rotation * Vector::x();
+        let approach = along.and_then(|a| a.try_normalize(1e-9)).unwrap_or(target.rotation * Vector::x());
         let pre = Pose::from_parts((target.translation.vector - approach * p.pre_distance).into(), target.rotation);
         let q_target = self.solve_near(target, q0, symmetric, "the target")?;
         let t_target = self.tcp(&q_target)?; // the orientation chosen (maybe turned half a turn)
         let pre = Pose::from_parts(pre.translation, t_target.rotation);
         let top = |a: &Pose| map.top(a.translation.x, a.translation.y, carry.radius);
-        let transit_z = [start, pre]
-            .iter()
-            .map(|a| top(a))
-            .fold(f64::NEG_INFINITY, f64::max)
-            .max(transit_floor(map, &start, &pre, carry.radius))
-            + carry.below
-            + p.clearance;
-        let transit_z = transit_z.max(pre.translation.z).max(start.translation.z);
+        let floor = [start, pre].iter().map(|a| top(a)).fold(f64::NEG_INFINITY, f64::max).max(transit_floor(
+            map,
+            &start,
+            &pre,
+            carry.radius,
+        )) + carry.below;
+        let least = pre.translation.z.max(floor + p.clearance / 2.0);
+        // The full clearance when the arm reaches that high there, else lower, down to half.
+        let heights = [1.0, 0.75, 0.5].map(|f| (floor + p.clearance * f).max(least));
+        let mut last_err = None;
+        for transit_z in heights {
+            match self.via_at(q0, &start, &pre, &t_target, transit_z, map, carry) {
+                Ok(t) => return Ok(t),
+                Err(e) => last_err = Some(e),
+            }
+        }
+        Err(last_err.unwrap_or(MotionError::Kinematics("no transit height".into())))
+    }
+
+    #[allow(clippy::too_many_arguments)]
+    fn via_at(
+        &self,
+        q0: &JointState,
+        start: &Pose,
+        pre: &Pose,
+        t_target: &Pose,
+        transit_z: f64,
+        map: &HeightMap,
+        carry: Load,
+    ) -> Result<Trajectory, MotionError> {
         let mut traj = Trajectory { knots: vec![(0.0, q0.clone())] };
         let mut q = q0.clone();
         if start.translation.z < transit_z - 1e-3 {
@@ -341,7 +379,7 @@ impl MotionPlanner {
             traj = traj.then(seg);
         }
         let above = Pose::from_parts(
-            nalgebra::Translation3::new(pre.translation.x, pre.translation.y, transit_z),
+            nalgebra::Translation3::new(pre.translation.x, pre.translation.y, transit_z.max(pre.translation.z)),
             t_target.rotation,
         );
         let q_above = self.solve_near(&above, &q, false, "the transit")?;
@@ -349,17 +387,23 @@ impl MotionPlanner {
         self.check(&transit, map, carry, "the transit")?;
         traj = traj.then(transit);
         q = q_above;
-        if transit_z > pre.translation.z + 1e-3 {
-            let seg = self.straight(&q, &pre, "the descent to the pre-pose")?;
+        if above.translation.z > pre.translation.z + 1e-3 {
+            let seg = self.straight(&q, pre, "the descent to the pre-pose")?;
             q = seg.end().cloned().unwrap_or(q);
             traj = traj.then(seg);
         }
-        Ok(traj.then(self.straight(&q, &t_target, "the approach")?))
+        Ok(traj.then(self.straight(&q, t_target, "the approach")?))
     }
 
     /// Checks every sample of `traj` (at `check_rate`) against `map`: the tool, with `carry`
     /// below it, must stay `clearance / 2` above the map.
-    pub fn check(&self, traj: &Trajectory, map: &HeightMap, carry: Load, what: &'static str) -> Result<(), MotionError> {
+    pub fn check(
+        &self,
+        traj: &Trajectory,
+        map: &HeightMap,
+        carry: Load,
+        what: &'static str,
+    ) -> Result<(), MotionError> {
         let n = (traj.duration() * self.params.check_rate).ceil() as usize;
         let plan = cairn_drivers::safety::ArmPlan { knots: traj.knots.clone() };
         for k in 0..=n {
@@ -427,7 +471,7 @@ mod tests {
         pts.push(Point::new(4.5, -1.5, 1.2));
         let map = HeightMap::new(&pts, 0.25);
         let target = down_at(4.0, -3.0, 0.6);
-        let traj = p.via(&q0, &target, &map, Load::EMPTY, true).unwrap();
+        let traj = p.via(&q0, &target, None, &map, Load::EMPTY, true).unwrap();
         let end = p.tcp(traj.end().unwrap()).unwrap();
         assert!((end.translation.vector - target.translation.vector).norm() < 1e-3);
         assert!((end.rotation * Vector::x()).dot(&-Vector::z()) > 0.9999);
@@ -446,7 +490,7 @@ mod tests {
     fn a_target_out_of_reach_is_refused_with_the_reason() {
         let (_, p) = planner();
         let q0 = cairn_drivers::sim::carry_pose();
-        let e = p.via(&q0, &down_at(14.0, 0.0, 0.5), &HeightMap::default(), Load::EMPTY, true).unwrap_err();
+        let e = p.via(&q0, &down_at(14.0, 0.0, 0.5), None, &HeightMap::default(), Load::EMPTY, true).unwrap_err();
         assert!(matches!(e, MotionError::Unreachable { what: "the target", .. }), "{e}");
     }
 
@@ -458,7 +502,12 @@ mod tests {
         let map = HeightMap::new(&[Point::new(start.x, start.y, start.z + 0.2)], 0.25);
         let traj = p.time(&[q0.clone(), q0.clone()]);
         assert_eq!(traj.duration(), 0.0);
-        let e = p.check(&p.time(&[q0.clone(), p.solve_near(&down_at(4.0, -3.0, 0.6), &q0, true, "t").unwrap()]), &map, Load::EMPTY, "x");
+        let e = p.check(
+            &p.time(&[q0.clone(), p.solve_near(&down_at(4.0, -3.0, 0.6), &q0, true, "t").unwrap()]),
+            &map,
+            Load::EMPTY,
+            "x",
+        );
         assert!(matches!(e, Err(MotionError::Collision { .. })), "{e:?}");
     }
 

@@ -1,0 +1,356 @@
+//! The excavator's physical skills over a [`MachineClient`]: move the arm along a planned
+//! trajectory, open and close the jaws, scan with the LiDARs, pick a stone by a planned grasp
+//! and verify the hold, place it, set it down. Every command goes through the driver (which
+//! checks it before anything moves); a cancelled skill stops the machine.
+//!
+//! Time: the client paces the driver ([`Pacing::Acknowledged`]): the machine's clock runs
+//! while a command runs and waits while the skills think, so that machine time measures the
+//! machine's work and planning costs none of it.
+
+use crate::motion::{HeightMap, Load, MotionError, MotionPlanner, Trajectory};
+use crate::perception::accumulate::{Capture, SelfFilter, accumulate};
+use cairn_drivers::client::{ClientError, MachineClient};
+use cairn_drivers::cloud::{PointCloud, SourceLabel};
+use cairn_drivers::geometry::{Pose, Vector};
+use cairn_drivers::machine::{JointState, MachineDescription};
+use cairn_drivers::wire::messages::Action;
+use std::time::{Duration, Instant};
+
+/// Why a skill did not complete.
+#[derive(Debug, Clone, PartialEq, thiserror::Error)]
+pub enum ActError {
+    /// No safe motion exists.
+    #[error("motion: {0}")]
+    Motion(#[from] MotionError),
+    /// The driver refused or aborted a command, or is gone.
+    #[error("machine: {0}")]
+    Machine(#[from] ClientError),
+    /// The skill was halted; the machine was stopped.
+    #[error("halted")]
+    Halted,
+    /// The machine state is unknown (no joint state received).
+    #[error("no joint state from the machine")]
+    NoState,
+    /// The jaws closed on nothing, or the stone is not held after the lift.
+    #[error("{0}")]
+    NotHeld(String),
+    /// Perception failed.
+    #[error("perception: {0}")]
+    Perception(String),
+}
+
+/// Polled by long skills: true when they must stop.
+pub type Cancelled<'a> = &'a (dyn Fn() -> bool + Sync);
+
+/// A stone in the jaws: which, how it sits in them, what load it gives.
+#[derive(Debug, Clone, PartialEq)]
+pub struct Held {
+    /// `T_tcp_stone` as believed (from the grasp, then in-hand refinement).
+    pub t_tcp_stone: Pose,
+    /// The load the stone should give, N.
+    pub expected_load: f64,
+    /// The jaw opening right after closing, m.
+    pub closed_opening: f64,
+}
+
+impl Held {
+    /// What hangs below the tool with this stone in the jaws (conservative: the stone's
+    /// centre from the TCP plus its bounding radius, whatever the tool's orientation).
+    pub fn carry(&self, stone: &cairn_drivers::stone::Stone) -> Load {
+        let r = stone.bounding_radius();
+        Load { below: self.t_tcp_stone.translation.vector.norm() + r, radius: r + 0.3 }
+    }
+}
+
+/// Settings of the physical skills.
+#[derive(Debug, Clone, Copy, PartialEq)]
+pub struct ActParams {
+    /// Clamp force, N.
+    pub clamp_force: f64,
+    /// Extra opening over a grasp's aperture before the approach, m.
+    pub open_margin: f64,
+    /// Lift after closing before the hold is checked, m.
+    pub check_lift: f64,
+    /// A hold needs at least this share of the expected load.
+    pub min_load_share: f64,
+    /// Height over the desired pose from which a stone is released, m.
+    pub release_height: f64,
+    /// Wall-time limit on one command beyond its own duration, s.
+    pub command_slack: f64,
+}
+
+impl Default for ActParams {
+    fn default() -> Self {
+        ActParams {
+            clamp_force: 30_000.0,
+            open_margin: 0.15,
+            check_lift: 0.3,
+            min_load_share: 0.5,
+            release_height: 0.02,
+            command_slack: 120.0,
+        }
+    }
+}
+
+/// The machine and what the skills need to drive it.
+pub struct Excavator {
+    /// The connection to the driver.
+    pub client: MachineClient,
+    /// The machine.
+    pub machine: MachineDescription,
+    /// Motion planning.
+    pub motion: MotionPlanner,
+    /// The machine's own points, for scans.
+    pub filter: SelfFilter,
+    /// Settings.
+    pub params: ActParams,
+}
+
+impl Excavator {
+    /// The latest joint state.
+    pub fn joints(&self) -> Result<JointState, ActError> {
+        let js = self.client.joints().ok_or(ActError::NoState)?;
+        let q: Option<Vec<f64>> = self
+            .motion
+            .ik()
+            .joint_names()
+            .iter()
+            .map(|n| js.name.iter().position(|m| m == n).and_then(|k| js.position.get(k).copied()))
+            .collect();
+        q.map(JointState).ok_or(ActError::NoState)
+    }
+
+    /// Machine time now, s.
+    pub fn now(&self) -> f64 {
+        self.client.clock().unwrap_or(0.0)
+    }
+
+    /// Runs one command to its end, letting the machine clock run meanwhile; stops the
+    /// machine when `cancelled` turns true. Returns the machine time it took.
+    pub fn execute(&self, action: Action, expected: f64, cancelled: Cancelled<'_>) -> Result<f64, ActError> {
+        let t0 = self.now();
+        let handle = self.client.send(action)?;
+        let deadline = Instant::now() + Duration::from_secs_f64(expected.max(0.0) + self.params.command_slack);
+        loop {
+            self.client.acknowledge(self.now() + 0.2);
+            match handle.status() {
+                Some(s) if s.is_final() => break,
+                _ => {}
+            }
+            if cancelled() {
+                let _ = handle.cancel();
+                return Err(ActError::Halted);
+            }
+            if Instant::now() > deadline {
+                let _ = handle.cancel();
+                return Err(ActError::Machine(ClientError::Timeout(
+                    Duration::from_secs_f64(expected + self.params.command_slack),
+                    format!("command {}", handle.id),
+                )));
+            }
+            std::thread::sleep(Duration::from_millis(2));
+        }
+        handle.wait(Duration::from_secs(1))?;
+        // Let the state after the command arrive (the joint and gripper states follow it).
+        let end = self.now();
+        self.client.acknowledge(end + 0.1);
+        let _ = self.client.wait_until(end + 0.05, Duration::from_secs(5));
+        Ok(self.now() - t0)
+    }
+
+    /// Follows a trajectory.
+    pub fn follow(&self, traj: &Trajectory, cancelled: Cancelled<'_>) -> Result<f64, ActError> {
+        if traj.duration() <= 0.0 {
+            return Ok(0.0);
+        }
+        let ros = traj.to_ros(self.motion.ik().joint_names());
+        self.execute(Action::Trajectory(ros), traj.duration(), cancelled)
+    }
+
+    /// Opens the jaws to `aperture` (clamped to the gripper's).
+    pub fn open(&self, aperture: f64, cancelled: Cancelled<'_>) -> Result<f64, ActError> {
+        let a = aperture.min(self.machine.gripper.max_aperture.value);
+        self.execute(Action::Open { aperture: a }, 5.0, cancelled)
+    }
+
+    /// Closes the jaws with the clamp force.
+    pub fn close(&self, cancelled: Cancelled<'_>) -> Result<f64, ActError> {
+        self.execute(Action::Close { force: self.params.clamp_force }, 5.0, cancelled)
+    }
+
+    /// Moves the arm to `q` in joint space, at a safe height first when the tool is low.
+    pub fn move_joints(
+        &self,
+        q: &JointState,
+        map: &HeightMap,
+        carry: Load,
+        cancelled: Cancelled<'_>,
+    ) -> Result<f64, ActError> {
+        let q0 = self.joints()?;
+        let target = self.motion.tcp(q)?;
+        let mut traj = self.motion.via(&q0, &target, Some(-Vector::z()), map, carry, false)?;
+        // The via move ends at the pose; end exactly at the requested joints.
+        let end = traj.end().cloned().unwrap_or(q0);
+        traj = traj.then(self.motion.time(&[end, q.clone()]));
+        self.follow(&traj, cancelled)
+    }
+
+    /// Scans: the arm LiDAR and the cabin LiDARs at each of `views` (joint states the arm
+    /// moves to in turn), merged into one world map without the machine's own points, voxel
+    /// `voxel`.
+    pub fn scan(
+        &self,
+        views: &[JointState],
+        map: &HeightMap,
+        voxel: f64,
+        cancelled: Cancelled<'_>,
+    ) -> Result<(PointCloud, f64), ActError> {
+        let mut captures = Vec::new();
+        let mut machine_time = 0.0;
+        let lidars: Vec<String> = self.machine.lidars.iter().map(|l| l.name.value.clone()).collect();
+        for (k, q) in views.iter().enumerate() {
+            machine_time += self.move_joints(q, map, Load::EMPTY, cancelled)?;
+            let q_now = self.joints()?;
+            let jaw = self.client.gripper().map_or(0.0, |g| {
+                self.machine
+                    .gripper
+                    .angle_for_aperture(g.opening.clamp(0.0, self.machine.gripper.max_aperture.value))
+                    .unwrap_or(0.0)
+            });
+            for (l, name) in lidars.iter().enumerate() {
+                self.client.acknowledge(self.now() + 0.2);
+                let (cloud, t_world_sensor, _) = self.client.scan(name, Duration::from_secs(20))?;
+                let label = SourceLabel((k * lidars.len() + l).min(u16::MAX as usize) as u16);
+                captures.push(Capture {
+                    cloud: cloud.transformed(&t_world_sensor.inverse()),
+                    t_world_sensor,
+                    joints: q_now.clone(),
+                    jaw_angle: jaw,
+                    label,
+                });
+            }
+        }
+        let map = accumulate(&captures, self.motion.kinematics(), &self.filter, voxel)
+            .map_err(|e| ActError::Perception(e.to_string()))?;
+        Ok((map, machine_time))
+    }
+
+    /// Picks the stone at `t_world_stone` by the grasp `t_stone_grasp` (opening `aperture`):
+    /// open, move there (lift, transit, pre-grasp, approach), close, lift `check_lift` and
+    /// check the load. `mass` is the stone's, kg.
+    pub fn pick(
+        &self,
+        t_world_stone: &Pose,
+        t_stone_grasp: &Pose,
+        aperture: f64,
+        mass: f64,
+        map: &HeightMap,
+        cancelled: Cancelled<'_>,
+    ) -> Result<(Held, f64), ActError> {
+        let mut time = self.open(aperture + self.params.open_margin, cancelled)?;
+        let q0 = self.joints()?;
+        let target = t_world_stone * t_stone_grasp;
+        let traj = self.motion.via(&q0, &target, None, map, Load::EMPTY, true)?;
+        time += self.follow(&traj, cancelled)?;
+        // The tool may have turned half a turn about the approach (the symmetric gripper).
+        let t_world_tcp = self.motion.tcp(&self.joints()?)?;
+        time += self.close(cancelled)?;
+        let g = self.client.gripper().ok_or(ActError::NoState)?;
+        tracing::debug!(?g, tcp = ?t_world_tcp.translation.vector, want = ?target.translation.vector, "closed");
+        if g.opening < 0.05 {
+            return Err(ActError::NotHeld(format!("the jaws closed to {:.3} m: nothing between them", g.opening)));
+        }
+        let up = Pose::translation(0.0, 0.0, self.params.check_lift) * t_world_tcp;
+        let lift = self.motion.straight(&self.joints()?, &up, "the check lift")?;
+        time += self.follow(&lift, cancelled)?;
+        let expected = mass * 9.81;
+        let g = self.client.gripper().ok_or(ActError::NoState)?;
+        let held = Held {
+            t_tcp_stone: t_world_tcp.inverse() * t_world_stone,
+            expected_load: expected,
+            closed_opening: g.opening,
+        };
+        if g.load < self.params.min_load_share * expected {
+            return Err(ActError::NotHeld(format!(
+                "after the lift the load is {:.1} kN of the {:.1} kN expected",
+                g.load / 1e3,
+                expected / 1e3
+            )));
+        }
+        Ok((held, time))
+    }
+
+    /// Whether the stone is still in the jaws as it was: the load at least the share of the
+    /// expected, and the opening within `tolerance` of the opening at closing.
+    pub fn holding(&self, held: &Held, tolerance: f64) -> bool {
+        self.client.gripper().is_some_and(|g| {
+            g.load >= self.params.min_load_share * held.expected_load
+                && (g.opening - held.closed_opening).abs() <= tolerance
+        })
+    }
+
+    /// Places the held stone at `t_world_place`, arriving along `placement` (the direction it
+    /// moves into its slot): transit, pre-place, down to `release_height` above the pose,
+    /// open, retreat back along the approach and up.
+    pub fn place(
+        &self,
+        held: &Held,
+        t_world_place: &Pose,
+        placement: Vector,
+        map: &HeightMap,
+        carry: Load,
+        cancelled: Cancelled<'_>,
+    ) -> Result<f64, ActError> {
+        let n = placement.try_normalize(1e-9).unwrap_or(-Vector::z());
+        let release = Pose::from_parts((-n * self.params.release_height).into(), Default::default()) * t_world_place;
+        let target = release * held.t_tcp_stone.inverse();
+        let q0 = self.joints()?;
+        let traj = self.motion.via(&q0, &target, Some(n), map, carry, false)?;
+        let mut time = self.follow(&traj, cancelled)?;
+        time += self.release_and_retreat(cancelled)?;
+        Ok(time)
+    }
+
+    /// Opens the jaws and backs out along the approach by the pre-distance, then up.
+    pub fn release_and_retreat(&self, cancelled: Cancelled<'_>) -> Result<f64, ActError> {
+        let opening = self.client.gripper().map_or(0.0, |g| g.opening);
+        let mut time = self.open(opening + 0.3, cancelled)?;
+        let tcp = self.motion.tcp(&self.joints()?)?;
+        let back = tcp.rotation * Vector::x() * -self.motion.params.pre_distance;
+        let out = Pose::from_parts((tcp.translation.vector + back + Vector::z() * 0.3).into(), tcp.rotation);
+        let traj = self.motion.straight(&self.joints()?, &out, "the retreat")?;
+        time += self.follow(&traj, cancelled)?;
+        Ok(time)
+    }
+
+    /// Lowers the held stone straight down until it rests near the ground (`ground_z` below
+    /// its lowest point) and releases it: the answer to a slip or a failed placement.
+    pub fn set_down(&self, lowest_below_tcp: f64, ground_z: f64, cancelled: Cancelled<'_>) -> Result<f64, ActError> {
+        let tcp = self.motion.tcp(&self.joints()?)?;
+        let z = ground_z + lowest_below_tcp + 0.03;
+        let mut time = 0.0;
+        if tcp.translation.z > z {
+            let down =
+                Pose::from_parts(nalgebra::Translation3::new(tcp.translation.x, tcp.translation.y, z), tcp.rotation);
+            if let Ok(traj) = self.motion.straight(&self.joints()?, &down, "the set-down") {
+                time += self.follow(&traj, cancelled)?;
+            }
+        }
+        time += self.release_and_retreat(cancelled)?;
+        Ok(time)
+    }
+
+    /// Stops the machine now (a halted skill).
+    pub fn stop(&self) {
+        if let Ok(h) = self.client.send(Action::Stop) {
+            let _ = h.wait(Duration::from_millis(500));
+        }
+    }
+
+    /// Whether the driver answers: a fresh clock within `timeout`.
+    pub fn alive(&self, timeout: Duration) -> bool {
+        let t = self.now();
+        self.client.acknowledge(t + 0.2);
+        self.client.wait_until(t + 0.01, timeout).is_ok()
+    }
+}

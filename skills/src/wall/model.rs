@@ -1,0 +1,370 @@
+//! The scene model: what the skills believe about the site — the latest map, where each
+//! stone is (localized loose, held, or placed), and the wall plan's progress. One owner (the
+//! run, shared with the tree's nodes) and one update rule ([`SceneModel::apply`]) after each
+//! scan, pick, place and set-down, so that no node edits beliefs on its own.
+
+use crate::grasp::case::GraspCase;
+use crate::motion::HeightMap;
+use crate::perception::icp::{IcpParams, point_to_plane};
+use crate::perception::identify::{IdentifyParams, Model, Verdict, identify};
+use crate::perception::localize::{LocalizeParams, localize};
+use crate::perception::segment::{Segment, segment_objects};
+use cairn_drivers::cloud::PointCloud;
+use cairn_drivers::format::plan::{PlannedStone, WallPlan};
+use cairn_drivers::geometry::{Point, Pose, Vector};
+use cairn_drivers::mesh::sample::sample_surface;
+use cairn_drivers::stone::catalog::Catalog;
+use cairn_drivers::stone::{Stone, StoneId};
+use rand::SeedableRng;
+use std::collections::BTreeMap;
+
+/// Where a stone is believed to be.
+#[derive(Debug, Clone, PartialEq)]
+pub enum Whereabouts {
+    /// Lying loose, localized at this pose with this fitness.
+    Loose {
+        /// `T_world_stone`.
+        pose: Pose,
+        /// ICP fitness of the localization.
+        fitness: f64,
+    },
+    /// In the jaws.
+    Held,
+    /// In the wall, at this pose (as measured after placing).
+    Placed {
+        /// `T_world_stone`.
+        pose: Pose,
+    },
+}
+
+/// How one plan stone ended.
+#[derive(Debug, Clone, PartialEq)]
+pub enum Outcome {
+    /// Not yet done.
+    Pending,
+    /// In the wall.
+    Placed,
+    /// Given up, with the reason.
+    Failed(String),
+}
+
+/// A change to the scene model.
+#[derive(Debug, Clone)]
+pub enum Update {
+    /// A new map from a scan.
+    Scanned(PointCloud),
+    /// A stone localized where it lies.
+    Localized(StoneId, Pose, f64),
+    /// A stone lifted into the jaws.
+    Picked(StoneId),
+    /// A stone released in the wall, at the measured pose.
+    Placed(StoneId, Pose),
+    /// A stone set down somewhere other than the wall (after a slip or a failed placement):
+    /// its pose is unknown until it is localized again.
+    SetDown(StoneId),
+    /// A plan stone given up.
+    Failed(StoneId, String),
+}
+
+/// Settings of the scene model's perception.
+#[derive(Debug, Clone, Copy, PartialEq)]
+pub struct PerceptionParams {
+    /// Points more than this above the ground are object candidates, m.
+    pub clearance: f64,
+    /// Clustering distance, m.
+    pub tolerance: f64,
+    /// Fewest points of a segment.
+    pub min_points: usize,
+    /// Least fitness of a localization.
+    pub min_fitness: f64,
+    /// Points of the map within this of a stone's surface are that stone's, m.
+    pub own_distance: f64,
+}
+
+impl Default for PerceptionParams {
+    fn default() -> Self {
+        PerceptionParams { clearance: 0.04, tolerance: 0.1, min_points: 30, min_fitness: 0.6, own_distance: 0.05 }
+    }
+}
+
+/// The scene model.
+pub struct SceneModel {
+    /// The catalog (every stone's mesh).
+    pub catalog: Catalog,
+    /// The wall plan.
+    pub plan: WallPlan,
+    /// The latest map (world frame).
+    pub map: PointCloud,
+    /// Ground height from the latest map.
+    pub ground: f64,
+    /// Beliefs by stone.
+    pub stones: BTreeMap<StoneId, Whereabouts>,
+    /// Each plan stone's outcome, in plan order.
+    pub outcomes: Vec<Outcome>,
+    ids: Vec<StoneId>,
+    models: Vec<Model>,
+    /// Settings.
+    pub params: PerceptionParams,
+}
+
+/// Why perception could not say where a stone is.
+#[derive(Debug, Clone, PartialEq, thiserror::Error)]
+pub enum LocateError {
+    /// The stone is not in the catalog.
+    #[error("stone `{0}` is not in the catalog")]
+    Unknown(String),
+    /// No segment of the map matches it.
+    #[error("stone `{0}` was not found in the map{1}")]
+    NotFound(String, String),
+    /// The map is empty or unusable.
+    #[error("map: {0}")]
+    Map(String),
+}
+
+impl SceneModel {
+    /// A model with nothing seen yet.
+    pub fn new(catalog: Catalog, plan: WallPlan, params: PerceptionParams) -> SceneModel {
+        let mut rng = rand_chacha::ChaCha8Rng::seed_from_u64(7);
+        let (ids, models) = catalog
+            .iter()
+            .filter_map(|s| Some((s.id().clone(), Model::new(sample_surface(s.mesh(), 6000, &mut rng))?)))
+            .unzip();
+        let outcomes = vec![Outcome::Pending; plan.stones.len()];
+        SceneModel {
+            catalog,
+            plan,
+            map: PointCloud::default(),
+            ground: 0.0,
+            stones: BTreeMap::new(),
+            outcomes,
+            ids,
+            models,
+            params,
+        }
+    }
+
+    /// The one update rule.
+    pub fn apply(&mut self, u: Update) {
+        match u {
+            Update::Scanned(map) => {
+                if let Ok((plane, _)) = segment_objects(&map, None, self.params.clearance, 1.0, usize::MAX) {
+                    self.ground = -plane.offset / plane.normal.z.max(1e-6);
+                }
+                self.map = map;
+            }
+            Update::Localized(id, pose, fitness) => {
+                self.stones.insert(id, Whereabouts::Loose { pose, fitness });
+            }
+            Update::Picked(id) => {
+                self.stones.insert(id, Whereabouts::Held);
+            }
+            Update::Placed(id, pose) => {
+                if let Some(k) = self.plan_index(&id) {
+                    self.outcomes[k] = Outcome::Placed;
+                }
+                self.stones.insert(id, Whereabouts::Placed { pose });
+            }
+            Update::SetDown(id) => {
+                self.stones.remove(&id);
+            }
+            Update::Failed(id, why) => {
+                if let Some(k) = self.plan_index(&id) {
+                    self.outcomes[k] = Outcome::Failed(why);
+                }
+            }
+        }
+    }
+
+    /// The plan's index of a stone.
+    pub fn plan_index(&self, id: &StoneId) -> Option<usize> {
+        self.plan.stones.iter().position(|s| s.id.value == *id)
+    }
+
+    /// The next plan stone still pending.
+    pub fn next_pending(&self) -> Option<&PlannedStone> {
+        self.outcomes.iter().position(|o| *o == Outcome::Pending).map(|k| &self.plan.stones[k])
+    }
+
+    fn model(&self, id: &StoneId) -> Option<&Model> {
+        self.ids.iter().position(|i| i == id).map(|k| &self.models[k])
+    }
+
+    /// The stone's mesh.
+    pub fn stone(&self, id: &StoneId) -> Option<&Stone> {
+        self.catalog.get(id)
+    }
+
+    /// Where the stone is believed to lie loose.
+    pub fn loose_pose(&self, id: &StoneId) -> Option<Pose> {
+        match self.stones.get(id) {
+            Some(Whereabouts::Loose { pose, .. }) => Some(*pose),
+            _ => None,
+        }
+    }
+
+    /// The height map of the latest map.
+    pub fn height_map(&self) -> HeightMap {
+        HeightMap::new(&self.map.points, 0.25)
+    }
+
+    /// Segments of the latest map (object candidates above the ground).
+    fn segments(&self) -> Result<Vec<Segment>, LocateError> {
+        if self.map.is_empty() {
+            return Err(LocateError::Map("nothing scanned yet".into()));
+        }
+        segment_objects(&self.map, None, self.params.clearance, self.params.tolerance, self.params.min_points)
+            .map(|(_, s)| s)
+            .map_err(|e| LocateError::Map(e.to_string()))
+    }
+
+    /// Localizes stone `id` in the latest map: from its last belief when it has one (ICP on
+    /// the segment nearest it), else by identification among the catalog over the segments
+    /// not explained by other stones. Returns the pose and the fitness.
+    pub fn locate(&self, id: &StoneId, near: Option<Point>) -> Result<(Pose, f64), LocateError> {
+        let model = self.model(id).ok_or_else(|| LocateError::Unknown(id.as_str().into()))?;
+        let stone = self.stone(id).ok_or_else(|| LocateError::Unknown(id.as_str().into()))?;
+        let segments = self.segments()?;
+        let prior = self.loose_pose(id);
+        let hint = prior.map(|p| Point::from(p.translation.vector)).or(near);
+        let r = stone.bounding_radius();
+        // Segments near the hint first; without one, every segment not already explained.
+        let mut order: Vec<(f64, &Segment)> = segments
+            .iter()
+            .filter(|s| s.len() >= self.params.min_points)
+            .filter(|s| hint.is_some() || !self.explained(&s.centroid, Some(id)))
+            .map(|s| (hint.map_or(0.0, |h| (s.centroid - h).xy().norm()), s))
+            .filter(|(d, _)| *d < r + 1.0)
+            .collect();
+        order.sort_by(|a, b| a.0.total_cmp(&b.0));
+        let mut best: Option<(Pose, f64)> = None;
+        for (_, seg) in order.iter().take(if hint.is_some() { 2 } else { usize::MAX }) {
+            let cloud = seg.cloud(&self.map);
+            let size = cloud.aabb().map_or(0.0, |b| b.extents().norm());
+            if size > model.diameter * 1.2 {
+                continue;
+            }
+            let found = match prior {
+                Some(p) => point_to_plane(&cloud, &model.cloud, &model.index, &p.inverse(), &IcpParams::default())
+                    .ok()
+                    .filter(|icp| icp.fitness >= self.params.min_fitness)
+                    .map(|icp| (icp.t_target_source.inverse(), icp.fitness)),
+                None => None,
+            };
+            let found = found.or_else(|| {
+                localize(&cloud, &model.cloud, &model.index, &LocalizeParams::default())
+                    .ok()
+                    .map(|l| (l.icp.t_target_source.inverse(), l.icp.fitness))
+            });
+            if let Some((pose, fit)) = found
+                && best.as_ref().is_none_or(|b| fit > b.1)
+            {
+                best = Some((pose, fit));
+            }
+        }
+        match best {
+            Some((p, f)) if f >= self.params.min_fitness => Ok((p, f)),
+            Some((_, f)) => Err(LocateError::NotFound(id.as_str().into(), format!(" (best fitness {f:.2})"))),
+            None => Err(LocateError::NotFound(id.as_str().into(), String::new())),
+        }
+    }
+
+    /// Identifies every segment of the latest map among the catalog stones not yet
+    /// believed anywhere: (stone, pose, fitness) for each confident match.
+    pub fn survey(&self) -> Result<Vec<(StoneId, Pose, f64)>, LocateError> {
+        let segments = self.segments()?;
+        let mut found: Vec<(StoneId, Pose, f64)> = Vec::new();
+        let p = IdentifyParams { min_fitness: self.params.min_fitness, ..IdentifyParams::default() };
+        for seg in &segments {
+            if self.explained(&seg.centroid, None) {
+                continue;
+            }
+            let cloud = seg.cloud(&self.map);
+            if let Ok(Verdict::Identified { model, localization, .. }) = identify(&cloud, &self.models, &p) {
+                let id = self.ids[model].clone();
+                if !self.stones.contains_key(&id) && !found.iter().any(|(f, _, _)| *f == id) {
+                    found.push((id, localization.icp.t_target_source.inverse(), localization.icp.fitness));
+                }
+            }
+        }
+        Ok(found)
+    }
+
+    /// Whether a point is explained by a stone believed somewhere (other than `except`).
+    fn explained(&self, c: &Point, except: Option<&StoneId>) -> bool {
+        self.stones.iter().any(|(id, w)| {
+            let pose = match w {
+                Whereabouts::Loose { pose, .. } | Whereabouts::Placed { pose } => pose,
+                Whereabouts::Held => return false,
+            };
+            Some(id) != except
+                && self
+                    .stone(id)
+                    .is_some_and(|s| (pose.translation.vector - c.coords).xy().norm() < s.bounding_radius() * 0.8)
+        })
+    }
+
+    /// The map's points that are not stone `id`'s (at `pose`), within `radius` of `centre`.
+    pub fn obstacles_around(&self, id: &StoneId, pose: &Pose, centre: &Point, radius: f64) -> Vec<Point> {
+        let own = self.model(id);
+        self.map
+            .points
+            .iter()
+            .filter(|p| (*p - centre).norm() <= radius)
+            .filter(|p| {
+                own.is_none_or(|m| {
+                    let local = pose.inverse_transform_point(p);
+                    m.index.nearest(&local).1.sqrt() > self.params.own_distance
+                })
+            })
+            .copied()
+            .collect()
+    }
+
+    /// The grasp planning case of plan stone `k`, from the beliefs: the stone where it was
+    /// localized, its desired pose, the placed stones near it as neighbours, and the map
+    /// around both sites.
+    pub fn grasp_case(&self, k: usize) -> Result<GraspCase, LocateError> {
+        let planned = &self.plan.stones[k];
+        let id = &planned.id.value;
+        let stone = self.stone(id).ok_or_else(|| LocateError::Unknown(id.as_str().into()))?.clone();
+        let pick =
+            self.loose_pose(id).ok_or_else(|| LocateError::NotFound(id.as_str().into(), " (not localized)".into()))?;
+        let place = planned.t_world_stone();
+        let place_c = Point::from(place.translation.vector);
+        let neighbours: Vec<(Stone, Pose)> = self
+            .stones
+            .iter()
+            .filter_map(|(other, w)| match w {
+                Whereabouts::Placed { pose } if (pose.translation.vector - place_c.coords).norm() < 3.0 => {
+                    Some((self.stone(other)?.clone(), *pose))
+                }
+                _ => None,
+            })
+            .collect();
+        // The map at the desired pose: the ground there, without the slot's own future points
+        // (none yet) and without the placed stones (they come as neighbours).
+        let map: Vec<Point> = self
+            .map
+            .points
+            .iter()
+            .filter(|p| (p.coords - place_c.coords).xy().norm() <= 1.9 && p.z < self.ground + self.params.clearance)
+            .copied()
+            .collect();
+        let pick_c = Point::from(pick.translation.vector);
+        let pick_obstacles = self.obstacles_around(id, &pick, &pick_c, 2.6);
+        Ok(GraspCase {
+            stone,
+            place,
+            pick,
+            neighbours,
+            map,
+            pick_obstacles,
+            placement: planned.placement_direction().map(|d| d.into_inner()),
+        })
+    }
+}
+
+/// The direction a stone is lowered into its slot when the plan gives none: straight down.
+pub fn default_placement() -> Vector {
+    -Vector::z()
+}
