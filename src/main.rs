@@ -35,6 +35,10 @@ enum Command {
     PlanGrasp(command::plan_grasp::Args),
     /// Write the learned grasp classifier's training data (hypotheses, images, analytic labels).
     GraspData(command::grasp_data::Args),
+    /// Build a wall: run a tree (default trees/build_wall.yaml) against the simulated excavator.
+    Run(command::run::Args),
+    /// Generate the build scenario and plan its wall (stones settled course by course).
+    PlanWall(command::plan_wall::Args),
     /// Run the hardware bridge to a machine's ROS 2 controllers.
     Hardware(command::hardware::Args),
     /// Send one joint trajectory to a driver and follow it (a minimal commander).
@@ -60,6 +64,8 @@ fn main() -> ExitCode {
         Command::Hardware(a) => command::hardware::run(a),
         Command::PlanGrasp(a) => command::plan_grasp::run(a),
         Command::GraspData(a) => command::grasp_data::run(a),
+        Command::Run(a) => command::run::run(a),
+        Command::PlanWall(a) => command::plan_wall::run(a),
     };
     match result {
         Ok(code) => code,

@@ -9,6 +9,7 @@ pub mod excavator;
 pub mod grasp;
 pub mod kinematics;
 pub mod motion;
+pub mod nodes;
 pub mod perception;
 pub mod physics;
 pub mod reorient;

@@ -6,6 +6,8 @@ pub mod hardware;
 pub mod machine;
 pub mod move_joints;
 pub mod plan_grasp;
+pub mod plan_wall;
+pub mod run;
 pub mod scene;
 pub mod schema;
 pub mod sim;
@@ -13,10 +15,10 @@ pub mod stones;
 pub mod tick;
 pub mod validate;
 
-/// The registry the command line builds trees with: the engine's built-ins and test nodes.
-/// (The skills' nodes join it when they land.)
+/// The registry the command line builds trees with: the engine's built-ins, the test nodes
+/// and the skills' nodes.
 pub fn registry() -> cairn_bt::Registry {
-    cairn_bt::Registry::new()
+    cairn_skills::wall::run::registry()
 }
 
 /// A command-line value as YAML would read a scalar: bool, integer, float, else string.

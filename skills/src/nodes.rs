@@ -1,0 +1,440 @@
+//! The skills as behaviour-tree nodes. Each node is thin: it reads its ports, runs one
+//! [`Site`] method — on a worker thread when it moves the machine or plans, so the tick never
+//! blocks — and writes its ports. Halting a running node stops the machine. The manifests
+//! register without a site (so trees validate with no machine present); building a tree
+//! needs the `Arc<Site>` resource.
+
+use crate::wall::site::{Grasps, Reorientation, Site};
+use cairn_bt::action::worker::{Cancel, Worker};
+use cairn_bt::port::PortSpec;
+use cairn_bt::registry::{Build, Category, NodeTypeInfo, Registry};
+use cairn_bt::value::{FromValue, IntoValue, PortType, Value};
+use cairn_bt::{Ctx, Leaf, NodeError, NodeResult, PortDir, Status};
+use cairn_drivers::stone::StoneId;
+use std::sync::Arc;
+
+impl FromValue for Grasps {
+    const TYPE: PortType = PortType::Named("Grasps");
+    fn from_value(v: &Value) -> Option<Self> {
+        v.downcast_ref::<Grasps>().cloned()
+    }
+}
+
+impl IntoValue for Grasps {
+    fn into_value(self) -> Value {
+        Value::any("Grasps", self)
+    }
+}
+
+impl FromValue for Reorientation {
+    const TYPE: PortType = PortType::Named("Reorientation");
+    fn from_value(v: &Value) -> Option<Self> {
+        v.downcast_ref::<Reorientation>().cloned()
+    }
+}
+
+impl IntoValue for Reorientation {
+    fn into_value(self) -> Value {
+        Value::any("Reorientation", self)
+    }
+}
+
+fn stone_port() -> PortSpec {
+    PortSpec::input::<Arc<str>>("stone", "The stone's catalog id.")
+}
+
+fn error_port() -> PortSpec {
+    PortSpec::output::<Arc<str>>("error", "Why the skill failed (written on failure).")
+}
+
+fn grasps_in() -> PortSpec {
+    PortSpec::typed("grasps", PortDir::In, PortType::Named("Grasps"), "The ranked grasps and which is next.")
+}
+
+fn reorientation_in() -> PortSpec {
+    PortSpec::typed("reorientation", PortDir::In, PortType::Named("Reorientation"), "The reorientation plan.")
+}
+
+fn stone_id(ctx: &Ctx<'_>, port: &cairn_bt::Input<Arc<str>>) -> Result<StoneId, NodeError> {
+    let s = port.get(ctx)?;
+    s.parse::<StoneId>().map_err(|e| NodeError(format!("`{s}` is not a stone id: {e}")))
+}
+
+type Work<T> = Box<dyn FnOnce(&Site, &(dyn Fn() -> bool + Sync)) -> T + Send>;
+
+/// A node whose work runs on a worker: `start` reads the ports into the work, `finish`
+/// writes the result; a halt cancels the work and stops the machine.
+fn on_worker<T: Send + 'static>(
+    site: Arc<Site>,
+    skill: &'static str,
+    mut start: impl FnMut(&mut Ctx<'_>) -> Result<(Option<StoneId>, Work<T>), NodeError> + Send + 'static,
+    finish: impl FnMut(&mut Ctx<'_>, T) -> NodeResult + Send + 'static,
+) -> Leaf {
+    Leaf::stateful(Worker::new(
+        move |ctx| {
+            let (stone, work) = start(ctx)?;
+            let site = site.clone();
+            Ok(Box::new(move |cancel: &Cancel| {
+                site.doing(skill, stone.as_ref());
+                let cancelled = || cancel.is_cancelled();
+                let r = work(&site, &cancelled);
+                if cancel.is_cancelled() {
+                    site.stop();
+                }
+                r
+            }) as cairn_bt::action::worker::Job<T>)
+        },
+        finish,
+    ))
+}
+
+/// Finishes a `Result<(), String>` skill: Success, or Failure with the reason on `error`.
+fn done(error: cairn_bt::Output<Arc<str>>, skill: &'static str) -> impl FnMut(&mut Ctx<'_>, Result<(), String>) -> NodeResult {
+    move |ctx, r| match r {
+        Ok(()) => Ok(Status::Success),
+        Err(e) => {
+            tracing::info!(skill, "failed: {e}");
+            error.set(ctx, Arc::from(e.as_str()));
+            Ok(Status::Failure)
+        }
+    }
+}
+
+fn site(b: &Build<'_>) -> Result<Arc<Site>, String> {
+    b.resource::<Site>()
+}
+
+/// Registers the skill nodes and their port types.
+pub fn register(r: &mut Registry) {
+    r.register_type("Grasps");
+    r.register_type("Reorientation");
+    let action = |name, what| NodeTypeInfo::new(name, Category::Action, what);
+    let condition = |name, what| NodeTypeInfo::new(name, Category::Condition, what);
+
+    r.register(
+        action("NextStone", "The next stone of the wall plan still to place; fails when none is left.")
+            .port(PortSpec::output::<Arc<str>>("stone", "The stone's catalog id.")),
+        |b| {
+            let s = site(b)?;
+            let out = b.output::<Arc<str>>("stone")?;
+            Ok(Leaf::sync(move |ctx: &mut Ctx<'_>| match s.next_stone() {
+                Some(id) => {
+                    out.set(ctx, Arc::from(id.as_str()));
+                    Ok(Status::Success)
+                }
+                None => Ok(Status::Failure),
+            }))
+        },
+    );
+    r.register(
+        action("MarkFailed", "Gives up on a stone: the report lists it as failed with the reason; succeeds.")
+            .port(stone_port())
+            .port(PortSpec::input::<Arc<str>>("reason", "Why.").with_default("no reason given")),
+        |b| {
+            let s = site(b)?;
+            let (stone, reason) = (b.input::<Arc<str>>("stone")?, b.input::<Arc<str>>("reason")?);
+            Ok(Leaf::sync(move |ctx: &mut Ctx<'_>| {
+                let id = stone_id(ctx, &stone)?;
+                s.mark_failed(&id, &reason.get(ctx)?);
+                Ok(Status::Success)
+            }))
+        },
+    );
+    r.register(
+        action("Scan", "Moves the arm through the scan views, captures every LiDAR, and makes the merged cloud the map.")
+            .port(error_port()),
+        |b| {
+            let s = site(b)?;
+            let error = b.output::<Arc<str>>("error")?;
+            Ok(on_worker(s, "Scan", |_| Ok((None, Box::new(|s: &Site, c: &(dyn Fn() -> bool + Sync)| s.scan(c)) as Work<_>)), done(error, "Scan")))
+        },
+    );
+    r.register(
+        action("Localize", "Finds the stone in the map (identifying the dump's stones the first time) by ICP of its model.")
+            .port(stone_port())
+            .port(error_port()),
+        |b| {
+            let s = site(b)?;
+            let (stone, error) = (b.input::<Arc<str>>("stone")?, b.output::<Arc<str>>("error")?);
+            Ok(on_worker(
+                s,
+                "Localize",
+                move |ctx| {
+                    let id = stone_id(ctx, &stone)?;
+                    Ok((Some(id.clone()), Box::new(move |s: &Site, _: &(dyn Fn() -> bool + Sync)| s.localize(&id)) as Work<_>))
+                },
+                done(error, "Localize"),
+            ))
+        },
+    );
+    r.register(
+        action("PlanGrasp", "Plans ranked grasps placing the stone from where it lies; fails with the reason when none survives.")
+            .port(stone_port())
+            .port(PortSpec::typed("grasps", PortDir::Out, PortType::Named("Grasps"), "The ranked grasps."))
+            .port(error_port()),
+        |b| {
+            let s = site(b)?;
+            let (stone, out, error) =
+                (b.input::<Arc<str>>("stone")?, b.output::<Grasps>("grasps")?, b.output::<Arc<str>>("error")?);
+            Ok(on_worker(
+                s,
+                "PlanGrasp",
+                move |ctx| {
+                    let id = stone_id(ctx, &stone)?;
+                    Ok((Some(id.clone()), Box::new(move |s: &Site, _: &(dyn Fn() -> bool + Sync)| s.plan_grasp(&id)) as Work<_>))
+                },
+                move |ctx, r: Result<Grasps, String>| match r {
+                    Ok(g) => {
+                        out.set(ctx, g);
+                        Ok(Status::Success)
+                    }
+                    Err(e) => {
+                        tracing::info!("PlanGrasp: {e}");
+                        error.set(ctx, Arc::from(e.as_str()));
+                        Ok(Status::Failure)
+                    }
+                },
+            ))
+        },
+    );
+    r.register(
+        condition("HasCollisionFreeGrasp", "Whether a planned grasp is left to try.").port(grasps_in()),
+        |b| {
+            let g = b.input::<Grasps>("grasps")?;
+            Ok(Leaf::sync(move |ctx: &mut Ctx<'_>| {
+                Ok(if g.get(ctx).is_ok_and(|g| g.current().is_some()) { Status::Success } else { Status::Failure })
+            }))
+        },
+    );
+    r.register(
+        action("NextGrasp", "Moves on to the next-ranked grasp; fails when none is left.")
+            .port(PortSpec::typed("grasps", PortDir::InOut, PortType::Named("Grasps"), "The ranked grasps.")),
+        |b| {
+            let (input, out) = (b.input::<Grasps>("grasps")?, b.output::<Grasps>("grasps")?);
+            Ok(Leaf::sync(move |ctx: &mut Ctx<'_>| {
+                let mut g = input.get(ctx)?;
+                g.next += 1;
+                let left = g.current().is_some();
+                out.set(ctx, g);
+                Ok(if left { Status::Success } else { Status::Failure })
+            }))
+        },
+    );
+    r.register(
+        action("ExecuteGrasp", "Opens, approaches by the current grasp, closes, lifts a little and verifies the hold.")
+            .port(grasps_in())
+            .port(error_port()),
+        |b| {
+            let s = site(b)?;
+            let (g, error) = (b.input::<Grasps>("grasps")?, b.output::<Arc<str>>("error")?);
+            Ok(on_worker(
+                s,
+                "ExecuteGrasp",
+                move |ctx| {
+                    let g = g.get(ctx)?;
+                    Ok((Some(g.stone.clone()), Box::new(move |s: &Site, c: &(dyn Fn() -> bool + Sync)| s.execute_grasp(&g, c)) as Work<_>))
+                },
+                done(error, "ExecuteGrasp"),
+            ))
+        },
+    );
+    r.register(condition("IsHolding", "Whether the jaws hold a stone as they closed on it."), |b| {
+        let s = site(b)?;
+        Ok(Leaf::sync(move |_: &mut Ctx<'_>| Ok(if s.holding() { Status::Success } else { Status::Failure })))
+    });
+    r.register(
+        condition(
+            "DetectSlip",
+            "Succeeds when the held stone slipped (load under half the expected, or the jaws moved 3 cm); records the slip.",
+        ),
+        |b| {
+            let s = site(b)?;
+            Ok(Leaf::sync(move |_: &mut Ctx<'_>| Ok(if s.detect_slip() { Status::Success } else { Status::Failure })))
+        },
+    );
+    r.register(
+        action("InHandRefine", "Holds the stone before the cabin LiDARs and corrects how it sits in the jaws by ICP.")
+            .port(error_port()),
+        |b| {
+            let s = site(b)?;
+            let error = b.output::<Arc<str>>("error")?;
+            Ok(on_worker(
+                s,
+                "InHandRefine",
+                |_| Ok((None, Box::new(|s: &Site, c: &(dyn Fn() -> bool + Sync)| s.in_hand_refine(c)) as Work<_>)),
+                done(error, "InHandRefine"),
+            ))
+        },
+    );
+    r.register(
+        action(
+            "Place",
+            "Carries the held stone to its target (transit, pre-place along the placement direction), sets it down, releases, retreats; when no safe motion exists, sets it down and fails.",
+        )
+        .port(error_port()),
+        |b| {
+            let s = site(b)?;
+            let error = b.output::<Arc<str>>("error")?;
+            Ok(on_worker(
+                s,
+                "Place",
+                |_| Ok((None, Box::new(|s: &Site, c: &(dyn Fn() -> bool + Sync)| s.place(c)) as Work<_>)),
+                done(error, "Place"),
+            ))
+        },
+    );
+    r.register(
+        condition("IsPlaced", "Scans and localizes the stone: succeeds when it rests within 5 cm and 5° of its desired pose.")
+            .port(stone_port())
+            .port(error_port()),
+        |b| {
+            let s = site(b)?;
+            let (stone, error) = (b.input::<Arc<str>>("stone")?, b.output::<Arc<str>>("error")?);
+            Ok(on_worker(
+                s,
+                "IsPlaced",
+                move |ctx| {
+                    let id = stone_id(ctx, &stone)?;
+                    Ok((Some(id.clone()), Box::new(move |s: &Site, c: &(dyn Fn() -> bool + Sync)| s.is_placed(&id, c)) as Work<_>))
+                },
+                done(error, "IsPlaced"),
+            ))
+        },
+    );
+    r.register(
+        action(
+            "RelocalizeAfterSlip",
+            "Lowers a slipping stone to the ground and opens (when one is held), then scans and localizes the stone again.",
+        )
+        .port(stone_port())
+        .port(error_port()),
+        |b| {
+            let s = site(b)?;
+            let (stone, error) = (b.input::<Arc<str>>("stone")?, b.output::<Arc<str>>("error")?);
+            Ok(on_worker(
+                s,
+                "RelocalizeAfterSlip",
+                move |ctx| {
+                    let id = stone_id(ctx, &stone)?;
+                    Ok((
+                        Some(id.clone()),
+                        Box::new(move |s: &Site, c: &(dyn Fn() -> bool + Sync)| {
+                            s.relocalize_after_slip(c)?;
+                            s.park(c)?;
+                            s.scan(c)?;
+                            s.localize(&id)
+                        }) as Work<_>,
+                    ))
+                },
+                done(error, "RelocalizeAfterSlip"),
+            ))
+        },
+    );
+    r.register(
+        action("Park", "Moves the arm to its carry pose high above the site.").port(error_port()),
+        |b| {
+            let s = site(b)?;
+            let error = b.output::<Arc<str>>("error")?;
+            Ok(on_worker(s, "Park", |_| Ok((None, Box::new(|s: &Site, c: &(dyn Fn() -> bool + Sync)| s.park(c)) as Work<_>)), done(error, "Park")))
+        },
+    );
+    r.register(
+        action(
+            "PlanReorientation",
+            "Plans a reorientation through the flipping zone (Section IV): zone grasp, intermediate pose by settling, flip grasp.",
+        )
+        .port(stone_port())
+        .port(PortSpec::typed("reorientation", PortDir::Out, PortType::Named("Reorientation"), "The plan."))
+        .port(error_port()),
+        |b| {
+            let s = site(b)?;
+            let (stone, out, error) =
+                (b.input::<Arc<str>>("stone")?, b.output::<Reorientation>("reorientation")?, b.output::<Arc<str>>("error")?);
+            Ok(on_worker(
+                s,
+                "PlanReorientation",
+                move |ctx| {
+                    let id = stone_id(ctx, &stone)?;
+                    Ok((Some(id.clone()), Box::new(move |s: &Site, _: &(dyn Fn() -> bool + Sync)| s.plan_reorientation(&id)) as Work<_>))
+                },
+                move |ctx, r: Result<Reorientation, String>| match r {
+                    Ok(p) => {
+                        out.set(ctx, p);
+                        Ok(Status::Success)
+                    }
+                    Err(e) => {
+                        tracing::info!("PlanReorientation: {e}");
+                        error.set(ctx, Arc::from(e.as_str()));
+                        Ok(Status::Failure)
+                    }
+                },
+            ))
+        },
+    );
+    r.register(
+        action("MoveToFlippingZone", "Picks the stone by the plan's zone grasps and sets it down in the flipping zone.")
+            .port(reorientation_in())
+            .port(error_port()),
+        |b| {
+            let s = site(b)?;
+            let (plan, error) = (b.input::<Reorientation>("reorientation")?, b.output::<Arc<str>>("error")?);
+            Ok(on_worker(
+                s,
+                "MoveToFlippingZone",
+                move |ctx| {
+                    let p = plan.get(ctx)?;
+                    Ok((
+                        Some(p.stone.clone()),
+                        Box::new(move |s: &Site, c: &(dyn Fn() -> bool + Sync)| {
+                            let mut g = s.zone_grasps(&p);
+                            let mut last = String::from("no zone grasp");
+                            while g.current().is_some() && g.next < 3 {
+                                match s.execute_grasp(&g, c) {
+                                    Ok(()) => return s.place(c),
+                                    Err(e) => last = e,
+                                }
+                                g.next += 1;
+                            }
+                            Err(last)
+                        }) as Work<_>,
+                    ))
+                },
+                done(error, "MoveToFlippingZone"),
+            ))
+        },
+    );
+    r.register(
+        action(
+            "Reorient",
+            "In the flipping zone: grasps by the flip grasp, lifts, turns the stone and releases it at the intermediate pose.",
+        )
+        .port(reorientation_in())
+        .port(error_port()),
+        |b| {
+            let s = site(b)?;
+            let (plan, error) = (b.input::<Reorientation>("reorientation")?, b.output::<Arc<str>>("error")?);
+            Ok(on_worker(
+                s,
+                "Reorient",
+                move |ctx| {
+                    let p = plan.get(ctx)?;
+                    Ok((
+                        Some(p.stone.clone()),
+                        Box::new(move |s: &Site, c: &(dyn Fn() -> bool + Sync)| {
+                            s.scan(c)?;
+                            s.localize(&p.stone)?;
+                            match s.flip_grasps(&p) {
+                                Some(g) => {
+                                    s.execute_grasp(&g, c)?;
+                                    s.place(c)
+                                }
+                                None => Ok(()),
+                            }
+                        }) as Work<_>,
+                    ))
+                },
+                done(error, "Reorient"),
+            ))
+        },
+    );
+}

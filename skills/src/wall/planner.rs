@@ -1,0 +1,257 @@
+//! The wall planner: a simple stand-in for the paper's reference [5] (a wall planner that
+//! chose each stone's pose from a catalog of scanned stones). Stones are laid course by course
+//! along the footprint's centre line, each settled in rapier (the simulator's colliders, via
+//! [`crate::physics::settle`]) onto the ground and the stones already planned, so that every
+//! desired pose is at rest and leans on what is below it; neighbours in a course are set
+//! `gap` apart before settling, so they touch or nearly.
+//!
+//! Orientation: by default each stone lies flat (largest face down) at a seeded yaw, as a
+//! planner that ignores where the stone lies now would choose — the paper's planner did, and
+//! 52 % of its placements needed a reorientation. With `prefer_current`, the stone keeps its
+//! current up-direction and only turns about the vertical (the paper's own suggested
+//! improvement): a stone at rest on flat ground stays at rest so, and a grasp from above at
+//! the pick is one from above at the wall.
+
+use crate::physics::settle::{SettleParams, settle};
+use cairn_drivers::format::plan::{PlannedStone, WallPlan};
+use cairn_drivers::format::scenario::Terrain;
+use cairn_drivers::geometry::{Pose, Rotation, UnitVector, Vector};
+use cairn_drivers::scene::lying_flat;
+use cairn_drivers::stone::{Stone, StoneId};
+use rand::{Rng, SeedableRng};
+
+/// Where the wall goes: a straight footprint on flat ground.
+#[derive(Debug, Clone, Copy, PartialEq)]
+pub struct Footprint {
+    /// World (x, y) of the wall's start, on its centre line, m.
+    pub start: [f64; 2],
+    /// Direction along the wall, rad about world z.
+    pub heading: f64,
+    /// Length, m.
+    pub length: f64,
+    /// Most courses.
+    pub courses: usize,
+    /// Ground height, m.
+    pub ground: f64,
+}
+
+/// Settings of the wall planner.
+#[derive(Debug, Clone, PartialEq)]
+pub struct WallParams {
+    /// Gap between neighbours in a course before settling, m.
+    pub gap: f64,
+    /// Keep each stone's current up-direction (only a turn about the vertical).
+    pub prefer_current: bool,
+    /// Seed of the yaws.
+    pub seed: u64,
+    /// How far a settled stone may end from the centre line, m.
+    pub max_offset: f64,
+    /// Settling.
+    pub settle: SettleParams,
+}
+
+impl Default for WallParams {
+    fn default() -> Self {
+        WallParams { gap: 0.02, prefer_current: false, seed: 1, max_offset: 0.4, settle: SettleParams::default() }
+    }
+}
+
+/// The planner's answer: the plan, and the stones it could not use with the reason.
+#[derive(Debug, Clone, PartialEq)]
+pub struct PlannedWall {
+    /// The wall plan (stones in build order).
+    pub plan: WallPlan,
+    /// The course of each plan stone.
+    pub course: Vec<usize>,
+    /// Stones left out, with why.
+    pub left_out: Vec<(StoneId, String)>,
+}
+
+/// Plans a wall from `stones` (each with its current pose, when known), in the given order.
+pub fn plan_wall(stones: &[(Stone, Option<Pose>)], fp: &Footprint, p: &WallParams) -> Result<PlannedWall, String> {
+    if !(fp.length > 0.0 && fp.length.is_finite() && fp.courses > 0) {
+        return Err("the footprint needs a positive length and at least one course".into());
+    }
+    let mut rng = rand_chacha::ChaCha8Rng::seed_from_u64(p.seed);
+    let along = Vector::new(fp.heading.cos(), fp.heading.sin(), 0.0);
+    let origin = Vector::new(fp.start[0], fp.start[1], 0.0);
+    let terrain = Terrain::Flat { height: fp.ground };
+    let mut placed: Vec<(&Stone, Pose)> = Vec::new();
+    let mut out = Vec::new();
+    let mut course_of: Vec<usize> = Vec::new();
+    let mut left_out = Vec::new();
+    // Per course: the along-wall intervals its stones take.
+    let mut taken: Vec<Vec<(f64, f64)>> = vec![Vec::new(); fp.courses];
+    for (stone, current) in stones {
+        let yaw = fp.heading + rng.random_range(-0.3..0.3);
+        let mut best: Option<(f64, usize, Pose, (f64, f64))> = None;
+        for course in 0..fp.courses {
+            // Along-wall positions to try: right after what the course holds, and over the
+            // joints and centres of the course below (stones bridge the joints under them).
+            let below: Vec<f64> = placed
+                .iter()
+                .zip(&course_of)
+                .filter(|(_, c)| course > 0 && **c == course - 1)
+                .map(|((_, pose), _)| (pose.translation.vector - origin).dot(&along))
+                .collect();
+            if course > 0 && below.is_empty() {
+                continue;
+            }
+            let mut spots: Vec<f64> = below.windows(2).map(|w| (w[0] + w[1]) / 2.0).chain(below.iter().copied()).collect();
+            // … and right after each stone of the course, and at the footprint's start.
+            spots.push(f64::NEG_INFINITY);
+            spots.extend(taken[course].iter().map(|t| t.1 + p.gap));
+            for turn in [0.0, std::f64::consts::FRAC_PI_2] {
+                let r = Rotation::from_axis_angle(&Vector::z_axis(), turn) * orientation(stone, current.as_ref(), yaw, p.prefer_current);
+                let (lo, hi) = range_along(stone, &r, &along);
+                for &spot in &spots {
+                    // The stone's centre along the wall: at the spot (a start edge for the
+                    // "after" spots), inside the footprint, clear of the course's stones.
+                    let s = if spot == f64::NEG_INFINITY { -lo } else if taken[course].iter().any(|t| (t.1 + p.gap - spot).abs() < 1e-9) { spot - lo } else { spot };
+                    let free = taken[course].iter().all(|t| s + hi + p.gap <= t.0 + 1e-9 || s + lo >= t.1 + p.gap - 1e-9);
+                    if s + lo < -1e-9 || s + hi > fp.length || !free {
+                        continue;
+                    }
+                    let c = origin + along * s;
+                    let bottom = stone.mesh().vertices().iter().map(|v| (r * v).z).fold(f64::INFINITY, f64::min);
+                    let under = placed
+                        .iter()
+                        .filter(|(o, pose)| (pose.translation.vector - c).xy().norm() < o.bounding_radius() + stone.bounding_radius())
+                        .map(|(o, pose)| o.mesh().vertices().iter().map(|v| (pose * v).z).fold(f64::NEG_INFINITY, f64::max))
+                        .fold(fp.ground, f64::max);
+                    let release = Pose::from_parts(nalgebra::Translation3::new(c.x, c.y, under - bottom + 0.03), r);
+                    let Ok(settled) = settle(stone, &release, &terrain, &placed, &p.settle) else { continue };
+                    let d = settled.pose.translation.vector - origin;
+                    let offset = (d - along * d.dot(&along)).xy().norm();
+                    let lowest = stone.mesh().vertices().iter().map(|v| (settled.pose * v).z).fold(f64::INFINITY, f64::min);
+                    // An upper-course stone must rest on the course below, not slide off it.
+                    if offset > p.max_offset || (course > 0 && lowest < fp.ground + 0.15) {
+                        continue;
+                    }
+                    // Lower courses first, then the least travel while settling.
+                    let score = course as f64 * 10.0 + settled.travel;
+                    if best.as_ref().is_none_or(|b| score < b.0) {
+                        let (slo, shi) = range_along(stone, &settled.pose.rotation, &along);
+                        let u = d.dot(&along);
+                        best = Some((score, course, settled.pose, (u + slo, u + shi)));
+                    }
+                }
+            }
+            if best.as_ref().is_some_and(|b| b.1 == course) {
+                break; // placed in the lowest course that takes it
+            }
+        }
+        match best {
+            Some((_, course, pose, span)) => {
+                taken[course].push(span);
+                course_of.push(course);
+                out.push(PlannedStone::new(stone.id().clone(), &pose, None));
+                placed.push((stone, pose));
+            }
+            None => left_out.push((stone.id().clone(), "no place in the footprint where it rests".into())),
+        }
+    }
+    Ok(PlannedWall { plan: WallPlan::new(out), course: course_of, left_out })
+}
+
+/// The stone's orientation in the wall.
+fn orientation(stone: &Stone, current: Option<&Pose>, yaw: f64, prefer_current: bool) -> Rotation {
+    match current {
+        Some(pose) if prefer_current => {
+            // Keep the up-direction: turn about world z so the longest horizontal extent runs
+            // along the wall.
+            let r = pose.rotation;
+            let best = (0..12)
+                .map(|k| k as f64 * std::f64::consts::PI / 12.0)
+                .map(|a| Rotation::from_axis_angle(&Vector::z_axis(), a) * r)
+                .max_by(|a, b| {
+                    let ext = |q: &Rotation| {
+                        let (lo, hi) = range_along(stone, q, &Vector::x());
+                        hi - lo
+                    };
+                    ext(a).total_cmp(&ext(b))
+                })
+                .unwrap_or(r);
+            Rotation::from_axis_angle(&Vector::z_axis(), yaw) * best
+        }
+        _ => lying_flat(stone, yaw),
+    }
+}
+
+/// The range of the rotated stone's vertices along `dir`.
+fn range_along(stone: &Stone, r: &Rotation, dir: &Vector) -> (f64, f64) {
+    stone.mesh().vertices().iter().fold((f64::INFINITY, f64::NEG_INFINITY), |(lo, hi), v| {
+        let x = (r * v).coords.dot(dir);
+        (lo.min(x), hi.max(x))
+    })
+}
+
+/// The unit vector of a heading.
+pub fn heading_vector(heading: f64) -> UnitVector {
+    UnitVector::new_normalize(Vector::new(heading.cos(), heading.sin(), 0.0))
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+    use cairn_drivers::stone::procedural::{BoulderParams, boulder};
+
+    fn stones(n: usize) -> Vec<(Stone, Option<Pose>)> {
+        (0..n)
+            .map(|i| (boulder(format!("s{i}").parse().unwrap(), 100 + i as u64, &BoulderParams::default()).unwrap(), None))
+            .collect()
+    }
+
+    #[test]
+    fn a_course_is_at_rest_in_order_and_inside_the_footprint() {
+        let fp = Footprint { start: [6.0, -3.0], heading: std::f64::consts::FRAC_PI_2, length: 6.0, courses: 2, ground: 0.0 };
+        let st = stones(5);
+        let w = plan_wall(&st, &fp, &WallParams::default()).unwrap();
+        assert!(w.plan.stones.len() >= 4, "{:?}", w.left_out);
+        let mut last_y = f64::NEG_INFINITY;
+        for (ps, c) in w.plan.stones.iter().zip(&w.course) {
+            let t = ps.t_world_stone();
+            assert!((t.translation.x - 6.0).abs() < 0.4);
+            if *c == 0 {
+                assert!(t.translation.y > last_y, "course order");
+                last_y = t.translation.y;
+            }
+        }
+        // Each planned pose is at rest: released there again (with the others fixed), it stays.
+        let all: Vec<(&Stone, Pose)> =
+            w.plan.stones.iter().map(|ps| (&st.iter().find(|s| s.0.id() == &ps.id.value).unwrap().0, ps.t_world_stone())).collect();
+        let terrain = Terrain::Flat { height: 0.0 };
+        for (i, (s, pose)) in all.iter().enumerate() {
+            let others: Vec<(&Stone, Pose)> = all.iter().enumerate().filter(|(j, _)| *j != i).map(|(_, o)| (o.0, o.1)).collect();
+            let again = settle(s, pose, &terrain, &others, &SettleParams::default()).unwrap();
+            assert!(again.travel < 0.03, "{} moved {:.3} m", s.id().as_str(), again.travel);
+        }
+    }
+
+    #[test]
+    fn prefer_current_keeps_the_up_direction() {
+        let fp = Footprint { start: [6.0, -3.0], heading: std::f64::consts::FRAC_PI_2, length: 8.0, courses: 1, ground: 0.0 };
+        // Each stone at rest on the ground in some tilted orientation, as in a dump.
+        let mut st = stones(2);
+        let terrain = Terrain::Flat { height: 0.0 };
+        for (k, s) in st.iter_mut().enumerate() {
+            let tilt = Rotation::from_euler_angles(0.4 + k as f64, -0.3, 1.0);
+            let release = Pose::from_parts(nalgebra::Translation3::new(0.0, 0.0, 1.5), tilt);
+            s.1 = Some(settle(&s.0, &release, &terrain, &[], &SettleParams::default()).unwrap().pose);
+        }
+        let p = WallParams { prefer_current: true, ..Default::default() };
+        let w = plan_wall(&st, &fp, &p).unwrap();
+        assert_eq!(w.plan.stones.len(), 2, "{:?}", w.left_out);
+        for (ps, (_, current)) in w.plan.stones.iter().zip(&st) {
+            let up_now = current.unwrap().rotation.inverse() * Vector::z();
+            let up_wall = ps.t_world_stone().rotation.inverse() * Vector::z();
+            assert!(up_now.dot(&up_wall) > 0.98, "{up_now} vs {up_wall}");
+        }
+    }
+
+    #[test]
+    fn a_bad_footprint_is_refused() {
+        let fp = Footprint { start: [0.0, 0.0], heading: 0.0, length: -1.0, courses: 1, ground: 0.0 };
+        assert!(plan_wall(&stones(1), &fp, &WallParams::default()).is_err());
+    }
+}

@@ -1,0 +1,329 @@
+//! A wall build, end to end: a scenario (generated, or read from a file), the simulation
+//! driver started in-process on a loopback zenoh session (the real protocol) or a driver
+//! elsewhere, the tree loaded with the skill nodes and ticked on the machine's clock, progress
+//! reported as it goes, and the report written at the end.
+
+use super::model::{Outcome, PerceptionParams, SceneModel, Whereabouts};
+use super::report::{Report, StoneResult, picture, tables};
+use super::scenario::{BuildParams, generate};
+use super::site::{Activity, Site, SiteConfig};
+use super::tally::{AttemptKind, AttemptOutcome};
+use super::truth::TruthWatch;
+use crate::excavator::{ActParams, Excavator};
+use crate::kinematics::ArmIk;
+use crate::motion::{MotionParams, MotionPlanner};
+use crate::perception::accumulate::SelfFilter;
+use cairn_bt::{ManualClock, Registry, Status, TreeFile};
+use cairn_drivers::client::{MachineClient, Pacing};
+use cairn_drivers::format::plan::WallPlan;
+use cairn_drivers::format::scenario::{Scenario, Source};
+use cairn_drivers::link::{LinkConfig, free_loopback_endpoint};
+use cairn_drivers::machine::MachineDescription;
+use cairn_drivers::sim::world::Surroundings;
+use cairn_drivers::sim::{SimDriver, SimOptions, world_stones};
+use cairn_drivers::stone::catalog::Catalog;
+use std::path::PathBuf;
+use std::sync::Arc;
+use std::time::{Duration, Instant};
+
+/// What to run.
+#[derive(Debug, Clone)]
+pub struct RunOptions {
+    /// The tree file.
+    pub tree: PathBuf,
+    /// A scenario file (else one is generated from `build`).
+    pub scenario: Option<PathBuf>,
+    /// The generated scenario's settings.
+    pub build: BuildParams,
+    /// A driver elsewhere (else the simulator runs in-process).
+    pub connect: Option<String>,
+    /// Pace the in-process simulator to wall time.
+    pub realtime: bool,
+    /// The machine's name in the keys.
+    pub machine_name: String,
+    /// The skills' settings.
+    pub site: SiteConfig,
+    /// Give up after this much machine time, s.
+    pub max_machine_time: f64,
+}
+
+impl Default for RunOptions {
+    fn default() -> Self {
+        RunOptions {
+            tree: PathBuf::from("trees/build_wall.yaml"),
+            scenario: None,
+            build: BuildParams::default(),
+            connect: None,
+            realtime: false,
+            machine_name: "heap".into(),
+            site: SiteConfig::default(),
+            max_machine_time: 4.0 * 3600.0,
+        }
+    }
+}
+
+/// What the progress display is told, about twice a second.
+#[derive(Debug, Clone)]
+pub struct Progress {
+    /// Stones placed, failed, in the plan.
+    pub placed: usize,
+    /// Stones given up.
+    pub failed: usize,
+    /// Plan stones.
+    pub planned: usize,
+    /// Machine time, s.
+    pub machine_time: f64,
+    /// What runs now.
+    pub activity: Activity,
+}
+
+/// The registry a build's trees load with: the engine's nodes and the skills'.
+pub fn registry() -> Registry {
+    let mut r = Registry::new();
+    crate::nodes::register(&mut r);
+    r
+}
+
+/// Runs a build and returns its report (the caller writes it out: [`write_report`]).
+pub fn run(opts: &RunOptions, progress: &mut dyn FnMut(&Progress)) -> Result<(Report, String), String> {
+    let started = Instant::now();
+    // The tree first: a bad file fails before anything starts.
+    let mut reg = registry();
+    let file = TreeFile::load(&opts.tree, &reg).map_err(|e| e.to_string())?;
+    let (scenario, catalog, plan, courses) = match &opts.scenario {
+        Some(path) => {
+            let l = Scenario::load(path).map_err(|e| e.to_string())?;
+            let n = l.plan.stones.len();
+            (l.scenario, l.catalog, l.plan, vec![0; n])
+        }
+        None => {
+            let b = generate(&opts.build)?;
+            let plan = match &b.scenario.task.wall_plan {
+                Source::Inline(p) => p.clone(),
+                Source::File(_) => return Err("the generated plan is inline".into()),
+            };
+            (b.scenario, b.catalog, plan, b.wall.course)
+        }
+    };
+    if plan.stones.is_empty() {
+        return Err("the wall plan has no stones".into());
+    }
+    let machine = MachineDescription::heap().map_err(|e| e.to_string())?;
+    // The link: our own simulator on a free loopback port, or the driver we are told of.
+    let (session, _driver_session, driver) = match &opts.connect {
+        Some(ep) => (LinkConfig::connecting(ep).open().map_err(|e| e.to_string())?, None, None),
+        None => {
+            let ep = free_loopback_endpoint().map_err(|e| e.to_string())?;
+            let ds = LinkConfig::listening(&ep).open().map_err(|e| e.to_string())?;
+            let stones = world_stones(&scenario.world, &catalog)?;
+            let world = &scenario.world;
+            let so = SimOptions {
+                machine_name: opts.machine_name.clone(),
+                realtime: opts.realtime,
+                dt: 1.0 / world.physics.step_hz,
+                around: Surroundings { terrain: world.terrain.clone(), physics: world.physics.clone() },
+                noise: world.sensor_noise.clone(),
+                seed: world.seed,
+                ..SimOptions::default()
+            };
+            let d = SimDriver::spawn(&ds, machine.clone(), &stones, so).map_err(|e| e.to_string())?;
+            let cs = LinkConfig::connecting(&ep).open().map_err(|e| e.to_string())?;
+            (cs, Some(ds), Some(d))
+        }
+    };
+    let truth = TruthWatch::new(&session, &opts.machine_name)?;
+    let pacing = if opts.realtime { Pacing::Free } else { Pacing::Acknowledged };
+    let client =
+        MachineClient::connect(&session, &opts.machine_name, pacing, Duration::from_secs(30)).map_err(|e| e.to_string())?;
+    let ik = Arc::new(ArmIk::new(&machine).map_err(|e| e.to_string())?);
+    let excavator = Excavator {
+        client,
+        motion: MotionPlanner::new(&machine, ik.clone(), MotionParams::default()).map_err(|e| e.to_string())?,
+        filter: SelfFilter::new(&machine, 0.1).map_err(|e| e.to_string())?,
+        machine: machine.clone(),
+        params: ActParams::default(),
+    };
+    let mut config = opts.site.clone();
+    config.grasp.reach = Some(ik);
+    let scene = SceneModel::new(catalog.clone(), plan.clone(), PerceptionParams::default());
+    let site = Arc::new(Site::new(excavator, scene, config));
+    reg.resources.insert(site.clone());
+    let clock = Arc::new(ManualClock::at(site.excavator.now()));
+    let mut tree = file.build(&reg, None, clock.clone()).map_err(|e| e.to_string())?;
+
+    // Tick: on a node's wake-up, or every 20 ms of wall time; the tree's clock is the machine's.
+    let mut last_shown = Instant::now() - Duration::from_secs(1);
+    let status = loop {
+        clock.set(site.excavator.now());
+        let s = tree.tick_once().map_err(|e| e.to_string())?;
+        if s != Status::Running {
+            break s;
+        }
+        if last_shown.elapsed() > Duration::from_millis(500) {
+            progress(&snapshot(&site));
+            last_shown = Instant::now();
+        }
+        if site.tally().machine_time.total() > opts.max_machine_time {
+            tree.halt_tree();
+            break Status::Failure;
+        }
+        if !tree.wake_requested() {
+            tree.wake_signal().wait_timeout(Duration::from_millis(20));
+        }
+    };
+    progress(&snapshot(&site));
+    tracing::info!(?status, "tree finished");
+
+    // The standing check: a few seconds of machine time with the arm parked, placed stones
+    // compared before and after (ground truth).
+    let placed_ids: Vec<String> = {
+        let scene = site.scene();
+        scene
+            .plan
+            .stones
+            .iter()
+            .zip(&scene.outcomes)
+            .filter(|(_, o)| **o == Outcome::Placed)
+            .map(|(s, _)| s.id.value.as_str().to_string())
+            .collect()
+    };
+    let before: Vec<_> = placed_ids.iter().map(|id| truth.pose(id)).collect();
+    let t_end = site.excavator.now() + 3.0;
+    site.excavator.client.acknowledge(t_end + 0.2);
+    let _ = site.excavator.client.wait_until(t_end, Duration::from_secs(30));
+    std::thread::sleep(Duration::from_millis(100));
+    let drift = placed_ids
+        .iter()
+        .zip(&before)
+        .map(|(id, b)| match (truth.pose(id), b) {
+            (Some((a, _)), Some((b, _))) => (a.translation.vector - b.translation.vector).norm(),
+            _ => f64::INFINITY,
+        })
+        .fold(0.0, f64::max);
+    let report = make_report(opts, &site, &truth, &catalog, &plan, &courses, drift, started.elapsed().as_secs_f64());
+    let svg = {
+        let scene = site.scene();
+        let stones: Vec<_> = scene
+            .plan
+            .stones
+            .iter()
+            .filter_map(|ps| {
+                let s = catalog.get(&ps.id.value)?;
+                let (t, _) = truth.pose(ps.id.value.as_str())?;
+                let placed = matches!(scene.stones.get(&ps.id.value), Some(Whereabouts::Placed { .. }));
+                placed.then_some((s, t, Some(ps.t_world_stone())))
+            })
+            .collect();
+        picture(&stones, opts.build.footprint.heading)
+    };
+    drop(tree);
+    drop(driver);
+    Ok((report, svg))
+}
+
+fn snapshot(site: &Site) -> Progress {
+    let scene = site.scene();
+    Progress {
+        placed: scene.outcomes.iter().filter(|o| **o == Outcome::Placed).count(),
+        failed: scene.outcomes.iter().filter(|o| matches!(o, Outcome::Failed(_))).count(),
+        planned: scene.outcomes.len(),
+        machine_time: site.excavator.now(),
+        activity: site.activity(),
+    }
+}
+
+#[allow(clippy::too_many_arguments)]
+fn make_report(
+    opts: &RunOptions,
+    site: &Site,
+    truth: &TruthWatch,
+    catalog: &Catalog,
+    plan: &WallPlan,
+    courses: &[usize],
+    drift: f64,
+    wall_seconds: f64,
+) -> Report {
+    let tally = site.tally();
+    let scene = site.scene();
+    let (grasps, successful, costs) = tables(&tally);
+    let mut stones = Vec::new();
+    let mut placements = [0usize; 4];
+    let mut face = 0.0;
+    let (c, s) = (opts.build.footprint.heading.cos(), opts.build.footprint.heading.sin());
+    for (k, ps) in plan.stones.iter().enumerate() {
+        let id = &ps.id.value;
+        let mine: Vec<_> = tally.attempts.iter().filter(|a| a.stone == *id).collect();
+        let reoriented = mine.iter().any(|a| a.kind != AttemptKind::Placement);
+        let slipped = mine.iter().any(|a| a.outcome == AttemptOutcome::Slipped);
+        let (outcome, reason) = match &scene.outcomes[k] {
+            Outcome::Placed => ("placed", None),
+            Outcome::Failed(r) => ("failed", Some(r.clone())),
+            Outcome::Pending => ("pending", None),
+        };
+        if outcome == "placed" {
+            placements[usize::from(reoriented) * 2 + usize::from(slipped)] += 1;
+            if let Some(st) = catalog.get(id) {
+                let t = ps.t_world_stone();
+                let (mut lo, mut hi) = ((f64::INFINITY, f64::INFINITY), (f64::NEG_INFINITY, f64::NEG_INFINITY));
+                for v in st.mesh().vertices() {
+                    let p = t * v;
+                    let u = c * p.x + s * p.y;
+                    lo = (lo.0.min(u), lo.1.min(p.z));
+                    hi = (hi.0.max(u), hi.1.max(p.z));
+                }
+                face += (hi.0 - lo.0) * (hi.1 - lo.1);
+            }
+        }
+        let error = truth.pose(id.as_str()).map(|(t, _)| {
+            let want = ps.t_world_stone();
+            ((t.translation.vector - want.translation.vector).norm(), t.rotation.angle_to(&want.rotation).to_degrees())
+        });
+        stones.push(StoneResult {
+            id: id.as_str().to_string(),
+            course: courses.get(k).copied().unwrap_or(0),
+            outcome: outcome.into(),
+            reason,
+            reoriented,
+            slipped,
+            attempts: mine.len(),
+            error,
+        });
+    }
+    let placed = placements.iter().sum::<usize>();
+    let mt = tally.machine_time.clone();
+    let per = (placed > 0).then(|| mt.total() / placed as f64);
+    let planner = (!tally.planner_seconds.is_empty())
+        .then(|| tally.planner_seconds.iter().sum::<f64>() / tally.planner_seconds.len() as f64);
+    Report {
+        seed: opts.build.seed,
+        planned: plan.stones.len(),
+        placed,
+        grasps,
+        successful,
+        placements,
+        costs,
+        attempts_per_placement: (placed > 0).then(|| grasps[0] as f64 / placed as f64),
+        planner_seconds: planner,
+        machine_seconds_per_placement: per,
+        face_area: face,
+        area_per_day: (mt.total() > 0.0 && placed > 0).then(|| face / mt.total() * 8.0 * 3600.0),
+        machine_time: mt,
+        standing: drift < 0.01,
+        final_drift: if drift.is_finite() { drift } else { -1.0 },
+        stones,
+        wall_seconds,
+        tally,
+    }
+}
+
+/// Writes `report.md`, `report.json` and `wall.svg` into `dir`.
+pub fn write_report(dir: &std::path::Path, report: &Report, svg: &str) -> Result<(), String> {
+    std::fs::create_dir_all(dir).map_err(|e| format!("{}: {e}", dir.display()))?;
+    let w = |name: &str, text: &str| {
+        let p = dir.join(name);
+        std::fs::write(&p, text).map_err(|e| format!("{}: {e}", p.display()))
+    };
+    w("report.md", &report.markdown())?;
+    w("report.json", &serde_json::to_string_pretty(report).map_err(|e| e.to_string())?)?;
+    w("wall.svg", svg)
+}

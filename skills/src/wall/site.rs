@@ -1,0 +1,505 @@
+//! The site: the excavator, the scene model and the tally, shared by the tree's skill nodes
+//! (one `Arc<Site>` resource). Each method is one skill's work — what its node runs on a
+//! worker — reading and updating the scene model through its one update rule and recording
+//! what happened for the report. The nodes themselves ([`crate::nodes`]) only move values
+//! between ports and these methods.
+
+use super::model::{SceneModel, Update, default_placement};
+use super::tally::{Attempt, AttemptKind, AttemptOutcome, Tally};
+use crate::excavator::{ActError, Cancelled, Excavator, Held};
+use crate::grasp::case::GraspCase;
+use crate::grasp::plan::{GraspPlan, PlanParams, PlannedGrasp};
+use crate::motion::Load;
+use crate::perception::icp::IcpParams;
+use crate::perception::identify::Model;
+use crate::perception::in_hand::refine_in_hand;
+use crate::reorient::{ReorientParams, ReorientPlan, StonePlan, plan_stone};
+use cairn_drivers::geometry::{Point, Pose, Vector};
+use cairn_drivers::machine::JointState;
+use cairn_drivers::stone::StoneId;
+use std::sync::{Arc, Mutex, MutexGuard};
+use std::time::Instant;
+
+/// Settings of the site's skills.
+#[derive(Debug, Clone)]
+pub struct SiteConfig {
+    /// Grasp planning.
+    pub grasp: PlanParams,
+    /// Reorientation planning.
+    pub reorient: ReorientParams,
+    /// Arm poses the scan takes its captures from.
+    pub views: Vec<JointState>,
+    /// Voxel of the map, m.
+    pub voxel: f64,
+    /// A placement counts when the stone rests within this distance (m) …
+    pub place_distance: f64,
+    /// … and this angle (rad) of its desired pose.
+    pub place_angle: f64,
+    /// The stone moving this much relative to the jaws (seen as a change of opening) is a
+    /// slip, m.
+    pub slip_distance: f64,
+    /// The arm pose that holds a stone before the cabin LiDARs for in-hand refinement.
+    pub refine_view: JointState,
+    /// Where stones are set down when they cannot go into the wall (world x, y).
+    pub set_down_spots: Vec<[f64; 2]>,
+}
+
+impl Default for SiteConfig {
+    fn default() -> Self {
+        let view = |turn: f64, boom: f64| JointState(vec![turn, boom, 1.2, 0.5, 0.6, 0.0, 0.0]);
+        SiteConfig {
+            grasp: PlanParams::default(),
+            reorient: ReorientParams::default(),
+            views: vec![view(-2.0, -0.8), view(-1.2, -0.8), view(-0.4, -0.8), view(0.5, -0.8), view(1.4, -0.8)],
+            voxel: 0.03,
+            place_distance: 0.05,
+            place_angle: 5f64.to_radians(),
+            slip_distance: 0.03,
+            refine_view: JointState(vec![0.0, -0.9, 1.6, 0.0, 1.3, 0.0, 0.0]),
+            set_down_spots: vec![[2.5, 3.0], [3.5, -1.5], [1.5, -3.5]],
+        }
+    }
+}
+
+/// The ranked grasps of one planning call, and which is next: what flows between PlanGrasp,
+/// ExecuteGrasp, Place and NextGrasp on the blackboard (as the port type `Grasps`).
+#[derive(Debug, Clone)]
+pub struct Grasps {
+    /// The stone.
+    pub stone: StoneId,
+    /// The plan (grasps in the stone's frame, best first).
+    pub plan: Arc<GraspPlan>,
+    /// Index of the grasp to try.
+    pub next: usize,
+    /// Where the grasp puts the stone and along which direction.
+    pub target: Pose,
+    /// Direction of the final motion into the target.
+    pub placement: Vector,
+    /// What the grasp is for.
+    pub kind: AttemptKind,
+}
+
+impl Grasps {
+    /// The grasp to try, if any is left.
+    pub fn current(&self) -> Option<&PlannedGrasp> {
+        self.plan.grasps.get(self.next)
+    }
+
+    /// The normalized costs of grasp `g`: each cost over its mean across the call's ranked
+    /// grasps.
+    pub fn normalized(&self, g: &PlannedGrasp) -> [f64; 3] {
+        let n = self.plan.grasps.len().max(1) as f64;
+        let mean = self.plan.grasps.iter().fold([0.0; 3], |m, h| {
+            [m[0] + h.costs.align / n, m[1] + h.costs.enc / n, m[2] + h.costs.dist / n]
+        });
+        let div = |a: f64, b: f64| if b.abs() > 1e-12 { a / b } else { 1.0 };
+        [div(g.costs.align, mean[0]), div(g.costs.enc, mean[1]), div(g.costs.dist, mean[2])]
+    }
+}
+
+/// A reorientation in progress (the port type `Reorientation`).
+#[derive(Debug, Clone)]
+pub struct Reorientation {
+    /// The stone.
+    pub stone: StoneId,
+    /// The plan.
+    pub plan: Arc<ReorientPlan>,
+}
+
+/// What the machine is doing, for the progress display.
+#[derive(Debug, Clone, Default)]
+pub struct Activity {
+    /// The running skill.
+    pub skill: String,
+    /// The stone it works on.
+    pub stone: Option<StoneId>,
+}
+
+/// The site.
+pub struct Site {
+    /// The machine.
+    pub excavator: Excavator,
+    /// Beliefs.
+    scene: Mutex<SceneModel>,
+    /// The stone in the jaws.
+    held: Mutex<Option<(StoneId, Held, Grasps)>>,
+    /// What happened.
+    tally: Mutex<Tally>,
+    /// What runs now.
+    activity: Mutex<Activity>,
+    /// Settings.
+    pub config: SiteConfig,
+}
+
+fn lock<T>(m: &Mutex<T>) -> MutexGuard<'_, T> {
+    m.lock().unwrap_or_else(|p| p.into_inner())
+}
+
+fn act(e: ActError) -> String {
+    e.to_string()
+}
+
+impl Site {
+    /// A site.
+    pub fn new(excavator: Excavator, scene: SceneModel, config: SiteConfig) -> Site {
+        Site {
+            excavator,
+            scene: Mutex::new(scene),
+            held: Mutex::new(None),
+            tally: Mutex::new(Tally::default()),
+            activity: Mutex::new(Activity::default()),
+            config,
+        }
+    }
+
+    /// The scene model (locked).
+    pub fn scene(&self) -> MutexGuard<'_, SceneModel> {
+        lock(&self.scene)
+    }
+
+    /// The tally so far.
+    pub fn tally(&self) -> Tally {
+        lock(&self.tally).clone()
+    }
+
+    /// What runs now.
+    pub fn activity(&self) -> Activity {
+        lock(&self.activity).clone()
+    }
+
+    /// Records the running skill.
+    pub fn doing(&self, skill: &str, stone: Option<&StoneId>) {
+        *lock(&self.activity) = Activity { skill: skill.into(), stone: stone.cloned() };
+    }
+
+    /// The next plan stone still pending.
+    pub fn next_stone(&self) -> Option<StoneId> {
+        self.scene().next_pending().map(|s| s.id.value.clone())
+    }
+
+    /// Gives up on a stone, with the reason.
+    pub fn mark_failed(&self, id: &StoneId, reason: &str) {
+        tracing::warn!(stone = id.as_str(), reason, "stone failed");
+        self.scene().apply(Update::Failed(id.clone(), reason.into()));
+    }
+
+    /// Scans the site and makes the result the map.
+    pub fn scan(&self, c: Cancelled<'_>) -> Result<(), String> {
+        let hm = self.scene().height_map();
+        let (map, time) = self.excavator.scan(&self.config.views, &hm, self.config.voxel, c).map_err(act)?;
+        lock(&self.tally).machine_time.scan += time;
+        self.scene().apply(Update::Scanned(map));
+        Ok(())
+    }
+
+    /// Localizes a stone in the latest map (identifying the dump's stones the first time).
+    pub fn localize(&self, id: &StoneId) -> Result<(), String> {
+        let mut scene = self.scene();
+        if scene.loose_pose(id).is_none() {
+            let found = scene.survey().map_err(|e| e.to_string())?;
+            for (sid, pose, fit) in found {
+                scene.apply(Update::Localized(sid, pose, fit));
+            }
+        }
+        let (pose, fit) = scene.locate(id, None).map_err(|e| e.to_string())?;
+        scene.apply(Update::Localized(id.clone(), pose, fit));
+        Ok(())
+    }
+
+    fn case(&self, id: &StoneId) -> Result<(usize, GraspCase), String> {
+        let scene = self.scene();
+        let k = scene.plan_index(id).ok_or_else(|| format!("stone `{}` is not in the wall plan", id.as_str()))?;
+        Ok((k, scene.grasp_case(k).map_err(|e| e.to_string())?))
+    }
+
+    /// Plans grasps for placing a stone where it lies now: the ranked grasps, or the reason
+    /// there are none (the trigger for reorientation).
+    pub fn plan_grasp(&self, id: &StoneId) -> Result<Grasps, String> {
+        let (_, case) = self.case(id)?;
+        let t = Instant::now();
+        let plan = case.plan(&self.excavator.machine.gripper, &self.config.grasp);
+        lock(&self.tally).planner_seconds.push(t.elapsed().as_secs_f64());
+        let plan = plan.map_err(|e| e.to_string())?;
+        if let Some(none) = plan.none {
+            return Err(none.to_string());
+        }
+        let placement = plan.placement;
+        Ok(Grasps { stone: id.clone(), plan: Arc::new(plan), next: 0, target: case.place, placement, kind: AttemptKind::Placement })
+    }
+
+    /// Plans a reorientation for a stone with no direct grasp.
+    pub fn plan_reorientation(&self, id: &StoneId) -> Result<Reorientation, String> {
+        let (_, case) = self.case(id)?;
+        let t = Instant::now();
+        let p = ReorientParams { grasp: self.config.grasp.clone(), ..self.config.reorient.clone() };
+        let r = plan_stone(&case, &self.excavator.machine, &p);
+        lock(&self.tally).planner_seconds.push(t.elapsed().as_secs_f64());
+        match r.map_err(|e| e.to_string())? {
+            StonePlan::Reorient(plan) => Ok(Reorientation { stone: id.clone(), plan: Arc::from(plan) }),
+            StonePlan::Direct(_) => Err("a direct grasp exists: no reorientation needed".into()),
+        }
+    }
+
+    /// The grasps that carry a stone to the flipping zone.
+    pub fn zone_grasps(&self, r: &Reorientation) -> Grasps {
+        Grasps {
+            stone: r.stone.clone(),
+            plan: Arc::new(r.plan.to_zone.clone()),
+            next: 0,
+            target: r.plan.zone,
+            placement: default_placement(),
+            kind: AttemptKind::ToZone,
+        }
+    }
+
+    /// The grasp that turns the stone over, releasing it at the plan's release pose; `None`
+    /// when the plan needs no flip.
+    pub fn flip_grasps(&self, r: &Reorientation) -> Option<Grasps> {
+        let f = r.plan.flip.as_ref()?;
+        let g = PlannedGrasp {
+            t_stone_grasp: f.t_stone_grasp,
+            aperture: f.aperture,
+            angle: f.angle,
+            costs: r.plan.nominal.costs,
+            tier: r.plan.nominal.tier,
+            epsilon: Some(f.epsilon),
+            probability: None,
+        };
+        let plan = GraspPlan { grasps: vec![g], ..r.plan.placement.clone() };
+        Some(Grasps {
+            stone: r.stone.clone(),
+            plan: Arc::new(plan),
+            next: 0,
+            target: r.plan.release,
+            placement: default_placement(),
+            kind: AttemptKind::Flip,
+        })
+    }
+
+    /// Approaches, closes and lifts by the current grasp, and checks the hold.
+    pub fn execute_grasp(&self, grasps: &Grasps, c: Cancelled<'_>) -> Result<(), String> {
+        let g = grasps.current().ok_or("no grasp left")?.clone();
+        let id = &grasps.stone;
+        let (pose, stone) = {
+            let scene = self.scene();
+            let pose = scene.loose_pose(id).ok_or_else(|| format!("stone `{}` is not localized", id.as_str()))?;
+            (pose, scene.stone(id).ok_or("stone not in the catalog")?.clone())
+        };
+        let hm = self.scene().height_map();
+        let attempt = |outcome| Attempt {
+            stone: id.clone(),
+            kind: grasps.kind,
+            rank: grasps.next,
+            costs: grasps.normalized(&g),
+            outcome,
+        };
+        match self.excavator.pick(&pose, &g.t_stone_grasp, g.aperture, stone.mass(), &hm, c) {
+            Ok((held, time)) => {
+                lock(&self.tally).machine_time.grasp += time;
+                self.scene().apply(Update::Picked(id.clone()));
+                *lock(&self.held) = Some((id.clone(), held, grasps.clone()));
+                lock(&self.tally).open(attempt(AttemptOutcome::Held));
+                Ok(())
+            }
+            Err(ActError::Halted) => Err("halted".into()),
+            Err(e @ ActError::Motion(_)) => Err(e.to_string()),
+            Err(e) => {
+                // The jaws closed on nothing or lost the stone: it may have moved.
+                lock(&self.tally).open(attempt(AttemptOutcome::NotHeld));
+                lock(&self.tally).close(AttemptOutcome::NotHeld);
+                self.scene().apply(Update::SetDown(id.clone()));
+                let _ = self.excavator.release_and_retreat(c);
+                Err(e.to_string())
+            }
+        }
+    }
+
+    /// Whether a stone is in the jaws and still held as it was closed on.
+    pub fn holding(&self) -> bool {
+        lock(&self.held).as_ref().is_some_and(|(_, h, _)| self.excavator.holding(h, self.config.slip_distance))
+    }
+
+    /// Whether the held stone slipped (load below half the expected, or the opening changed
+    /// by more than the slip distance); a slip is recorded once.
+    pub fn detect_slip(&self) -> bool {
+        let slipped = lock(&self.held).is_some() && !self.holding();
+        if slipped {
+            lock(&self.tally).mark_slip();
+        }
+        slipped
+    }
+
+    /// Refines how the held stone sits in the jaws: holds it before the cabin LiDARs and
+    /// registers its model to their scan. Keeps the belief when the scan says too little.
+    pub fn in_hand_refine(&self, c: Cancelled<'_>) -> Result<(), String> {
+        let Some((id, held, _)) = lock(&self.held).clone() else { return Err("nothing is held".into()) };
+        let stone = self.scene().stone(&id).cloned().ok_or("stone not in the catalog")?;
+        let hm = self.scene().height_map();
+        let time = self.excavator.move_joints(&self.config.refine_view, &hm, held.carry(&stone), c).map_err(act)?;
+        lock(&self.tally).machine_time.refine += time;
+        let ex = &self.excavator;
+        let mut scan = cairn_drivers::cloud::PointCloud::default();
+        for l in ["cabin_left", "cabin_right"] {
+            ex.client.acknowledge(ex.now() + 0.2);
+            if let Ok((cloud, _, _)) = ex.client.scan(l, std::time::Duration::from_secs(20)) {
+                scan.extend(&cloud);
+            }
+        }
+        let q = ex.joints().map_err(act)?;
+        let kin = ex.motion.kinematics();
+        let t_world_tcp = ex.motion.tcp(&q).map_err(|e| e.to_string())?;
+        let t_world_gripper = kin.link_pose(&q, &ex.machine.gripper.link.value).map_err(|e| e.to_string())?;
+        let jaw = ex.client.gripper().and_then(|g| ex.machine.gripper.angle_for_aperture(g.opening)).unwrap_or(0.0);
+        // Only what lies near the believed stone.
+        let believed = t_world_tcp * held.t_tcp_stone;
+        let r = stone.bounding_radius() + 0.15;
+        let near = scan.filtered(|_, p| (p - Point::from(believed.translation.vector)).norm() < r);
+        let mut rng = <rand_chacha::ChaCha8Rng as rand::SeedableRng>::seed_from_u64(3);
+        let Some(model) = Model::new(cairn_drivers::mesh::sample::sample_surface(stone.mesh(), 6000, &mut rng)) else {
+            return Ok(());
+        };
+        let t_gripper_stone = t_world_gripper.inverse() * believed;
+        let params = IcpParams { max_iterations: 30, ..IcpParams::default() };
+        if near.len() >= 100
+            && let Ok(r) = refine_in_hand(&near, &t_world_gripper, &t_gripper_stone, jaw, &model.cloud, &model.index, &ex.filter, &params)
+            && r.icp.fitness >= 0.6
+        {
+            let t_tcp_stone = t_world_tcp.inverse() * t_world_gripper * r.t_gripper_stone;
+            let moved = (t_tcp_stone.translation.vector - held.t_tcp_stone.translation.vector).norm();
+            tracing::debug!(stone = id.as_str(), moved, fitness = r.icp.fitness, points = near.len(), "in-hand refinement");
+            if moved < 0.3
+                && let Some(h) = lock(&self.held).as_mut()
+            {
+                h.1.t_tcp_stone = t_tcp_stone;
+            }
+        }
+        Ok(())
+    }
+
+    /// Places the held stone at its grasps' target. A placement whose motion cannot be
+    /// planned is an out-of-wall placement: the stone is set down and the reason returned.
+    pub fn place(&self, c: Cancelled<'_>) -> Result<(), String> {
+        let Some((id, held, grasps)) = lock(&self.held).clone() else { return Err("nothing is held".into()) };
+        let stone = self.scene().stone(&id).cloned().ok_or("stone not in the catalog")?;
+        let hm = self.scene().height_map();
+        let carry = held.carry(&stone);
+        match self.excavator.place(&held, &grasps.target, grasps.placement, &hm, carry, c) {
+            Ok(time) => {
+                lock(&self.tally).machine_time.place += time;
+                *lock(&self.held) = None;
+                let mut scene = self.scene();
+                if grasps.kind == AttemptKind::Placement {
+                    lock(&self.tally).close(AttemptOutcome::Released);
+                    scene.apply(Update::Placed(id.clone(), grasps.target));
+                } else {
+                    lock(&self.tally).close(AttemptOutcome::Moved);
+                    scene.apply(Update::Localized(id.clone(), grasps.target, 0.0));
+                }
+                Ok(())
+            }
+            Err(ActError::Halted) => Err("halted".into()),
+            Err(e) => {
+                let why = e.to_string();
+                lock(&self.tally).close(AttemptOutcome::OutOfWall);
+                self.set_down(&id, &held, &stone, c)?;
+                Err(format!("placement not executed ({why}); the stone was set down"))
+            }
+        }
+    }
+
+    /// Sets the held stone down beside the machine (where it can be grasped again).
+    fn set_down(&self, id: &StoneId, held: &Held, stone: &cairn_drivers::stone::Stone, c: Cancelled<'_>) -> Result<(), String> {
+        let hm = self.scene().height_map();
+        let spot = self
+            .config
+            .set_down_spots
+            .iter()
+            .find(|s| hm.top(s[0], s[1], stone.bounding_radius() + 0.3) < self.scene().ground + 0.1)
+            .copied();
+        let ground = self.scene().ground;
+        let ex = &self.excavator;
+        let mut time = 0.0;
+        if let Some([x, y]) = spot {
+            // Over the spot, the stone's lowest point a little above the ground.
+            let t_world_tcp = ex.motion.tcp(&ex.joints().map_err(act)?).map_err(|e| e.to_string())?;
+            let lowest = stone.mesh().vertices().iter().map(|v| (t_world_tcp.rotation * (held.t_tcp_stone * v)).z).fold(f64::INFINITY, f64::min);
+            let target = Pose::from_parts(nalgebra::Translation3::new(x, y, ground - lowest + 0.05), t_world_tcp.rotation);
+            let q0 = ex.joints().map_err(act)?;
+            if let Ok(traj) = ex.motion.via(&q0, &target, Some(-Vector::z()), &hm, held.carry(stone), false) {
+                time += ex.follow(&traj, c).map_err(act)?;
+            }
+        }
+        let tcp = ex.motion.tcp(&ex.joints().map_err(act)?).map_err(|e| e.to_string())?;
+        let lowest = stone.mesh().vertices().iter().map(|v| (tcp.rotation * (held.t_tcp_stone * v)).z).fold(f64::INFINITY, f64::min);
+        time += ex.set_down(-lowest, ground, c).map_err(act)?;
+        lock(&self.tally).machine_time.recover += time;
+        *lock(&self.held) = None;
+        self.scene().apply(Update::SetDown(id.clone()));
+        Ok(())
+    }
+
+    /// Checks a placement: scans, localizes the stone near its desired pose, and accepts it
+    /// when within the tolerances (the scene model then holds it as placed); otherwise the
+    /// stone is loose again where it was found.
+    pub fn is_placed(&self, id: &StoneId, c: Cancelled<'_>) -> Result<(), String> {
+        self.scan(c)?;
+        let mut scene = self.scene();
+        let k = scene.plan_index(id).ok_or("not in the plan")?;
+        let desired = scene.plan.stones[k].t_world_stone();
+        // Locate as a loose stone starting from the desired pose.
+        scene.apply(Update::Localized(id.clone(), desired, 0.0));
+        let found = scene.locate(id, None);
+        let (pose, fit) = match found {
+            Ok(f) => f,
+            Err(e) => {
+                scene.apply(Update::SetDown(id.clone()));
+                return Err(format!("the placed stone was not found: {e}"));
+            }
+        };
+        let d = (pose.translation.vector - desired.translation.vector).norm();
+        let a = pose.rotation.angle_to(&desired.rotation);
+        lock(&self.tally).record_placement(id, d, a);
+        if d <= self.config.place_distance && a <= self.config.place_angle {
+            scene.apply(Update::Placed(id.clone(), pose));
+            Ok(())
+        } else {
+            scene.apply(Update::Localized(id.clone(), pose, fit));
+            Err(format!("placed {:.0} mm and {:.1}° from its desired pose", d * 1e3, a.to_degrees()))
+        }
+    }
+
+    /// After a slip: lowers the stone to the ground, opens, backs off; the stone must then be
+    /// localized again (its old belief is dropped).
+    pub fn relocalize_after_slip(&self, c: Cancelled<'_>) -> Result<(), String> {
+        let held = lock(&self.held).clone();
+        if let Some((id, h, _)) = held {
+            let stone = self.scene().stone(&id).cloned().ok_or("stone not in the catalog")?;
+            let ex = &self.excavator;
+            let tcp = ex.motion.tcp(&ex.joints().map_err(act)?).map_err(|e| e.to_string())?;
+            let lowest = stone.mesh().vertices().iter().map(|v| (tcp.rotation * (h.t_tcp_stone * v)).z).fold(f64::INFINITY, f64::min);
+            let ground = self.scene().ground;
+            let time = ex.set_down(-lowest, ground, c).map_err(act)?;
+            lock(&self.tally).machine_time.recover += time;
+            *lock(&self.held) = None;
+            self.scene().apply(Update::SetDown(id));
+        }
+        Ok(())
+    }
+
+    /// Moves the arm to the carry pose high above the site (after a skill left it low).
+    pub fn park(&self, c: Cancelled<'_>) -> Result<(), String> {
+        let hm = self.scene().height_map();
+        let carry = match lock(&self.held).as_ref() {
+            Some((id, h, _)) => self.scene().stone(id).map_or(Load::EMPTY, |s| h.carry(s)),
+            None => Load::EMPTY,
+        };
+        let t = self.excavator.move_joints(&cairn_drivers::sim::carry_pose(), &hm, carry, c).map_err(act)?;
+        lock(&self.tally).machine_time.recover += t;
+        Ok(())
+    }
+
+    /// Stops the machine (a node was halted).
+    pub fn stop(&self) {
+        self.excavator.stop();
+    }
+}

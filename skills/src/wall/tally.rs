@@ -1,0 +1,141 @@
+//! What happened during a build, grasp by grasp, for the report's tables: every grasp
+//! attempt with what it was for, its normalized costs and how it ended; each placement's
+//! measured error; the machine time per activity; the planner's time per call.
+
+use cairn_drivers::stone::StoneId;
+use serde::Serialize;
+
+/// What a grasp is for.
+#[derive(Debug, Clone, Copy, PartialEq, Eq, Serialize)]
+pub enum AttemptKind {
+    /// Into the wall.
+    Placement,
+    /// To the flipping zone.
+    ToZone,
+    /// Turning the stone over in the zone.
+    Flip,
+}
+
+/// How a grasp attempt ended.
+#[derive(Debug, Clone, Copy, PartialEq, Eq, Serialize)]
+pub enum AttemptOutcome {
+    /// Lifted and held; still in the jaws.
+    Held,
+    /// Not held after closing and the check lift.
+    NotHeld,
+    /// Released at its wall pose.
+    Released,
+    /// Released where it was carried (flipping zone, intermediate pose).
+    Moved,
+    /// Lifted, but the placement was not executed; set down.
+    OutOfWall,
+    /// Slipped between closing and release.
+    Slipped,
+    /// Halted before it ended.
+    Halted,
+}
+
+/// One grasp attempt.
+#[derive(Debug, Clone, PartialEq, Serialize)]
+pub struct Attempt {
+    /// The stone.
+    #[serde(serialize_with = "id")]
+    pub stone: StoneId,
+    /// What for.
+    pub kind: AttemptKind,
+    /// Rank of the grasp in its planning call (0: the best).
+    pub rank: usize,
+    /// Normalized costs (align, enc, dist): each over its mean across the call's ranked grasps.
+    pub costs: [f64; 3],
+    /// How it ended.
+    pub outcome: AttemptOutcome,
+}
+
+fn id<S: serde::Serializer>(id: &StoneId, s: S) -> Result<S::Ok, S::Error> {
+    s.serialize_str(id.as_str())
+}
+
+/// Machine time by activity, s.
+#[derive(Debug, Clone, Default, PartialEq, Serialize)]
+pub struct MachineTime {
+    /// Scanning.
+    pub scan: f64,
+    /// Approach, close, check lift.
+    pub grasp: f64,
+    /// In-hand refinement.
+    pub refine: f64,
+    /// Transit, set-down, release, retreat.
+    pub place: f64,
+    /// Recovery (set-downs after slips, parking).
+    pub recover: f64,
+}
+
+impl MachineTime {
+    /// All of it.
+    pub fn total(&self) -> f64 {
+        self.scan + self.grasp + self.refine + self.place + self.recover
+    }
+}
+
+/// A measured placement.
+#[derive(Debug, Clone, PartialEq, Serialize)]
+pub struct PlacementCheck {
+    /// The stone.
+    #[serde(serialize_with = "id")]
+    pub stone: StoneId,
+    /// Distance from the desired pose, m (as localized).
+    pub distance: f64,
+    /// Angle from the desired pose, rad (as localized).
+    pub angle: f64,
+}
+
+/// The tally of a build.
+#[derive(Debug, Clone, Default, PartialEq, Serialize)]
+pub struct Tally {
+    /// Every grasp attempt, in order.
+    pub attempts: Vec<Attempt>,
+    /// Placement checks, in order.
+    pub checks: Vec<PlacementCheck>,
+    /// Machine time.
+    pub machine_time: MachineTime,
+    /// Wall time of each planning call, s.
+    pub planner_seconds: Vec<f64>,
+    #[serde(skip)]
+    open: Option<usize>,
+}
+
+impl Tally {
+    /// A grasp closed on its stone (or failed to): the attempt stays open while it is held.
+    pub fn open(&mut self, a: Attempt) {
+        let held = a.outcome == AttemptOutcome::Held;
+        self.attempts.push(a);
+        self.open = held.then_some(self.attempts.len() - 1);
+    }
+
+    /// The held attempt ends.
+    pub fn close(&mut self, outcome: AttemptOutcome) {
+        if let Some(k) = self.open.take() {
+            self.attempts[k].outcome = outcome;
+        }
+    }
+
+    /// The held stone slipped.
+    pub fn mark_slip(&mut self) {
+        self.close(AttemptOutcome::Slipped);
+    }
+
+    /// A placement was measured.
+    pub fn record_placement(&mut self, id: &StoneId, distance: f64, angle: f64) {
+        self.checks.push(PlacementCheck { stone: id.clone(), distance, angle });
+    }
+
+    /// Attempts whose stone was lifted and held (every outcome but "not held").
+    pub fn succeeded(&self) -> usize {
+        self.attempts.iter().filter(|a| a.outcome != AttemptOutcome::NotHeld).count()
+    }
+
+    /// Attempts that ended so.
+    pub fn count(&self, kind: Option<AttemptKind>, outcome: AttemptOutcome) -> usize {
+        self.attempts.iter().filter(|a| kind.is_none_or(|k| a.kind == k) && a.outcome == outcome).count()
+    }
+}
