@@ -26,7 +26,7 @@ fn schemas_describe_the_fields() {
 fn committed_tree_schema_is_current_and_every_shipped_tree_points_at_it() {
     let root = Path::new(env!("CARGO_MANIFEST_DIR"));
     let committed = std::fs::read_to_string(root.join("trees/cairn.schema.json")).unwrap_or_default();
-    let generated = cairn_bt::schema::tree_schema_text(&cairn_bt::Registry::new());
+    let generated = cairn_bt::schema::tree_schema_text(&cairn_skills::wall::run::registry());
     assert!(committed == generated, "trees/cairn.schema.json is stale: run scripts/update-schemas");
     fn walk(dir: &Path, out: &mut Vec<std::path::PathBuf>) {
         for e in std::fs::read_dir(dir).unwrap().flatten() {

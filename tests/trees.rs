@@ -41,7 +41,7 @@ fn cairn(args: &[&str]) -> (i32, String, String) {
 
 #[test]
 fn valid_fixtures_and_shipped_trees_validate() {
-    let reg = Registry::new();
+    let reg = cairn_skills::wall::run::registry();
     let mut files = fixtures("valid-");
     shipped(&Path::new(env!("CARGO_MANIFEST_DIR")).join("trees"), &mut files);
     assert!(files.len() >= 5, "{files:?}");

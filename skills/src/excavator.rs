@@ -11,7 +11,7 @@ use crate::motion::{HeightMap, Load, MotionError, MotionPlanner, Trajectory};
 use crate::perception::accumulate::{Capture, SelfFilter, accumulate};
 use cairn_drivers::client::{ClientError, MachineClient};
 use cairn_drivers::cloud::{PointCloud, SourceLabel};
-use cairn_drivers::geometry::{Pose, Vector};
+use cairn_drivers::geometry::{Point, Pose, Vector};
 use cairn_drivers::machine::{JointState, MachineDescription};
 use cairn_drivers::wire::messages::Action;
 use std::time::{Duration, Instant};
@@ -178,21 +178,32 @@ impl Excavator {
         self.execute(Action::Close { force: self.params.clamp_force }, 5.0, cancelled)
     }
 
-    /// Moves the arm to `q` in joint space, at a safe height first when the tool is low.
-    pub fn move_joints(
-        &self,
-        q: &JointState,
-        map: &HeightMap,
-        carry: Load,
-        cancelled: Cancelled<'_>,
-    ) -> Result<f64, ActError> {
+    /// Moves the arm to `q` in joint space: directly when that stays clear of the map (the
+    /// scan views, parking), else by way of a lift and a transit at a safe height.
+    pub fn move_joints(&self, q: &JointState, map: &HeightMap, carry: Load, cancelled: Cancelled<'_>) -> Result<f64, ActError> {
         let q0 = self.joints()?;
+        let direct = self.motion.time(&[q0.clone(), q.clone()]);
+        if self.motion.check(&direct, map, carry, "the move").is_ok() {
+            return self.follow(&direct, cancelled);
+        }
         let target = self.motion.tcp(q)?;
         let mut traj = self.motion.via(&q0, &target, Some(-Vector::z()), map, carry, false)?;
         // The via move ends at the pose; end exactly at the requested joints.
         let end = traj.end().cloned().unwrap_or(q0);
         traj = traj.then(self.motion.time(&[end, q.clone()]));
         self.follow(&traj, cancelled)
+    }
+
+    /// The jaw angle now, from the reported opening (the nearest angle within the jaws'
+    /// limits: opened past the rated aperture, they are at their outer limit).
+    pub fn jaw_angle(&self) -> f64 {
+        let g = &self.machine.gripper;
+        let [lo, hi] = g.jaw_angle_limits.value;
+        let opening = self.client.gripper().map_or(0.0, |s| s.opening);
+        if opening >= g.aperture_at(hi).min(g.max_aperture.value) {
+            return hi;
+        }
+        g.angle_for_aperture(opening.max(g.aperture_at(lo)).max(0.0)).unwrap_or(lo)
     }
 
     /// Scans: the arm LiDAR and the cabin LiDARs at each of `views` (joint states the arm
@@ -211,15 +222,14 @@ impl Excavator {
         for (k, q) in views.iter().enumerate() {
             machine_time += self.move_joints(q, map, Load::EMPTY, cancelled)?;
             let q_now = self.joints()?;
-            let jaw = self.client.gripper().map_or(0.0, |g| {
-                self.machine
-                    .gripper
-                    .angle_for_aperture(g.opening.clamp(0.0, self.machine.gripper.max_aperture.value))
-                    .unwrap_or(0.0)
-            });
+            let jaw = self.jaw_angle();
+            // The roto-tilt and gripper are bigger than the boxes the self-filter knows: at a
+            // scan view (tool high, nothing in the jaws) drop everything near the tool.
+            let tcp = Point::from(self.motion.tcp(&q_now)?.translation.vector);
             for (l, name) in lidars.iter().enumerate() {
                 self.client.acknowledge(self.now() + 0.2);
                 let (cloud, t_world_sensor, _) = self.client.scan(name, Duration::from_secs(20))?;
+                let cloud = cloud.filtered(|_, p| (p - tcp).norm() > 1.6);
                 let label = SourceLabel((k * lidars.len() + l).min(u16::MAX as usize) as u16);
                 captures.push(Capture {
                     cloud: cloud.transformed(&t_world_sensor.inverse()),
@@ -247,10 +257,12 @@ impl Excavator {
         map: &HeightMap,
         cancelled: Cancelled<'_>,
     ) -> Result<(Held, f64), ActError> {
-        let mut time = self.open(aperture + self.params.open_margin, cancelled)?;
+        // Plan the whole approach before anything moves: an unreachable pre-grasp costs no
+        // machine time.
         let q0 = self.joints()?;
         let target = t_world_stone * t_stone_grasp;
         let traj = self.motion.via(&q0, &target, None, map, Load::EMPTY, true)?;
+        let mut time = self.open(aperture + self.params.open_margin, cancelled)?;
         time += self.follow(&traj, cancelled)?;
         // The tool may have turned half a turn about the approach (the symmetric gripper).
         let t_world_tcp = self.motion.tcp(&self.joints()?)?;

@@ -346,14 +346,25 @@ impl MotionPlanner {
         let least = pre.translation.z.max(floor + p.clearance / 2.0);
         // The full clearance when the arm reaches that high there, else lower, down to half.
         let heights = [1.0, 0.75, 0.5].map(|f| (floor + p.clearance * f).max(least));
-        let mut last_err = None;
+        let mut first_err = None;
         for transit_z in heights {
             match self.via_at(q0, &start, &pre, &t_target, transit_z, map, carry) {
                 Ok(t) => return Ok(t),
-                Err(e) => last_err = Some(e),
+                Err(e) => {
+                    first_err.get_or_insert(e);
+                }
             }
         }
-        Err(last_err.unwrap_or(MotionError::Kinematics("no transit height".into())))
+        // When the pre-pose cannot be raised (a tilted approach far out), a joint-space
+        // transit straight to it, if that stays clear of the map.
+        let q_pre = self.solve_near(&pre, q0, false, "the pre-pose");
+        if let Ok(q_pre) = q_pre {
+            let transit = self.time(&[q0.clone(), q_pre.clone()]);
+            if self.check(&transit, map, carry, "the transit").is_ok() {
+                return Ok(transit.then(self.straight(&q_pre, &t_target, "the approach")?));
+            }
+        }
+        Err(first_err.unwrap_or(MotionError::Kinematics("no transit height".into())))
     }
 
     #[allow(clippy::too_many_arguments)]
@@ -522,6 +533,29 @@ mod tests {
             for (j, r) in p.rates.iter().enumerate() {
                 assert!((w[1].1.0[j] - w[0].1.0[j]).abs() / dt <= r * 0.8 * 1.001, "joint {j}");
             }
+        }
+    }
+}
+#[cfg(test)]
+mod reach_probe {
+    use super::*;
+    #[test]
+    fn probe() {
+        let m = MachineDescription::heap().unwrap();
+        let ik = ArmIk::new(&m).unwrap();
+        for z in [0.3, 0.6, 1.0, 1.5] {
+            let mut row = String::new();
+            for r10 in (25..95).step_by(5) {
+                let r = r10 as f64 / 10.0;
+                let mut ok = 0;
+                for k in 0..8 {
+                    let a = k as f64 * std::f64::consts::PI / 8.0;
+                    let p = crate::kinematics::tool_pose(Point::new(0.0, -r, z), -Vector::z(), Vector::new(a.cos(), a.sin(), 0.0)).unwrap();
+                    ok += usize::from(ik.reachable(&p));
+                }
+                row += &format!("{r}:{ok} ");
+            }
+            eprintln!("z {z}: {row}");
         }
     }
 }

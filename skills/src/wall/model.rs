@@ -6,9 +6,9 @@
 use crate::grasp::case::GraspCase;
 use crate::motion::HeightMap;
 use crate::perception::icp::{IcpParams, point_to_plane};
-use crate::perception::identify::{IdentifyParams, Model, Verdict, identify};
+use crate::perception::identify::Model;
 use crate::perception::localize::{LocalizeParams, localize};
-use crate::perception::segment::{Segment, segment_objects};
+use crate::perception::segment::{Segment, ransac_plane, segment_objects};
 use cairn_drivers::cloud::PointCloud;
 use cairn_drivers::format::plan::{PlannedStone, WallPlan};
 use cairn_drivers::geometry::{Point, Pose, Vector};
@@ -71,7 +71,8 @@ pub enum Update {
 pub struct PerceptionParams {
     /// Points more than this above the ground are object candidates, m.
     pub clearance: f64,
-    /// Clustering distance, m.
+    /// Clustering distance, m (0.2: the LiDAR rings lie 0.1–0.2 m apart on a stone 5 m out,
+    /// and dump stones lie more than 0.3 m apart).
     pub tolerance: f64,
     /// Fewest points of a segment.
     pub min_points: usize,
@@ -83,7 +84,7 @@ pub struct PerceptionParams {
 
 impl Default for PerceptionParams {
     fn default() -> Self {
-        PerceptionParams { clearance: 0.04, tolerance: 0.1, min_points: 30, min_fitness: 0.6, own_distance: 0.05 }
+        PerceptionParams { clearance: 0.04, tolerance: 0.2, min_points: 30, min_fitness: 0.6, own_distance: 0.05 }
     }
 }
 
@@ -147,8 +148,8 @@ impl SceneModel {
     pub fn apply(&mut self, u: Update) {
         match u {
             Update::Scanned(map) => {
-                if let Ok((plane, _)) = segment_objects(&map, None, self.params.clearance, 1.0, usize::MAX) {
-                    self.ground = -plane.offset / plane.normal.z.max(1e-6);
+                if let Ok((plane, _)) = ransac_plane(&map, self.params.clearance.max(0.005), 200, 1) {
+                    self.ground = plane.offset / plane.normal.z.max(1e-6);
                 }
                 self.map = map;
             }
@@ -208,7 +209,7 @@ impl SceneModel {
     }
 
     /// Segments of the latest map (object candidates above the ground).
-    fn segments(&self) -> Result<Vec<Segment>, LocateError> {
+    pub fn segments(&self) -> Result<Vec<Segment>, LocateError> {
         if self.map.is_empty() {
             return Err(LocateError::Map("nothing scanned yet".into()));
         }
@@ -227,17 +228,20 @@ impl SceneModel {
         let prior = self.loose_pose(id);
         let hint = prior.map(|p| Point::from(p.translation.vector)).or(near);
         let r = stone.bounding_radius();
-        // Segments near the hint first; without one, every segment not already explained.
+        // Without a belief or a hint, only identification can say which segment it is.
+        let Some(hint) = hint else {
+            return Err(LocateError::NotFound(id.as_str().into(), " (not identified in the dump)".into()));
+        };
+        // The segments near the belief, nearest first.
         let mut order: Vec<(f64, &Segment)> = segments
             .iter()
             .filter(|s| s.len() >= self.params.min_points)
-            .filter(|s| hint.is_some() || !self.explained(&s.centroid, Some(id)))
-            .map(|s| (hint.map_or(0.0, |h| (s.centroid - h).xy().norm()), s))
+            .map(|s| ((s.centroid - hint).xy().norm(), s))
             .filter(|(d, _)| *d < r + 1.0)
             .collect();
         order.sort_by(|a, b| a.0.total_cmp(&b.0));
         let mut best: Option<(Pose, f64)> = None;
-        for (_, seg) in order.iter().take(if hint.is_some() { 2 } else { usize::MAX }) {
+        for (_, seg) in order.iter().take(2) {
             let cloud = seg.cloud(&self.map);
             let size = cloud.aabb().map_or(0.0, |b| b.extents().norm());
             if size > model.diameter * 1.2 {
@@ -268,25 +272,65 @@ impl SceneModel {
         }
     }
 
-    /// Identifies every segment of the latest map among the catalog stones not yet
-    /// believed anywhere: (stone, pose, fitness) for each confident match.
+    /// Identifies the segments of the latest map not explained by a believed stone among the
+    /// catalog stones not believed anywhere: every size-compatible (segment, stone) pair is
+    /// localized, and pairs are assigned best fitness first, each segment and stone once.
+    /// Returns (stone, pose, fitness) for each assignment above the least fitness.
     pub fn survey(&self) -> Result<Vec<(StoneId, Pose, f64)>, LocateError> {
         let segments = self.segments()?;
-        let mut found: Vec<(StoneId, Pose, f64)> = Vec::new();
-        let p = IdentifyParams { min_fitness: self.params.min_fitness, ..IdentifyParams::default() };
-        for seg in &segments {
+        let free: Vec<usize> = (0..self.ids.len()).filter(|&k| !self.stones.contains_key(&self.ids[k])).collect();
+        let mut pairs: Vec<(f64, usize, usize, Pose)> = Vec::new();
+        for (si, seg) in segments.iter().enumerate() {
             if self.explained(&seg.centroid, None) {
                 continue;
             }
             let cloud = seg.cloud(&self.map);
-            if let Ok(Verdict::Identified { model, localization, .. }) = identify(&cloud, &self.models, &p) {
-                let id = self.ids[model].clone();
-                if !self.stones.contains_key(&id) && !found.iter().any(|(f, _, _)| *f == id) {
-                    found.push((id, localization.icp.t_target_source.inverse(), localization.icp.fitness));
+            let size = cloud.aabb().map_or(0.0, |b| b.extents().norm());
+            for &k in &free {
+                let m = &self.models[k];
+                if size > m.diameter * 1.2 {
+                    continue;
+                }
+                if let Ok(l) = localize(&cloud, &m.cloud, &m.index, &LocalizeParams::default()) {
+                    let best = std::iter::once(&l.icp)
+                        .chain(l.runner_up.as_ref())
+                        .map(|icp| {
+                            let pose = icp.t_target_source.inverse();
+                            (self.plausible(m, &pose, &cloud, icp.fitness), pose)
+                        })
+                        .max_by(|a, b| a.0.total_cmp(&b.0));
+                    if let Some((score, pose)) = best {
+                        pairs.push((score, si, k, pose));
+                    }
                 }
             }
         }
+        pairs.sort_by(|a, b| b.0.total_cmp(&a.0));
+        let (mut used_seg, mut used_model) = (Vec::new(), Vec::new());
+        let mut found = Vec::new();
+        for (fit, si, k, pose) in pairs {
+            if fit < self.params.min_fitness || used_seg.contains(&si) || used_model.contains(&k) {
+                continue;
+            }
+            used_seg.push(si);
+            used_model.push(k);
+            found.push((self.ids[k].clone(), pose, fit));
+        }
         Ok(found)
+    }
+
+    /// A loose stone's registration score: its fitness, less what the pose gets physically
+    /// wrong — a loose stone rests on the ground (its lowest point there), and its top is the
+    /// segment's top (the top is what the elevated LiDARs always see). A partial view fits
+    /// many stones; these two tell the floating or sunken wrong ones apart.
+    fn plausible(&self, m: &Model, pose: &Pose, segment: &PointCloud, fitness: f64) -> f64 {
+        let (lo, hi) = m.cloud.points.iter().fold((f64::INFINITY, f64::NEG_INFINITY), |(lo, hi), p| {
+            let z = (pose * p).z;
+            (lo.min(z), hi.max(z))
+        });
+        let seg_top = segment.points.iter().map(|p| p.z).fold(f64::NEG_INFINITY, f64::max);
+        let off = |d: f64| (d.abs() - 0.03).max(0.0);
+        fitness - 3.0 * off(lo - self.ground) - 3.0 * off(hi - seg_top)
     }
 
     /// Whether a point is explained by a stone believed somewhere (other than `except`).

@@ -73,14 +73,16 @@ pub fn generate(p: &BuildParams) -> Result<Build, String> {
         stones.push(boulder(id.clone(), seed, &BoulderParams::default()).map_err(|e| e.to_string())?);
         entries.push(CatalogEntry::procedural(id, seed, None));
     }
-    // The dump: rings on the machine's right (−y), arcs from −40° to −140° of heading.
+    // The dump: two rings on the machine's right (−y), arcs from −35° to −145° of heading,
+    // 5 to 7 m out — where the cabin LiDARs see stones well and the arm reaches them from
+    // above (closer in, the LiDARs' lowest beams pass over them).
     let pitch = 2.0 * stones.iter().map(Stone::bounding_radius).fold(0.0, f64::max) + 0.3;
     let mut slots = Vec::new();
-    for r in [3.8, 3.8 + pitch, 3.8 + 2.0 * pitch, 3.8 + 3.0 * pitch] {
-        let span = 100f64.to_radians();
+    for r in [5.0, (5.0 + pitch).min(7.0)] {
+        let span = 110f64.to_radians();
         let n = ((span * r) / pitch).floor() as usize + 1;
         for k in 0..n {
-            let a = -40f64.to_radians() - span * k as f64 / (n - 1).max(1) as f64;
+            let a = -35f64.to_radians() - span * k as f64 / (n - 1).max(1) as f64;
             slots.push([r * a.cos(), r * a.sin()]);
         }
     }

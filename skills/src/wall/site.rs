@@ -50,7 +50,7 @@ impl Default for SiteConfig {
         SiteConfig {
             grasp: PlanParams::default(),
             reorient: ReorientParams::default(),
-            views: vec![view(-2.0, -0.8), view(-1.2, -0.8), view(-0.4, -0.8), view(0.5, -0.8), view(1.4, -0.8)],
+            views: vec![view(-2.2, -0.8), view(-1.5, -0.8), view(-0.8, -0.8), view(0.1, -0.8), view(1.2, -0.8)],
             voxel: 0.03,
             place_distance: 0.05,
             place_angle: 5f64.to_radians(),
@@ -276,9 +276,9 @@ impl Site {
         })
     }
 
-    /// Approaches, closes and lifts by the current grasp, and checks the hold.
+    /// Approaches, closes and lifts by the current grasp (or, when the arm cannot move to
+    /// it, the next one it can), and checks the hold.
     pub fn execute_grasp(&self, grasps: &Grasps, c: Cancelled<'_>) -> Result<(), String> {
-        let g = grasps.current().ok_or("no grasp left")?.clone();
         let id = &grasps.stone;
         let (pose, stone) = {
             let scene = self.scene();
@@ -286,32 +286,41 @@ impl Site {
             (pose, scene.stone(id).ok_or("stone not in the catalog")?.clone())
         };
         let hm = self.scene().height_map();
-        let attempt = |outcome| Attempt {
-            stone: id.clone(),
-            kind: grasps.kind,
-            rank: grasps.next,
-            costs: grasps.normalized(&g),
-            outcome,
-        };
-        match self.excavator.pick(&pose, &g.t_stone_grasp, g.aperture, stone.mass(), &hm, c) {
-            Ok((held, time)) => {
-                lock(&self.tally).machine_time.grasp += time;
-                self.scene().apply(Update::Picked(id.clone()));
-                *lock(&self.held) = Some((id.clone(), held, grasps.clone()));
-                lock(&self.tally).open(attempt(AttemptOutcome::Held));
-                Ok(())
-            }
-            Err(ActError::Halted) => Err("halted".into()),
-            Err(e @ ActError::Motion(_)) => Err(e.to_string()),
-            Err(e) => {
-                // The jaws closed on nothing or lost the stone: it may have moved.
-                lock(&self.tally).open(attempt(AttemptOutcome::NotHeld));
-                lock(&self.tally).close(AttemptOutcome::NotHeld);
-                self.scene().apply(Update::SetDown(id.clone()));
-                let _ = self.excavator.release_and_retreat(c);
-                Err(e.to_string())
+        let mut grasps = grasps.clone();
+        let mut motion_error = None;
+        while let Some(g) = grasps.current().cloned() {
+            let attempt = |outcome| Attempt {
+                stone: id.clone(),
+                kind: grasps.kind,
+                rank: grasps.next,
+                costs: grasps.normalized(&g),
+                outcome,
+            };
+            match self.excavator.pick(&pose, &g.t_stone_grasp, g.aperture, stone.mass(), &hm, c) {
+                Ok((held, time)) => {
+                    lock(&self.tally).machine_time.grasp += time;
+                    self.scene().apply(Update::Picked(id.clone()));
+                    lock(&self.tally).open(attempt(AttemptOutcome::Held));
+                    *lock(&self.held) = Some((id.clone(), held, grasps));
+                    return Ok(());
+                }
+                Err(ActError::Halted) => return Err("halted".into()),
+                Err(e @ ActError::Motion(_)) => {
+                    // Nothing moved: try the next grasp.
+                    tracing::debug!(stone = id.as_str(), rank = grasps.next, "grasp skipped: {e}");
+                    motion_error.get_or_insert(e.to_string());
+                    grasps.next += 1;
+                }
+                Err(e) => {
+                    // The jaws closed on nothing or lost the stone: it may have moved.
+                    lock(&self.tally).open(attempt(AttemptOutcome::NotHeld));
+                    self.scene().apply(Update::SetDown(id.clone()));
+                    let _ = self.excavator.release_and_retreat(c);
+                    return Err(e.to_string());
+                }
             }
         }
+        Err(format!("no grasp left the arm can move to ({})", motion_error.unwrap_or_else(|| "none planned".into())))
     }
 
     /// Whether a stone is in the jaws and still held as it was closed on.
@@ -324,6 +333,9 @@ impl Site {
     pub fn detect_slip(&self) -> bool {
         let slipped = lock(&self.held).is_some() && !self.holding();
         if slipped {
+            let g = self.excavator.client.gripper();
+            let h = lock(&self.held).as_ref().map(|h| (h.1.expected_load, h.1.closed_opening));
+            tracing::info!(?g, ?h, "slip detected");
             lock(&self.tally).mark_slip();
         }
         slipped
@@ -349,7 +361,7 @@ impl Site {
         let kin = ex.motion.kinematics();
         let t_world_tcp = ex.motion.tcp(&q).map_err(|e| e.to_string())?;
         let t_world_gripper = kin.link_pose(&q, &ex.machine.gripper.link.value).map_err(|e| e.to_string())?;
-        let jaw = ex.client.gripper().and_then(|g| ex.machine.gripper.angle_for_aperture(g.opening)).unwrap_or(0.0);
+        let jaw = ex.jaw_angle();
         // Only what lies near the believed stone.
         let believed = t_world_tcp * held.t_tcp_stone;
         let r = stone.bounding_radius() + 0.15;
