@@ -14,6 +14,7 @@ mod schemas;
 mod sim;
 mod stones;
 mod trees;
+mod wall;
 mod wire;
 
 use std::path::{Path, PathBuf};

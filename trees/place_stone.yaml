@@ -53,14 +53,16 @@ trees:
                 children:
                   - HasCollisionFreeGrasp: {grasps: $grasps}
                   - ExecuteGrasp: {grasps: $grasps, error: $error}
-                  # While the stone is carried, a slip halts the motion at once.
+                  # While the stone is carried, a slip halts the motion at once (not while it
+                  # is set down: there its weight goes onto the wall).
                   - ReactiveSequence:
                       name: carry
                       children:
                         - Inverter: {child: DetectSlip}
                         - Sequence:
                             - InHandRefine: {error: $error}
-                            - Place: {error: $error}
+                            - Carry: {error: $error}
+                  - Place: {error: $error}
                   - IsPlaced: {stone: $stone, error: $error}
             - Sequence:
                 name: recover

@@ -180,7 +180,13 @@ impl Excavator {
 
     /// Moves the arm to `q` in joint space: directly when that stays clear of the map (the
     /// scan views, parking), else by way of a lift and a transit at a safe height.
-    pub fn move_joints(&self, q: &JointState, map: &HeightMap, carry: Load, cancelled: Cancelled<'_>) -> Result<f64, ActError> {
+    pub fn move_joints(
+        &self,
+        q: &JointState,
+        map: &HeightMap,
+        carry: Load,
+        cancelled: Cancelled<'_>,
+    ) -> Result<f64, ActError> {
         let q0 = self.joints()?;
         let direct = self.motion.time(&[q0.clone(), q.clone()]);
         if self.motion.check(&direct, map, carry, "the move").is_ok() {
@@ -277,6 +283,7 @@ impl Excavator {
         time += self.follow(&lift, cancelled)?;
         let expected = mass * 9.81;
         let g = self.client.gripper().ok_or(ActError::NoState)?;
+        tracing::debug!(?g, "after the check lift");
         let held = Held {
             t_tcp_stone: t_world_tcp.inverse() * t_world_stone,
             expected_load: expected,
@@ -301,10 +308,16 @@ impl Excavator {
         })
     }
 
-    /// Places the held stone at `t_world_place`, arriving along `placement` (the direction it
-    /// moves into its slot): transit, pre-place, down to `release_height` above the pose,
-    /// open, retreat back along the approach and up.
-    pub fn place(
+    /// Where the TCP releases the held stone for `t_world_place` (`release_height` back
+    /// against the placement direction `n`).
+    fn release_tcp(&self, held: &Held, t_world_place: &Pose, n: &Vector) -> Pose {
+        let release = Pose::from_parts((-n * self.params.release_height).into(), Default::default()) * t_world_place;
+        release * held.t_tcp_stone.inverse()
+    }
+
+    /// Carries the held stone to the pre-place pose of `t_world_place`: `pre_distance` back
+    /// against `placement` (the direction it moves into its slot), by lift and transit.
+    pub fn carry_to_pre_place(
         &self,
         held: &Held,
         t_world_place: &Pose,
@@ -314,11 +327,29 @@ impl Excavator {
         cancelled: Cancelled<'_>,
     ) -> Result<f64, ActError> {
         let n = placement.try_normalize(1e-9).unwrap_or(-Vector::z());
-        let release = Pose::from_parts((-n * self.params.release_height).into(), Default::default()) * t_world_place;
-        let target = release * held.t_tcp_stone.inverse();
+        let target = self.release_tcp(held, t_world_place, &n);
+        let pre = Pose::from_parts((-n * self.motion.params.pre_distance).into(), Default::default()) * target;
         let q0 = self.joints()?;
-        let traj = self.motion.via(&q0, &target, Some(n), map, carry, false)?;
-        let mut time = self.follow(&traj, cancelled)?;
+        // Check the final stroke is possible before carrying the stone anywhere.
+        let q_pre = self.motion.solve_near(&pre, &q0, false, "the pre-place pose")?;
+        self.motion.line(&q_pre, &target, "the set-down")?;
+        let traj = self.motion.via(&q0, &pre, Some(n), map, carry, false)?;
+        self.follow(&traj, cancelled)
+    }
+
+    /// From the pre-place pose: moves the stone into its slot along the placement direction,
+    /// releases it `release_height` above its pose, and backs out.
+    pub fn set_in_place(
+        &self,
+        held: &Held,
+        t_world_place: &Pose,
+        placement: Vector,
+        cancelled: Cancelled<'_>,
+    ) -> Result<f64, ActError> {
+        let n = placement.try_normalize(1e-9).unwrap_or(-Vector::z());
+        let target = self.release_tcp(held, t_world_place, &n);
+        let stroke = self.motion.straight(&self.joints()?, &target, "the set-down")?;
+        let mut time = self.follow(&stroke, cancelled)?;
         time += self.release_and_retreat(cancelled)?;
         Ok(time)
     }

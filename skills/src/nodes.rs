@@ -75,6 +75,7 @@ fn on_worker<T: Send + 'static>(
             let (stone, work) = start(ctx)?;
             let site = site.clone();
             Ok(Box::new(move |cancel: &Cancel| {
+                let _machine = site.take_machine();
                 site.doing(skill, stone.as_ref());
                 let cancelled = || cancel.is_cancelled();
                 let r = work(&site, &cancelled);
@@ -89,7 +90,10 @@ fn on_worker<T: Send + 'static>(
 }
 
 /// Finishes a `Result<(), String>` skill: Success, or Failure with the reason on `error`.
-fn done(error: cairn_bt::Output<Arc<str>>, skill: &'static str) -> impl FnMut(&mut Ctx<'_>, Result<(), String>) -> NodeResult {
+fn done(
+    error: cairn_bt::Output<Arc<str>>,
+    skill: &'static str,
+) -> impl FnMut(&mut Ctx<'_>, Result<(), String>) -> NodeResult {
     move |ctx, r| match r {
         Ok(()) => Ok(Status::Success),
         Err(e) => {
@@ -141,18 +145,29 @@ pub fn register(r: &mut Registry) {
         },
     );
     r.register(
-        action("Scan", "Moves the arm through the scan views, captures every LiDAR, and makes the merged cloud the map.")
-            .port(error_port()),
+        action(
+            "Scan",
+            "Moves the arm through the scan views, captures every LiDAR, and makes the merged cloud the map.",
+        )
+        .port(error_port()),
         |b| {
             let s = site(b)?;
             let error = b.output::<Arc<str>>("error")?;
-            Ok(on_worker(s, "Scan", |_| Ok((None, Box::new(|s: &Site, c: &(dyn Fn() -> bool + Sync)| s.scan(c)) as Work<_>)), done(error, "Scan")))
+            Ok(on_worker(
+                s,
+                "Scan",
+                |_| Ok((None, Box::new(|s: &Site, c: &(dyn Fn() -> bool + Sync)| s.scan(c)) as Work<_>)),
+                done(error, "Scan"),
+            ))
         },
     );
     r.register(
-        action("Localize", "Finds the stone in the map (identifying the dump's stones the first time) by ICP of its model.")
-            .port(stone_port())
-            .port(error_port()),
+        action(
+            "Localize",
+            "Finds the stone in the map (identifying the dump's stones the first time) by ICP of its model.",
+        )
+        .port(stone_port())
+        .port(error_port()),
         |b| {
             let s = site(b)?;
             let (stone, error) = (b.input::<Arc<str>>("stone")?, b.output::<Arc<str>>("error")?);
@@ -161,17 +176,23 @@ pub fn register(r: &mut Registry) {
                 "Localize",
                 move |ctx| {
                     let id = stone_id(ctx, &stone)?;
-                    Ok((Some(id.clone()), Box::new(move |s: &Site, _: &(dyn Fn() -> bool + Sync)| s.localize(&id)) as Work<_>))
+                    Ok((
+                        Some(id.clone()),
+                        Box::new(move |s: &Site, _: &(dyn Fn() -> bool + Sync)| s.localize(&id)) as Work<_>,
+                    ))
                 },
                 done(error, "Localize"),
             ))
         },
     );
     r.register(
-        action("PlanGrasp", "Plans ranked grasps placing the stone from where it lies; fails with the reason when none survives.")
-            .port(stone_port())
-            .port(PortSpec::typed("grasps", PortDir::Out, PortType::Named("Grasps"), "The ranked grasps."))
-            .port(error_port()),
+        action(
+            "PlanGrasp",
+            "Plans ranked grasps placing the stone from where it lies; fails with the reason when none survives.",
+        )
+        .port(stone_port())
+        .port(PortSpec::typed("grasps", PortDir::Out, PortType::Named("Grasps"), "The ranked grasps."))
+        .port(error_port()),
         |b| {
             let s = site(b)?;
             let (stone, out, error) =
@@ -181,7 +202,10 @@ pub fn register(r: &mut Registry) {
                 "PlanGrasp",
                 move |ctx| {
                     let id = stone_id(ctx, &stone)?;
-                    Ok((Some(id.clone()), Box::new(move |s: &Site, _: &(dyn Fn() -> bool + Sync)| s.plan_grasp(&id)) as Work<_>))
+                    Ok((
+                        Some(id.clone()),
+                        Box::new(move |s: &Site, _: &(dyn Fn() -> bool + Sync)| s.plan_grasp(&id)) as Work<_>,
+                    ))
                 },
                 move |ctx, r: Result<Grasps, String>| match r {
                     Ok(g) => {
@@ -197,18 +221,19 @@ pub fn register(r: &mut Registry) {
             ))
         },
     );
+    r.register(condition("HasCollisionFreeGrasp", "Whether a planned grasp is left to try.").port(grasps_in()), |b| {
+        let g = b.input::<Grasps>("grasps")?;
+        Ok(Leaf::sync(move |ctx: &mut Ctx<'_>| {
+            Ok(if g.get(ctx).is_ok_and(|g| g.current().is_some()) { Status::Success } else { Status::Failure })
+        }))
+    });
     r.register(
-        condition("HasCollisionFreeGrasp", "Whether a planned grasp is left to try.").port(grasps_in()),
-        |b| {
-            let g = b.input::<Grasps>("grasps")?;
-            Ok(Leaf::sync(move |ctx: &mut Ctx<'_>| {
-                Ok(if g.get(ctx).is_ok_and(|g| g.current().is_some()) { Status::Success } else { Status::Failure })
-            }))
-        },
-    );
-    r.register(
-        action("NextGrasp", "Moves on to the next-ranked grasp; fails when none is left.")
-            .port(PortSpec::typed("grasps", PortDir::InOut, PortType::Named("Grasps"), "The ranked grasps.")),
+        action("NextGrasp", "Moves on to the next-ranked grasp; fails when none is left.").port(PortSpec::typed(
+            "grasps",
+            PortDir::InOut,
+            PortType::Named("Grasps"),
+            "The ranked grasps.",
+        )),
         |b| {
             let (input, out) = (b.input::<Grasps>("grasps")?, b.output::<Grasps>("grasps")?);
             Ok(Leaf::sync(move |ctx: &mut Ctx<'_>| {
@@ -232,7 +257,10 @@ pub fn register(r: &mut Registry) {
                 "ExecuteGrasp",
                 move |ctx| {
                     let g = g.get(ctx)?;
-                    Ok((Some(g.stone.clone()), Box::new(move |s: &Site, c: &(dyn Fn() -> bool + Sync)| s.execute_grasp(&g, c)) as Work<_>))
+                    Ok((
+                        Some(g.stone.clone()),
+                        Box::new(move |s: &Site, c: &(dyn Fn() -> bool + Sync)| s.execute_grasp(&g, c)) as Work<_>,
+                    ))
                 },
                 done(error, "ExecuteGrasp"),
             ))
@@ -268,8 +296,25 @@ pub fn register(r: &mut Registry) {
     );
     r.register(
         action(
+            "Carry",
+            "Carries the held stone to its pre-place pose (lift, transit, back along the placement direction); when no safe motion exists, sets it down and fails (an out-of-wall placement).",
+        )
+        .port(error_port()),
+        |b| {
+            let s = site(b)?;
+            let error = b.output::<Arc<str>>("error")?;
+            Ok(on_worker(
+                s,
+                "Carry",
+                |_| Ok((None, Box::new(|s: &Site, c: &(dyn Fn() -> bool + Sync)| s.carry(c)) as Work<_>)),
+                done(error, "Carry"),
+            ))
+        },
+    );
+    r.register(
+        action(
             "Place",
-            "Carries the held stone to its target (transit, pre-place along the placement direction), sets it down, releases, retreats; when no safe motion exists, sets it down and fails.",
+            "From the pre-place pose: moves the stone into its slot along the placement direction, releases it, backs out.",
         )
         .port(error_port()),
         |b| {
@@ -284,9 +329,12 @@ pub fn register(r: &mut Registry) {
         },
     );
     r.register(
-        condition("IsPlaced", "Scans and localizes the stone: succeeds when it rests within 5 cm and 5° of its desired pose.")
-            .port(stone_port())
-            .port(error_port()),
+        condition(
+            "IsPlaced",
+            "Scans and localizes the stone: succeeds when it rests within 5 cm and 5° of its desired pose.",
+        )
+        .port(stone_port())
+        .port(error_port()),
         |b| {
             let s = site(b)?;
             let (stone, error) = (b.input::<Arc<str>>("stone")?, b.output::<Arc<str>>("error")?);
@@ -295,7 +343,10 @@ pub fn register(r: &mut Registry) {
                 "IsPlaced",
                 move |ctx| {
                     let id = stone_id(ctx, &stone)?;
-                    Ok((Some(id.clone()), Box::new(move |s: &Site, c: &(dyn Fn() -> bool + Sync)| s.is_placed(&id, c)) as Work<_>))
+                    Ok((
+                        Some(id.clone()),
+                        Box::new(move |s: &Site, c: &(dyn Fn() -> bool + Sync)| s.is_placed(&id, c)) as Work<_>,
+                    ))
                 },
                 done(error, "IsPlaced"),
             ))
@@ -330,14 +381,16 @@ pub fn register(r: &mut Registry) {
             ))
         },
     );
-    r.register(
-        action("Park", "Moves the arm to its carry pose high above the site.").port(error_port()),
-        |b| {
-            let s = site(b)?;
-            let error = b.output::<Arc<str>>("error")?;
-            Ok(on_worker(s, "Park", |_| Ok((None, Box::new(|s: &Site, c: &(dyn Fn() -> bool + Sync)| s.park(c)) as Work<_>)), done(error, "Park")))
-        },
-    );
+    r.register(action("Park", "Moves the arm to its carry pose high above the site.").port(error_port()), |b| {
+        let s = site(b)?;
+        let error = b.output::<Arc<str>>("error")?;
+        Ok(on_worker(
+            s,
+            "Park",
+            |_| Ok((None, Box::new(|s: &Site, c: &(dyn Fn() -> bool + Sync)| s.park(c)) as Work<_>)),
+            done(error, "Park"),
+        ))
+    });
     r.register(
         action(
             "PlanReorientation",
@@ -372,9 +425,12 @@ pub fn register(r: &mut Registry) {
         },
     );
     r.register(
-        action("MoveToFlippingZone", "Picks the stone by the plan's zone grasps and sets it down in the flipping zone.")
-            .port(reorientation_in())
-            .port(error_port()),
+        action(
+            "MoveToFlippingZone",
+            "Picks the stone by the plan's zone grasps and sets it down in the flipping zone.",
+        )
+        .port(reorientation_in())
+        .port(error_port()),
         |b| {
             let s = site(b)?;
             let (plan, error) = (b.input::<Reorientation>("reorientation")?, b.output::<Arc<str>>("error")?);
@@ -390,7 +446,7 @@ pub fn register(r: &mut Registry) {
                             let mut last = String::from("no zone grasp");
                             while g.current().is_some() && g.next < 3 {
                                 match s.execute_grasp(&g, c) {
-                                    Ok(()) => return s.place(c),
+                                    Ok(()) => return s.carry(c).and_then(|()| s.place(c)),
                                     Err(e) => last = e,
                                 }
                                 g.next += 1;
@@ -426,6 +482,7 @@ pub fn register(r: &mut Registry) {
                             match s.flip_grasps(&p) {
                                 Some(g) => {
                                     s.execute_grasp(&g, c)?;
+                                    s.carry(c)?;
                                     s.place(c)
                                 }
                                 None => Ok(()),

@@ -57,15 +57,24 @@ pub fn run(a: Args) -> Result<ExitCode> {
     for (k, (ps, course)) in b.wall.plan.stones.iter().zip(&b.wall.course).enumerate() {
         let t = ps.t_world_stone().translation.vector;
         let mass = b.catalog.get(&ps.id.value).map_or(0.0, |s| s.mass());
-        let reo = census.as_ref().map_or(String::new(), |c| if c[k] { "  needs reorientation".into() } else { "  direct".into() });
-        println!("  {:<5} course {course}  {mass:>5.0} kg  at ({:>5.2}, {:>5.2}, {:>4.2}){reo}", ps.id.value, t.x, t.y, t.z);
+        let reo = census
+            .as_ref()
+            .map_or(String::new(), |c| if c[k] { "  needs reorientation".into() } else { "  direct".into() });
+        println!(
+            "  {:<5} course {course}  {mass:>5.0} kg  at ({:>5.2}, {:>5.2}, {:>4.2}){reo}",
+            ps.id.value, t.x, t.y, t.z
+        );
     }
     for (id, why) in &b.wall.left_out {
         println!("  {:<5} left out: {why}", id);
     }
     if let Some(c) = census {
         let n = c.iter().filter(|x| **x).count();
-        println!("needing reorientation: {n} of {} ({:.0} %; the paper: 52 %)", c.len(), 100.0 * n as f64 / c.len().max(1) as f64);
+        println!(
+            "needing reorientation: {n} of {} ({:.0} %; the paper: 52 %)",
+            c.len(),
+            100.0 * n as f64 / c.len().max(1) as f64
+        );
     }
     Ok(ExitCode::SUCCESS)
 }

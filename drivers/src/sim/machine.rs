@@ -11,6 +11,9 @@ use crate::safety::{self, ArmPlan, Workspace};
 use crate::stone::Stone;
 use crate::wire::messages::{Action, Mode, Status};
 
+/// Longest a jaw command runs, s.
+const JAW_TIME_LIMIT: f64 = 6.0;
+
 /// A jaw command ends once the jaws have been still this long (s).
 const SETTLE: f64 = 0.15;
 
@@ -270,10 +273,12 @@ impl SimMachine {
         self.world.step();
         if let Some(r) = &self.jaws {
             // A jaw command ends when the jaws have stopped: at the aperture asked, on a stone,
-            // or closed.
+            // or closed — or, as a gripper controller's goal does, after a time limit (jaws
+            // clamped on a stone that rocks on the ground never quite stop; the gripper state
+            // says what they hold).
             let moving = self.world.jaws_moving() || now - r.started < SETTLE;
             self.still_since = if moving { None } else { self.still_since.or(Some(now)) };
-            if self.still_since.is_some_and(|t| now - t >= SETTLE) {
+            if self.still_since.is_some_and(|t| now - t >= SETTLE) || now - r.started >= JAW_TIME_LIMIT {
                 said.push((r.id, Status::Succeeded));
                 self.jaws = None;
                 self.still_since = None;

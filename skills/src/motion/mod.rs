@@ -393,7 +393,17 @@ impl MotionPlanner {
             nalgebra::Translation3::new(pre.translation.x, pre.translation.y, transit_z.max(pre.translation.z)),
             t_target.rotation,
         );
-        let q_above = self.solve_near(&above, &q, false, "the transit")?;
+        // Above the pre-pose with the approach's orientation, or, where the arm cannot hold
+        // that so high, pointing straight down (the descent turns it).
+        let q_above = match self.solve_near(&above, &q, false, "the transit") {
+            Ok(q) => q,
+            Err(e) => {
+                let closing = t_target.rotation * Vector::y();
+                let down = crate::kinematics::tool_pose(Point::from(above.translation.vector), -Vector::z(), closing)
+                    .ok_or(e.clone())?;
+                self.solve_near(&down, &q, true, "the transit").map_err(|_| e)?
+            }
+        };
         let transit = self.time(&[q.clone(), q_above.clone()]);
         self.check(&transit, map, carry, "the transit")?;
         traj = traj.then(transit);
@@ -407,7 +417,8 @@ impl MotionPlanner {
     }
 
     /// Checks every sample of `traj` (at `check_rate`) against `map`: the tool, with `carry`
-    /// below it, must stay `clearance / 2` above the map.
+    /// below it, must stay `clearance / 4` above the map (transits are planned at least
+    /// `clearance / 2` above it; joint-space interpolation sags a little between knots).
     pub fn check(
         &self,
         traj: &Trajectory,
@@ -420,7 +431,7 @@ impl MotionPlanner {
         for k in 0..=n {
             let t = traj.duration() * k as f64 / n.max(1) as f64;
             let tcp = self.tcp(&plan.at(t))?.translation.vector;
-            let floor = map.top(tcp.x, tcp.y, carry.radius) + carry.below + self.params.clearance / 2.0;
+            let floor = map.top(tcp.x, tcp.y, carry.radius) + carry.below + self.params.clearance / 4.0;
             if tcp.z < floor {
                 return Err(MotionError::Collision { what, x: tcp.x, y: tcp.y, depth: floor - tcp.z });
             }
@@ -550,7 +561,12 @@ mod reach_probe {
                 let mut ok = 0;
                 for k in 0..8 {
                     let a = k as f64 * std::f64::consts::PI / 8.0;
-                    let p = crate::kinematics::tool_pose(Point::new(0.0, -r, z), -Vector::z(), Vector::new(a.cos(), a.sin(), 0.0)).unwrap();
+                    let p = crate::kinematics::tool_pose(
+                        Point::new(0.0, -r, z),
+                        -Vector::z(),
+                        Vector::new(a.cos(), a.sin(), 0.0),
+                    )
+                    .unwrap();
                     ok += usize::from(ik.reachable(&p));
                 }
                 row += &format!("{r}:{ok} ");

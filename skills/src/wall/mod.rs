@@ -5,9 +5,9 @@
 
 pub mod model;
 pub mod planner;
-pub mod site;
-pub mod tally;
-pub mod truth;
 pub mod report;
 pub mod run;
 pub mod scenario;
+pub mod site;
+pub mod tally;
+pub mod truth;

@@ -38,7 +38,8 @@ pub struct Footprint {
 /// Settings of the wall planner.
 #[derive(Debug, Clone, PartialEq)]
 pub struct WallParams {
-    /// Gap between neighbours in a course before settling, m.
+    /// Gap between neighbours in a course before settling, m (0.08: a stone set down a
+    /// few centimetres off its plan must not land on its neighbour).
     pub gap: f64,
     /// Keep each stone's current up-direction (only a turn about the vertical).
     pub prefer_current: bool,
@@ -52,7 +53,7 @@ pub struct WallParams {
 
 impl Default for WallParams {
     fn default() -> Self {
-        WallParams { gap: 0.02, prefer_current: false, seed: 1, max_offset: 0.4, settle: SettleParams::default() }
+        WallParams { gap: 0.08, prefer_current: false, seed: 1, max_offset: 0.4, settle: SettleParams::default() }
     }
 }
 
@@ -97,18 +98,27 @@ pub fn plan_wall(stones: &[(Stone, Option<Pose>)], fp: &Footprint, p: &WallParam
             if course > 0 && below.is_empty() {
                 continue;
             }
-            let mut spots: Vec<f64> = below.windows(2).map(|w| (w[0] + w[1]) / 2.0).chain(below.iter().copied()).collect();
+            let mut spots: Vec<f64> =
+                below.windows(2).map(|w| (w[0] + w[1]) / 2.0).chain(below.iter().copied()).collect();
             // … and right after each stone of the course, and at the footprint's start.
             spots.push(f64::NEG_INFINITY);
             spots.extend(taken[course].iter().map(|t| t.1 + p.gap));
             for turn in [0.0, std::f64::consts::FRAC_PI_2] {
-                let r = Rotation::from_axis_angle(&Vector::z_axis(), turn) * orientation(stone, current.as_ref(), yaw, p.prefer_current);
+                let r = Rotation::from_axis_angle(&Vector::z_axis(), turn)
+                    * orientation(stone, current.as_ref(), yaw, p.prefer_current);
                 let (lo, hi) = range_along(stone, &r, &along);
                 for &spot in &spots {
                     // The stone's centre along the wall: at the spot (a start edge for the
                     // "after" spots), inside the footprint, clear of the course's stones.
-                    let s = if spot == f64::NEG_INFINITY { -lo } else if taken[course].iter().any(|t| (t.1 + p.gap - spot).abs() < 1e-9) { spot - lo } else { spot };
-                    let free = taken[course].iter().all(|t| s + hi + p.gap <= t.0 + 1e-9 || s + lo >= t.1 + p.gap - 1e-9);
+                    let s = if spot == f64::NEG_INFINITY {
+                        -lo
+                    } else if taken[course].iter().any(|t| (t.1 + p.gap - spot).abs() < 1e-9) {
+                        spot - lo
+                    } else {
+                        spot
+                    };
+                    let free =
+                        taken[course].iter().all(|t| s + hi + p.gap <= t.0 + 1e-9 || s + lo >= t.1 + p.gap - 1e-9);
                     if s + lo < -1e-9 || s + hi > fp.length || !free {
                         continue;
                     }
@@ -116,14 +126,19 @@ pub fn plan_wall(stones: &[(Stone, Option<Pose>)], fp: &Footprint, p: &WallParam
                     let bottom = stone.mesh().vertices().iter().map(|v| (r * v).z).fold(f64::INFINITY, f64::min);
                     let under = placed
                         .iter()
-                        .filter(|(o, pose)| (pose.translation.vector - c).xy().norm() < o.bounding_radius() + stone.bounding_radius())
-                        .map(|(o, pose)| o.mesh().vertices().iter().map(|v| (pose * v).z).fold(f64::NEG_INFINITY, f64::max))
+                        .filter(|(o, pose)| {
+                            (pose.translation.vector - c).xy().norm() < o.bounding_radius() + stone.bounding_radius()
+                        })
+                        .map(|(o, pose)| {
+                            o.mesh().vertices().iter().map(|v| (pose * v).z).fold(f64::NEG_INFINITY, f64::max)
+                        })
                         .fold(fp.ground, f64::max);
                     let release = Pose::from_parts(nalgebra::Translation3::new(c.x, c.y, under - bottom + 0.03), r);
                     let Ok(settled) = settle(stone, &release, &terrain, &placed, &p.settle) else { continue };
                     let d = settled.pose.translation.vector - origin;
                     let offset = (d - along * d.dot(&along)).xy().norm();
-                    let lowest = stone.mesh().vertices().iter().map(|v| (settled.pose * v).z).fold(f64::INFINITY, f64::min);
+                    let lowest =
+                        stone.mesh().vertices().iter().map(|v| (settled.pose * v).z).fold(f64::INFINITY, f64::min);
                     // An upper-course stone must rest on the course below, not slide off it.
                     if offset > p.max_offset || (course > 0 && lowest < fp.ground + 0.15) {
                         continue;
@@ -198,13 +213,21 @@ mod tests {
 
     fn stones(n: usize) -> Vec<(Stone, Option<Pose>)> {
         (0..n)
-            .map(|i| (boulder(format!("s{i}").parse().unwrap(), 100 + i as u64, &BoulderParams::default()).unwrap(), None))
+            .map(|i| {
+                (boulder(format!("s{i}").parse().unwrap(), 100 + i as u64, &BoulderParams::default()).unwrap(), None)
+            })
             .collect()
     }
 
     #[test]
     fn a_course_is_at_rest_in_order_and_inside_the_footprint() {
-        let fp = Footprint { start: [6.0, -3.0], heading: std::f64::consts::FRAC_PI_2, length: 6.0, courses: 2, ground: 0.0 };
+        let fp = Footprint {
+            start: [6.0, -3.0],
+            heading: std::f64::consts::FRAC_PI_2,
+            length: 6.0,
+            courses: 2,
+            ground: 0.0,
+        };
         let st = stones(5);
         let w = plan_wall(&st, &fp, &WallParams::default()).unwrap();
         assert!(w.plan.stones.len() >= 4, "{:?}", w.left_out);
@@ -218,11 +241,16 @@ mod tests {
             }
         }
         // Each planned pose is at rest: released there again (with the others fixed), it stays.
-        let all: Vec<(&Stone, Pose)> =
-            w.plan.stones.iter().map(|ps| (&st.iter().find(|s| s.0.id() == &ps.id.value).unwrap().0, ps.t_world_stone())).collect();
+        let all: Vec<(&Stone, Pose)> = w
+            .plan
+            .stones
+            .iter()
+            .map(|ps| (&st.iter().find(|s| s.0.id() == &ps.id.value).unwrap().0, ps.t_world_stone()))
+            .collect();
         let terrain = Terrain::Flat { height: 0.0 };
         for (i, (s, pose)) in all.iter().enumerate() {
-            let others: Vec<(&Stone, Pose)> = all.iter().enumerate().filter(|(j, _)| *j != i).map(|(_, o)| (o.0, o.1)).collect();
+            let others: Vec<(&Stone, Pose)> =
+                all.iter().enumerate().filter(|(j, _)| *j != i).map(|(_, o)| (o.0, o.1)).collect();
             let again = settle(s, pose, &terrain, &others, &SettleParams::default()).unwrap();
             assert!(again.travel < 0.03, "{} moved {:.3} m", s.id().as_str(), again.travel);
         }
@@ -230,7 +258,13 @@ mod tests {
 
     #[test]
     fn prefer_current_keeps_the_up_direction() {
-        let fp = Footprint { start: [6.0, -3.0], heading: std::f64::consts::FRAC_PI_2, length: 8.0, courses: 1, ground: 0.0 };
+        let fp = Footprint {
+            start: [6.0, -3.0],
+            heading: std::f64::consts::FRAC_PI_2,
+            length: 8.0,
+            courses: 1,
+            ground: 0.0,
+        };
         // Each stone at rest on the ground in some tilted orientation, as in a dump.
         let mut st = stones(2);
         let terrain = Terrain::Flat { height: 0.0 };

@@ -94,10 +94,8 @@ pub fn tables(tally: &Tally) -> ([usize; 3], [usize; 6], [[Option<f64>; 3]; 2]) 
     let cost = |o: AttemptOutcome, k: usize| {
         mean(tally.attempts.iter().filter(|a| a.outcome == o && a.kind == AttemptKind::Placement).map(|a| a.costs[k]))
     };
-    let costs = [
-        [0, 1, 2].map(|k| cost(AttemptOutcome::Released, k)),
-        [0, 1, 2].map(|k| cost(AttemptOutcome::Slipped, k)),
-    ];
+    let costs =
+        [[0, 1, 2].map(|k| cost(AttemptOutcome::Released, k)), [0, 1, 2].map(|k| cost(AttemptOutcome::Slipped, k))];
     (grasps, successful, costs)
 }
 
@@ -121,7 +119,8 @@ impl Report {
         let _ = writeln!(s, "![the built wall](wall.svg)\n");
         let _ = writeln!(s, "## Grasps (the paper's Table I)\n");
         let _ = writeln!(s, "| | ours | paper |\n|---|---|---|");
-        let pct = |a: usize, b: usize| if b > 0 { format!(" ({:.1} %)", 100.0 * a as f64 / b as f64) } else { String::new() };
+        let pct =
+            |a: usize, b: usize| if b > 0 { format!(" ({:.1} %)", 100.0 * a as f64 / b as f64) } else { String::new() };
         let _ = writeln!(s, "| attempted | {} | 443 |", self.grasps[0]);
         let _ = writeln!(s, "| succeeded | {}{} | 364 (82.2 %) |", self.grasps[1], pct(self.grasps[1], self.grasps[0]));
         let _ = writeln!(s, "| slipped | {}{} | |", self.grasps[2], pct(self.grasps[2], self.grasps[1]));
@@ -160,7 +159,8 @@ impl Report {
         }
         let _ = writeln!(s, "\n## Time\n");
         let mt = &self.machine_time;
-        let _ = writeln!(s, "- planner time per planning call: {} s (wall time, this machine)", f(self.planner_seconds, 1));
+        let _ =
+            writeln!(s, "- planner time per planning call: {} s (wall time, this machine)", f(self.planner_seconds, 1));
         let _ = writeln!(
             s,
             "- machine time: {:.0} s in all (scan {:.0}, grasp {:.0}, in-hand refinement {:.0}, place {:.0}, recovery {:.0}); per placement {} s",
@@ -223,7 +223,8 @@ pub fn picture(stones: &[(&Stone, Pose, Option<Pose>)], along: f64) -> String {
     // Front: u along the wall, v up. Top: u along the wall, w away from the machine.
     let proj = |p: &cairn_drivers::geometry::Point| (c * p.x + s * p.y, p.z, s * p.x - c * p.y);
     let mut polys = Vec::new();
-    let (mut umin, mut umax, mut vmax, mut wmin, mut wmax) = (f64::INFINITY, f64::NEG_INFINITY, 0.5f64, f64::INFINITY, f64::NEG_INFINITY);
+    let (mut umin, mut umax, mut vmax, mut wmin, mut wmax) =
+        (f64::INFINITY, f64::NEG_INFINITY, 0.5f64, f64::INFINITY, f64::NEG_INFINITY);
     for (stone, truth, plan) in stones {
         for (pose, dashed) in [(Some(*truth), false), (*plan, true)] {
             let Some(pose) = pose else { continue };
@@ -288,7 +289,8 @@ fn hull(mut p: Vec<(f64, f64)>) -> Vec<(f64, f64)> {
     let mut h: Vec<(f64, f64)> = Vec::new();
     for pass in 0..2 {
         let start = h.len();
-        let iter: Box<dyn Iterator<Item = &(f64, f64)>> = if pass == 0 { Box::new(p.iter()) } else { Box::new(p.iter().rev()) };
+        let iter: Box<dyn Iterator<Item = &(f64, f64)>> =
+            if pass == 0 { Box::new(p.iter()) } else { Box::new(p.iter().rev()) };
         for &q in iter {
             while h.len() >= start + 2 && cross(h[h.len() - 2], h[h.len() - 1], q) <= 0.0 {
                 h.pop();
@@ -315,7 +317,8 @@ mod tests {
     #[test]
     fn the_tables_add_up() {
         let mut t = Tally::default();
-        let a = |kind, outcome| Attempt { stone: "s1".parse().unwrap(), kind, rank: 0, costs: [1.0, 0.5, 2.0], outcome };
+        let a =
+            |kind, outcome| Attempt { stone: "s1".parse().unwrap(), kind, rank: 0, costs: [1.0, 0.5, 2.0], outcome };
         t.open(a(AttemptKind::Placement, AttemptOutcome::NotHeld));
         t.open(a(AttemptKind::Placement, AttemptOutcome::Held));
         t.mark_slip();

@@ -133,8 +133,8 @@ pub fn run(opts: &RunOptions, progress: &mut dyn FnMut(&Progress)) -> Result<(Re
     };
     let truth = TruthWatch::new(&session, &opts.machine_name)?;
     let pacing = if opts.realtime { Pacing::Free } else { Pacing::Acknowledged };
-    let client =
-        MachineClient::connect(&session, &opts.machine_name, pacing, Duration::from_secs(30)).map_err(|e| e.to_string())?;
+    let client = MachineClient::connect(&session, &opts.machine_name, pacing, Duration::from_secs(30))
+        .map_err(|e| e.to_string())?;
     let ik = Arc::new(ArmIk::new(&machine).map_err(|e| e.to_string())?);
     let excavator = Excavator {
         client,

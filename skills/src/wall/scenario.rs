@@ -8,18 +8,18 @@ use crate::grasp::case::{GraspCase, ground_grid};
 use crate::grasp::plan::PlanParams;
 use crate::grasp::scene::surface_cloud;
 use crate::kinematics::ArmIk;
-use cairn_drivers::machine::MachineDescription;
-use std::sync::Arc;
 use crate::physics::settle::{SettleParams, settle};
 use cairn_drivers::format::catalog::{CatalogEntry, CatalogManifest};
 use cairn_drivers::format::pose::PoseDoc;
 use cairn_drivers::format::scenario::{Area, Physics, Scenario, SensorNoise, Source, Task, Terrain, World, WorldStone};
 use cairn_drivers::format::{At, FORMAT_VERSION};
 use cairn_drivers::geometry::{Pose, Rotation, UnitVector};
+use cairn_drivers::machine::MachineDescription;
 use cairn_drivers::stone::catalog::Catalog;
 use cairn_drivers::stone::procedural::{BoulderParams, boulder};
 use cairn_drivers::stone::{Stone, StoneId};
 use rand::{Rng, SeedableRng};
+use std::sync::Arc;
 
 /// What to generate.
 #[derive(Debug, Clone, PartialEq)]
@@ -41,7 +41,13 @@ impl Default for BuildParams {
             stones: 10,
             // In front of the machine, along +y from y = -1 m, 5.5 m out: every slot within
             // 7 m of the turn axis.
-            footprint: Footprint { start: [5.5, -1.0], heading: std::f64::consts::FRAC_PI_2, length: 5.0, courses: 3, ground: 0.0 },
+            footprint: Footprint {
+                start: [5.5, -1.0],
+                heading: std::f64::consts::FRAC_PI_2,
+                length: 5.0,
+                courses: 3,
+                ground: 0.0,
+            },
             wall: WallParams { prefer_current: true, ..WallParams::default() },
         }
     }
@@ -100,7 +106,8 @@ pub fn generate(p: &BuildParams) -> Result<Build, String> {
             let axis = UnitVector::new_normalize(cairn_drivers::geometry::random_unit_vector(&mut rng));
             let r = Rotation::from_axis_angle(&axis, rng.random_range(0.0..std::f64::consts::TAU));
             let release = Pose::from_parts(nalgebra::Translation3::new(x, y, s.bounding_radius() + 0.05), r);
-            rest = settle(s, &release, &terrain, &[], &SettleParams::default()).map(|s| s.pose).map_err(|e| e.to_string());
+            rest =
+                settle(s, &release, &terrain, &[], &SettleParams::default()).map(|s| s.pose).map_err(|e| e.to_string());
             if rest.is_ok() {
                 break;
             }

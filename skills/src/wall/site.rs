@@ -89,9 +89,11 @@ impl Grasps {
     /// grasps.
     pub fn normalized(&self, g: &PlannedGrasp) -> [f64; 3] {
         let n = self.plan.grasps.len().max(1) as f64;
-        let mean = self.plan.grasps.iter().fold([0.0; 3], |m, h| {
-            [m[0] + h.costs.align / n, m[1] + h.costs.enc / n, m[2] + h.costs.dist / n]
-        });
+        let mean = self
+            .plan
+            .grasps
+            .iter()
+            .fold([0.0; 3], |m, h| [m[0] + h.costs.align / n, m[1] + h.costs.enc / n, m[2] + h.costs.dist / n]);
         let div = |a: f64, b: f64| if b.abs() > 1e-12 { a / b } else { 1.0 };
         [div(g.costs.align, mean[0]), div(g.costs.enc, mean[1]), div(g.costs.dist, mean[2])]
     }
@@ -127,6 +129,9 @@ pub struct Site {
     tally: Mutex<Tally>,
     /// What runs now.
     activity: Mutex<Activity>,
+    /// Held by the skill using the machine: a halted skill's work finishes stopping the
+    /// machine before the next skill's commands go out.
+    busy: Mutex<()>,
     /// Settings.
     pub config: SiteConfig,
 }
@@ -148,6 +153,7 @@ impl Site {
             held: Mutex::new(None),
             tally: Mutex::new(Tally::default()),
             activity: Mutex::new(Activity::default()),
+            busy: Mutex::new(()),
             config,
         }
     }
@@ -165,6 +171,11 @@ impl Site {
     /// What runs now.
     pub fn activity(&self) -> Activity {
         lock(&self.activity).clone()
+    }
+
+    /// Takes the machine for one skill's work (waits for a halted skill to let it go).
+    pub fn take_machine(&self) -> MutexGuard<'_, ()> {
+        lock(&self.busy)
     }
 
     /// Records the running skill.
@@ -224,7 +235,14 @@ impl Site {
             return Err(none.to_string());
         }
         let placement = plan.placement;
-        Ok(Grasps { stone: id.clone(), plan: Arc::new(plan), next: 0, target: case.place, placement, kind: AttemptKind::Placement })
+        Ok(Grasps {
+            stone: id.clone(),
+            plan: Arc::new(plan),
+            next: 0,
+            target: case.place,
+            placement,
+            kind: AttemptKind::Placement,
+        })
     }
 
     /// Plans a reorientation for a stone with no direct grasp.
@@ -373,12 +391,27 @@ impl Site {
         let t_gripper_stone = t_world_gripper.inverse() * believed;
         let params = IcpParams { max_iterations: 30, ..IcpParams::default() };
         if near.len() >= 100
-            && let Ok(r) = refine_in_hand(&near, &t_world_gripper, &t_gripper_stone, jaw, &model.cloud, &model.index, &ex.filter, &params)
+            && let Ok(r) = refine_in_hand(
+                &near,
+                &t_world_gripper,
+                &t_gripper_stone,
+                jaw,
+                &model.cloud,
+                &model.index,
+                &ex.filter,
+                &params,
+            )
             && r.icp.fitness >= 0.6
         {
             let t_tcp_stone = t_world_tcp.inverse() * t_world_gripper * r.t_gripper_stone;
             let moved = (t_tcp_stone.translation.vector - held.t_tcp_stone.translation.vector).norm();
-            tracing::debug!(stone = id.as_str(), moved, fitness = r.icp.fitness, points = near.len(), "in-hand refinement");
+            tracing::debug!(
+                stone = id.as_str(),
+                moved,
+                fitness = r.icp.fitness,
+                points = near.len(),
+                "in-hand refinement"
+            );
             if moved < 0.3
                 && let Some(h) = lock(&self.held).as_mut()
             {
@@ -388,14 +421,32 @@ impl Site {
         Ok(())
     }
 
-    /// Places the held stone at its grasps' target. A placement whose motion cannot be
-    /// planned is an out-of-wall placement: the stone is set down and the reason returned.
-    pub fn place(&self, c: Cancelled<'_>) -> Result<(), String> {
+    /// Carries the held stone to the pre-place pose of its grasps' target. A placement whose
+    /// motion cannot be planned is an out-of-wall placement: the stone is set down and the
+    /// reason returned.
+    pub fn carry(&self, c: Cancelled<'_>) -> Result<(), String> {
         let Some((id, held, grasps)) = lock(&self.held).clone() else { return Err("nothing is held".into()) };
         let stone = self.scene().stone(&id).cloned().ok_or("stone not in the catalog")?;
         let hm = self.scene().height_map();
-        let carry = held.carry(&stone);
-        match self.excavator.place(&held, &grasps.target, grasps.placement, &hm, carry, c) {
+        match self.excavator.carry_to_pre_place(&held, &grasps.target, grasps.placement, &hm, held.carry(&stone), c) {
+            Ok(time) => {
+                lock(&self.tally).machine_time.place += time;
+                Ok(())
+            }
+            Err(ActError::Halted) => Err("halted".into()),
+            Err(e) => {
+                let why = e.to_string();
+                lock(&self.tally).close(AttemptOutcome::OutOfWall);
+                self.set_down(&id, &held, &stone, c)?;
+                Err(format!("placement not executed ({why}); the stone was set down"))
+            }
+        }
+    }
+
+    /// From the pre-place pose: sets the held stone into its target and releases it.
+    pub fn place(&self, c: Cancelled<'_>) -> Result<(), String> {
+        let Some((id, held, grasps)) = lock(&self.held).clone() else { return Err("nothing is held".into()) };
+        match self.excavator.set_in_place(&held, &grasps.target, grasps.placement, c) {
             Ok(time) => {
                 lock(&self.tally).machine_time.place += time;
                 *lock(&self.held) = None;
@@ -411,16 +462,22 @@ impl Site {
             }
             Err(ActError::Halted) => Err("halted".into()),
             Err(e) => {
-                let why = e.to_string();
+                let stone = self.scene().stone(&id).cloned().ok_or("stone not in the catalog")?;
                 lock(&self.tally).close(AttemptOutcome::OutOfWall);
                 self.set_down(&id, &held, &stone, c)?;
-                Err(format!("placement not executed ({why}); the stone was set down"))
+                Err(format!("set-down not executed ({e}); the stone was set down elsewhere"))
             }
         }
     }
 
     /// Sets the held stone down beside the machine (where it can be grasped again).
-    fn set_down(&self, id: &StoneId, held: &Held, stone: &cairn_drivers::stone::Stone, c: Cancelled<'_>) -> Result<(), String> {
+    fn set_down(
+        &self,
+        id: &StoneId,
+        held: &Held,
+        stone: &cairn_drivers::stone::Stone,
+        c: Cancelled<'_>,
+    ) -> Result<(), String> {
         let hm = self.scene().height_map();
         let spot = self
             .config
@@ -434,15 +491,26 @@ impl Site {
         if let Some([x, y]) = spot {
             // Over the spot, the stone's lowest point a little above the ground.
             let t_world_tcp = ex.motion.tcp(&ex.joints().map_err(act)?).map_err(|e| e.to_string())?;
-            let lowest = stone.mesh().vertices().iter().map(|v| (t_world_tcp.rotation * (held.t_tcp_stone * v)).z).fold(f64::INFINITY, f64::min);
-            let target = Pose::from_parts(nalgebra::Translation3::new(x, y, ground - lowest + 0.05), t_world_tcp.rotation);
+            let lowest = stone
+                .mesh()
+                .vertices()
+                .iter()
+                .map(|v| (t_world_tcp.rotation * (held.t_tcp_stone * v)).z)
+                .fold(f64::INFINITY, f64::min);
+            let target =
+                Pose::from_parts(nalgebra::Translation3::new(x, y, ground - lowest + 0.05), t_world_tcp.rotation);
             let q0 = ex.joints().map_err(act)?;
             if let Ok(traj) = ex.motion.via(&q0, &target, Some(-Vector::z()), &hm, held.carry(stone), false) {
                 time += ex.follow(&traj, c).map_err(act)?;
             }
         }
         let tcp = ex.motion.tcp(&ex.joints().map_err(act)?).map_err(|e| e.to_string())?;
-        let lowest = stone.mesh().vertices().iter().map(|v| (tcp.rotation * (held.t_tcp_stone * v)).z).fold(f64::INFINITY, f64::min);
+        let lowest = stone
+            .mesh()
+            .vertices()
+            .iter()
+            .map(|v| (tcp.rotation * (held.t_tcp_stone * v)).z)
+            .fold(f64::INFINITY, f64::min);
         time += ex.set_down(-lowest, ground, c).map_err(act)?;
         lock(&self.tally).machine_time.recover += time;
         *lock(&self.held) = None;
@@ -488,7 +556,12 @@ impl Site {
             let stone = self.scene().stone(&id).cloned().ok_or("stone not in the catalog")?;
             let ex = &self.excavator;
             let tcp = ex.motion.tcp(&ex.joints().map_err(act)?).map_err(|e| e.to_string())?;
-            let lowest = stone.mesh().vertices().iter().map(|v| (tcp.rotation * (h.t_tcp_stone * v)).z).fold(f64::INFINITY, f64::min);
+            let lowest = stone
+                .mesh()
+                .vertices()
+                .iter()
+                .map(|v| (tcp.rotation * (h.t_tcp_stone * v)).z)
+                .fold(f64::INFINITY, f64::min);
             let ground = self.scene().ground;
             let time = ex.set_down(-lowest, ground, c).map_err(act)?;
             lock(&self.tally).machine_time.recover += time;

@@ -1,0 +1,41 @@
+//! The wall build end to end: a 4-stone wall with a fixed seed, the simulation driver behind
+//! a real loopback zenoh session, the shipped tree ticked to its end — every stone placed or
+//! given up with a reason, no stone lost, the wall standing, and the report's counts adding
+//! up as the paper's do.
+
+use cairn_skills::wall::run::{RunOptions, run};
+use std::path::Path;
+
+#[test]
+fn a_four_stone_wall_builds_and_its_report_adds_up() {
+    let mut opts = RunOptions {
+        tree: Path::new(env!("CARGO_MANIFEST_DIR")).join("trees/build_wall.yaml"),
+        machine_name: "wall4".into(),
+        ..RunOptions::default()
+    };
+    opts.build.seed = 2;
+    opts.build.stones = 4;
+    let (report, svg) = run(&opts, &mut |_| {}).unwrap();
+    eprintln!("{}", report.markdown());
+    // Completion: every plan stone placed, or failed with its reason.
+    assert_eq!(report.planned, report.stones.len());
+    for s in &report.stones {
+        assert!(s.outcome == "placed" || (s.outcome == "failed" && s.reason.is_some()), "{s:?}");
+    }
+    assert!(report.placed >= 3, "only {} of 4 placed", report.placed);
+    // Placed stones are where the plan wants them (the simulator's truth).
+    for s in report.stones.iter().filter(|s| s.outcome == "placed") {
+        let (d, a) = s.error.expect("a placed stone has a true pose");
+        assert!(d < 0.05 && a < 5.0, "{}: {:.0} mm, {a:.1}°", s.id, d * 1e3);
+    }
+    assert!(report.standing, "drift {:.3} m", report.final_drift);
+    // The tables add up: successful grasps split into what they became; placements by kind
+    // are the placed stones; every placement took at least one grasp.
+    assert_eq!(report.successful.iter().sum::<usize>(), report.grasps[1]);
+    assert!(report.grasps[1] <= report.grasps[0] && report.grasps[2] <= report.grasps[1]);
+    assert_eq!(report.placements.iter().sum::<usize>(), report.placed);
+    assert_eq!(report.successful[0], report.placed, "one released placement grasp per placed stone");
+    assert_eq!(report.stones.iter().map(|s| s.attempts).sum::<usize>(), report.grasps[0]);
+    assert!(report.machine_time.total() > 0.0 && report.planner_seconds.is_some());
+    assert!(svg.contains("<polygon"));
+}
