@@ -1,4 +1,6 @@
-//! Diagnostic: the perceived grasp case against the true one.
+//! Scan, identify, plan and pick against the simulator over zenoh (the Scan, Localize,
+//! PlanGrasp and ExecuteGrasp skills without the tree): the dump's stones are identified and
+//! localized from the LiDAR scan, and the planned grasp on the perceived stone lifts it.
 
 use cairn_drivers::client::{MachineClient, Pacing};
 use cairn_drivers::format::scenario::Source;
@@ -10,24 +12,23 @@ use cairn_skills::kinematics::ArmIk;
 use cairn_skills::motion::{MotionParams, MotionPlanner};
 use cairn_skills::perception::accumulate::SelfFilter;
 use cairn_skills::wall::model::{PerceptionParams, SceneModel, Update};
-use cairn_skills::wall::scenario::{BuildParams, generate, truth_case};
+use cairn_skills::wall::scenario::{BuildParams, generate};
 use cairn_skills::wall::site::SiteConfig;
 use std::sync::Arc;
 use std::time::Duration;
 
 #[test]
-fn perceived_case_matches_truth() {
-    let b = generate(&BuildParams { seed: 2, stones: 4, ..Default::default() }).unwrap();
+fn perceived_stones_are_where_they_lie_and_a_planned_grasp_lifts_one() {
+    let b = generate(&BuildParams { seed: 5, stones: 4, ..Default::default() }).unwrap();
     let stones = world_stones(&b.scenario.world, &b.catalog).unwrap();
     let machine = MachineDescription::heap().unwrap();
     let ep = free_loopback_endpoint().unwrap();
     let ds = LinkConfig::listening(&ep).open().unwrap();
-    let driver =
-        SimDriver::spawn(&ds, machine.clone(), &stones, SimOptions { machine_name: "pp".into(), ..Default::default() })
-            .unwrap();
+    let opts = SimOptions { machine_name: "pick".into(), ..Default::default() };
+    let driver = SimDriver::spawn(&ds, machine.clone(), &stones, opts).unwrap();
     let cs = LinkConfig::connecting(&ep).open().unwrap();
-    let truth = cairn_skills::wall::truth::TruthWatch::new(&cs, "pp").unwrap();
-    let client = MachineClient::connect(&cs, "pp", Pacing::Acknowledged, Duration::from_secs(20)).unwrap();
+    let truth = cairn_skills::wall::truth::TruthWatch::new(&cs, "pick").unwrap();
+    let client = MachineClient::connect(&cs, "pick", Pacing::Acknowledged, Duration::from_secs(20)).unwrap();
     let ik = Arc::new(ArmIk::new(&machine).unwrap());
     let ex = Excavator {
         client,
@@ -36,75 +37,48 @@ fn perceived_case_matches_truth() {
         machine: machine.clone(),
         params: ActParams::default(),
     };
-    let plan = match &b.scenario.task.wall_plan {
-        Source::Inline(p) => p.clone(),
-        _ => unreachable!(),
-    };
-    let mut model = SceneModel::new(b.catalog.clone(), plan, PerceptionParams::default());
+    let Source::Inline(plan) = &b.scenario.task.wall_plan else { unreachable!() };
+    let mut model = SceneModel::new(b.catalog.clone(), plan.clone(), PerceptionParams::default());
     let never = || false;
     let (map, _) = ex.scan(&SiteConfig::default().views, &Default::default(), 0.03, &never).unwrap();
     model.apply(Update::Scanned(map));
-    eprintln!("ground {}, map {} points", model.ground, model.map.len());
-    for seg in model.segments().unwrap() {
-        let near = stones
-            .iter()
-            .map(|(s, _)| {
-                (
-                    s.id().as_str().to_string(),
-                    (truth.pose(s.id().as_str()).unwrap().0.translation.vector - seg.centroid.coords).norm(),
-                )
-            })
-            .min_by(|a, b| a.1.total_cmp(&b.1))
-            .unwrap();
+    assert!(model.ground.abs() < 0.02, "ground at {}", model.ground);
+    let found = model.survey().unwrap();
+    let found = model.survey().unwrap();
+    for (s, _) in &stones {
         eprintln!(
-            "  segment {} points at {:.2?}: nearest {} {:.2} m",
-            seg.len(),
-            seg.centroid.coords.as_slice(),
-            near.0,
-            near.1
+            "  truth {} at {:.2?} r {:.2}",
+            s.id().as_str(),
+            truth.pose(s.id().as_str()).unwrap().0.translation.vector.as_slice(),
+            s.bounding_radius()
         );
     }
-    for (id, pose, fit) in model.survey().unwrap() {
-        let (tp, _) = truth.pose(id.as_str()).unwrap();
-        eprintln!(
-            "  {} fit {fit:.2} error {:.3} m {:.1}°",
-            id.as_str(),
-            (tp.translation.vector - pose.translation.vector).norm(),
-            tp.rotation.angle_to(&pose.rotation).to_degrees()
-        );
+    // Partial views leave some ambiguity (a roundish stone seen from one side fits turned
+    // too): at least three of the four named and posed right, none of them far off.
+    let mut right = 0;
+    for (id, pose, fit) in found {
+        let (t, _) = truth.pose(id.as_str()).unwrap();
+        let (d, a) = ((t.translation.vector - pose.translation.vector).norm(), t.rotation.angle_to(&pose.rotation));
+        eprintln!("{}: {:.0} mm {:.1}° (score {fit:.2})", id.as_str(), d * 1e3, a.to_degrees());
+        assert!(d < 0.2, "{} identified {:.2} m from where it lies", id.as_str(), d);
+        right += usize::from(d < 0.03 && a < 5f64.to_radians());
         model.apply(Update::Localized(id, pose, fit));
     }
-    let params = cairn_skills::grasp::plan::PlanParams { reach: Some(ik.clone()), ..Default::default() };
-    let k: usize = std::env::var("K").ok().and_then(|v| v.parse().ok()).unwrap_or(1);
-    let case = model.grasp_case(k).unwrap();
+    assert!(right >= 3, "{right} of 4 stones posed within 3 cm and 5°");
+    // The first plan stone, as perceived: plan and pick; the stone comes up in the jaws.
+    let case = model.grasp_case(0).unwrap();
+    let params = cairn_skills::grasp::plan::PlanParams { reach: Some(ik), ..Default::default() };
     let gp = case.plan(&machine.gripper, &params).unwrap();
+    assert!(!gp.grasps.is_empty(), "{:?}", gp.none);
     let id = case.stone.id().as_str().to_string();
-    let hm = model.height_map();
-    for g in gp.grasps.iter().take(3) {
-        let before = truth.pose(&id).unwrap().0;
-        let approach = case.pick.rotation * g.t_stone_grasp.rotation * cairn_drivers::geometry::Vector::x();
-        eprintln!(
-            "grasp eps {:?} aperture {:.2} approach {:.2?} costs {:?}",
-            g.epsilon,
-            g.aperture,
-            approach.as_slice(),
-            g.costs
-        );
-        let r = ex.pick(&case.pick, &g.t_stone_grasp, g.aperture, case.stone.mass(), &hm, &never);
-        let after = truth.pose(&id).unwrap().0;
-        eprintln!(
-            "  -> {:?}; stone moved {:.3} m, z {:.2} -> {:.2}; grip {:?}",
-            r.as_ref().map(|_| ()),
-            (after.translation.vector - before.translation.vector).norm(),
-            before.translation.z,
-            after.translation.z,
-            ex.client.gripper().map(|g| (g.opening, g.clamp_force, g.load))
-        );
-        if r.is_ok() {
-            break;
-        }
-        let _ = ex.release_and_retreat(&never);
-    }
+    let z0 = truth.pose(&id).unwrap().0.translation.z;
+    let held = gp.grasps.iter().take(3).find_map(|g| {
+        ex.pick(&case.pick, &g.t_stone_grasp, g.aperture, case.stone.mass(), &model.height_map(), &never).ok()
+    });
+    assert!(held.is_some(), "none of the three best grasps held");
+    std::thread::sleep(Duration::from_millis(200));
+    let (t, in_jaws) = truth.pose(&id).unwrap();
+    assert!(in_jaws && t.translation.z > z0 + 0.1, "in jaws {in_jaws}, z {z0:.2} → {:.2}", t.translation.z);
     drop(ex);
     drop(driver);
 }

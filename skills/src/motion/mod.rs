@@ -337,7 +337,7 @@ impl MotionPlanner {
         let t_target = self.tcp(&q_target)?; // the orientation chosen (maybe turned half a turn)
         let pre = Pose::from_parts(pre.translation, t_target.rotation);
         let top = |a: &Pose| map.top(a.translation.x, a.translation.y, carry.radius);
-        let floor = [start, pre].iter().map(|a| top(a)).fold(f64::NEG_INFINITY, f64::max).max(transit_floor(
+        let floor = [start, pre].iter().map(top).fold(f64::NEG_INFINITY, f64::max).max(transit_floor(
             map,
             &start,
             &pre,
@@ -548,30 +548,29 @@ mod tests {
     }
 }
 #[cfg(test)]
-mod reach_probe {
+mod reach {
     use super::*;
+
+    /// Where the build puts its dump and its wall: the tool pointing down, closing any way
+    /// about the vertical, is reachable 3 to 7 m out and not at 8.5 m.
     #[test]
-    fn probe() {
+    fn a_downward_tool_reaches_the_dump_and_the_wall() {
         let m = MachineDescription::heap().unwrap();
         let ik = ArmIk::new(&m).unwrap();
-        for z in [0.3, 0.6, 1.0, 1.5] {
-            let mut row = String::new();
-            for r10 in (25..95).step_by(5) {
-                let r = r10 as f64 / 10.0;
-                let mut ok = 0;
-                for k in 0..8 {
-                    let a = k as f64 * std::f64::consts::PI / 8.0;
-                    let p = crate::kinematics::tool_pose(
-                        Point::new(0.0, -r, z),
-                        -Vector::z(),
-                        Vector::new(a.cos(), a.sin(), 0.0),
-                    )
-                    .unwrap();
-                    ok += usize::from(ik.reachable(&p));
-                }
-                row += &format!("{r}:{ok} ");
-            }
-            eprintln!("z {z}: {row}");
+        let reachable = |r: f64, z: f64| {
+            (0..8).all(|k| {
+                let a = k as f64 * PI / 8.0;
+                let p = crate::kinematics::tool_pose(
+                    Point::new(0.0, -r, z),
+                    -Vector::z(),
+                    Vector::new(a.cos(), a.sin(), 0.0),
+                );
+                p.is_some_and(|p| ik.reachable(&p))
+            })
+        };
+        for r in [3.0, 4.0, 5.0, 6.0, 7.0] {
+            assert!(reachable(r, 0.6), "{r} m");
         }
+        assert!(!reachable(8.5, 0.6));
     }
 }

@@ -69,9 +69,10 @@ pub enum Update {
 /// Settings of the scene model's perception.
 #[derive(Debug, Clone, Copy, PartialEq)]
 pub struct PerceptionParams {
-    /// Points more than this above the ground are object candidates, m.
+    /// Points more than this above the ground are object candidates, m (0.08: noisy ground
+    /// returns at grazing angles reach 5 cm and would bridge neighbouring stones).
     pub clearance: f64,
-    /// Clustering distance, m (0.2: the LiDAR rings lie 0.1–0.2 m apart on a stone 5 m out,
+    /// Clustering distance, m (0.15: the LiDAR rings lie 0.1–0.2 m apart on a stone 5 m out,
     /// and dump stones lie more than 0.3 m apart).
     pub tolerance: f64,
     /// Fewest points of a segment.
@@ -80,11 +81,25 @@ pub struct PerceptionParams {
     pub min_fitness: f64,
     /// Points of the map within this of a stone's surface are that stone's, m.
     pub own_distance: f64,
+    /// Fewest points of a segment identification names a stone from.
+    pub survey_points: usize,
+    /// Least score (fitness less the resting penalties) of an identification: pairs are
+    /// assigned best first, each segment and stone once, so a lower bar than a lone
+    /// localization's holds.
+    pub survey_score: f64,
 }
 
 impl Default for PerceptionParams {
     fn default() -> Self {
-        PerceptionParams { clearance: 0.04, tolerance: 0.2, min_points: 30, min_fitness: 0.6, own_distance: 0.05 }
+        PerceptionParams {
+            clearance: 0.08,
+            tolerance: 0.15,
+            min_points: 30,
+            min_fitness: 0.6,
+            own_distance: 0.05,
+            survey_points: 100,
+            survey_score: 0.45,
+        }
     }
 }
 
@@ -281,7 +296,8 @@ impl SceneModel {
         let free: Vec<usize> = (0..self.ids.len()).filter(|&k| !self.stones.contains_key(&self.ids[k])).collect();
         let mut pairs: Vec<(f64, usize, usize, Pose)> = Vec::new();
         for (si, seg) in segments.iter().enumerate() {
-            if self.explained(&seg.centroid, None) {
+            // Fragments (a stone's far side seen through a gap) say too little to name a stone.
+            if seg.len() < self.params.survey_points || self.explained(&seg.centroid, None) {
                 continue;
             }
             let cloud = seg.cloud(&self.map);
@@ -291,7 +307,8 @@ impl SceneModel {
                 if size > m.diameter * 1.2 {
                     continue;
                 }
-                if let Ok(l) = localize(&cloud, &m.cloud, &m.index, &LocalizeParams::default()) {
+                let lp = LocalizeParams { refine: 6, ..LocalizeParams::default() };
+                if let Ok(l) = localize(&cloud, &m.cloud, &m.index, &lp) {
                     let best = std::iter::once(&l.icp)
                         .chain(l.runner_up.as_ref())
                         .map(|icp| {
@@ -309,7 +326,8 @@ impl SceneModel {
         let (mut used_seg, mut used_model) = (Vec::new(), Vec::new());
         let mut found = Vec::new();
         for (fit, si, k, pose) in pairs {
-            if fit < self.params.min_fitness || used_seg.contains(&si) || used_model.contains(&k) {
+            tracing::debug!(segment = si, stone = self.ids[k].as_str(), score = fit, "survey pair");
+            if fit < self.params.survey_score || used_seg.contains(&si) || used_model.contains(&k) {
                 continue;
             }
             used_seg.push(si);

@@ -86,6 +86,7 @@ pub fn plan_wall(stones: &[(Stone, Option<Pose>)], fp: &Footprint, p: &WallParam
     for (stone, current) in stones {
         let yaw = fp.heading + rng.random_range(-0.3..0.3);
         let mut best: Option<(f64, usize, Pose, (f64, f64))> = None;
+        #[allow(clippy::needless_range_loop)] // the course below is read too
         for course in 0..fp.courses {
             // Along-wall positions to try: right after what the course holds, and over the
             // joints and centres of the course below (stones bridge the joints under them).

@@ -82,7 +82,7 @@ pub fn generate(p: &BuildParams) -> Result<Build, String> {
     // The dump: two rings on the machine's right (−y), arcs from −35° to −145° of heading,
     // 5 to 7 m out — where the cabin LiDARs see stones well and the arm reaches them from
     // above (closer in, the LiDARs' lowest beams pass over them).
-    let pitch = 2.0 * stones.iter().map(Stone::bounding_radius).fold(0.0, f64::max) + 0.3;
+    let pitch = 2.0 * stones.iter().map(Stone::bounding_radius).fold(0.0, f64::max) + 0.5;
     let mut slots = Vec::new();
     for r in [5.0, (5.0 + pitch).min(7.0)] {
         let span = 110f64.to_radians();
@@ -102,12 +102,22 @@ pub fn generate(p: &BuildParams) -> Result<Build, String> {
     for (s, [x, y]) in stones.iter().zip(slots) {
         // Dropped at a random orientation; a drop that keeps rocking is tried again.
         let mut rest = Err(String::new());
-        for _ in 0..5 {
+        for _ in 0..10 {
             let axis = UnitVector::new_normalize(cairn_drivers::geometry::random_unit_vector(&mut rng));
             let r = Rotation::from_axis_angle(&axis, rng.random_range(0.0..std::f64::consts::TAU));
             let release = Pose::from_parts(nalgebra::Translation3::new(x, y, s.bounding_radius() + 0.05), r);
-            rest =
-                settle(s, &release, &terrain, &[], &SettleParams::default()).map(|s| s.pose).map_err(|e| e.to_string());
+            // No artificial rolling resistance here (the simulator has none), and a drop that
+            // rolls against a neighbour (one segment for perception) is tried again.
+            let free = SettleParams { damping: (0.0, 0.0), max_time: 30.0, ..SettleParams::default() };
+            rest = settle(s, &release, &terrain, &[], &free).map_err(|e| e.to_string()).and_then(|st| {
+                let t = st.pose.translation.vector;
+                let near = current.iter().any(|(o, p): &(Stone, Option<Pose>)| {
+                    p.is_some_and(|p| {
+                        (p.translation.vector - t).xy().norm() < o.bounding_radius() + s.bounding_radius() + 0.3
+                    })
+                });
+                if near { Err("rolled against a neighbour".to_string()) } else { Ok(st.pose) }
+            });
             if rest.is_ok() {
                 break;
             }
