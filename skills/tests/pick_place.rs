@@ -44,15 +44,6 @@ fn perceived_stones_are_where_they_lie_and_a_planned_grasp_lifts_one() {
     model.apply(Update::Scanned(map));
     assert!(model.ground.abs() < 0.02, "ground at {}", model.ground);
     let found = model.survey().unwrap();
-    let found = model.survey().unwrap();
-    for (s, _) in &stones {
-        eprintln!(
-            "  truth {} at {:.2?} r {:.2}",
-            s.id().as_str(),
-            truth.pose(s.id().as_str()).unwrap().0.translation.vector.as_slice(),
-            s.bounding_radius()
-        );
-    }
     // Partial views leave some ambiguity (a roundish stone seen from one side fits turned
     // too): at least three of the four named and posed right, none of them far off.
     let mut right = 0;
