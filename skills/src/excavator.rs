@@ -65,7 +65,8 @@ impl Held {
 /// Settings of the physical skills.
 #[derive(Debug, Clone, Copy, PartialEq)]
 pub struct ActParams {
-    /// Clamp force, N.
+    /// Clamp force, N (45 kN of the gripper's 60: at 30 kN stones gripped off their centre of
+    /// mass turned in the jaws on the swing).
     pub clamp_force: f64,
     /// Extra opening over a grasp's aperture before the approach, m.
     pub open_margin: f64,
@@ -82,7 +83,7 @@ pub struct ActParams {
 impl Default for ActParams {
     fn default() -> Self {
         ActParams {
-            clamp_force: 30_000.0,
+            clamp_force: 45_000.0,
             open_margin: 0.15,
             check_lift: 0.3,
             min_load_share: 0.5,
@@ -358,10 +359,15 @@ impl Excavator {
     pub fn release_and_retreat(&self, cancelled: Cancelled<'_>) -> Result<f64, ActError> {
         let opening = self.client.gripper().map_or(0.0, |g| g.opening);
         let mut time = self.open(opening + 0.3, cancelled)?;
-        let tcp = self.motion.tcp(&self.joints()?)?;
+        let q = self.joints()?;
+        let tcp = self.motion.tcp(&q)?;
         let back = tcp.rotation * Vector::x() * -self.motion.params.pre_distance;
         let out = Pose::from_parts((tcp.translation.vector + back + Vector::z() * 0.3).into(), tcp.rotation);
-        let traj = self.motion.straight(&self.joints()?, &out, "the retreat")?;
+        // Back out along the approach; where the arm cannot, straight up.
+        let traj = match self.motion.straight(&q, &out, "the retreat") {
+            Ok(t) => t,
+            Err(_) => self.motion.raise(&q, tcp.translation.z + 0.8)?,
+        };
         time += self.follow(&traj, cancelled)?;
         Ok(time)
     }

@@ -314,6 +314,28 @@ impl MotionPlanner {
         Ok(self.time(&self.line(q0, to, what)?))
     }
 
+    /// Raises the tool from `q0` to height `z`: straight up when the arm can, else by
+    /// lifting the boom (the tool rises and swings a little in the arm plane).
+    pub fn raise(&self, q0: &JointState, z: f64) -> Result<Trajectory, MotionError> {
+        let start = self.tcp(q0)?;
+        let up =
+            Pose::from_parts(nalgebra::Translation3::new(start.translation.x, start.translation.y, z), start.rotation);
+        match self.straight(q0, &up, "the lift") {
+            Ok(t) => Ok(t),
+            Err(e) => {
+                let lo = self.kin.limits()[1].map_or(f64::NEG_INFINITY, |l| l[0]);
+                let mut q = q0.clone();
+                while self.tcp(&q)?.translation.z < z {
+                    if q.0[1] - 0.05 < lo {
+                        return Err(e);
+                    }
+                    q.0[1] -= 0.05; // boom up
+                }
+                Ok(self.time(&[q0.clone(), q]))
+            }
+        }
+    }
+
     /// The full move from `q0` to the tool pose `target`, arriving along `along` (None: the
     /// tool's approach, its x axis): lift straight up to the transit height (when below it),
     /// transit in joint space to above the pre-pose, down to the pre-pose (`pre_distance`
@@ -381,11 +403,7 @@ impl MotionPlanner {
         let mut traj = Trajectory { knots: vec![(0.0, q0.clone())] };
         let mut q = q0.clone();
         if start.translation.z < transit_z - 1e-3 {
-            let up = Pose::from_parts(
-                nalgebra::Translation3::new(start.translation.x, start.translation.y, transit_z),
-                start.rotation,
-            );
-            let seg = self.straight(&q, &up, "the lift")?;
+            let seg = self.raise(&q, transit_z)?;
             q = seg.end().cloned().unwrap_or(q);
             traj = traj.then(seg);
         }

@@ -95,7 +95,7 @@ impl Default for PerceptionParams {
             clearance: 0.08,
             tolerance: 0.15,
             min_points: 30,
-            min_fitness: 0.6,
+            min_fitness: 0.5,
             own_distance: 0.05,
             survey_points: 100,
             survey_score: 0.45,
@@ -256,6 +256,20 @@ impl SceneModel {
             .collect();
         order.sort_by(|a, b| a.0.total_cmp(&b.0));
         let mut best: Option<(Pose, f64)> = None;
+        // From a belief: ICP on the points around it, segments or not (stones in the wall
+        // touch, and their segments merge). The fitness counts points of the neighbours too,
+        // so the share is taken of the points the model explains at its own scale.
+        if let Some(p) = prior {
+            let around =
+                self.map.filtered(|_, q| (q - hint).norm() < r + 0.1 && q.z > self.ground + self.params.clearance);
+            let local = around.filtered(|_, q| model.index.nearest(&p.inverse_transform_point(q)).1 < 0.15 * 0.15);
+            if local.len() >= self.params.min_points
+                && let Ok(icp) = point_to_plane(&local, &model.cloud, &model.index, &p.inverse(), &IcpParams::default())
+                && icp.fitness >= self.params.min_fitness
+            {
+                best = Some((icp.t_target_source.inverse(), icp.fitness));
+            }
+        }
         for (_, seg) in order.iter().take(2) {
             let cloud = seg.cloud(&self.map);
             let size = cloud.aabb().map_or(0.0, |b| b.extents().norm());

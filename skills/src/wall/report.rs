@@ -41,9 +41,10 @@ pub struct Report {
     pub placed: usize,
     /// Table I: grasps attempted, succeeded (lifted and held), slipped.
     pub grasps: [usize; 3],
-    /// Table II: successful grasps by what they became: placements, moves to the flipping
-    /// zone, reorientation grasps, out-of-wall placements, slips, halted or unfinished.
-    pub successful: [usize; 6],
+    /// Table II: successful grasps by what they became: placements, placements out of
+    /// tolerance, moves to the flipping zone, reorientation grasps, out-of-wall placements,
+    /// slips, halted or unfinished.
+    pub successful: [usize; 7],
     /// Table III: placements [direct without slip, direct with slip, reoriented without
     /// slip, reoriented with slip].
     pub placements: [usize; 4],
@@ -62,6 +63,9 @@ pub struct Report {
     pub face_area: f64,
     /// Face area per 8-hour day at the simulated machine's pace, m².
     pub area_per_day: Option<f64>,
+    /// The same with the planners' wall time on this machine added to the machine time
+    /// (the machine waits while they think), m².
+    pub area_per_day_with_planning: Option<f64>,
     /// Whether every placed stone stayed put over the final settling check.
     pub standing: bool,
     /// Largest motion of a placed stone over that check, m.
@@ -80,11 +84,12 @@ fn mean(v: impl Iterator<Item = f64>) -> Option<f64> {
 }
 
 /// Builds the tables from the tally and the stones' ends.
-pub fn tables(tally: &Tally) -> ([usize; 3], [usize; 6], [[Option<f64>; 3]; 2]) {
+pub fn tables(tally: &Tally) -> ([usize; 3], [usize; 7], [[Option<f64>; 3]; 2]) {
     let slipped = tally.count(None, AttemptOutcome::Slipped);
     let grasps = [tally.attempts.len(), tally.succeeded(), slipped];
     let successful = [
         tally.count(Some(AttemptKind::Placement), AttemptOutcome::Released),
+        tally.count(None, AttemptOutcome::Misplaced),
         tally.count(Some(AttemptKind::ToZone), AttemptOutcome::Moved),
         tally.count(Some(AttemptKind::Flip), AttemptOutcome::Moved),
         tally.count(None, AttemptOutcome::OutOfWall),
@@ -128,6 +133,7 @@ impl Report {
         let _ = writeln!(s, "| became | count |\n|---|---|");
         for (name, v) in [
             "placements",
+            "placements out of tolerance (released, then not found within 5 cm and 5°)",
             "moves to the flipping zone",
             "reorientation grasps",
             "out-of-wall placements",
@@ -174,9 +180,12 @@ impl Report {
         );
         let _ = writeln!(
             s,
-            "- wall face built: {:.2} m²; at this pace {} m² per 8-hour day (paper: about 3; trained masons 1–2)",
+            "- wall face built: {:.2} m²; at this pace {} m² per 8-hour day, {} m² with the planning time on this \
+             2-core machine added (paper: about 3; trained masons 1–2). The simulated machine moves at 80 % of its \
+             rated joint speeds and never waits for an operator, a refuel or a re-survey, so these are upper bounds.",
             self.face_area,
-            f(self.area_per_day, 1)
+            f(self.area_per_day, 1),
+            f(self.area_per_day_with_planning, 1)
         );
         let _ = writeln!(s, "\n## Stones\n");
         let _ = writeln!(s, "| stone | course | outcome | reoriented | slipped | attempts | true error (mm, °) |");

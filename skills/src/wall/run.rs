@@ -307,6 +307,8 @@ fn make_report(
         machine_seconds_per_placement: per,
         face_area: face,
         area_per_day: (mt.total() > 0.0 && placed > 0).then(|| face / mt.total() * 8.0 * 3600.0),
+        area_per_day_with_planning: (placed > 0)
+            .then(|| face / (mt.total() + tally.planner_seconds.iter().sum::<f64>()) * 8.0 * 3600.0),
         machine_time: mt,
         standing: drift < 0.01,
         final_drift: if drift.is_finite() { drift } else { -1.0 },

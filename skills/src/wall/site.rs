@@ -219,8 +219,12 @@ impl Site {
         let mut scene = self.scene();
         if scene.loose_pose(id).is_none() {
             let found = scene.survey().map_err(|e| e.to_string())?;
+            let named = found.iter().any(|f| f.0 == *id);
             for (sid, pose, fit) in found {
                 scene.apply(Update::Localized(sid, pose, fit));
+            }
+            if named {
+                return Ok(()); // just localized by the survey, on this map
             }
         }
         let (pose, fit) = scene.locate(id, None).map_err(|e| e.to_string())?;
@@ -544,6 +548,7 @@ impl Site {
             Ok(f) => f,
             Err(e) => {
                 scene.apply(Update::SetDown(id.clone()));
+                lock(&self.tally).misplaced(id);
                 return Err(format!("the placed stone was not found: {e}"));
             }
         };
@@ -555,6 +560,7 @@ impl Site {
             Ok(())
         } else {
             scene.apply(Update::Localized(id.clone(), pose, fit));
+            lock(&self.tally).misplaced(id);
             Err(format!("placed {:.0} mm and {:.1}° from its desired pose", d * 1e3, a.to_degrees()))
         }
     }

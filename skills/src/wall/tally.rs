@@ -31,6 +31,8 @@ pub enum AttemptOutcome {
     OutOfWall,
     /// Slipped between closing and release.
     Slipped,
+    /// Released at its wall pose, but the check found it out of tolerance (or not at all).
+    Misplaced,
     /// Halted before it ended.
     Halted,
 }
@@ -122,6 +124,15 @@ impl Tally {
     /// The held stone slipped.
     pub fn mark_slip(&mut self) {
         self.close(AttemptOutcome::Slipped);
+    }
+
+    /// The last released placement of `id` failed its check.
+    pub fn misplaced(&mut self, id: &StoneId) {
+        if let Some(a) =
+            self.attempts.iter_mut().rev().find(|a| a.stone == *id && a.outcome == AttemptOutcome::Released)
+        {
+            a.outcome = AttemptOutcome::Misplaced;
+        }
     }
 
     /// A placement was measured.
