@@ -37,8 +37,11 @@ pub struct Report {
     pub seed: u64,
     /// Plan stones.
     pub planned: usize,
-    /// Stones placed within tolerance.
+    /// Stones placed within tolerance (as the placement check localized them).
     pub placed: usize,
+    /// Placed stones out of tolerance at the end by the simulator's truth (pushed by a later
+    /// placement: the build does not re-check placed stones).
+    pub disturbed: usize,
     /// Table I: grasps attempted, succeeded (lifted and held), slipped.
     pub grasps: [usize; 3],
     /// Table II: successful grasps by what they became: placements, placements out of
@@ -112,11 +115,13 @@ impl Report {
         let _ = writeln!(s, "# Wall build report\n");
         let _ = writeln!(
             s,
-            "Seed {}: {} of {} plan stones placed within 5 cm and 5°; the wall is {} at the end \
-             (largest drift of a placed stone over the final check: {:.1} mm). Run took {:.0} s of wall time.\n",
+            "Seed {}: {} of {} plan stones placed within 5 cm and 5° ({} of them pushed out of tolerance later \
+             by the simulator's truth at the end); the wall is {} at the end (largest drift of a placed stone \
+             over the final check: {:.1} mm). Run took {:.0} s of wall time.\n",
             self.seed,
             self.placed,
             self.planned,
+            self.disturbed,
             if self.standing { "standing" } else { "NOT standing" },
             self.final_drift * 1e3,
             self.wall_seconds

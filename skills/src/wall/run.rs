@@ -298,6 +298,10 @@ fn make_report(
         seed: opts.build.seed,
         planned: plan.stones.len(),
         placed,
+        disturbed: stones
+            .iter()
+            .filter(|s| s.outcome == "placed" && s.error.is_some_and(|(d, a)| d > 0.05 || a > 5.0))
+            .count(),
         grasps,
         successful,
         placements,
