@@ -4,6 +4,7 @@
 //! register without a site (so trees validate with no machine present); building a tree
 //! needs the `Arc<Site>` resource.
 
+use crate::excavator::Cancelled;
 use crate::wall::site::{Grasps, Reorientation, Site};
 use cairn_bt::action::worker::{Cancel, Worker};
 use cairn_bt::port::PortSpec;
@@ -60,7 +61,7 @@ fn stone_id(ctx: &Ctx<'_>, port: &cairn_bt::Input<Arc<str>>) -> Result<StoneId, 
     s.parse::<StoneId>().map_err(|e| NodeError(format!("`{s}` is not a stone id: {e}")))
 }
 
-type Work<T> = Box<dyn FnOnce(&Site, &(dyn Fn() -> bool + Sync)) -> T + Send>;
+type Work<T> = Box<dyn FnOnce(&Site, Cancelled<'_>) -> T + Send>;
 
 /// A node whose work runs on a worker: `start` reads the ports into the work, `finish`
 /// writes the result; a halt cancels the work and stops the machine.
@@ -108,6 +109,97 @@ fn site(b: &Build<'_>) -> Result<Arc<Site>, String> {
     b.resource::<Site>()
 }
 
+/// A skill's work on the machine.
+type MachineWork = fn(&Site, Cancelled<'_>) -> Result<(), String>;
+/// A skill's work on one stone.
+type StoneWork = fn(&Site, &StoneId, Cancelled<'_>) -> Result<(), String>;
+
+/// Registers a node whose work needs only the machine: an `error` port, Success or Failure.
+fn machine_skill(r: &mut Registry, info: NodeTypeInfo, skill: &'static str, work: MachineWork) {
+    r.register(info.port(error_port()), move |b| {
+        let error = b.output::<Arc<str>>("error")?;
+        Ok(on_worker(
+            site(b)?,
+            skill,
+            move |_| Ok((None, Box::new(move |s: &Site, c: Cancelled<'_>| work(s, c)) as Work<_>)),
+            done(error, skill),
+        ))
+    });
+}
+
+/// Registers a planning node: plans for the stone its `stone` port names and writes the
+/// plan to the output port `out`; fails with the reason on `error`.
+fn planner_skill<T: IntoValue + Send + 'static>(
+    r: &mut Registry,
+    info: NodeTypeInfo,
+    skill: &'static str,
+    out: PortSpec,
+    plan: fn(&Site, &StoneId) -> Result<T, String>,
+) {
+    let out_name = out.name;
+    r.register(info.port(stone_port()).port(out).port(error_port()), move |b| {
+        let (stone, error) = (b.input::<Arc<str>>("stone")?, b.output::<Arc<str>>("error")?);
+        let out = b.output::<T>(out_name)?;
+        Ok(on_worker(
+            site(b)?,
+            skill,
+            move |ctx| {
+                let id = stone_id(ctx, &stone)?;
+                Ok((Some(id.clone()), Box::new(move |s: &Site, _: Cancelled<'_>| plan(s, &id)) as Work<_>))
+            },
+            move |ctx, r: Result<T, String>| match r {
+                Ok(v) => {
+                    out.set(ctx, v);
+                    Ok(Status::Success)
+                }
+                Err(e) => {
+                    tracing::info!(skill, "failed: {e}");
+                    error.set(ctx, Arc::from(e.as_str()));
+                    Ok(Status::Failure)
+                }
+            },
+        ))
+    });
+}
+
+/// Registers a node that carries out a step of the reorientation plan on its
+/// `reorientation` port.
+fn reorientation_skill(
+    r: &mut Registry,
+    info: NodeTypeInfo,
+    skill: &'static str,
+    work: fn(&Site, &Reorientation, Cancelled<'_>) -> Result<(), String>,
+) {
+    r.register(info.port(reorientation_in()).port(error_port()), move |b| {
+        let (plan, error) = (b.input::<Reorientation>("reorientation")?, b.output::<Arc<str>>("error")?);
+        Ok(on_worker(
+            site(b)?,
+            skill,
+            move |ctx| {
+                let p = plan.get(ctx)?;
+                Ok((Some(p.stone.clone()), Box::new(move |s: &Site, c: Cancelled<'_>| work(s, &p, c)) as Work<_>))
+            },
+            done(error, skill),
+        ))
+    });
+}
+
+/// Registers a node whose work is on the stone its `stone` port names.
+fn stone_skill(r: &mut Registry, info: NodeTypeInfo, skill: &'static str, work: StoneWork) {
+    r.register(info.port(stone_port()).port(error_port()), move |b| {
+        let (stone, error) = (b.input::<Arc<str>>("stone")?, b.output::<Arc<str>>("error")?);
+        Ok(on_worker(
+            site(b)?,
+            skill,
+            move |ctx| {
+                let id = stone_id(ctx, &stone)?;
+                Ok((Some(id.clone()), Box::new(move |s: &Site, c: Cancelled<'_>| work(s, &id, c)) as Work<_>))
+            },
+            done(error, skill),
+        ))
+    });
+}
+
 /// Registers the skill nodes and their port types.
 pub fn register(r: &mut Registry) {
     r.register_type("Grasps");
@@ -144,82 +236,33 @@ pub fn register(r: &mut Registry) {
             }))
         },
     );
-    r.register(
+    machine_skill(
+        r,
         action(
             "Scan",
             "Moves the arm through the scan views, captures every LiDAR, and makes the merged cloud the map.",
-        )
-        .port(error_port()),
-        |b| {
-            let s = site(b)?;
-            let error = b.output::<Arc<str>>("error")?;
-            Ok(on_worker(
-                s,
-                "Scan",
-                |_| Ok((None, Box::new(|s: &Site, c: &(dyn Fn() -> bool + Sync)| s.scan(c)) as Work<_>)),
-                done(error, "Scan"),
-            ))
-        },
+        ),
+        "Scan",
+        |s, c| s.scan(c),
     );
-    r.register(
+    stone_skill(
+        r,
         action(
             "Localize",
             "Finds the stone in the map (identifying the dump's stones the first time) by ICP of its model.",
-        )
-        .port(stone_port())
-        .port(error_port()),
-        |b| {
-            let s = site(b)?;
-            let (stone, error) = (b.input::<Arc<str>>("stone")?, b.output::<Arc<str>>("error")?);
-            Ok(on_worker(
-                s,
-                "Localize",
-                move |ctx| {
-                    let id = stone_id(ctx, &stone)?;
-                    Ok((
-                        Some(id.clone()),
-                        Box::new(move |s: &Site, _: &(dyn Fn() -> bool + Sync)| s.localize(&id)) as Work<_>,
-                    ))
-                },
-                done(error, "Localize"),
-            ))
-        },
+        ),
+        "Localize",
+        |s, id, _| s.localize(id),
     );
-    r.register(
+    planner_skill(
+        r,
         action(
             "PlanGrasp",
             "Plans ranked grasps placing the stone from where it lies; fails with the reason when none survives.",
-        )
-        .port(stone_port())
-        .port(PortSpec::typed("grasps", PortDir::Out, PortType::Named("Grasps"), "The ranked grasps."))
-        .port(error_port()),
-        |b| {
-            let s = site(b)?;
-            let (stone, out, error) =
-                (b.input::<Arc<str>>("stone")?, b.output::<Grasps>("grasps")?, b.output::<Arc<str>>("error")?);
-            Ok(on_worker(
-                s,
-                "PlanGrasp",
-                move |ctx| {
-                    let id = stone_id(ctx, &stone)?;
-                    Ok((
-                        Some(id.clone()),
-                        Box::new(move |s: &Site, _: &(dyn Fn() -> bool + Sync)| s.plan_grasp(&id)) as Work<_>,
-                    ))
-                },
-                move |ctx, r: Result<Grasps, String>| match r {
-                    Ok(g) => {
-                        out.set(ctx, g);
-                        Ok(Status::Success)
-                    }
-                    Err(e) => {
-                        tracing::info!("PlanGrasp: {e}");
-                        error.set(ctx, Arc::from(e.as_str()));
-                        Ok(Status::Failure)
-                    }
-                },
-            ))
-        },
+        ),
+        "PlanGrasp",
+        PortSpec::typed("grasps", PortDir::Out, PortType::Named("Grasps"), "The ranked grasps."),
+        |s, id| s.plan_grasp(id),
     );
     r.register(condition("HasCollisionFreeGrasp", "Whether a planned grasp is left to try.").port(grasps_in()), |b| {
         let g = b.input::<Grasps>("grasps")?;
@@ -259,7 +302,7 @@ pub fn register(r: &mut Registry) {
                     let g = g.get(ctx)?;
                     Ok((
                         Some(g.stone.clone()),
-                        Box::new(move |s: &Site, c: &(dyn Fn() -> bool + Sync)| s.execute_grasp(&g, c)) as Work<_>,
+                        Box::new(move |s: &Site, c: Cancelled<'_>| s.execute_grasp(&g, c)) as Work<_>,
                     ))
                 },
                 done(error, "ExecuteGrasp"),
@@ -280,218 +323,80 @@ pub fn register(r: &mut Registry) {
             Ok(Leaf::sync(move |_: &mut Ctx<'_>| Ok(if s.detect_slip() { Status::Success } else { Status::Failure })))
         },
     );
-    r.register(
-        action("InHandRefine", "Holds the stone before the cabin LiDARs and corrects how it sits in the jaws by ICP.")
-            .port(error_port()),
-        |b| {
-            let s = site(b)?;
-            let error = b.output::<Arc<str>>("error")?;
-            Ok(on_worker(
-                s,
-                "InHandRefine",
-                |_| Ok((None, Box::new(|s: &Site, c: &(dyn Fn() -> bool + Sync)| s.in_hand_refine(c)) as Work<_>)),
-                done(error, "InHandRefine"),
-            ))
-        },
+    machine_skill(
+        r,
+        action("InHandRefine", "Holds the stone before the cabin LiDARs and corrects how it sits in the jaws by ICP."),
+        "InHandRefine",
+        |s, c| s.in_hand_refine(c),
     );
-    r.register(
+    machine_skill(
+        r,
         action(
             "Carry",
             "Carries the held stone to its pre-place pose (lift, transit, back along the placement direction); when no safe motion exists, sets it down and fails (an out-of-wall placement).",
-        )
-        .port(error_port()),
-        |b| {
-            let s = site(b)?;
-            let error = b.output::<Arc<str>>("error")?;
-            Ok(on_worker(
-                s,
-                "Carry",
-                |_| Ok((None, Box::new(|s: &Site, c: &(dyn Fn() -> bool + Sync)| s.carry(c)) as Work<_>)),
-                done(error, "Carry"),
-            ))
-        },
+        ),
+        "Carry",
+        |s, c| s.carry(c),
     );
-    r.register(
+    machine_skill(
+        r,
         action(
             "Place",
             "From the pre-place pose: moves the stone into its slot along the placement direction, releases it, backs out.",
-        )
-        .port(error_port()),
-        |b| {
-            let s = site(b)?;
-            let error = b.output::<Arc<str>>("error")?;
-            Ok(on_worker(
-                s,
-                "Place",
-                |_| Ok((None, Box::new(|s: &Site, c: &(dyn Fn() -> bool + Sync)| s.place(c)) as Work<_>)),
-                done(error, "Place"),
-            ))
-        },
+        ),
+        "Place",
+        |s, c| s.place(c),
     );
-    r.register(
+    stone_skill(
+        r,
         condition(
             "IsPlaced",
             "Scans and localizes the stone: succeeds when it rests within 5 cm and 5° of its desired pose.",
-        )
-        .port(stone_port())
-        .port(error_port()),
-        |b| {
-            let s = site(b)?;
-            let (stone, error) = (b.input::<Arc<str>>("stone")?, b.output::<Arc<str>>("error")?);
-            Ok(on_worker(
-                s,
-                "IsPlaced",
-                move |ctx| {
-                    let id = stone_id(ctx, &stone)?;
-                    Ok((
-                        Some(id.clone()),
-                        Box::new(move |s: &Site, c: &(dyn Fn() -> bool + Sync)| s.is_placed(&id, c)) as Work<_>,
-                    ))
-                },
-                done(error, "IsPlaced"),
-            ))
-        },
+        ),
+        "IsPlaced",
+        |s, id, c| s.is_placed(id, c),
     );
-    r.register(
+    stone_skill(
+        r,
         action(
             "RelocalizeAfterSlip",
             "Lowers a slipping stone to the ground and opens (when one is held), then scans and localizes the stone again.",
-        )
-        .port(stone_port())
-        .port(error_port()),
-        |b| {
-            let s = site(b)?;
-            let (stone, error) = (b.input::<Arc<str>>("stone")?, b.output::<Arc<str>>("error")?);
-            Ok(on_worker(
-                s,
-                "RelocalizeAfterSlip",
-                move |ctx| {
-                    let id = stone_id(ctx, &stone)?;
-                    Ok((
-                        Some(id.clone()),
-                        Box::new(move |s: &Site, c: &(dyn Fn() -> bool + Sync)| {
-                            s.relocalize_after_slip(c)?;
-                            s.park(c)?;
-                            s.scan(c)?;
-                            s.localize(&id)
-                        }) as Work<_>,
-                    ))
-                },
-                done(error, "RelocalizeAfterSlip"),
-            ))
+        ),
+        "RelocalizeAfterSlip",
+        |s, id, c| {
+            s.relocalize_after_slip(c)?;
+            s.park(c)?;
+            s.scan(c)?;
+            s.localize(id)
         },
     );
-    r.register(action("Park", "Moves the arm to its carry pose high above the site.").port(error_port()), |b| {
-        let s = site(b)?;
-        let error = b.output::<Arc<str>>("error")?;
-        Ok(on_worker(
-            s,
-            "Park",
-            |_| Ok((None, Box::new(|s: &Site, c: &(dyn Fn() -> bool + Sync)| s.park(c)) as Work<_>)),
-            done(error, "Park"),
-        ))
-    });
-    r.register(
+    machine_skill(r, action("Park", "Moves the arm to its carry pose high above the site."), "Park", |s, c| s.park(c));
+    planner_skill(
+        r,
         action(
             "PlanReorientation",
             "Plans a reorientation through the flipping zone (Section IV): zone grasp, intermediate pose by settling, flip grasp.",
-        )
-        .port(stone_port())
-        .port(PortSpec::typed("reorientation", PortDir::Out, PortType::Named("Reorientation"), "The plan."))
-        .port(error_port()),
-        |b| {
-            let s = site(b)?;
-            let (stone, out, error) =
-                (b.input::<Arc<str>>("stone")?, b.output::<Reorientation>("reorientation")?, b.output::<Arc<str>>("error")?);
-            Ok(on_worker(
-                s,
-                "PlanReorientation",
-                move |ctx| {
-                    let id = stone_id(ctx, &stone)?;
-                    Ok((Some(id.clone()), Box::new(move |s: &Site, _: &(dyn Fn() -> bool + Sync)| s.plan_reorientation(&id)) as Work<_>))
-                },
-                move |ctx, r: Result<Reorientation, String>| match r {
-                    Ok(p) => {
-                        out.set(ctx, p);
-                        Ok(Status::Success)
-                    }
-                    Err(e) => {
-                        tracing::info!("PlanReorientation: {e}");
-                        error.set(ctx, Arc::from(e.as_str()));
-                        Ok(Status::Failure)
-                    }
-                },
-            ))
-        },
+        ),
+        "PlanReorientation",
+        PortSpec::typed("reorientation", PortDir::Out, PortType::Named("Reorientation"), "The plan."),
+        |s, id| s.plan_reorientation(id),
     );
-    r.register(
+    reorientation_skill(
+        r,
         action(
             "MoveToFlippingZone",
             "Picks the stone by the plan's zone grasps and sets it down in the flipping zone.",
-        )
-        .port(reorientation_in())
-        .port(error_port()),
-        |b| {
-            let s = site(b)?;
-            let (plan, error) = (b.input::<Reorientation>("reorientation")?, b.output::<Arc<str>>("error")?);
-            Ok(on_worker(
-                s,
-                "MoveToFlippingZone",
-                move |ctx| {
-                    let p = plan.get(ctx)?;
-                    Ok((
-                        Some(p.stone.clone()),
-                        Box::new(move |s: &Site, c: &(dyn Fn() -> bool + Sync)| {
-                            let mut g = s.zone_grasps(&p);
-                            let mut last = String::from("no zone grasp");
-                            while g.current().is_some() && g.next < 3 {
-                                match s.execute_grasp(&g, c) {
-                                    Ok(()) => return s.carry(c).and_then(|()| s.place(c)),
-                                    Err(e) => last = e,
-                                }
-                                g.next += 1;
-                            }
-                            Err(last)
-                        }) as Work<_>,
-                    ))
-                },
-                done(error, "MoveToFlippingZone"),
-            ))
-        },
+        ),
+        "MoveToFlippingZone",
+        |s, p, c| s.move_to_flipping_zone(p, c),
     );
-    r.register(
+    reorientation_skill(
+        r,
         action(
             "Reorient",
             "In the flipping zone: grasps by the flip grasp, lifts, turns the stone and releases it at the intermediate pose.",
-        )
-        .port(reorientation_in())
-        .port(error_port()),
-        |b| {
-            let s = site(b)?;
-            let (plan, error) = (b.input::<Reorientation>("reorientation")?, b.output::<Arc<str>>("error")?);
-            Ok(on_worker(
-                s,
-                "Reorient",
-                move |ctx| {
-                    let p = plan.get(ctx)?;
-                    Ok((
-                        Some(p.stone.clone()),
-                        Box::new(move |s: &Site, c: &(dyn Fn() -> bool + Sync)| {
-                            s.scan(c)?;
-                            s.localize(&p.stone)?;
-                            match s.flip_grasps(&p) {
-                                Some(g) => {
-                                    s.execute_grasp(&g, c)?;
-                                    s.carry(c)?;
-                                    s.place(c)
-                                }
-                                None => Ok(()),
-                            }
-                        }) as Work<_>,
-                    ))
-                },
-                done(error, "Reorient"),
-            ))
-        },
+        ),
+        "Reorient",
+        |s, p, c| s.reorient(p, c),
     );
 }

@@ -155,6 +155,12 @@ fn act(e: ActError) -> String {
     e.to_string()
 }
 
+/// How far the held stone reaches below the TCP with the tool at orientation `r` (negative:
+/// the stone's lowest point in the TCP-centred world-aligned frame).
+fn lowest(stone: &cairn_drivers::stone::Stone, held: &Held, r: &nalgebra::UnitQuaternion<f64>) -> f64 {
+    stone.mesh().vertices().iter().map(|v| (r * (held.t_tcp_stone * v)).z).fold(f64::INFINITY, f64::min)
+}
+
 impl Site {
     /// A site.
     pub fn new(excavator: Excavator, scene: SceneModel, config: SiteConfig) -> Site {
@@ -506,12 +512,7 @@ impl Site {
         if let Some([x, y]) = spot {
             // Over the spot, the stone's lowest point a little above the ground.
             let t_world_tcp = ex.motion.tcp(&ex.joints().map_err(act)?).map_err(|e| e.to_string())?;
-            let lowest = stone
-                .mesh()
-                .vertices()
-                .iter()
-                .map(|v| (t_world_tcp.rotation * (held.t_tcp_stone * v)).z)
-                .fold(f64::INFINITY, f64::min);
+            let lowest = lowest(stone, held, &t_world_tcp.rotation);
             let target =
                 Pose::from_parts(nalgebra::Translation3::new(x, y, ground - lowest + 0.05), t_world_tcp.rotation);
             let q0 = ex.joints().map_err(act)?;
@@ -520,12 +521,7 @@ impl Site {
             }
         }
         let tcp = ex.motion.tcp(&ex.joints().map_err(act)?).map_err(|e| e.to_string())?;
-        let lowest = stone
-            .mesh()
-            .vertices()
-            .iter()
-            .map(|v| (tcp.rotation * (held.t_tcp_stone * v)).z)
-            .fold(f64::INFINITY, f64::min);
+        let lowest = lowest(stone, held, &tcp.rotation);
         time += ex.set_down(-lowest, ground, c).map_err(act)?;
         lock(&self.tally).machine_time.recover += time;
         *lock(&self.held) = None;
@@ -573,12 +569,7 @@ impl Site {
             let stone = self.scene().stone(&id).cloned().ok_or("stone not in the catalog")?;
             let ex = &self.excavator;
             let tcp = ex.motion.tcp(&ex.joints().map_err(act)?).map_err(|e| e.to_string())?;
-            let lowest = stone
-                .mesh()
-                .vertices()
-                .iter()
-                .map(|v| (tcp.rotation * (h.t_tcp_stone * v)).z)
-                .fold(f64::INFINITY, f64::min);
+            let lowest = lowest(&stone, &h, &tcp.rotation);
             let ground = self.scene().ground;
             let time = ex.set_down(-lowest, ground, c).map_err(act)?;
             lock(&self.tally).machine_time.recover += time;
@@ -598,6 +589,36 @@ impl Site {
         let t = self.excavator.move_joints(&cairn_drivers::sim::carry_pose(), &hm, carry, c).map_err(act)?;
         lock(&self.tally).machine_time.recover += t;
         Ok(())
+    }
+
+    /// Carries the stone to the flipping zone by the plan's zone grasps (the best three in
+    /// turn) and sets it down there.
+    pub fn move_to_flipping_zone(&self, r: &Reorientation, c: Cancelled<'_>) -> Result<(), String> {
+        let mut g = self.zone_grasps(r);
+        let mut last = String::from("no zone grasp");
+        while g.current().is_some() && g.next < 3 {
+            match self.execute_grasp(&g, c) {
+                Ok(()) => return self.carry(c).and_then(|()| self.place(c)),
+                Err(e) => last = e,
+            }
+            g.next += 1;
+        }
+        Err(last)
+    }
+
+    /// In the flipping zone: localizes the stone, grasps it by the flip grasp, lifts, turns
+    /// and releases it at the plan's release pose (nothing to do when the plan needs no flip).
+    pub fn reorient(&self, r: &Reorientation, c: Cancelled<'_>) -> Result<(), String> {
+        self.scan(c)?;
+        self.localize(&r.stone)?;
+        match self.flip_grasps(r) {
+            Some(g) => {
+                self.execute_grasp(&g, c)?;
+                self.carry(c)?;
+                self.place(c)
+            }
+            None => Ok(()),
+        }
     }
 
     /// Stops the machine (a node was halted).
