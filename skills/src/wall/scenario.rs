@@ -84,7 +84,7 @@ pub fn generate(p: &BuildParams) -> Result<Build, String> {
     // above (closer in, the LiDARs' lowest beams pass over them).
     let pitch = 2.0 * stones.iter().map(Stone::bounding_radius).fold(0.0, f64::max) + 0.5;
     let mut slots = Vec::new();
-    for r in [5.0, (5.0 + pitch).min(7.0)] {
+    for r in [5.0, (5.0 + pitch).min(7.0), (5.0 + 2.0 * pitch).min(7.4)] {
         let span = 110f64.to_radians();
         let n = ((span * r) / pitch).floor() as usize + 1;
         for k in 0..n {
@@ -99,27 +99,31 @@ pub fn generate(p: &BuildParams) -> Result<Build, String> {
     let mut world = Vec::new();
     let mut current = Vec::new();
     let (mut lo, mut hi) = ([f64::INFINITY; 2], [f64::NEG_INFINITY; 2]);
-    for (s, [x, y]) in stones.iter().zip(slots) {
-        // Dropped at a random orientation; a drop that keeps rocking is tried again.
+    let mut slots = slots.into_iter();
+    for s in &stones {
+        // Dropped at a random orientation at the next free slot; a drop that keeps rocking or
+        // rolls against a neighbour (one segment for perception) is tried again, four times a
+        // slot, then at the next slot.
         let mut rest = Err(String::new());
-        for _ in 0..10 {
-            let axis = UnitVector::new_normalize(cairn_drivers::geometry::random_unit_vector(&mut rng));
-            let r = Rotation::from_axis_angle(&axis, rng.random_range(0.0..std::f64::consts::TAU));
-            let release = Pose::from_parts(nalgebra::Translation3::new(x, y, s.bounding_radius() + 0.05), r);
-            // No artificial rolling resistance here (the simulator has none), and a drop that
-            // rolls against a neighbour (one segment for perception) is tried again.
-            let free = SettleParams { damping: (0.0, 0.0), max_time: 30.0, ..SettleParams::default() };
-            rest = settle(s, &release, &terrain, &[], &free).map_err(|e| e.to_string()).and_then(|st| {
-                let t = st.pose.translation.vector;
-                let near = current.iter().any(|(o, p): &(Stone, Option<Pose>)| {
-                    p.is_some_and(|p| {
-                        (p.translation.vector - t).xy().norm() < o.bounding_radius() + s.bounding_radius() + 0.3
-                    })
+        'slots: for [x, y] in slots.by_ref() {
+            for _ in 0..4 {
+                let axis = UnitVector::new_normalize(cairn_drivers::geometry::random_unit_vector(&mut rng));
+                let r = Rotation::from_axis_angle(&axis, rng.random_range(0.0..std::f64::consts::TAU));
+                let release = Pose::from_parts(nalgebra::Translation3::new(x, y, s.bounding_radius() + 0.05), r);
+                // No artificial rolling resistance here: the simulator has none.
+                let free = SettleParams { damping: (0.0, 0.0), max_time: 30.0, ..SettleParams::default() };
+                rest = settle(s, &release, &terrain, &[], &free).map_err(|e| e.to_string()).and_then(|st| {
+                    let t = st.pose.translation.vector;
+                    let near = current.iter().any(|(o, p): &(Stone, Option<Pose>)| {
+                        p.is_some_and(|p| {
+                            (p.translation.vector - t).xy().norm() < o.bounding_radius() + s.bounding_radius() + 0.3
+                        })
+                    });
+                    if near { Err("rolled against a neighbour".to_string()) } else { Ok(st.pose) }
                 });
-                if near { Err("rolled against a neighbour".to_string()) } else { Ok(st.pose) }
-            });
-            if rest.is_ok() {
-                break;
+                if rest.is_ok() {
+                    break 'slots;
+                }
             }
         }
         let rest = rest.map_err(|e| format!("stone {}: {e}", s.id().as_str()))?;
