@@ -127,3 +127,27 @@ fn plan_grasp_prints_stages_and_grasps_as_json_and_refuses_bad_input() {
     let (ok, _, err) = cairn(&["plan-grasp", "--stone", real[0].to_str().unwrap(), "--size=-1"]);
     assert!(!ok && err.contains("--size"), "{err}");
 }
+
+#[test]
+fn run_and_plan_wall_refuse_bad_input_before_anything_starts() {
+    let dir = std::env::temp_dir().join(format!("cairn-run-{}", std::process::id()));
+    std::fs::create_dir_all(&dir).unwrap();
+    // A broken tree: the error names the file, line and column.
+    let tree = dir.join("broken.yaml");
+    std::fs::write(&tree, "trees:\n  T:\n    root:\n      Sequence:\n        - NoSuchSkill\n").unwrap();
+    let (ok, _, err) = cairn(&["run", tree.to_str().unwrap()]);
+    assert!(!ok && err.contains("broken.yaml:5:") && err.contains("NoSuchSkill"), "{err}");
+    let (ok, _, err) = cairn(&["run", "no/such/tree.yaml"]);
+    assert!(!ok && err.contains("no/such/tree.yaml"), "{err}");
+    let (ok, _, err) = cairn(&["run", "--stones", "0"]);
+    assert!(!ok && err.contains("at least one stone"), "{err}");
+    let (ok, _, err) = cairn(&["plan-wall", "--stones", "40", "--out", dir.join("s.yaml").to_str().unwrap()]);
+    assert!(!ok && err.contains("the dump holds"), "{err}");
+    // A plan for a few stones: the scenario it writes checks.
+    let s = dir.join("plan.yaml");
+    let (ok, out, err) = cairn(&["plan-wall", "--stones", "3", "--seed", "4", "--out", s.to_str().unwrap()]);
+    assert!(ok && out.contains("course 0"), "{out}{err}");
+    let (ok, out, err) = cairn(&["check", s.to_str().unwrap()]);
+    assert!(ok, "{out}{err}");
+    std::fs::remove_dir_all(&dir).ok();
+}
