@@ -4,7 +4,8 @@
 # first when no grasp is free at both ends; grasp, refine the grasp in hand on the swing,
 # place, and check the placement. On a slip or a failed placement the stone is lowered,
 # released and localized again, and the next-ranked grasp is taken (three tries); then the
-# whole is planned again once; then the stone is given up with the reason.
+# whole is planned again once; then the stone is given up with the reason (a stone that was
+# not found is first put behind the others once).
 main: PlaceStone
 include: [reorient.yaml]
 trees:
@@ -31,6 +32,9 @@ trees:
                                 - SubTree: {tree: ReorientStone, stone: $stone, error: $why}
                                 - PlanGrasp: {stone: $stone, grasps: $grasps, error: $why}
                       - SubTree: {tree: GraspAndPlace, stone: $stone, grasps: $grasps, error: $why}
+        # Not found (not yet seen in the dump, or lost after a failed grasp): once, the stone
+        # goes behind the others still waiting; moving them may uncover it.
+        - Defer: {stone: $stone, reason: $why}
         - Sequence:
             name: give_up
             children:

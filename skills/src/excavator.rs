@@ -51,6 +51,9 @@ pub struct Held {
     pub expected_load: f64,
     /// The jaw opening right after closing, m.
     pub closed_opening: f64,
+    /// The opening the grasp was planned at, m: at the desired pose the jaws are clear of the
+    /// neighbours that wide, so the stone is released by opening to it (not wider).
+    pub planned_opening: f64,
 }
 
 impl Held {
@@ -289,6 +292,7 @@ impl Excavator {
             t_tcp_stone: t_world_tcp.inverse() * t_world_stone,
             expected_load: expected,
             closed_opening: g.opening,
+            planned_opening: aperture,
         };
         if g.load < self.params.min_load_share * expected {
             return Err(ActError::NotHeld(format!(
@@ -351,14 +355,22 @@ impl Excavator {
         let target = self.release_tcp(held, t_world_place, &n);
         let stroke = self.motion.straight(&self.joints()?, &target, "the set-down")?;
         let mut time = self.follow(&stroke, cancelled)?;
-        time += self.release_and_retreat(cancelled)?;
+        let opening = self.client.gripper().map_or(0.0, |g| g.opening);
+        time += self.release_and_retreat(held.planned_opening.max(opening + 0.05), cancelled)?;
         Ok(time)
     }
 
-    /// Opens the jaws and backs out along the approach by the pre-distance, then up.
-    pub fn release_and_retreat(&self, cancelled: Cancelled<'_>) -> Result<f64, ActError> {
+    /// Opens the jaws 0.3 m wider than they are now (where nothing is known about what is
+    /// beside them) and retreats.
+    pub fn release_wide_and_retreat(&self, cancelled: Cancelled<'_>) -> Result<f64, ActError> {
         let opening = self.client.gripper().map_or(0.0, |g| g.opening);
-        let mut time = self.open(opening + 0.3, cancelled)?;
+        self.release_and_retreat(opening + 0.3, cancelled)
+    }
+
+    /// Opens the jaws to `opening` and backs out along the approach by the pre-distance, then
+    /// up.
+    pub fn release_and_retreat(&self, opening: f64, cancelled: Cancelled<'_>) -> Result<f64, ActError> {
+        let mut time = self.open(opening, cancelled)?;
         let q = self.joints()?;
         let tcp = self.motion.tcp(&q)?;
         let back = tcp.rotation * Vector::x() * -self.motion.params.pre_distance;
@@ -385,7 +397,7 @@ impl Excavator {
                 time += self.follow(&traj, cancelled)?;
             }
         }
-        time += self.release_and_retreat(cancelled)?;
+        time += self.release_wide_and_retreat(cancelled)?;
         Ok(time)
     }
 

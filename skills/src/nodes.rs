@@ -223,6 +223,23 @@ pub fn register(r: &mut Registry) {
         },
     );
     r.register(
+        action(
+            "Defer",
+            "Puts a stone perception has not found behind the other pending stones, once (moving them may \
+             uncover it); fails when it was found, was put back before, or no other stone waits.",
+        )
+        .port(stone_port())
+        .port(PortSpec::input::<Arc<str>>("reason", "Why it is put back.").with_default("not found")),
+        |b| {
+            let s = site(b)?;
+            let (stone, reason) = (b.input::<Arc<str>>("stone")?, b.input::<Arc<str>>("reason")?);
+            Ok(Leaf::sync(move |ctx: &mut Ctx<'_>| {
+                let id = stone_id(ctx, &stone)?;
+                Ok(if s.defer(&id, &reason.get(ctx)?) { Status::Success } else { Status::Failure })
+            }))
+        },
+    );
+    r.register(
         action("MarkFailed", "Gives up on a stone: the report lists it as failed with the reason; succeeds.")
             .port(stone_port())
             .port(PortSpec::input::<Arc<str>>("reason", "Why.").with_default("no reason given")),

@@ -64,6 +64,10 @@ pub enum Update {
     SetDown(StoneId),
     /// A plan stone given up.
     Failed(StoneId, String),
+    /// A plan stone's desired pose re-settled on the wall as built.
+    Replanned(StoneId, Pose),
+    /// A plan stone put back in the queue, behind every other pending stone (once).
+    Deferred(StoneId),
 }
 
 /// Settings of the scene model's perception.
@@ -117,6 +121,11 @@ pub struct SceneModel {
     pub stones: BTreeMap<StoneId, Whereabouts>,
     /// Each plan stone's outcome, in plan order.
     pub outcomes: Vec<Outcome>,
+    /// Plan stones put back in the queue.
+    pub deferred: std::collections::BTreeSet<StoneId>,
+    /// Each plan stone's desired pose as the wall plan gave it (the plan's poses follow the
+    /// wall as built).
+    pub first_plan: Vec<Pose>,
     ids: Vec<StoneId>,
     models: Vec<Model>,
     /// Settings.
@@ -146,6 +155,7 @@ impl SceneModel {
             .filter_map(|s| Some((s.id().clone(), Model::new(sample_surface(s.mesh(), 6000, &mut rng))?)))
             .unzip();
         let outcomes = vec![Outcome::Pending; plan.stones.len()];
+        let first_plan = plan.stones.iter().map(|s| s.t_world_stone()).collect();
         SceneModel {
             catalog,
             plan,
@@ -153,6 +163,8 @@ impl SceneModel {
             ground: 0.0,
             stones: BTreeMap::new(),
             outcomes,
+            first_plan,
+            deferred: Default::default(),
             ids,
             models,
             params,
@@ -188,6 +200,14 @@ impl SceneModel {
                     self.outcomes[k] = Outcome::Failed(why);
                 }
             }
+            Update::Deferred(id) => {
+                self.deferred.insert(id);
+            }
+            Update::Replanned(id, pose) => {
+                if let Some(k) = self.plan_index(&id) {
+                    self.plan.stones[k].pose = cairn_drivers::format::pose::PoseDoc::from_pose(&pose);
+                }
+            }
         }
     }
 
@@ -196,9 +216,11 @@ impl SceneModel {
         self.plan.stones.iter().position(|s| s.id.value == *id)
     }
 
-    /// The next plan stone still pending.
+    /// The next plan stone still pending: in plan order, deferred stones after the others.
     pub fn next_pending(&self) -> Option<&PlannedStone> {
-        self.outcomes.iter().position(|o| *o == Outcome::Pending).map(|k| &self.plan.stones[k])
+        let pending = || (0..self.plan.stones.len()).filter(|k| self.outcomes[*k] == Outcome::Pending);
+        let deferred = |k: &usize| self.deferred.contains(&self.plan.stones[*k].id.value);
+        pending().find(|k| !deferred(k)).or_else(|| pending().next()).map(|k| &self.plan.stones[k])
     }
 
     fn model(&self, id: &StoneId) -> Option<&Model> {

@@ -12,12 +12,15 @@
 //! improvement): a stone at rest on flat ground stays at rest so, and a grasp from above at
 //! the pick is one from above at the wall.
 
-use crate::physics::settle::{SettleParams, settle};
+use crate::physics::settle::{SettleError, SettleParams, Settled, settle};
 use cairn_drivers::format::plan::{PlannedStone, WallPlan};
 use cairn_drivers::format::scenario::Terrain;
+use cairn_drivers::geometry::convert::to_glam_pose;
 use cairn_drivers::geometry::{Pose, Rotation, UnitVector, Vector};
+use cairn_drivers::physics;
 use cairn_drivers::scene::lying_flat;
 use cairn_drivers::stone::{Stone, StoneId};
+use parry3d::query::intersection_test;
 use rand::{Rng, SeedableRng};
 
 /// Where the wall goes: a straight footprint on flat ground.
@@ -76,7 +79,6 @@ pub fn plan_wall(stones: &[(Stone, Option<Pose>)], fp: &Footprint, p: &WallParam
     let mut rng = rand_chacha::ChaCha8Rng::seed_from_u64(p.seed);
     let along = Vector::new(fp.heading.cos(), fp.heading.sin(), 0.0);
     let origin = Vector::new(fp.start[0], fp.start[1], 0.0);
-    let terrain = Terrain::Flat { height: fp.ground };
     let mut placed: Vec<(&Stone, Pose)> = Vec::new();
     let mut out = Vec::new();
     let mut course_of: Vec<usize> = Vec::new();
@@ -124,18 +126,7 @@ pub fn plan_wall(stones: &[(Stone, Option<Pose>)], fp: &Footprint, p: &WallParam
                         continue;
                     }
                     let c = origin + along * s;
-                    let bottom = stone.mesh().vertices().iter().map(|v| (r * v).z).fold(f64::INFINITY, f64::min);
-                    let under = placed
-                        .iter()
-                        .filter(|(o, pose)| {
-                            (pose.translation.vector - c).xy().norm() < o.bounding_radius() + stone.bounding_radius()
-                        })
-                        .map(|(o, pose)| {
-                            o.mesh().vertices().iter().map(|v| (pose * v).z).fold(f64::NEG_INFINITY, f64::max)
-                        })
-                        .fold(fp.ground, f64::max);
-                    let release = Pose::from_parts(nalgebra::Translation3::new(c.x, c.y, under - bottom + 0.03), r);
-                    let Ok(settled) = settle(stone, &release, &terrain, &placed, &p.settle) else { continue };
+                    let Ok(settled) = drop_onto(stone, &r, &c, &placed, fp.ground, &p.settle) else { continue };
                     let d = settled.pose.translation.vector - origin;
                     let offset = (d - along * d.dot(&along)).xy().norm();
                     let lowest =
@@ -168,6 +159,156 @@ pub fn plan_wall(stones: &[(Stone, Option<Pose>)], fp: &Footprint, p: &WallParam
         }
     }
     Ok(PlannedWall { plan: WallPlan::new(out), course: course_of, left_out })
+}
+
+/// Drops `stone`, turned by `r`, over world (x, y) of `c` from 3 cm above whatever lies under
+/// it (the ground at `ground` and the `placed` stones), and settles it there.
+fn drop_onto(
+    stone: &Stone,
+    r: &Rotation,
+    c: &Vector,
+    placed: &[(&Stone, Pose)],
+    ground: f64,
+    p: &SettleParams,
+) -> Result<Settled, SettleError> {
+    let bottom = stone.mesh().vertices().iter().map(|v| (r * v).z).fold(f64::INFINITY, f64::min);
+    let under = placed
+        .iter()
+        .filter(|(o, pose)| (pose.translation.vector - c).xy().norm() < o.bounding_radius() + stone.bounding_radius())
+        .map(|(o, pose)| o.mesh().vertices().iter().map(|v| (pose * v).z).fold(f64::NEG_INFINITY, f64::max))
+        .fold(ground, f64::max);
+    let release = Pose::from_parts(nalgebra::Translation3::new(c.x, c.y, under - bottom + 0.03), *r);
+    settle(stone, &release, &Terrain::Flat { height: ground }, placed, p)
+}
+
+/// How far the wall as built may move a stone's desired pose before the stone is given up.
+#[derive(Debug, Clone, PartialEq)]
+pub struct AsBuiltParams {
+    /// Differences below this are the plan's own, m (0.02: a planned pose released again
+    /// settles within about a centimetre and a degree of itself) …
+    pub keep_distance: f64,
+    /// … and this, rad (2°).
+    pub keep_angle: f64,
+    /// Largest shift of the desired pose, m (0.25) …
+    pub max_distance: f64,
+    /// … and turn, rad (20°).
+    pub max_angle: f64,
+    /// Settling.
+    pub settle: SettleParams,
+}
+
+impl Default for AsBuiltParams {
+    fn default() -> Self {
+        AsBuiltParams {
+            keep_distance: 0.02,
+            keep_angle: 2f64.to_radians(),
+            max_distance: 0.25,
+            max_angle: 20f64.to_radians(),
+            settle: SettleParams::default(),
+        }
+    }
+}
+
+/// A desired pose on the wall as built.
+#[derive(Debug, Clone, Copy, PartialEq)]
+pub enum AsBuilt {
+    /// The plan's pose holds.
+    Planned,
+    /// The stone rests here instead (the stones under it lie off their plan, or are missing).
+    Moved(Pose),
+}
+
+/// The desired pose of a plan stone on the wall as it was built: the stone dropped over its
+/// planned spot, in its planned orientation, onto the ground and the `built` stones where they
+/// were measured. Placements are off by centimetres and some stones are never placed; a pose
+/// planned on the ideal wall can float over a gap or sit inside a stone that ended higher, so
+/// the plan is re-settled before each stone is fetched. An error when it would rest too far
+/// from its plan (it slides off, or falls into a gap).
+pub fn as_built(
+    stone: &Stone,
+    planned: &Pose,
+    built: &[(&Stone, Pose)],
+    ground: f64,
+    p: &AsBuiltParams,
+) -> Result<AsBuilt, String> {
+    let c = planned.translation.vector;
+    // Released from its planned pose, raised as little as frees it from the stones as built.
+    let shape = physics::stone_shape(stone.mesh());
+    let clear = |pose: &Pose| {
+        let at = to_glam_pose(pose);
+        built.iter().all(|(o, op)| {
+            intersection_test(&at, shape.as_ref(), &to_glam_pose(op), physics::stone_shape(o.mesh()).as_ref())
+                .is_ok_and(|i| !i.intersecting)
+        }) && stone.mesh().vertices().iter().all(|v| (pose * v).z > ground)
+    };
+    let release = [0.005, 0.02, 0.05, 0.1, 0.15, 0.2, 0.3]
+        .into_iter()
+        .map(|h| Pose::translation(0.0, 0.0, h) * planned)
+        .find(clear)
+        .ok_or("its place on the wall as built is taken (a stone as built sits inside it)")?;
+    let settled = settle(stone, &release, &Terrain::Flat { height: ground }, built, &p.settle)
+        .map_err(|e| format!("its place on the wall as built is not stable ({e})"))?;
+    let d = (settled.pose.translation.vector - c).norm();
+    let a = settled.pose.rotation.angle_to(&planned.rotation);
+    if d <= p.keep_distance && a <= p.keep_angle {
+        Ok(AsBuilt::Planned)
+    } else if d <= p.max_distance && a <= p.max_angle {
+        Ok(AsBuilt::Moved(settled.pose))
+    } else {
+        Err(format!(
+            "on the wall as built it would rest {:.0} mm and {:.0}° from its plan (the stones under it are not \
+             where the plan put them)",
+            d * 1e3,
+            a.to_degrees()
+        ))
+    }
+}
+
+/// A new desired pose for a stone whose planned place the wall as built no longer offers (a
+/// stone under it was never placed, or lies elsewhere): the stone, in its planned orientation or
+/// turned a quarter about the vertical, dropped over spots every `step` metres along the
+/// footprint onto the ground and the `built` stones; of the spots where it comes to rest on
+/// the centre line without sliding far, the lowest (the wall fills up course by course), then
+/// the nearest to its planned place. An error when none is.
+pub fn replan_on(
+    stone: &Stone,
+    planned: &Pose,
+    built: &[(&Stone, Pose)],
+    fp: &Footprint,
+    ground: f64,
+    p: &WallParams,
+) -> Result<Pose, String> {
+    let along = Vector::new(fp.heading.cos(), fp.heading.sin(), 0.0);
+    let origin = Vector::new(fp.start[0], fp.start[1], 0.0);
+    let step = 0.25;
+    let n = (fp.length / step).floor() as usize;
+    let planned_u = (planned.translation.vector - origin).dot(&along);
+    let mut best: Option<(f64, f64, Pose)> = None;
+    for turn in [0.0, std::f64::consts::FRAC_PI_2] {
+        let r = Rotation::from_axis_angle(&Vector::z_axis(), turn) * planned.rotation;
+        let (lo, hi) = range_along(stone, &r, &along);
+        for k in 0..=n {
+            let u = k as f64 * step;
+            if u + lo < 0.0 || u + hi > fp.length {
+                continue;
+            }
+            let c = origin + along * u;
+            let Ok(settled) = drop_onto(stone, &r, &c, built, ground, &p.settle) else { continue };
+            let d = settled.pose.translation.vector - origin;
+            let offset = (d - along * d.dot(&along)).xy().norm();
+            let su = d.dot(&along);
+            let (slo, shi) = range_along(stone, &settled.pose.rotation, &along);
+            if offset > p.max_offset || settled.travel > 0.5 || su + slo < -0.05 || su + shi > fp.length + 0.05 {
+                continue;
+            }
+            let height = settled.pose.translation.z;
+            let key = (height, (su - planned_u).abs());
+            if best.as_ref().is_none_or(|b| key.0 < b.0 - 0.05 || (key.0 < b.0 + 0.05 && key.1 < b.1)) {
+                best = Some((key.0, key.1, settled.pose));
+            }
+        }
+    }
+    best.map(|b| b.2).ok_or_else(|| "no spot in the footprint where it rests on the wall as built".into())
 }
 
 /// The stone's orientation in the wall.
@@ -281,6 +422,57 @@ mod tests {
             let up_now = current.unwrap().rotation.inverse() * Vector::z();
             let up_wall = ps.t_world_stone().rotation.inverse() * Vector::z();
             assert!(up_now.dot(&up_wall) > 0.98, "{up_now} vs {up_wall}");
+        }
+    }
+
+    #[test]
+    fn the_plan_holds_on_a_wall_built_as_planned_and_moves_over_a_gap() {
+        let fp = Footprint {
+            start: [6.0, -2.0],
+            heading: std::f64::consts::FRAC_PI_2,
+            length: 3.0,
+            courses: 2,
+            ground: 0.0,
+        };
+        let st = stones(5);
+        let w = plan_wall(&st, &fp, &WallParams::default()).unwrap();
+        let upper = w.course.iter().position(|c| *c == 1).expect("a stone in the second course");
+        let stone_of = |k: usize| &st.iter().find(|s| s.0.id() == &w.plan.stones[k].id.value).unwrap().0;
+        let built: Vec<(&Stone, Pose)> = (0..upper).map(|k| (stone_of(k), w.plan.stones[k].t_world_stone())).collect();
+        let planned = w.plan.stones[upper].t_world_stone();
+        let p = AsBuiltParams::default();
+        let r = as_built(stone_of(upper), &planned, &built, 0.0, &p);
+        assert_eq!(r, Ok(AsBuilt::Planned));
+        // Without the stones under it, it would fall to the ground: not its place any more.
+        let under: Vec<usize> = (0..upper)
+            .filter(|k| {
+                (w.plan.stones[*k].t_world_stone().translation.vector - planned.translation.vector).xy().norm() < 1.2
+            })
+            .collect();
+        assert!(!under.is_empty());
+        let rest: Vec<(&Stone, Pose)> =
+            built.iter().enumerate().filter(|(k, _)| !under.contains(k)).map(|(_, b)| *b).collect();
+        match as_built(stone_of(upper), &planned, &rest, 0.0, &p) {
+            Ok(AsBuilt::Planned) => panic!("the plan cannot hold over a gap"),
+            Ok(AsBuilt::Moved(pose)) => assert!(pose.translation.z < planned.translation.z - 0.01),
+            Err(e) => assert!(e.contains("from its plan") || e.contains("not stable"), "{e}"),
+        }
+        // A new place on the wall as built: at rest, on the footprint's line, inside it.
+        let wp = WallParams::default();
+        let new = replan_on(stone_of(upper), &planned, &rest, &fp, 0.0, &wp).unwrap();
+        let d = new.translation.vector - Vector::new(6.0, -2.0, 0.0);
+        assert!(d.x.abs() <= wp.max_offset && d.y > -0.05 && d.y < fp.length + 0.05, "{new:?}");
+        let others: Vec<(&Stone, Pose)> = rest.clone();
+        let again = settle(stone_of(upper), &new, &Terrain::Flat { height: 0.0 }, &others, &SettleParams::default());
+        assert!(again.unwrap().travel < 0.03);
+        // Built 5 cm lower than planned, the stone above follows them down.
+        let lower: Vec<(&Stone, Pose)> =
+            built.iter().map(|(s, pose)| (*s, Pose::translation(0.0, 0.0, -0.05) * pose)).collect();
+        match as_built(stone_of(upper), &planned, &lower, -0.05, &p) {
+            Ok(AsBuilt::Moved(pose)) => {
+                assert!((pose.translation.z - (planned.translation.z - 0.05)).abs() < 0.02, "{pose:?}")
+            }
+            other => panic!("{other:?}"),
         }
     }
 

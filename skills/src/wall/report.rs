@@ -26,8 +26,13 @@ pub struct StoneResult {
     pub slipped: bool,
     /// Grasp attempts on it.
     pub attempts: usize,
-    /// True pose error against the plan at the end: distance m, angle degrees.
+    /// True pose error against its desired pose at the end: distance m, angle degrees.
     pub error: Option<(f64, f64)>,
+    /// What the machine was doing when the placed stone was first seen (in the simulator's
+    /// truth) more than 5 cm from where it was placed.
+    pub moved_during: Option<String>,
+    /// How far its desired pose moved from the wall plan's to rest on the wall as built, m.
+    pub replanned: f64,
 }
 
 /// The figures of a build.
@@ -193,24 +198,31 @@ impl Report {
             f(self.area_per_day_with_planning, 1)
         );
         let _ = writeln!(s, "\n## Stones\n");
-        let _ = writeln!(s, "| stone | course | outcome | reoriented | slipped | attempts | true error (mm, °) |");
-        let _ = writeln!(s, "|---|---|---|---|---|---|---|");
+        let _ = writeln!(
+            s,
+            "| stone | course | outcome | reoriented | slipped | attempts | re-planned (mm) | true error (mm, °) |"
+        );
+        let _ = writeln!(s, "|---|---|---|---|---|---|---|---|");
         for st in &self.stones {
             let err = st.error.map_or("–".into(), |(d, a)| format!("{:.0}, {a:.1}", d * 1e3));
-            let outcome = match &st.reason {
+            let mut outcome = match &st.reason {
                 Some(r) => format!("{}: {r}", st.outcome),
                 None => st.outcome.clone(),
             };
+            if let Some(d) = &st.moved_during {
+                outcome += &format!(" (moved during {d})");
+            }
             let yn = |b: bool| if b { "yes" } else { "no" };
             let _ = writeln!(
                 s,
-                "| {} | {} | {} | {} | {} | {} | {} |",
+                "| {} | {} | {} | {} | {} | {} | {:.0} | {} |",
                 st.id,
                 st.course,
                 outcome,
                 yn(st.reoriented),
                 yn(st.slipped),
                 st.attempts,
+                st.replanned * 1e3,
                 err
             );
         }
@@ -224,7 +236,10 @@ impl Report {
              **normalized cost** is the cost divided by the mean of that cost over the ranked grasps of the same \
              planning call.\n- A grasp **succeeded** when the stone was held after closing and a 0.3 m check lift.\n\
              - **Placed** means the stone, localized after release, lies within 5 cm and 5° of its desired pose; \
-             the true error above is the simulator's ground truth at the end."
+             the true error above is the simulator's ground truth at the end, against the desired pose.\n\
+             - Before each stone is fetched, its desired pose is **re-planned** on the wall as built: dropped \
+             in rapier over its planned spot onto the stones where they were measured; a move under 2 cm and 2° \
+             keeps the plan's pose, one over 25 cm or 20° gives the stone up."
         );
         s
     }

@@ -15,8 +15,8 @@ use crate::motion::{MotionParams, MotionPlanner};
 use crate::perception::accumulate::SelfFilter;
 use cairn_bt::{ManualClock, Registry, Status, TreeFile};
 use cairn_drivers::client::{MachineClient, Pacing};
-use cairn_drivers::format::plan::WallPlan;
 use cairn_drivers::format::scenario::{Scenario, Source};
+use cairn_drivers::geometry::Pose;
 use cairn_drivers::link::{LinkConfig, free_loopback_endpoint};
 use cairn_drivers::machine::MachineDescription;
 use cairn_drivers::sim::world::Surroundings;
@@ -145,12 +145,16 @@ pub fn run(opts: &RunOptions, progress: &mut dyn FnMut(&Progress)) -> Result<(Re
     };
     let mut config = opts.site.clone();
     config.grasp.reach = Some(ik);
+    if opts.scenario.is_none() && config.replan.is_none() {
+        config.replan = Some((opts.build.footprint, opts.build.wall.clone()));
+    }
     let scene = SceneModel::new(catalog.clone(), plan.clone(), PerceptionParams::default());
     let site = Arc::new(Site::new(excavator, scene, config));
     reg.resources.insert(site.clone());
     let clock = Arc::new(ManualClock::at(site.excavator.now()));
     let mut tree = file.build(&reg, None, clock.clone()).map_err(|e| e.to_string())?;
 
+    let mut watch = Disturbances::default();
     // Tick: on a node's wake-up, or every 20 ms of wall time; the tree's clock is the machine's.
     let mut last_shown = Instant::now() - Duration::from_secs(1);
     let status = loop {
@@ -161,6 +165,7 @@ pub fn run(opts: &RunOptions, progress: &mut dyn FnMut(&Progress)) -> Result<(Re
         }
         if last_shown.elapsed() > Duration::from_millis(500) {
             progress(&snapshot(&site));
+            watch.look(&site, &truth);
             last_shown = Instant::now();
         }
         if site.tally().machine_time.total() > opts.max_machine_time {
@@ -176,17 +181,7 @@ pub fn run(opts: &RunOptions, progress: &mut dyn FnMut(&Progress)) -> Result<(Re
 
     // The standing check: a few seconds of machine time with the arm parked, placed stones
     // compared before and after (ground truth).
-    let placed_ids: Vec<String> = {
-        let scene = site.scene();
-        scene
-            .plan
-            .stones
-            .iter()
-            .zip(&scene.outcomes)
-            .filter(|(_, o)| **o == Outcome::Placed)
-            .map(|(s, _)| s.id.value.as_str().to_string())
-            .collect()
-    };
+    let placed_ids = placed(&site);
     let before: Vec<_> = placed_ids.iter().map(|id| truth.pose(id)).collect();
     let t_end = site.excavator.now() + 3.0;
     site.excavator.client.acknowledge(t_end + 0.2);
@@ -200,7 +195,7 @@ pub fn run(opts: &RunOptions, progress: &mut dyn FnMut(&Progress)) -> Result<(Re
             _ => f64::INFINITY,
         })
         .fold(0.0, f64::max);
-    let report = make_report(opts, &site, &truth, &catalog, &plan, &courses, drift, started.elapsed().as_secs_f64());
+    let report = make_report(opts, &site, &truth, &catalog, &courses, &watch, drift, started.elapsed().as_secs_f64());
     let svg = {
         let scene = site.scene();
         let stones: Vec<_> = scene
@@ -221,6 +216,42 @@ pub fn run(opts: &RunOptions, progress: &mut dyn FnMut(&Progress)) -> Result<(Re
     Ok((report, svg))
 }
 
+/// The plan stones placed so far.
+fn placed(site: &Site) -> Vec<String> {
+    let scene = site.scene();
+    let outcomes = scene.plan.stones.iter().zip(&scene.outcomes);
+    outcomes.filter(|(_, o)| **o == Outcome::Placed).map(|(s, _)| s.id.value.as_str().to_string()).collect()
+}
+
+/// Placed stones that the simulator's truth shows moved since they were placed, and what the
+/// machine was doing when it was first seen (evaluation only: no skill reads it).
+#[derive(Default)]
+struct Disturbances {
+    /// Truth pose of each placed stone when first seen placed.
+    at_placement: std::collections::BTreeMap<String, Pose>,
+    /// Stone → the activity during which it was first seen moved more than 5 cm.
+    seen: std::collections::BTreeMap<String, String>,
+}
+
+impl Disturbances {
+    fn look(&mut self, site: &Site, truth: &TruthWatch) {
+        for id in placed(site) {
+            let Some((now, _)) = truth.pose(&id) else { continue };
+            let then = *self.at_placement.entry(id.clone()).or_insert(now);
+            let moved = (now.translation.vector - then.translation.vector).norm();
+            if moved > 0.05 && !self.seen.contains_key(&id) {
+                let a = site.activity();
+                let during = match &a.stone {
+                    Some(s) => format!("{} of {}", a.skill, s.as_str()),
+                    None => a.skill.clone(),
+                };
+                tracing::warn!(stone = id.as_str(), moved, during = during.as_str(), "a placed stone moved");
+                self.seen.insert(id, during);
+            }
+        }
+    }
+}
+
 fn snapshot(site: &Site) -> Progress {
     let scene = site.scene();
     Progress {
@@ -238,13 +269,14 @@ fn make_report(
     site: &Site,
     truth: &TruthWatch,
     catalog: &Catalog,
-    plan: &WallPlan,
     courses: &[usize],
+    watch: &Disturbances,
     drift: f64,
     wall_seconds: f64,
 ) -> Report {
     let tally = site.tally();
     let scene = site.scene();
+    let plan = &scene.plan;
     let (grasps, successful, costs) = tables(&tally);
     let mut stones = Vec::new();
     let mut placements = [0usize; 4];
@@ -287,6 +319,8 @@ fn make_report(
             slipped,
             attempts: mine.len(),
             error,
+            moved_during: watch.seen.get(id.as_str()).cloned(),
+            replanned: (ps.t_world_stone().translation.vector - scene.first_plan[k].translation.vector).norm(),
         });
     }
     let placed = placements.iter().sum::<usize>();

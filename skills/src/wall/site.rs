@@ -4,7 +4,8 @@
 //! what happened for the report. The nodes themselves ([`crate::nodes`]) only move values
 //! between ports and these methods.
 
-use super::model::{SceneModel, Update, default_placement};
+use super::model::{Outcome, SceneModel, Update, Whereabouts, default_placement};
+use super::planner::{AsBuilt, AsBuiltParams, Footprint, WallParams, as_built, replan_on};
 use super::tally::{Attempt, AttemptKind, AttemptOutcome, Tally};
 use crate::excavator::{ActError, Cancelled, Excavator, Held};
 use crate::grasp::case::GraspCase;
@@ -16,7 +17,7 @@ use crate::perception::in_hand::refine_in_hand;
 use crate::reorient::{ReorientParams, ReorientPlan, StonePlan, plan_stone};
 use cairn_drivers::geometry::{Point, Pose, Vector};
 use cairn_drivers::machine::JointState;
-use cairn_drivers::stone::StoneId;
+use cairn_drivers::stone::{Stone, StoneId};
 use std::sync::{Arc, Mutex, MutexGuard};
 use std::time::Instant;
 
@@ -42,6 +43,11 @@ pub struct SiteConfig {
     pub refine_view: JointState,
     /// Where stones are set down when they cannot go into the wall (world x, y).
     pub set_down_spots: Vec<[f64; 2]>,
+    /// How far the wall as built may move a desired pose.
+    pub as_built: AsBuiltParams,
+    /// The wall's footprint and planner settings, when known: a stone whose place the wall as
+    /// built no longer offers is planned a new one there (else it is given up).
+    pub replan: Option<(Footprint, WallParams)>,
 }
 
 impl Default for SiteConfig {
@@ -68,6 +74,8 @@ impl Default for SiteConfig {
             slip_distance: 0.03,
             refine_view: JointState(vec![0.0, -0.9, 1.6, 0.0, 1.3, 0.0, 0.0]),
             set_down_spots: vec![[2.5, 3.0], [3.5, -1.5], [1.5, -3.5]],
+            as_built: AsBuiltParams::default(),
+            replan: None,
         }
     }
 }
@@ -200,9 +208,65 @@ impl Site {
         *lock(&self.activity) = Activity { skill: skill.into(), stone: stone.cloned() };
     }
 
-    /// The next plan stone still pending.
+    /// The next plan stone still pending, its desired pose re-settled on the wall as built; a
+    /// stone whose place the wall as built no longer offers is given up with the reason.
     pub fn next_stone(&self) -> Option<StoneId> {
-        self.scene().next_pending().map(|s| s.id.value.clone())
+        loop {
+            let (id, result) = {
+                let scene = self.scene();
+                let next = scene.next_pending()?;
+                let id = next.id.value.clone();
+                let built: Vec<(&Stone, Pose)> = scene
+                    .stones
+                    .iter()
+                    .filter_map(|(o, w)| match w {
+                        Whereabouts::Placed { pose } => Some((scene.stone(o)?, *pose)),
+                        _ => None,
+                    })
+                    .collect();
+                let result = match scene.stone(&id) {
+                    Some(stone) => {
+                        let planned = next.t_world_stone();
+                        as_built(stone, &planned, &built, scene.ground, &self.config.as_built).or_else(|why| {
+                            let Some((fp, wp)) = &self.config.replan else { return Err(why) };
+                            replan_on(stone, &planned, &built, fp, scene.ground, wp)
+                                .map(AsBuilt::Moved)
+                                .map_err(|e| format!("{why}; {e}"))
+                        })
+                    }
+                    None => Err(format!("stone `{}` is not in the catalog", id.as_str())),
+                };
+                (id, result)
+            };
+            match result {
+                Ok(AsBuilt::Planned) => return Some(id),
+                Ok(AsBuilt::Moved(pose)) => {
+                    tracing::info!(stone = id.as_str(), ?pose, "desired pose re-settled on the wall as built");
+                    self.scene().apply(Update::Replanned(id.clone(), pose));
+                    return Some(id);
+                }
+                Err(why) => self.mark_failed(&id, &why),
+            }
+        }
+    }
+
+    /// Puts a stone perception has not found back in the queue, behind the others: moving
+    /// them may uncover it. Only once per stone, and only while another stone waits; `false`
+    /// when it is not put back.
+    pub fn defer(&self, id: &StoneId, reason: &str) -> bool {
+        let mut scene = self.scene();
+        let others = scene
+            .plan
+            .stones
+            .iter()
+            .zip(&scene.outcomes)
+            .any(|(s, o)| *o == Outcome::Pending && s.id.value != *id && !scene.deferred.contains(&s.id.value));
+        if scene.stones.contains_key(id) || scene.deferred.contains(id) || !others {
+            return false;
+        }
+        tracing::info!(stone = id.as_str(), reason, "stone deferred");
+        scene.apply(Update::Deferred(id.clone()));
+        true
     }
 
     /// Gives up on a stone, with the reason.
@@ -354,7 +418,7 @@ impl Site {
                     // The jaws closed on nothing or lost the stone: it may have moved.
                     lock(&self.tally).open(attempt(AttemptOutcome::NotHeld));
                     self.scene().apply(Update::SetDown(id.clone()));
-                    let _ = self.excavator.release_and_retreat(c);
+                    let _ = self.excavator.release_wide_and_retreat(c);
                     return Err(e.to_string());
                 }
             }
