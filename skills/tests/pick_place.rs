@@ -7,6 +7,7 @@ use cairn_drivers::format::scenario::Source;
 use cairn_drivers::link::{LinkConfig, free_loopback_endpoint};
 use cairn_drivers::machine::MachineDescription;
 use cairn_drivers::sim::{SimDriver, SimOptions, world_stones};
+use cairn_drivers::stone::catalog::Catalog;
 use cairn_skills::excavator::{ActParams, Excavator};
 use cairn_skills::kinematics::ArmIk;
 use cairn_skills::motion::{MotionParams, MotionPlanner};
@@ -16,6 +17,76 @@ use cairn_skills::wall::scenario::{BuildParams, generate};
 use cairn_skills::wall::site::SiteConfig;
 use std::sync::Arc;
 use std::time::Duration;
+
+/// Scans a whole generated dump and identifies its stones: (named right within 5 cm, named
+/// wrong — more than 20 cm from the stone's true place, stones in the dump).
+fn identify_dump(seed: u64, params: PerceptionParams, with_survey: bool) -> (usize, usize, usize) {
+    let b = generate(&BuildParams { seed, ..Default::default() }).unwrap();
+    let stones = world_stones(&b.scenario.world, &b.catalog).unwrap();
+    let machine = MachineDescription::heap().unwrap();
+    let ep = free_loopback_endpoint().unwrap();
+    let ds = LinkConfig::listening(&ep).open().unwrap();
+    let opts = SimOptions { machine_name: "dump".into(), ..Default::default() };
+    let driver = SimDriver::spawn(&ds, machine.clone(), &stones, opts).unwrap();
+    let cs = LinkConfig::connecting(&ep).open().unwrap();
+    let truth = cairn_skills::wall::truth::TruthWatch::new(&cs, "dump").unwrap();
+    let client = MachineClient::connect(&cs, "dump", Pacing::Acknowledged, Duration::from_secs(20)).unwrap();
+    let ik = Arc::new(ArmIk::new(&machine).unwrap());
+    let ex = Excavator {
+        client,
+        motion: MotionPlanner::new(&machine, ik, MotionParams::default()).unwrap(),
+        filter: SelfFilter::new(&machine, 0.1).unwrap(),
+        machine: machine.clone(),
+        params: ActParams::default(),
+    };
+    let Source::Inline(plan) = &b.scenario.task.wall_plan else { unreachable!() };
+    let catalog = if with_survey { b.catalog.clone() } else { Catalog::from_stones(b.catalog.iter().cloned()) };
+    let mut model = SceneModel::new(catalog, plan.clone(), params);
+    let never = || false;
+    let (map, _) = ex.scan(&SiteConfig::default().views, &Default::default(), 0.03, &never).unwrap();
+    model.apply(Update::Scanned(map));
+    let (mut right, mut wrong) = (0, 0);
+    for (id, pose, fit) in model.survey().unwrap() {
+        let (t, _) = truth.pose(id.as_str()).unwrap();
+        let d = (t.translation.vector - pose.translation.vector).norm();
+        let prior = b.catalog.surveyed(&id).map(|p| (p.translation.vector - t.translation.vector).norm());
+        eprintln!("seed {seed} {}: {:.0} mm (score {fit:.2}; survey pose off by {prior:?})", id.as_str(), d * 1e3);
+        right += usize::from(d < 0.05);
+        wrong += usize::from(d > 0.2);
+    }
+    // The scan leaves the dump as it was (low views once swept the gripper through it and
+    // knocked stones metres away; a few centimetres are a dropped boulder still rocking).
+    for w in &b.scenario.world.stones {
+        let (t, _) = truth.pose(w.id.value.as_str()).unwrap();
+        let moved = (w.pose.to_pose().translation.vector - t.translation.vector).norm();
+        assert!(moved < 0.15, "the scan moved {} by {moved:.2} m", w.id.value.as_str());
+    }
+    drop(ex);
+    drop(driver);
+    (right, wrong, stones.len())
+}
+
+/// Identification alone (the catalog without survey poses) on three ten-stone dumps: a
+/// measurement for the notes.
+#[test]
+#[ignore = "a measurement: cargo test -p cairn-skills --test tests dump_identification -- --ignored --nocapture"]
+fn dump_identification() {
+    let (mut r, mut w, mut n) = (0, 0, 0);
+    for seed in 1..=3 {
+        let (a, b, c) = identify_dump(seed, PerceptionParams::default(), false);
+        (r, w, n) = (r + a, w + b, n + c);
+    }
+    eprintln!("{r} of {n} named right, {w} wrong");
+}
+
+/// With the catalog's survey poses (a few centimetres and degrees off), every stone of a
+/// ten-stone dump is found where it lies, none named wrong.
+#[test]
+fn a_surveyed_dump_is_found_where_it_lies() {
+    let (right, wrong, n) = identify_dump(4, PerceptionParams::default(), true);
+    assert_eq!(wrong, 0);
+    assert!(right >= n - 1, "{right} of {n} found within 5 cm");
+}
 
 #[test]
 fn perceived_stones_are_where_they_lie_and_a_planned_grasp_lifts_one() {

@@ -11,8 +11,12 @@
 //!     size: 1.1              # scale so the longest side is 1.1 m (or give `scale`)
 //!   - id: b007
 //!     procedural: {seed: 7}  # optionally `mass: 1200`
+//!     surveyed:              # where it lay when scanned (optional)
+//!       position: [5.0, -3.0, 0.4]
+//!       rotation: {w: 1, x: 0, y: 0, z: 0}
 //! ```
 
+use super::pose::PoseDoc;
 use super::{At, Checker, Document, check_version};
 use crate::mesh::Units;
 use crate::stone::StoneId;
@@ -61,6 +65,10 @@ pub struct CatalogEntry {
     /// Density of this stone, kg/m³ (default: the manifest's).
     #[serde(default, skip_serializing_if = "Option::is_none")]
     pub density: Option<At<f64>>,
+    /// Where the stone lay when it was scanned for the catalog (`T_world_stone`): perception
+    /// looks for it there first, until the machine has moved it.
+    #[serde(default, skip_serializing_if = "Option::is_none")]
+    pub surveyed: Option<PoseDoc>,
 }
 
 /// A procedural boulder's recipe.
@@ -85,6 +93,7 @@ impl CatalogEntry {
             size: None,
             scale: None,
             density: None,
+            surveyed: None,
         }
     }
 
@@ -98,6 +107,7 @@ impl CatalogEntry {
             size: size.map(At::new),
             scale: None,
             density: None,
+            surveyed: None,
         }
     }
 }
@@ -156,6 +166,9 @@ impl Document for CatalogManifest {
             }
             if let Some(v) = &s.density {
                 positive(c, v, f("density"), "density");
+            }
+            if let Some(p) = &s.surveyed {
+                p.check(c, &f("surveyed"));
             }
         }
     }

@@ -15,6 +15,7 @@ use std::path::Path;
 #[derive(Debug, Clone, Default, PartialEq)]
 pub struct Catalog {
     stones: BTreeMap<StoneId, Stone>,
+    surveyed: BTreeMap<StoneId, crate::geometry::Pose>,
 }
 
 /// What loading one mesh entry did.
@@ -35,7 +36,17 @@ pub struct MeshLoad {
 impl Catalog {
     /// A catalog of `stones` (later ones with the same id replace earlier ones).
     pub fn from_stones(stones: impl IntoIterator<Item = Stone>) -> Self {
-        Catalog { stones: stones.into_iter().map(|s| (s.id().clone(), s)).collect() }
+        Catalog { stones: stones.into_iter().map(|s| (s.id().clone(), s)).collect(), surveyed: BTreeMap::new() }
+    }
+
+    /// Records where stone `id` lay when it was scanned for the catalog.
+    pub fn set_surveyed(&mut self, id: StoneId, t_world_stone: crate::geometry::Pose) {
+        self.surveyed.insert(id, t_world_stone);
+    }
+
+    /// Where stone `id` lay when it was scanned for the catalog, if recorded.
+    pub fn surveyed(&self, id: &StoneId) -> Option<crate::geometry::Pose> {
+        self.surveyed.get(id).copied()
     }
 
     /// Reads a manifest and every stone it names.
@@ -71,7 +82,13 @@ impl Catalog {
                 }
             }
         }
-        c.finish((Catalog::from_stones(stones), loads))
+        let mut catalog = Catalog::from_stones(stones);
+        for e in &manifest.stones {
+            if let Some(p) = &e.surveyed {
+                catalog.set_surveyed(e.id.value.clone(), p.to_pose());
+            }
+        }
+        c.finish((catalog, loads))
     }
 
     /// The stone with `id`.

@@ -91,6 +91,8 @@ pub struct PerceptionParams {
     /// assigned best first, each segment and stone once, so a lower bar than a lone
     /// localization's holds.
     pub survey_score: f64,
+    /// A stone localized from a belief is found within this of it, m (0.5).
+    pub prior_gate: f64,
 }
 
 impl Default for PerceptionParams {
@@ -103,6 +105,7 @@ impl Default for PerceptionParams {
             own_distance: 0.05,
             survey_points: 100,
             survey_score: 0.45,
+            prior_gate: 0.5,
         }
     }
 }
@@ -121,6 +124,9 @@ pub struct SceneModel {
     pub stones: BTreeMap<StoneId, Whereabouts>,
     /// Each plan stone's outcome, in plan order.
     pub outcomes: Vec<Outcome>,
+    /// Stones the machine has moved (picked, or lost from the jaws): the catalog's survey pose
+    /// no longer says where they are.
+    pub touched: std::collections::BTreeSet<StoneId>,
     /// Plan stones put back in the queue.
     pub deferred: std::collections::BTreeSet<StoneId>,
     /// Each plan stone's desired pose as the wall plan gave it (the plan's poses follow the
@@ -165,6 +171,7 @@ impl SceneModel {
             outcomes,
             first_plan,
             deferred: Default::default(),
+            touched: Default::default(),
             ids,
             models,
             params,
@@ -184,6 +191,7 @@ impl SceneModel {
                 self.stones.insert(id, Whereabouts::Loose { pose, fitness });
             }
             Update::Picked(id) => {
+                self.touched.insert(id.clone());
                 self.stones.insert(id, Whereabouts::Held);
             }
             Update::Placed(id, pose) => {
@@ -193,6 +201,7 @@ impl SceneModel {
                 self.stones.insert(id, Whereabouts::Placed { pose });
             }
             Update::SetDown(id) => {
+                self.touched.insert(id.clone());
                 self.stones.remove(&id);
             }
             Update::Failed(id, why) => {
@@ -262,7 +271,7 @@ impl SceneModel {
         let model = self.model(id).ok_or_else(|| LocateError::Unknown(id.as_str().into()))?;
         let stone = self.stone(id).ok_or_else(|| LocateError::Unknown(id.as_str().into()))?;
         let segments = self.segments()?;
-        let prior = self.loose_pose(id);
+        let prior = self.prior(id);
         let hint = prior.map(|p| Point::from(p.translation.vector)).or(near);
         let r = stone.bounding_radius();
         // Without a belief or a hint, only identification can say which segment it is.
@@ -310,7 +319,12 @@ impl SceneModel {
                     .ok()
                     .map(|l| (l.icp.t_target_source.inverse(), l.icp.fitness))
             });
+            // From a belief, only a pose near it: a neighbour's segment fits a partial view too.
+            let near_prior = |pose: &Pose| {
+                prior.is_none_or(|p| (pose.translation.vector - p.translation.vector).norm() < self.params.prior_gate)
+            };
             if let Some((pose, fit)) = found
+                && near_prior(&pose)
                 && best.as_ref().is_none_or(|b| fit > b.1)
             {
                 best = Some((pose, fit));
@@ -323,17 +337,49 @@ impl SceneModel {
         }
     }
 
-    /// Identifies the segments of the latest map not explained by a believed stone among the
-    /// catalog stones not believed anywhere: every size-compatible (segment, stone) pair is
-    /// localized, and pairs are assigned best fitness first, each segment and stone once.
-    /// Returns (stone, pose, fitness) for each assignment above the least fitness.
+    /// Where stone `id` is believed to lie loose, or else where the catalog's survey saw it
+    /// (as long as the machine has not moved it).
+    pub fn prior(&self, id: &StoneId) -> Option<Pose> {
+        self.loose_pose(id).or_else(|| {
+            if self.stones.contains_key(id) || self.touched.contains(id) { None } else { self.catalog.surveyed(id) }
+        })
+    }
+
+    /// Finds the catalog stones not believed anywhere: those with a survey pose by ICP from it
+    /// (not found when it fails); the rest by identification among the segments of the latest map that no stone explains —
+    /// every size-compatible (segment, stone) pair is localized, and pairs are assigned best
+    /// score first, each segment and stone once. Returns (stone, pose, fitness) for each stone
+    /// found.
     pub fn survey(&self) -> Result<Vec<(StoneId, Pose, f64)>, LocateError> {
         let segments = self.segments()?;
-        let free: Vec<usize> = (0..self.ids.len()).filter(|&k| !self.stones.contains_key(&self.ids[k])).collect();
+        let mut found = Vec::new();
+        let mut free = Vec::new();
+        for k in (0..self.ids.len()).filter(|&k| !self.stones.contains_key(&self.ids[k])) {
+            let id = &self.ids[k];
+            // A stone with a survey pose is looked for there only: named elsewhere, it would
+            // take another stone's segment.
+            if self.prior(id).is_none() {
+                free.push(k);
+                continue;
+            }
+            match self.locate(id, None) {
+                Ok((pose, fit)) => found.push((id.clone(), pose, fit)),
+                Err(e) => tracing::debug!(stone = id.as_str(), "not where the survey saw it: {e}"),
+            }
+        }
+        let explained_here = |c: &Point| {
+            found.iter().any(|(id, pose, _): &(StoneId, Pose, f64)| {
+                self.stone(id)
+                    .is_some_and(|s| (pose.translation.vector - c.coords).xy().norm() < s.bounding_radius() * 0.8)
+            })
+        };
         let mut pairs: Vec<(f64, usize, usize, Pose)> = Vec::new();
         for (si, seg) in segments.iter().enumerate() {
             // Fragments (a stone's far side seen through a gap) say too little to name a stone.
-            if seg.len() < self.params.survey_points || self.explained(&seg.centroid, None) {
+            if seg.len() < self.params.survey_points
+                || self.explained(&seg.centroid, None)
+                || explained_here(&seg.centroid)
+            {
                 continue;
             }
             let cloud = seg.cloud(&self.map);
@@ -360,7 +406,6 @@ impl SceneModel {
         }
         pairs.sort_by(|a, b| b.0.total_cmp(&a.0));
         let (mut used_seg, mut used_model) = (Vec::new(), Vec::new());
-        let mut found = Vec::new();
         for (fit, si, k, pose) in pairs {
             tracing::debug!(segment = si, stone = self.ids[k].as_str(), score = fit, "survey pair");
             if fit < self.params.survey_score || used_seg.contains(&si) || used_model.contains(&k) {

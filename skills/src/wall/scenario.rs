@@ -53,6 +53,10 @@ impl Default for BuildParams {
     }
 }
 
+/// How far the catalog's survey pose of a generated stone is off its true resting pose:
+/// metres, degrees.
+const SURVEY_ERROR: (f64, f64) = (0.03, 3.0);
+
 /// A generated build: the scenario (catalog and plan inline), its stones, and the planner's
 /// answer.
 #[derive(Debug, Clone)]
@@ -100,6 +104,8 @@ pub fn generate(p: &BuildParams) -> Result<Build, String> {
     let mut current = Vec::new();
     let (mut lo, mut hi) = ([f64::INFINITY; 2], [f64::NEG_INFINITY; 2]);
     let mut slots = slots.into_iter();
+    // Its own stream, so that the survey's errors leave the dump as it was.
+    let mut survey_rng = rand_chacha::ChaCha8Rng::seed_from_u64(p.seed.wrapping_add(0x5eed));
     for s in &stones {
         // Dropped at a random orientation at the next free slot; a drop that keeps rocking or
         // rolls against a neighbour (one segment for perception) is tried again, four times a
@@ -128,6 +134,19 @@ pub fn generate(p: &BuildParams) -> Result<Build, String> {
         }
         let rest = rest.map_err(|e| format!("stone {}: {e}", s.id().as_str()))?;
         world.push(WorldStone { id: At::new(s.id().clone()), pose: PoseDoc::from_pose(&rest) });
+        // The catalog's survey registered the stone where it lies, up to a few centimetres
+        // and degrees: perception starts from there and must still localize it.
+        let error = Pose::from_parts(
+            nalgebra::Translation3::from(cairn_drivers::geometry::random_unit_vector(&mut survey_rng) * SURVEY_ERROR.0),
+            Rotation::from_axis_angle(
+                &UnitVector::new_normalize(cairn_drivers::geometry::random_unit_vector(&mut survey_rng)),
+                SURVEY_ERROR.1.to_radians(),
+            ),
+        );
+        let surveyed = Pose::from_parts(error.translation * rest.translation, error.rotation * rest.rotation);
+        if let Some(e) = entries.iter_mut().find(|e| e.id.value == *s.id()) {
+            e.surveyed = Some(PoseDoc::from_pose(&surveyed));
+        }
         current.push((s.clone(), Some(rest)));
         let t = rest.translation.vector;
         let rad = s.bounding_radius();
@@ -154,7 +173,15 @@ pub fn generate(p: &BuildParams) -> Result<Build, String> {
             flipping_area: None,
         },
     };
-    Ok(Build { scenario, catalog: Catalog::from_stones(stones), wall })
+    let mut catalog = Catalog::from_stones(stones);
+    if let Source::Inline(m) = &scenario.task.catalog {
+        for e in &m.stones {
+            if let Some(p) = &e.surveyed {
+                catalog.set_surveyed(e.id.value.clone(), p.to_pose());
+            }
+        }
+    }
+    Ok(Build { scenario, catalog, wall })
 }
 
 /// The grasp planning case of plan stone `k` from the build's ground truth: the stone where

@@ -56,18 +56,10 @@ impl Default for SiteConfig {
         SiteConfig {
             grasp: PlanParams::default(),
             reorient: ReorientParams::default(),
-            // High over the dump, the wall and the flipping zone, then lower over the dump (the
-            // arm LiDAR sees the stones' sides from there).
-            views: vec![
-                view(-2.2, -0.8),
-                view(-1.5, -0.8),
-                view(-0.8, -0.8),
-                view(0.1, -0.8),
-                view(1.2, -0.8),
-                view(-0.6, -0.6),
-                view(-1.3, -0.6),
-                view(-2.0, -0.6),
-            ],
+            // High over the dump, the wall and the flipping zone: the tool centre 1.85 m up, clear
+            // of the tallest boulder. (Views lower over the dump, with the tool 0.7 m up, swept
+            // the gripper through the stones and knocked them metres away.)
+            views: vec![view(-2.2, -0.8), view(-1.5, -0.8), view(-0.8, -0.8), view(0.1, -0.8), view(1.2, -0.8)],
             voxel: 0.03,
             place_distance: 0.05,
             place_angle: 5f64.to_radians(),
