@@ -305,11 +305,13 @@ impl Excavator {
     }
 
     /// Whether the stone is still in the jaws as it was: the load at least the share of the
-    /// expected, and the opening within `tolerance` of the opening at closing.
+    /// expected, and the stone within `tolerance` of where it was closed on relative to the
+    /// tool — seen as the opening: the jaws close symmetrically about the TCP, so where the
+    /// stone gives way each face follows it by half the change of the opening.
     pub fn holding(&self, held: &Held, tolerance: f64) -> bool {
         self.client.gripper().is_some_and(|g| {
             g.load >= self.params.min_load_share * held.expected_load
-                && (g.opening - held.closed_opening).abs() <= tolerance
+                && (g.opening - held.closed_opening).abs() / 2.0 <= tolerance
         })
     }
 

@@ -59,9 +59,10 @@ pub enum Update {
     Picked(StoneId),
     /// A stone released in the wall, at the measured pose.
     Placed(StoneId, Pose),
-    /// A stone set down somewhere other than the wall (after a slip or a failed placement):
-    /// its pose is unknown until it is localized again.
-    SetDown(StoneId),
+    /// A stone set down somewhere other than the wall (after a slip or a failed placement),
+    /// or lost by the jaws: its pose is unknown until it is localized again, near the point
+    /// given when one is known.
+    SetDown(StoneId, Option<Point>),
     /// A plan stone given up.
     Failed(StoneId, String),
     /// A plan stone's desired pose re-settled on the wall as built.
@@ -127,6 +128,8 @@ pub struct SceneModel {
     /// Stones the machine has moved (picked, or lost from the jaws): the catalog's survey pose
     /// no longer says where they are.
     pub touched: std::collections::BTreeSet<StoneId>,
+    /// Where a stone set down or lost was last known to be, until it is localized again.
+    pub near: BTreeMap<StoneId, Point>,
     /// Plan stones put back in the queue.
     pub deferred: std::collections::BTreeSet<StoneId>,
     /// Each plan stone's desired pose as the wall plan gave it (the plan's poses follow the
@@ -172,6 +175,7 @@ impl SceneModel {
             first_plan,
             deferred: Default::default(),
             touched: Default::default(),
+            near: BTreeMap::new(),
             ids,
             models,
             params,
@@ -188,6 +192,7 @@ impl SceneModel {
                 self.map = map;
             }
             Update::Localized(id, pose, fitness) => {
+                self.near.remove(&id);
                 self.stones.insert(id, Whereabouts::Loose { pose, fitness });
             }
             Update::Picked(id) => {
@@ -200,9 +205,13 @@ impl SceneModel {
                 }
                 self.stones.insert(id, Whereabouts::Placed { pose });
             }
-            Update::SetDown(id) => {
+            Update::SetDown(id, near) => {
                 self.touched.insert(id.clone());
                 self.stones.remove(&id);
+                match near {
+                    Some(p) => self.near.insert(id, p),
+                    None => self.near.remove(&id),
+                };
             }
             Update::Failed(id, why) => {
                 if let Some(k) = self.plan_index(&id) {
@@ -272,7 +281,7 @@ impl SceneModel {
         let stone = self.stone(id).ok_or_else(|| LocateError::Unknown(id.as_str().into()))?;
         let segments = self.segments()?;
         let prior = self.prior(id);
-        let hint = prior.map(|p| Point::from(p.translation.vector)).or(near);
+        let hint = prior.map(|p| Point::from(p.translation.vector)).or(near).or_else(|| self.near.get(id).copied());
         let r = stone.bounding_radius();
         // Without a belief or a hint, only identification can say which segment it is.
         let Some(hint) = hint else {

@@ -230,7 +230,7 @@ impl Report {
         let _ = writeln!(
             s,
             "- A **slip** is the stone moving more than 3 cm relative to the tool centre point (seen as the jaw \
-             opening changing by more than 3 cm) or the measured load falling below half the expected, between \
+             opening changing by more than 6 cm: each jaw face follows the stone by half the change) or the measured load falling below half the expected, between \
              closing and release.\n- An **out-of-wall placement** is a successful lift whose placement is not \
              executed (no safe motion to the desired pose), so the stone is set down and replanned.\n- A \
              **normalized cost** is the cost divided by the mean of that cost over the ranked grasps of the same \

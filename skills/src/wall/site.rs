@@ -279,7 +279,7 @@ impl Site {
     /// Localizes a stone in the latest map (identifying the dump's stones the first time).
     pub fn localize(&self, id: &StoneId) -> Result<(), String> {
         let mut scene = self.scene();
-        if scene.loose_pose(id).is_none() {
+        if scene.loose_pose(id).is_none() && !scene.near.contains_key(id) {
             let found = scene.survey().map_err(|e| e.to_string())?;
             let named = found.iter().any(|f| f.0 == *id);
             for (sid, pose, fit) in found {
@@ -409,7 +409,7 @@ impl Site {
                 Err(e) => {
                     // The jaws closed on nothing or lost the stone: it may have moved.
                     lock(&self.tally).open(attempt(AttemptOutcome::NotHeld));
-                    self.scene().apply(Update::SetDown(id.clone()));
+                    self.scene().apply(Update::SetDown(id.clone(), Some(Point::from(pose.translation.vector))));
                     let _ = self.excavator.release_wide_and_retreat(c);
                     return Err(e.to_string());
                 }
@@ -423,8 +423,8 @@ impl Site {
         lock(&self.held).as_ref().is_some_and(|(_, h, _)| self.excavator.holding(h, self.config.slip_distance))
     }
 
-    /// Whether the held stone slipped (load below half the expected, or the opening changed
-    /// by more than the slip distance); a slip is recorded once.
+    /// Whether the held stone slipped (load below half the expected, or the stone moved by
+    /// more than the slip distance relative to the jaws); a slip is recorded once.
     pub fn detect_slip(&self) -> bool {
         let slipped = lock(&self.held).is_some() && !self.holding();
         if slipped {
@@ -578,10 +578,12 @@ impl Site {
         }
         let tcp = ex.motion.tcp(&ex.joints().map_err(act)?).map_err(|e| e.to_string())?;
         let lowest = lowest(stone, held, &tcp.rotation);
+        // Where it goes down: straight below the tool (set_down lowers vertically).
+        let at = self.held_stone_centre(held).ok();
         time += ex.set_down(-lowest, ground, c).map_err(act)?;
         lock(&self.tally).machine_time.recover += time;
         *lock(&self.held) = None;
-        self.scene().apply(Update::SetDown(id.clone()));
+        self.scene().apply(Update::SetDown(id.clone(), at));
         Ok(())
     }
 
@@ -599,7 +601,7 @@ impl Site {
         let (pose, fit) = match found {
             Ok(f) => f,
             Err(e) => {
-                scene.apply(Update::SetDown(id.clone()));
+                scene.apply(Update::SetDown(id.clone(), Some(Point::from(desired.translation.vector))));
                 lock(&self.tally).misplaced(id);
                 return Err(format!("the placed stone was not found: {e}"));
             }
@@ -627,12 +629,20 @@ impl Site {
             let tcp = ex.motion.tcp(&ex.joints().map_err(act)?).map_err(|e| e.to_string())?;
             let lowest = lowest(&stone, &h, &tcp.rotation);
             let ground = self.scene().ground;
+            let at = self.held_stone_centre(&h).ok();
             let time = ex.set_down(-lowest, ground, c).map_err(act)?;
             lock(&self.tally).machine_time.recover += time;
             *lock(&self.held) = None;
-            self.scene().apply(Update::SetDown(id));
+            self.scene().apply(Update::SetDown(id, at));
         }
         Ok(())
+    }
+
+    /// Where the held stone's centre is believed to be now (under the tool, by the grasp).
+    fn held_stone_centre(&self, held: &Held) -> Result<Point, String> {
+        let ex = &self.excavator;
+        let tcp = ex.motion.tcp(&ex.joints().map_err(act)?).map_err(|e| e.to_string())?;
+        Ok(Point::from((tcp * held.t_tcp_stone).translation.vector))
     }
 
     /// Moves the arm to the carry pose high above the site (after a skill left it low).
