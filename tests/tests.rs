@@ -3,6 +3,7 @@
 #![allow(clippy::unwrap_used, clippy::expect_used)] // tests may panic on broken fixtures
 
 mod cli;
+mod fault;
 mod formats;
 mod grasp_physics;
 mod grasp_planning;

@@ -267,6 +267,36 @@ impl MachineClient {
         self.send(action)?.wait(timeout)
     }
 
+    /// Whether the driver's liveliness token is there (false once it is gone, until a driver
+    /// declares it again: a restarted one).
+    pub fn driver_alive(&self) -> bool {
+        self.shared.lock().driver_alive == Some(true)
+    }
+
+    /// Waits for a driver (this one, or one restarted in its place) to be there with its clock
+    /// running past the latest time received; returns that time. The commander's heartbeat
+    /// keeps going meanwhile, so a resumed driver accepts commands at once.
+    pub fn wait_for_driver(&self, timeout: Duration) -> Result<f64, ClientError> {
+        let deadline = Instant::now() + timeout;
+        let mut s = self.shared.lock();
+        while s.driver_alive != Some(true) {
+            let left = deadline.saturating_duration_since(Instant::now());
+            if left.is_zero() {
+                return Err(ClientError::Timeout(timeout, "the driver to come back".into()));
+            }
+            s = self
+                .shared
+                .changed
+                .wait_timeout(s, left.min(Duration::from_millis(50)))
+                .map_or_else(|p| p.into_inner().0, |r| r.0);
+        }
+        let t = s.clock.unwrap_or(0.0);
+        drop(s);
+        // A resumed driver's clock starts at its snapshot's time, behind ours: let it catch up.
+        self.acknowledge(t + 0.2);
+        self.wait_until(t + 0.1, deadline.saturating_duration_since(Instant::now()).max(Duration::from_secs(1)))
+    }
+
     /// The latest joint state.
     pub fn joints(&self) -> Option<JointState> {
         self.shared.lock().joints.clone()

@@ -145,6 +145,9 @@ impl Excavator {
                 let _ = handle.cancel();
                 return Err(ActError::Halted);
             }
+            if !self.client.driver_alive() {
+                return Err(ActError::Machine(ClientError::DriverLost));
+            }
             if Instant::now() > deadline {
                 let _ = handle.cancel();
                 return Err(ActError::Machine(ClientError::Timeout(

@@ -387,6 +387,46 @@ pub fn register(r: &mut Registry) {
             s.localize(id)
         },
     );
+    r.register(
+        condition(
+            "DriverAlive",
+            "Whether the machine's driver is there (its liveliness token); fails the moment it goes away.",
+        ),
+        |b| {
+            let s = site(b)?;
+            Ok(Leaf::sync(move |_: &mut Ctx<'_>| Ok(if s.driver_alive() { Status::Success } else { Status::Failure })))
+        },
+    );
+    r.register(
+        action(
+            "WaitForDriver",
+            "Waits for the machine's driver to come back (restarted, perhaps from a snapshot); fails after the timeout.",
+        )
+        .port(PortSpec::input::<f64>("timeout", "How long to wait, s.").with_default(300.0))
+        .port(error_port()),
+        |b| {
+            let (timeout, error) = (b.input::<f64>("timeout")?, b.output::<Arc<str>>("error")?);
+            Ok(on_worker(
+                site(b)?,
+                "WaitForDriver",
+                move |ctx| {
+                    let t = std::time::Duration::from_secs_f64(timeout.get(ctx)?.clamp(0.0, 86_400.0));
+                    Ok((None, Box::new(move |s: &Site, c: Cancelled<'_>| s.wait_for_driver(t, c)) as Work<_>))
+                },
+                done(error, "WaitForDriver"),
+            ))
+        },
+    );
+    machine_skill(
+        r,
+        action(
+            "Recover",
+            "After the driver came back: sets down what the jaws hold, parks, scans, and checks every stone is where \
+             it was believed (a placed stone found elsewhere is pending again).",
+        ),
+        "Recover",
+        |s, c| s.recover(c),
+    );
     machine_skill(r, action("Park", "Moves the arm to its carry pose high above the site."), "Park", |s, c| s.park(c));
     planner_skill(
         r,

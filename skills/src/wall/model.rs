@@ -53,15 +53,16 @@ pub enum Outcome {
 pub enum Update {
     /// A new map from a scan.
     Scanned(PointCloud),
-    /// A stone localized where it lies.
+    /// A stone localized where it lies (loose: a placed stone's plan stone is pending again).
     Localized(StoneId, Pose, f64),
     /// A stone lifted into the jaws.
     Picked(StoneId),
     /// A stone released in the wall, at the measured pose.
     Placed(StoneId, Pose),
     /// A stone set down somewhere other than the wall (after a slip or a failed placement),
-    /// or lost by the jaws: its pose is unknown until it is localized again, near the point
-    /// given when one is known.
+    /// or lost by the jaws, or not found where it was placed: its pose is unknown until it is
+    /// localized again, near the point given when one is known (a placed stone's plan stone is
+    /// pending again).
     SetDown(StoneId, Option<Point>),
     /// A plan stone given up.
     Failed(StoneId, String),
@@ -192,10 +193,16 @@ impl SceneModel {
                 self.map = map;
             }
             Update::Localized(id, pose, fitness) => {
+                self.unplace(&id);
                 self.near.remove(&id);
                 self.stones.insert(id, Whereabouts::Loose { pose, fitness });
             }
             Update::Picked(id) => {
+                // Where it was picked from: where to look for it should the pick be undone (a
+                // driver restarted from a snapshot older than the pick).
+                if let Some(Whereabouts::Loose { pose, .. }) = self.stones.get(&id) {
+                    self.near.insert(id.clone(), Point::from(pose.translation.vector));
+                }
                 self.touched.insert(id.clone());
                 self.stones.insert(id, Whereabouts::Held);
             }
@@ -206,6 +213,7 @@ impl SceneModel {
                 self.stones.insert(id, Whereabouts::Placed { pose });
             }
             Update::SetDown(id, near) => {
+                self.unplace(&id);
                 self.touched.insert(id.clone());
                 self.stones.remove(&id);
                 match near {
@@ -226,6 +234,16 @@ impl SceneModel {
                     self.plan.stones[k].pose = cairn_drivers::format::pose::PoseDoc::from_pose(&pose);
                 }
             }
+        }
+    }
+
+    /// A stone believed loose is not in the wall: its plan stone is pending again (a placement
+    /// that failed its check, a placed stone found elsewhere).
+    fn unplace(&mut self, id: &StoneId) {
+        if let Some(k) = self.plan_index(id)
+            && self.outcomes[k] == Outcome::Placed
+        {
+            self.outcomes[k] = Outcome::Pending;
         }
     }
 

@@ -131,6 +131,14 @@ impl Report {
             self.final_drift * 1e3,
             self.wall_seconds
         );
+        if self.tally.restarts > 0 {
+            let _ = writeln!(
+                s,
+                "The driver went away and came back {} time(s); each time the running skill was halted, and the \
+                 site was found out afresh before the build went on (grasps cut off so count as halted).\n",
+                self.tally.restarts
+            );
+        }
         let _ = writeln!(s, "![the built wall](wall.svg)\n");
         let _ = writeln!(s, "## Grasps (the paper's Table I)\n");
         let _ = writeln!(s, "| | ours | paper |\n|---|---|---|");

@@ -136,6 +136,9 @@ pub struct Site {
     scene: Mutex<SceneModel>,
     /// The stone in the jaws.
     held: Mutex<Option<(StoneId, Held, Grasps)>>,
+    /// The stone last lifted and how it sat (kept after its release): after a driver restart
+    /// from a snapshot, it is what the jaws may hold again.
+    last_held: Mutex<Option<(StoneId, Held)>>,
     /// What happened.
     tally: Mutex<Tally>,
     /// What runs now.
@@ -168,6 +171,7 @@ impl Site {
             excavator,
             scene: Mutex::new(scene),
             held: Mutex::new(None),
+            last_held: Mutex::new(None),
             tally: Mutex::new(Tally::default()),
             activity: Mutex::new(Activity::default()),
             busy: Mutex::new(()),
@@ -396,6 +400,7 @@ impl Site {
                     lock(&self.tally).machine_time.grasp += time;
                     self.scene().apply(Update::Picked(id.clone()));
                     lock(&self.tally).open(attempt(AttemptOutcome::Held));
+                    *lock(&self.last_held) = Some((id.clone(), held.clone()));
                     *lock(&self.held) = Some((id.clone(), held, grasps));
                     return Ok(());
                 }
@@ -685,6 +690,98 @@ impl Site {
             }
             None => Ok(()),
         }
+    }
+
+    /// Whether the driver is there (its liveliness token).
+    pub fn driver_alive(&self) -> bool {
+        self.excavator.client.driver_alive()
+    }
+
+    /// Waits up to `timeout` for the driver to come back (restarted, perhaps from a snapshot).
+    pub fn wait_for_driver(&self, timeout: std::time::Duration, c: Cancelled<'_>) -> Result<(), String> {
+        let deadline = Instant::now() + timeout;
+        loop {
+            if c() {
+                return Err("halted".into());
+            }
+            let left = deadline.saturating_duration_since(Instant::now());
+            match self.excavator.client.wait_for_driver(left.min(std::time::Duration::from_secs(1))) {
+                Ok(_) => return Ok(()),
+                Err(e) if left.is_zero() => return Err(format!("the driver did not come back: {e}")),
+                Err(_) => {}
+            }
+        }
+    }
+
+    /// After the driver came back — restarted, perhaps from a snapshot some seconds older than
+    /// what the skills saw — finds out how the site is now: whatever the jaws hold is set down
+    /// beside the machine, the arm parks, the site is scanned, and every stone believed
+    /// somewhere is looked for there. A placed stone not found where it was placed is pending
+    /// again (its release is counted as halted, not placed); a loose stone not found where it
+    /// was believed is identified afresh.
+    pub fn recover(&self, c: Cancelled<'_>) -> Result<(), String> {
+        let ex = &self.excavator;
+        lock(&self.tally).restarts += 1;
+        lock(&self.tally).close(AttemptOutcome::Halted);
+        let believed_held = lock(&self.held).take();
+        let in_jaws =
+            believed_held.as_ref().map(|(id, h, _)| (id.clone(), h.clone())).or_else(|| lock(&self.last_held).clone());
+        let load = ex.client.gripper().map_or(0.0, |g| g.load);
+        match in_jaws {
+            Some((id, held)) if load > 0.25 * held.expected_load => {
+                tracing::info!(stone = id.as_str(), load, "after the restart the jaws hold a stone: setting it down");
+                if matches!(self.scene().stones.get(&id), Some(Whereabouts::Placed { .. })) {
+                    lock(&self.tally).undone(&id);
+                }
+                let stone = self.scene().stone(&id).cloned().ok_or("stone not in the catalog")?;
+                self.set_down(&id, &held, &stone, c)?;
+            }
+            _ => {
+                if let Some((id, _, _)) = believed_held {
+                    // Not in the jaws: it is where it was picked from, or near it.
+                    let near = self.scene().near.get(&id).copied();
+                    self.scene().apply(Update::SetDown(id, near));
+                }
+                // Open jaws clear the next approach.
+                ex.open(ex.machine.gripper.max_aperture.value, c).map_err(act)?;
+            }
+        }
+        self.park(c)?;
+        self.scan(c)?;
+        let mut scene = self.scene();
+        let believed: Vec<(StoneId, Whereabouts)> = scene.stones.iter().map(|(i, w)| (i.clone(), w.clone())).collect();
+        for (id, w) in believed {
+            match w {
+                Whereabouts::Placed { pose } => {
+                    scene.apply(Update::Localized(id.clone(), pose, 0.0));
+                    let here = scene.locate(&id, None).ok().filter(|(p, _)| {
+                        (p.translation.vector - pose.translation.vector).norm() <= self.config.place_distance
+                            && p.rotation.angle_to(&pose.rotation) <= self.config.place_angle
+                    });
+                    match here {
+                        Some((p, _)) => scene.apply(Update::Placed(id, p)),
+                        None => {
+                            tracing::warn!(
+                                stone = id.as_str(),
+                                "after the restart the stone is not where it was placed"
+                            );
+                            lock(&self.tally).undone(&id);
+                            let near = scene.near.get(&id).copied();
+                            scene.apply(Update::SetDown(id, near));
+                        }
+                    }
+                }
+                Whereabouts::Loose { .. } => match scene.locate(&id, None) {
+                    Ok((p, fit)) => scene.apply(Update::Localized(id, p, fit)),
+                    Err(e) => {
+                        tracing::info!(stone = id.as_str(), "after the restart the stone is not where it was: {e}");
+                        scene.apply(Update::SetDown(id, None));
+                    }
+                },
+                Whereabouts::Held => {}
+            }
+        }
+        Ok(())
     }
 
     /// Stops the machine (a node was halted).

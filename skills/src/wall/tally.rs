@@ -102,6 +102,8 @@ pub struct Tally {
     pub machine_time: MachineTime,
     /// Wall time of each planning call, s.
     pub planner_seconds: Vec<f64>,
+    /// Times the driver went away and came back (the site was found out again each time).
+    pub restarts: usize,
     #[serde(skip)]
     open: Option<usize>,
 }
@@ -132,6 +134,16 @@ impl Tally {
             self.attempts.iter_mut().rev().find(|a| a.stone == *id && a.outcome == AttemptOutcome::Released)
         {
             a.outcome = AttemptOutcome::Misplaced;
+        }
+    }
+
+    /// The last released placement of `id` was undone (the driver restarted from a snapshot
+    /// older than it): it counts as halted, not as a placement.
+    pub fn undone(&mut self, id: &StoneId) {
+        if let Some(a) =
+            self.attempts.iter_mut().rev().find(|a| a.stone == *id && a.outcome == AttemptOutcome::Released)
+        {
+            a.outcome = AttemptOutcome::Halted;
         }
     }
 
