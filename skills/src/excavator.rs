@@ -39,6 +39,14 @@ pub enum ActError {
     Perception(String),
 }
 
+impl ActError {
+    /// Whether the skill was cut off rather than failed — halted, or its driver went away —
+    /// so that no recovery of its own (a set-down, a release) should follow.
+    pub fn interrupted(&self) -> bool {
+        matches!(self, ActError::Halted | ActError::Machine(ClientError::DriverLost))
+    }
+}
+
 /// Polled by long skills: true when they must stop.
 pub type Cancelled<'a> = &'a (dyn Fn() -> bool + Sync);
 

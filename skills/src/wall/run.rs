@@ -195,7 +195,16 @@ pub fn run(opts: &RunOptions, progress: &mut dyn FnMut(&Progress)) -> Result<(Re
             _ => f64::INFINITY,
         })
         .fold(0.0, f64::max);
-    let report = make_report(opts, &site, &truth, &catalog, &courses, &watch, drift, started.elapsed().as_secs_f64());
+    // The seed the report names: the given scenario's world's, else the generated one's.
+    let seeded = RunOptions {
+        build: BuildParams {
+            seed: if opts.scenario.is_some() { scenario.world.seed } else { opts.build.seed },
+            ..opts.build.clone()
+        },
+        ..opts.clone()
+    };
+    let report =
+        make_report(&seeded, &site, &truth, &catalog, &courses, &watch, drift, started.elapsed().as_secs_f64());
     let svg = {
         let scene = site.scene();
         let stones: Vec<_> = scene

@@ -404,7 +404,7 @@ impl Site {
                     *lock(&self.held) = Some((id.clone(), held, grasps));
                     return Ok(());
                 }
-                Err(ActError::Halted) => return Err("halted".into()),
+                Err(e) if e.interrupted() => return Err(e.to_string()),
                 Err(e @ ActError::Motion(_)) => {
                     // Nothing moved: try the next grasp.
                     tracing::debug!(stone = id.as_str(), rank = grasps.next, "grasp skipped: {e}");
@@ -515,7 +515,7 @@ impl Site {
                 lock(&self.tally).machine_time.place += time;
                 Ok(())
             }
-            Err(ActError::Halted) => Err("halted".into()),
+            Err(e) if e.interrupted() => Err(e.to_string()),
             Err(e) => {
                 let why = e.to_string();
                 lock(&self.tally).close(AttemptOutcome::OutOfWall);
@@ -542,7 +542,7 @@ impl Site {
                 }
                 Ok(())
             }
-            Err(ActError::Halted) => Err("halted".into()),
+            Err(e) if e.interrupted() => Err(e.to_string()),
             Err(e) => {
                 let stone = self.scene().stone(&id).cloned().ok_or("stone not in the catalog")?;
                 lock(&self.tally).close(AttemptOutcome::OutOfWall);
