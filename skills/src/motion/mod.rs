@@ -366,8 +366,10 @@ impl MotionPlanner {
             carry.radius,
         )) + carry.below;
         let least = pre.translation.z.max(floor + p.clearance / 2.0);
-        // The full clearance when the arm reaches that high there, else lower, down to half.
-        let heights = [1.0, 0.75, 0.5].map(|f| (floor + p.clearance * f).max(least));
+        // The full clearance when the arm reaches that high there, else lower, down to half;
+        // then higher (a joint-space transit sags between its ends: over a wall, more
+        // clearance clears it).
+        let heights = [1.0, 0.75, 0.5, 1.5, 2.0].map(|f| (floor + p.clearance * f).max(least));
         let mut first_err = None;
         for transit_z in heights {
             match self.via_at(q0, &start, &pre, &t_target, transit_z, map, carry) {

@@ -373,7 +373,7 @@ impl SceneModel {
     }
 
     /// Finds the catalog stones not believed anywhere: those with a survey pose by ICP from it
-    /// (not found when it fails); the rest by identification among the segments of the latest map that no stone explains —
+    /// first; the rest, and those not found there, by identification among the segments of the latest map that no stone explains —
     /// every size-compatible (segment, stone) pair is localized, and pairs are assigned best
     /// score first, each segment and stone once. Returns (stone, pose, fitness) for each stone
     /// found.
@@ -391,7 +391,11 @@ impl SceneModel {
             }
             match self.locate(id, None) {
                 Ok((pose, fit)) => found.push((id.clone(), pose, fit)),
-                Err(e) => tracing::debug!(stone = id.as_str(), "not where the survey saw it: {e}"),
+                // Moved since (knocked by the machine's work): identified among the rest.
+                Err(e) => {
+                    tracing::debug!(stone = id.as_str(), "not where the survey saw it: {e}");
+                    free.push(k);
+                }
             }
         }
         let explained_here = |c: &Point| {
@@ -537,4 +541,39 @@ impl SceneModel {
 /// The direction a stone is lowered into its slot when the plan gives none: straight down.
 pub fn default_placement() -> Vector {
     -Vector::z()
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+    use crate::wall::scenario::{BuildParams, generate};
+
+    #[test]
+    fn the_update_rule_keeps_each_stones_outcome_with_its_belief() {
+        let b = generate(&BuildParams { stones: 2, ..BuildParams::default() }).unwrap();
+        let mut m = SceneModel::new(b.catalog.clone(), b.wall.plan.clone(), PerceptionParams::default());
+        let id = m.plan.stones[0].id.value.clone();
+        let (loose, desired) = (Pose::translation(1.0, -5.0, 0.3), m.plan.stones[0].t_world_stone());
+        assert_eq!(m.prior(&id), m.catalog.surveyed(&id), "untouched: the survey's pose");
+        m.apply(Update::Localized(id.clone(), loose, 0.9));
+        m.apply(Update::Picked(id.clone()));
+        // Where it was picked from is kept: should the pick be undone, it is looked for there.
+        assert_eq!(m.near.get(&id), Some(&Point::new(1.0, -5.0, 0.3)));
+        assert_eq!(m.prior(&id), None, "held, and touched: no survey pose any more");
+        m.apply(Update::Placed(id.clone(), desired));
+        assert_eq!(m.outcomes[0], Outcome::Placed);
+        assert_eq!(m.next_pending().map(|s| s.id.value.clone()), Some(m.plan.stones[1].id.value.clone()));
+        // Found loose (a placement that failed its check): not in the wall.
+        m.apply(Update::Localized(id.clone(), loose, 0.8));
+        assert_eq!(m.outcomes[0], Outcome::Pending);
+        // Not found where it was placed (a driver resumed from an older snapshot): pending.
+        m.apply(Update::Placed(id.clone(), desired));
+        m.apply(Update::SetDown(id.clone(), None));
+        assert_eq!(m.outcomes[0], Outcome::Pending);
+        assert!(!m.stones.contains_key(&id) && !m.near.contains_key(&id));
+        // A stone given up stays given up, wherever it is seen.
+        m.apply(Update::Failed(id.clone(), "why".into()));
+        m.apply(Update::Localized(id.clone(), loose, 0.8));
+        assert!(matches!(&m.outcomes[0], Outcome::Failed(w) if w == "why"));
+    }
 }

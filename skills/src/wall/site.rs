@@ -280,18 +280,30 @@ impl Site {
         Ok(())
     }
 
-    /// Localizes a stone in the latest map (identifying the dump's stones the first time).
+    /// Localizes a stone in the latest map: from its belief, else (no belief, or not found
+    /// near it) by the survey of the stones not believed anywhere.
     pub fn localize(&self, id: &StoneId) -> Result<(), String> {
         let mut scene = self.scene();
-        if scene.loose_pose(id).is_none() && !scene.near.contains_key(id) {
-            let found = scene.survey().map_err(|e| e.to_string())?;
-            let named = found.iter().any(|f| f.0 == *id);
-            for (sid, pose, fit) in found {
-                scene.apply(Update::Localized(sid, pose, fit));
+        if scene.loose_pose(id).is_some() || scene.near.contains_key(id) {
+            match scene.locate(id, None) {
+                Ok((pose, fit)) => {
+                    scene.apply(Update::Localized(id.clone(), pose, fit));
+                    return Ok(());
+                }
+                // Knocked further than the belief's gate: forget the belief, identify it.
+                Err(e) => {
+                    tracing::info!(stone = id.as_str(), "not where it was believed ({e}): identifying it afresh");
+                    scene.apply(Update::SetDown(id.clone(), None));
+                }
             }
-            if named {
-                return Ok(()); // just localized by the survey, on this map
-            }
+        }
+        let found = scene.survey().map_err(|e| e.to_string())?;
+        let named = found.iter().any(|f| f.0 == *id);
+        for (sid, pose, fit) in found {
+            scene.apply(Update::Localized(sid, pose, fit));
+        }
+        if named {
+            return Ok(()); // just localized by the survey, on this map
         }
         let (pose, fit) = scene.locate(id, None).map_err(|e| e.to_string())?;
         scene.apply(Update::Localized(id.clone(), pose, fit));
@@ -384,10 +396,36 @@ impl Site {
             let pose = scene.loose_pose(id).ok_or_else(|| format!("stone `{}` is not localized", id.as_str()))?;
             (pose, scene.stone(id).ok_or("stone not in the catalog")?.clone())
         };
-        let hm = self.scene().height_map();
+        let (hm, obstacles) = {
+            let scene = self.scene();
+            let c = Point::from(pose.translation.vector);
+            (scene.height_map(), scene.obstacles_around(id, &pose, &c, 2.6))
+        };
+        let index = crate::perception::index::PointIndex::new(&obstacles);
         let mut grasps = grasps.clone();
         let mut motion_error = None;
         while let Some(g) = grasps.current().cloned() {
+            // The grasps are kept in the stone's frame: after a slip or a failed placement the
+            // stone lies elsewhere, among other things, so each is checked against the map
+            // where it lies now before the arm moves.
+            let gripper = &self.excavator.machine.gripper;
+            let free =
+                crate::grasp::gripper::GripperModel::with_jaws(gripper, g.aperture, self.config.grasp.detect.jaws)
+                    .is_ok_and(|m| {
+                        let back = m.closing.x.1 + self.config.grasp.detect.stand_off;
+                        !crate::grasp::plan::collides(&index, &obstacles, &m, &(pose * g.t_stone_grasp), back)
+                    });
+            if !free {
+                tracing::debug!(
+                    stone = id.as_str(),
+                    rank = grasps.next,
+                    "grasp skipped: it collides where the stone lies now"
+                );
+                motion_error
+                    .get_or_insert_with(|| "the grasp collides with the map where the stone lies now".to_string());
+                grasps.next += 1;
+                continue;
+            }
             let attempt = |outcome| Attempt {
                 stone: id.clone(),
                 kind: grasps.kind,
@@ -662,19 +700,13 @@ impl Site {
         Ok(())
     }
 
-    /// Carries the stone to the flipping zone by the plan's zone grasps (the best three in
-    /// turn) and sets it down there.
+    /// Carries the stone to the flipping zone by the plan's zone grasps and sets it down there.
     pub fn move_to_flipping_zone(&self, r: &Reorientation, c: Cancelled<'_>) -> Result<(), String> {
-        let mut g = self.zone_grasps(r);
-        let mut last = String::from("no zone grasp");
-        while g.current().is_some() && g.next < 3 {
-            match self.execute_grasp(&g, c) {
-                Ok(()) => return self.carry(c).and_then(|()| self.place(c)),
-                Err(e) => last = e,
-            }
-            g.next += 1;
-        }
-        Err(last)
+        // ExecuteGrasp goes down the ranked zone grasps itself while the arm cannot move to
+        // one; any other failure (not held: the stone is then localized afresh) ends the move.
+        self.execute_grasp(&self.zone_grasps(r), c)?;
+        self.carry(c)?;
+        self.place(c)
     }
 
     /// In the flipping zone: localizes the stone, grasps it by the flip grasp, lifts, turns

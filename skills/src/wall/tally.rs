@@ -162,3 +162,26 @@ impl Tally {
         self.attempts.iter().filter(|a| kind.is_none_or(|k| a.kind == k) && a.outcome == outcome).count()
     }
 }
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    #[test]
+    fn an_undone_placement_counts_as_halted_not_placed() {
+        let id: StoneId = "b1".parse().unwrap();
+        let mut t = Tally::default();
+        let a =
+            |outcome| Attempt { stone: id.clone(), kind: AttemptKind::Placement, rank: 0, costs: [1.0; 3], outcome };
+        t.open(a(AttemptOutcome::Held));
+        t.close(AttemptOutcome::Released);
+        assert_eq!(t.count(None, AttemptOutcome::Released), 1);
+        t.undone(&id);
+        assert_eq!(t.count(None, AttemptOutcome::Released), 0);
+        assert_eq!(t.count(None, AttemptOutcome::Halted), 1);
+        assert_eq!(t.succeeded(), 1, "it was lifted and held all the same");
+        // Nothing released: nothing to undo.
+        t.undone(&id);
+        assert_eq!(t.count(None, AttemptOutcome::Halted), 1);
+    }
+}
