@@ -1,5 +1,5 @@
 //! A driver fault mid-build: the simulator runs as its own process (`cairn sim`, writing
-//! snapshots), the build connects to it over zenoh, and while a stone is in the jaws the
+//! snapshots), the build connects to it over zenoh, and while the arm works on a stone the
 //! simulator is killed (SIGKILL) and restarted from its latest snapshot. The tree halts the
 //! running skill, waits for the driver, finds the site out afresh and carries on: the wall
 //! completes with no stone lost or counted twice.
@@ -55,11 +55,17 @@ fn a_build_survives_its_driver_killed_and_resumed_from_a_snapshot() {
         ..RunOptions::default()
     };
     opts.site.grasp.detect.samples = 1000;
-    // The fault: the first time a stone is carried, once a snapshot exists.
-    let mut killed = false;
+    // The fault: a second into the arm's work on a stone (grasping, or carrying it), once a
+    // snapshot exists — progress comes twice a second, so at its third report there.
+    let (mut killed, mut reports) = (false, 0);
     let (s2, sn2, ep2) = (sim.clone(), sn.clone(), ep.clone());
     let mut progress = move |p: &cairn_skills::wall::run::Progress| {
-        if killed || p.activity.skill != "Carry" || !Path::new(&sn2).exists() {
+        let at_a_stone = ["ExecuteGrasp", "InHandRefine", "Carry", "Place"].contains(&p.activity.skill.as_str());
+        if killed || !at_a_stone || !Path::new(&sn2).exists() {
+            return;
+        }
+        reports += 1;
+        if reports < 3 {
             return;
         }
         killed = true;
@@ -79,7 +85,7 @@ fn a_build_survives_its_driver_killed_and_resumed_from_a_snapshot() {
     drop(sim.lock().unwrap().take());
     let _ = std::fs::remove_dir_all(&dir);
 
-    assert_eq!(report.tally.restarts, 1, "the driver was killed once (while a stone was carried)");
+    assert_eq!(report.tally.restarts, 1, "the driver was killed once");
     // The wall completes: every plan stone placed or given up with its reason.
     assert_eq!(report.planned, report.stones.len());
     for s in &report.stones {

@@ -44,6 +44,10 @@ pub struct Surroundings {
     pub physics: Physics,
 }
 
+/// Fastest a stone moves, m/s, and spins, rad/s (see [`SimWorld::step`]).
+const MAX_STONE_SPEED: f32 = 8.0;
+const MAX_STONE_SPIN: f32 = 8.0;
+
 /// Friction of the jaws on stone (as stone on stone).
 pub const JAW_FRICTION: f32 = 0.6;
 
@@ -318,6 +322,21 @@ impl SimWorld {
         self.physics.integration_parameters.num_solver_iterations =
             if holding { self.iterations.1 } else { self.iterations.0 };
         self.physics.step();
+        // The arm and palm are kinematic (infinite force): driven into a stone trapped against
+        // the ground, rapier resolves the overlap with whatever velocity it takes, and the stone
+        // flew across the site (once, a kilometre). A real machine's hydraulics stall instead.
+        // Stones are capped at speeds a pushed or falling boulder reaches (a 3 m fall: 7.7 m/s).
+        for s in &self.stones {
+            if let Some(b) = self.physics.bodies.get_mut(s.handle) {
+                let (v, w) = (b.linvel(), b.angvel());
+                if v.length() > MAX_STONE_SPEED {
+                    b.set_linvel(v * (MAX_STONE_SPEED / v.length()), false);
+                }
+                if w.length() > MAX_STONE_SPIN {
+                    b.set_angvel(w * (MAX_STONE_SPIN / w.length()), false);
+                }
+            }
+        }
     }
 
     /// The step, s.
