@@ -368,7 +368,8 @@ pub fn register(r: &mut Registry) {
         r,
         condition(
             "IsPlaced",
-            "Scans and localizes the stone: succeeds when it rests within 5 cm and 5° of its desired pose.",
+            "Scans and localizes the stone: succeeds when it rests within 5 cm and 5° of its desired pose, or when it \
+             rests in the wall out of tolerance (it is left there, given up with its error); fails when it fell off.",
         ),
         "IsPlaced",
         |s, id, c| s.is_placed(id, c),

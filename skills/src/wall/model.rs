@@ -207,7 +207,10 @@ impl SceneModel {
                 self.stones.insert(id, Whereabouts::Held);
             }
             Update::Placed(id, pose) => {
-                if let Some(k) = self.plan_index(&id) {
+                // A stone given up stays given up (one left in the wall out of tolerance).
+                if let Some(k) = self.plan_index(&id)
+                    && self.outcomes[k] == Outcome::Pending
+                {
                     self.outcomes[k] = Outcome::Placed;
                 }
                 self.stones.insert(id, Whereabouts::Placed { pose });
@@ -574,6 +577,8 @@ mod tests {
         // A stone given up stays given up, wherever it is seen.
         m.apply(Update::Failed(id.clone(), "why".into()));
         m.apply(Update::Localized(id.clone(), loose, 0.8));
+        m.apply(Update::Placed(id.clone(), desired));
         assert!(matches!(&m.outcomes[0], Outcome::Failed(w) if w == "why"));
+        assert_eq!(m.stones.get(&id), Some(&Whereabouts::Placed { pose: desired }), "in the wall as built");
     }
 }

@@ -39,6 +39,9 @@ pub struct SiteConfig {
     /// The stone moving this much relative to the jaws (seen as a change of opening) is a
     /// slip, m.
     pub slip_distance: f64,
+    /// A stone released into the wall but found out of tolerance within this (plan view, m) of
+    /// its desired pose is left there (re-picking it sweeps the jaws between its neighbours).
+    pub leave_within: f64,
     /// The arm pose that holds a stone before the cabin LiDARs for in-hand refinement.
     pub refine_view: JointState,
     /// Where stones are set down when they cannot go into the wall (world x, y).
@@ -64,6 +67,7 @@ impl Default for SiteConfig {
             place_distance: 0.05,
             place_angle: 5f64.to_radians(),
             slip_distance: 0.03,
+            leave_within: 0.5,
             refine_view: JointState(vec![0.0, -0.9, 1.6, 0.0, 1.3, 0.0, 0.0]),
             set_down_spots: vec![[2.5, 3.0], [3.5, -1.5], [1.5, -3.5]],
             as_built: AsBuiltParams::default(),
@@ -631,8 +635,9 @@ impl Site {
     }
 
     /// Checks a placement: scans, localizes the stone near its desired pose, and accepts it
-    /// when within the tolerances (the scene model then holds it as placed); otherwise the
-    /// stone is loose again where it was found.
+    /// when within the tolerances (the scene model then holds it as placed); out of tolerance
+    /// but still in the wall, it is left there and given up with its error (Ok: nothing more
+    /// is done with it); else the stone is loose again where it was found.
     pub fn is_placed(&self, id: &StoneId, c: Cancelled<'_>) -> Result<(), String> {
         self.scan(c)?;
         let mut scene = self.scene();
@@ -652,13 +657,24 @@ impl Site {
         let d = (pose.translation.vector - desired.translation.vector).norm();
         let a = pose.rotation.angle_to(&desired.rotation);
         lock(&self.tally).record_placement(id, d, a);
+        let off = format!("{:.0} mm and {:.1}° from its desired pose", d * 1e3, a.to_degrees());
         if d <= self.config.place_distance && a <= self.config.place_angle {
             scene.apply(Update::Placed(id.clone(), pose));
+            Ok(())
+        } else if (pose.translation.vector - desired.translation.vector).xy().norm() <= self.config.leave_within {
+            // In the wall, out of tolerance: picking it out again swept its neighbours off the
+            // wall (the jaws open wider than the grasp and come down between them). It stays as
+            // part of the wall as built — the next stones settle on it — and is given up.
+            let why = format!("left in the wall {off} (re-picking it there would disturb its neighbours)");
+            tracing::warn!(stone = id.as_str(), "{why}");
+            scene.apply(Update::Placed(id.clone(), pose));
+            scene.apply(Update::Failed(id.clone(), why));
+            lock(&self.tally).misplaced(id);
             Ok(())
         } else {
             scene.apply(Update::Localized(id.clone(), pose, fit));
             lock(&self.tally).misplaced(id);
-            Err(format!("placed {:.0} mm and {:.1}° from its desired pose", d * 1e3, a.to_degrees()))
+            Err(format!("placed {off}"))
         }
     }
 
