@@ -98,11 +98,21 @@ pub struct Physics {
     pub step_hz: f64,
     /// Solver iterations per step.
     pub solver_iterations: u32,
+    /// Angular damping of the stones, 1/s: rolling resistance, which rapier lacks (a rounded
+    /// boulder on flat ground otherwise rocks for tens of seconds, as none on a real site does).
+    pub rolling_damping: f64,
 }
 
 impl Default for Physics {
     fn default() -> Self {
-        Physics { gravity: 9.81, friction: 0.6, restitution: 0.0, step_hz: 240.0, solver_iterations: 4 }
+        Physics {
+            gravity: 9.81,
+            friction: 0.6,
+            restitution: 0.0,
+            step_hz: 240.0,
+            solver_iterations: 4,
+            rolling_damping: 1.0,
+        }
     }
 }
 
@@ -303,6 +313,7 @@ impl Document for Scenario {
         if !(p.gravity >= 0.0
             && p.friction >= 0.0
             && p.restitution >= 0.0
+            && p.rolling_damping >= 0.0
             && p.step_hz > 0.0
             && p.solver_iterations > 0)
         {
@@ -310,7 +321,7 @@ impl Document for Scenario {
                 0,
                 0,
                 "world.physics",
-                "gravity, friction, restitution must be >= 0; step_hz, solver_iterations > 0",
+                "gravity, friction, restitution, rolling_damping must be >= 0; step_hz, solver_iterations > 0",
             );
         }
         let n = &self.world.sensor_noise;

@@ -215,7 +215,9 @@ impl SimWorld {
         let jaws = [jaws[0], jaws[1]];
         let mut bodies = Vec::new();
         for (s, t) in stones {
-            let h = w.insert_body(RigidBodyBuilder::dynamic().pose(to_glam_pose(t)));
+            let h = w.insert_body(
+                RigidBodyBuilder::dynamic().pose(to_glam_pose(t)).angular_damping(p.rolling_damping as f32),
+            );
             let c = w.insert_collider(
                 physics::stone_collider(s)
                     .friction(p.friction as f32)

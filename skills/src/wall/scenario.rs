@@ -100,6 +100,7 @@ pub fn generate(p: &BuildParams) -> Result<Build, String> {
         return Err(format!("the dump holds {} stones, not {}", slots.len(), stones.len()));
     }
     let terrain = Terrain::Flat { height: p.footprint.ground };
+    let physics = Physics::default();
     let mut world = Vec::new();
     let mut current = Vec::new();
     let (mut lo, mut hi) = ([f64::INFINITY; 2], [f64::NEG_INFINITY; 2]);
@@ -107,17 +108,20 @@ pub fn generate(p: &BuildParams) -> Result<Build, String> {
     // Its own stream, so that the survey's errors leave the dump as it was.
     let mut survey_rng = rand_chacha::ChaCha8Rng::seed_from_u64(p.seed.wrapping_add(0x5eed));
     for s in &stones {
-        // Dropped at a random orientation at the next free slot; a drop that keeps rocking or
-        // rolls against a neighbour (one segment for perception) is tried again, four times a
-        // slot, then at the next slot.
+        // Dropped at a random orientation at the next free slot; a drop that keeps rocking,
+        // moves on when released again where it came to rest (settling can end at the end of a
+        // rock, where the stone is still for a moment: one such rolled 0.6 m in the simulator),
+        // or rolls against a neighbour (one segment for perception) is tried again, four times
+        // a slot, then at the next slot.
         let mut rest = Err(String::new());
         'slots: for [x, y] in slots.by_ref() {
             for _ in 0..4 {
                 let axis = UnitVector::new_normalize(cairn_drivers::geometry::random_unit_vector(&mut rng));
                 let r = Rotation::from_axis_angle(&axis, rng.random_range(0.0..std::f64::consts::TAU));
                 let release = Pose::from_parts(nalgebra::Translation3::new(x, y, s.bounding_radius() + 0.05), r);
-                // No artificial rolling resistance here: the simulator has none.
-                let free = SettleParams { damping: (0.0, 0.0), max_time: 30.0, ..SettleParams::default() };
+                // The simulator's rolling resistance, no more: at rest here is at rest there.
+                let free =
+                    SettleParams { damping: (physics.rolling_damping, 0.0), max_time: 30.0, ..SettleParams::default() };
                 rest = settle(s, &release, &terrain, &[], &free).map_err(|e| e.to_string()).and_then(|st| {
                     let t = st.pose.translation.vector;
                     let near = current.iter().any(|(o, p): &(Stone, Option<Pose>)| {
@@ -125,7 +129,11 @@ pub fn generate(p: &BuildParams) -> Result<Build, String> {
                             (p.translation.vector - t).xy().norm() < o.bounding_radius() + s.bounding_radius() + 0.3
                         })
                     });
-                    if near { Err("rolled against a neighbour".to_string()) } else { Ok(st.pose) }
+                    if near {
+                        return Err("rolled against a neighbour".to_string());
+                    }
+                    let again = settle(s, &st.pose, &terrain, &[], &free).map_err(|e| e.to_string())?;
+                    if again.travel > 0.01 { Err(format!("moved on {:.2} m", again.travel)) } else { Ok(st.pose) }
                 });
                 if rest.is_ok() {
                     break 'slots;
@@ -158,13 +166,7 @@ pub fn generate(p: &BuildParams) -> Result<Build, String> {
     let wall = plan_wall(&current, &p.footprint, &p.wall)?;
     let scenario = Scenario {
         version: At::new(FORMAT_VERSION),
-        world: World {
-            seed: p.seed,
-            terrain,
-            physics: Physics::default(),
-            sensor_noise: SensorNoise::default(),
-            stones: world,
-        },
+        world: World { seed: p.seed, terrain, physics, sensor_noise: SensorNoise::default(), stones: world },
         task: Task {
             catalog: Source::Inline(CatalogManifest::new(entries)),
             wall_plan: Source::Inline(wall.plan.clone()),
@@ -250,6 +252,25 @@ mod tests {
         for ws in &a.scenario.world.stones {
             let t = ws.pose.to_pose().translation.vector;
             assert!(t.xy().norm() < 8.0 && t.y < -1.0, "{t}");
+        }
+    }
+
+    /// Every dump stone lies at rest: released again where it lies, as the simulator holds
+    /// it (its rolling resistance only), it stays. (A boulder caught at the end of a rock once passed for
+    /// settled, rocked on in the simulator and rolled 0.6 m during the first scan.)
+    #[test]
+    fn dump_stones_stay_where_they_lie() {
+        for (seed, stones) in [(5, 4), (1, 10), (2, 10), (3, 10)] {
+            let b = generate(&BuildParams { seed, stones, ..BuildParams::default() }).unwrap();
+            let stones = cairn_drivers::sim::world_stones(&b.scenario.world, &b.catalog).unwrap();
+            let d = b.scenario.world.physics.rolling_damping;
+            let free = SettleParams { damping: (d, 0.0), max_time: 30.0, ..SettleParams::default() };
+            for (s, pose) in &stones {
+                let again = settle(s, pose, &b.scenario.world.terrain, &[], &free).unwrap();
+                let moved = (again.pose.translation.vector - pose.translation.vector).norm();
+                let turned = again.pose.rotation.angle_to(&pose.rotation).to_degrees();
+                assert!(moved < 0.02 && turned < 3.0, "seed {seed} {}: {moved:.3} m {turned:.1}°", s.id().as_str());
+            }
         }
     }
 }
