@@ -98,8 +98,9 @@ pub struct Physics {
     pub step_hz: f64,
     /// Solver iterations per step.
     pub solver_iterations: u32,
-    /// Angular damping of the stones, 1/s: rolling resistance, which rapier lacks (a rounded
-    /// boulder on flat ground otherwise rocks for tens of seconds, as none on a real site does).
+    /// Angular damping of a stone resting on the ground or on stones (not in the air, not in
+    /// the jaws), 1/s: rolling resistance, which rapier lacks (a rounded boulder on flat
+    /// ground otherwise rocks for tens of seconds, as none on a real site does).
     pub rolling_damping: f64,
 }
 

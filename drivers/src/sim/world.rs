@@ -89,6 +89,8 @@ pub struct SimWorld {
     dt: f64,
     /// Solver iterations while nothing is held, and while a stone is in the jaws.
     iterations: (usize, usize),
+    /// Angular damping of a stone resting on the ground or on stones, 1/s.
+    rolling_damping: f32,
 }
 
 impl SimWorld {
@@ -215,9 +217,7 @@ impl SimWorld {
         let jaws = [jaws[0], jaws[1]];
         let mut bodies = Vec::new();
         for (s, t) in stones {
-            let h = w.insert_body(
-                RigidBodyBuilder::dynamic().pose(to_glam_pose(t)).angular_damping(p.rolling_damping as f32),
-            );
+            let h = w.insert_body(RigidBodyBuilder::dynamic().pose(to_glam_pose(t)));
             let c = w.insert_collider(
                 physics::stone_collider(s)
                     .friction(p.friction as f32)
@@ -241,6 +241,7 @@ impl SimWorld {
             drive: JawDrive::Angle(jaw),
             dt,
             iterations: (base_iterations, 64),
+            rolling_damping: p.rolling_damping.max(0.0) as f32,
         };
         world.drive_jaws(JawDrive::Angle(jaw));
         // One step builds the broad phase, so that ray casts work at once. (Detecting collisions
@@ -320,9 +321,27 @@ impl SimWorld {
         if let Some(j) = self.physics.impulse_joints.get_mut(self.jaws[1].2, true) {
             j.data.set_motor_position(JointAxis::LinX, mirror, SERVO.0, SERVO.1);
         }
-        let holding = !self.held().is_empty();
+        let held = self.held();
         self.physics.integration_parameters.num_solver_iterations =
-            if holding { self.iterations.1 } else { self.iterations.0 };
+            if held.is_empty() { self.iterations.0 } else { self.iterations.1 };
+        // Rolling resistance, which rapier lacks, on what a stone rolls on (else a rounded
+        // boulder rocks for tens of seconds): not in the air, and not while the machine
+        // touches it (the jaws closing on it, pushing or holding it, as before).
+        for s in &self.stones {
+            let (mut on_something, mut touched) = (false, false);
+            for p in self.physics.narrow_phase.contact_pairs_with(s.collider).filter(|p| p.has_any_active_contact()) {
+                let other = if p.collider1 == s.collider { p.collider2 } else { p.collider1 };
+                match self.physics.colliders.get(other).map(|c| c.collision_groups().memberships) {
+                    Some(g) if g & (GROUND | STONES) != Group::empty() => on_something = true,
+                    Some(_) => touched = true,
+                    None => {}
+                }
+            }
+            let rolling = on_something && !touched;
+            if let Some(b) = self.physics.bodies.get_mut(s.handle) {
+                b.set_angular_damping(if rolling { self.rolling_damping } else { 0.0 });
+            }
+        }
         self.physics.step();
         // The arm and palm are kinematic (infinite force): driven into a stone trapped against
         // the ground, rapier resolves the overlap with whatever velocity it takes, and the stone

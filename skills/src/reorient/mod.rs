@@ -136,9 +136,6 @@ pub enum NoPlan {
     /// No grasp at all at the desired pose (even allowing collisions at the pick).
     #[error("no nominal grasp: {0}")]
     NoNominal(NoGrasp),
-    /// The stone cannot be carried to the flipping zone.
-    #[error("no grasp moves the stone to the flipping zone: {0}")]
-    ToZone(NoGrasp),
     /// No settled pose kept the nominal grasp clear and reachable.
     #[error("no intermediate pose after {attempts} settling attempts: {last}")]
     NoIntermediate {
@@ -194,17 +191,9 @@ pub fn plan_stone(case: &GraspCase, machine: &MachineDescription, p: &ReorientPa
         d.try_normalize(1e-6).unwrap_or_else(Vector::x)
     };
     let found = intermediate_pose(case, &nominal, &zone, zone_pose.rotation, radial, &ik, machine, &gp, p)?;
-    // Carried to the zone with the flip axis pointing away from the machine, as at the
-    // intermediate pose: the flip is then a turn of the rotator.
-    let zone_pose = found.zone;
-    let to_zone =
-        plan_grasps(&case.stone, &zone_pose, &zone.cloud, &[], Some(-Vector::z()), &case.pick_site(), g, &gp)?;
-    if let Some(why) = to_zone.none {
-        return Err(NoPlan::ToZone(why));
-    }
     Ok(StonePlan::Reorient(Box::new(ReorientPlan {
-        to_zone,
-        zone: zone_pose,
+        to_zone: found.to_zone,
+        zone: found.zone,
         nominal,
         intermediate: found.pose,
         release: found.release,
@@ -225,8 +214,9 @@ fn align(pose: &Pose, axis: &Vector, dir: &Vector) -> Pose {
 /// An accepted intermediate pose with what was planned for it.
 struct Intermediate {
     pose: Pose,
-    /// The zone pose the flip starts from.
+    /// The zone pose the flip starts from, and the grasps that carry the stone there.
     zone: Pose,
+    to_zone: GraspPlan,
     /// Where the flip releases the stone.
     release: Pose,
     attempts: usize,
@@ -292,27 +282,54 @@ fn intermediate_pose(
         // The flip axis between the zone pose and the release orientation, pointed away from
         // the machine at both (the flip is then a turn of the rotator).
         let n1 = r.inverse() * Vector::z();
-        let axis = flip_axis(case, &n0, &n1);
-        let (zone_pose, mut release) = match axis {
-            Some(a) => (align(&at_zone(zone_rotation), &a, &radial), align(&at_zone(r), &a, &radial)),
-            None => (at_zone(zone_rotation), at_zone(r)),
+        // The flip axis either way round: carried to the zone with it pointing away from the
+        // machine, as at the intermediate pose, the flip is a turn of the rotator; the two
+        // ways set the stone down in the zone half a turn apart, and the arm may reach it
+        // only one way.
+        let axes: Vec<Option<Vector>> = match flip_axis(case, &n0, &n1) {
+            Some(a) => vec![Some(a), Some(-a)],
+            None => vec![None],
         };
-        release.translation.vector.z += p.drop_height;
-        // IV-B: the reorientation grasp; the stone is released from it high enough for the
-        // jaws to clear the ground.
-        let flip = match axis {
-            None => None,
-            Some(a) => match flip_grasp(case, &zone_pose, &release, &a, zone, ik, machine, p) {
-                Ok((f, raise)) => {
-                    release.translation.vector.z += raise;
-                    Some((f, a))
-                }
-                Err(e) => {
-                    last = e;
-                    continue;
-                }
-            },
-        };
+        let mut chosen = None;
+        for axis in axes {
+            let (zone_pose, mut release) = match axis {
+                Some(a) => (align(&at_zone(zone_rotation), &a, &radial), align(&at_zone(r), &a, &radial)),
+                None => (at_zone(zone_rotation), at_zone(r)),
+            };
+            release.translation.vector.z += p.drop_height;
+            // IV-B: the reorientation grasp; the stone is released from it high enough for
+            // the jaws to clear the ground.
+            let flip = match axis {
+                None => None,
+                Some(a) => match flip_grasp(case, &zone_pose, &release, &a, zone, ik, machine, p) {
+                    Ok((f, raise)) => {
+                        release.translation.vector.z += raise;
+                        Some((f, a))
+                    }
+                    Err(e) => {
+                        last = e;
+                        continue;
+                    }
+                },
+            };
+            let to_zone = plan_grasps(
+                &case.stone,
+                &zone_pose,
+                &zone.cloud,
+                &[],
+                Some(-Vector::z()),
+                &case.pick_site(),
+                &machine.gripper,
+                gp,
+            )?;
+            if let Some(why) = to_zone.none {
+                last = format!("no grasp moves the stone to the flipping zone: {why}");
+                continue;
+            }
+            chosen = Some((zone_pose, release, flip, to_zone));
+            break;
+        }
+        let Some((zone_pose, release, flip, to_zone)) = chosen else { continue };
         let pose = match settle(&case.stone, &release, &terrain, &[], &p.settle) {
             Ok(s) => s.pose,
             Err(e @ (SettleError::Ground(_) | SettleError::Invalid(_))) => {
@@ -338,7 +355,7 @@ fn intermediate_pose(
             };
             continue;
         }
-        return Ok(Intermediate { pose, zone: zone_pose, release, attempts: attempt + 1, flip, placement });
+        return Ok(Intermediate { pose, zone: zone_pose, to_zone, release, attempts: attempt + 1, flip, placement });
     }
     Err(NoPlan::NoIntermediate { attempts: p.attempts.max(1), last })
 }
