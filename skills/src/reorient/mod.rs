@@ -3,8 +3,11 @@
 //! settled intermediate pose from which a placement grasp exists, and grasped again.
 //!
 //! - Intermediate pose (IV-A): the nominal grasp is the best by cost with collisions at the
-//!   pick allowed; the stone is settled in rapier from an orientation in which that grasp's
-//!   approach points straight down, slightly above the zone's ground; the settled pose is
+//!   pick allowed (the attempts take turns with the best few that approach from distinct
+//!   directions, the one turning the stone least first: the paper takes the best alone, and
+//!   a half turn is the hardest flip); the stone is settled in rapier from an orientation in
+//!   which that grasp's approach points straight down, slightly above the zone's ground; the
+//!   settled pose is
 //!   accepted if a placement grasp from it is clear of the ground and reachable (the nominal
 //!   one, carried there, mostly is; when its jaw tips graze the ground another ranked grasp
 //!   serves); otherwise the initial orientation is perturbed (seeded) and the stone settled
@@ -52,8 +55,12 @@ pub struct ReorientParams {
     pub drop_height: f64,
     /// Settling attempts before giving up (12).
     pub attempts: usize,
-    /// Largest perturbation of the initial orientation, rad (0.6; attempt k of n perturbs by
-    /// up to k/n of it).
+    /// How many of the best nominal grasps the attempts take turns with, the smallest flip
+    /// first (3; the paper takes the best alone). A nominal grasp whose approach needs the
+    /// stone turned less is the easier flip: a half turn puts a jaw against the ground.
+    pub nominals: usize,
+    /// Largest perturbation of the initial orientation, rad (0.6; the k-th of n rounds over
+    /// the nominal grasps perturbs by up to k/n of it).
     pub perturbation: f64,
     /// Lift height for the flip, m (1.5).
     pub lift: f64,
@@ -68,6 +75,7 @@ impl Default for ReorientParams {
             settle: SettleParams::default(),
             drop_height: 0.05,
             attempts: 12,
+            nominals: 3,
             perturbation: 0.6,
             lift: 1.5,
             seed: 0,
@@ -167,14 +175,27 @@ pub fn plan_stone(case: &GraspCase, machine: &MachineDescription, p: &ReorientPa
         return Ok(StonePlan::Direct(direct));
     }
     let refs = case.neighbour_refs();
-    // IV-A: the nominal grasp, collisions at the pick allowed (reachable at the desired pose).
+    // IV-A: the nominal grasps, collisions at the pick allowed (reachable at the desired pose):
+    // the best few by cost that approach from directions 30° apart or more (the best grasps
+    // are often one grasp shifted a little), the one that turns the stone least first.
     let at_place = PickSite { pose: case.place, obstacles: &[] };
     let nominal_plan = plan_grasps(&case.stone, &case.place, &case.map, &refs, case.placement, &at_place, g, &gp)?;
-    let nominal = nominal_plan
-        .grasps
-        .first()
-        .cloned()
-        .ok_or(NoPlan::NoNominal(nominal_plan.none.unwrap_or(NoGrasp::NoneDetected)))?;
+    if nominal_plan.grasps.is_empty() {
+        return Err(NoPlan::NoNominal(nominal_plan.none.unwrap_or(NoGrasp::NoneDetected)));
+    }
+    let up_at_pick = case.pick.rotation.inverse() * Vector::z();
+    let flip_of = |g: &PlannedGrasp| up_at_pick.dot(&-(g.t_stone_grasp.rotation * Vector::x())).clamp(-1.0, 1.0).acos();
+    let approach_of = |g: &PlannedGrasp| g.t_stone_grasp.rotation * Vector::x();
+    let mut nominals: Vec<PlannedGrasp> = Vec::new();
+    for g in &nominal_plan.grasps {
+        if nominals.len() >= p.nominals.max(1) {
+            break;
+        }
+        if nominals.iter().all(|n| approach_of(n).dot(&approach_of(g)) < 30f64.to_radians().cos()) {
+            nominals.push(g.clone());
+        }
+    }
+    nominals.sort_by(|a, b| flip_of(a).total_cmp(&flip_of(b)));
     // The zone: the stone set down there as it lies at the pick.
     let ground_z = case.stone.mesh().vertices().iter().map(|v| (case.pick * v).z).fold(f64::INFINITY, f64::min);
     let fz = &machine.flipping_zone;
@@ -190,11 +211,11 @@ pub fn plan_stone(case: &GraspCase, machine: &MachineDescription, p: &ReorientPa
         let d = Vector::new(centre.x - base.translation.vector.x, centre.y - base.translation.vector.y, 0.0);
         d.try_normalize(1e-6).unwrap_or_else(Vector::x)
     };
-    let found = intermediate_pose(case, &nominal, &zone, zone_pose.rotation, radial, &ik, machine, &gp, p)?;
+    let found = intermediate_pose(case, &nominals, &zone, zone_pose.rotation, radial, &ik, machine, &gp, p)?;
     Ok(StonePlan::Reorient(Box::new(ReorientPlan {
         to_zone: found.to_zone,
         zone: found.zone,
-        nominal,
+        nominal: found.nominal,
         intermediate: found.pose,
         release: found.release,
         settle_attempts: found.attempts,
@@ -214,6 +235,8 @@ fn align(pose: &Pose, axis: &Vector, dir: &Vector) -> Pose {
 /// An accepted intermediate pose with what was planned for it.
 struct Intermediate {
     pose: Pose,
+    /// The nominal grasp it was settled for.
+    nominal: PlannedGrasp,
     /// The zone pose the flip starts from, and the grasps that carry the stone there.
     zone: Pose,
     to_zone: GraspPlan,
@@ -233,14 +256,15 @@ fn turn_between(from: &Vector, to: &Vector) -> Rotation {
     })
 }
 
-/// IV-A: settles the stone with the nominal grasp's approach pointing down, perturbing until
+/// IV-A: settles the stone with a nominal grasp's approach pointing down (taking turns with
+/// `nominals`, each unperturbed first), perturbing until
 /// the settled pose (turned about the vertical so that the flip axis points along `radial`)
 /// keeps the nominal grasp clear of the ground and reachable — or, failing that, until a
 /// placement grasp from it exists — and a reorientation grasp reaches it from the zone pose.
 #[allow(clippy::too_many_arguments)] // the plan's parts, each once
 fn intermediate_pose(
     case: &GraspCase,
-    nominal: &PlannedGrasp,
+    nominals: &[PlannedGrasp],
     zone: &Zone,
     zone_rotation: Rotation,
     radial: Vector,
@@ -250,22 +274,26 @@ fn intermediate_pose(
     p: &ReorientParams,
 ) -> Result<Intermediate, NoPlan> {
     let mut rng = rand_chacha::ChaCha8Rng::seed_from_u64(p.seed);
-    let approach = nominal.t_stone_grasp.rotation * Vector::x();
-    let down = turn_between(&approach, &-Vector::z());
-    let model = GripperModel::with_jaws(&machine.gripper, nominal.aperture, p.grasp.detect.jaws)
-        .map_err(|e| NoPlan::Machine(e.to_string()))?;
     let index = crate::perception::index::PointIndex::new(&zone.cloud);
     let terrain = Terrain::Flat { height: zone.ground_z };
     let n0 = zone_rotation.inverse() * Vector::z();
     let refs = case.neighbour_refs();
     let mut last = String::from("no attempt");
-    for attempt in 0..p.attempts.max(1) {
+    let attempts = p.attempts.max(1);
+    let rounds = attempts.div_ceil(nominals.len().max(1));
+    for attempt in 0..attempts {
+        let Some(nominal) = nominals.get(attempt % nominals.len().max(1)) else { break };
+        let round = attempt / nominals.len();
+        let approach = nominal.t_stone_grasp.rotation * Vector::x();
+        let down = turn_between(&approach, &-Vector::z());
+        let model = GripperModel::with_jaws(&machine.gripper, nominal.aperture, p.grasp.detect.jaws)
+            .map_err(|e| NoPlan::Machine(e.to_string()))?;
         let yaw = UnitQuaternion::from_axis_angle(&Vector::z_axis(), rng.random_range(-PI..PI));
-        let perturb = if attempt == 0 {
+        let perturb = if round == 0 {
             UnitQuaternion::identity()
         } else {
             let axis = Vector::new(rng.random_range(-1.0..1.0), rng.random_range(-1.0..1.0), 0.0);
-            let angle = p.perturbation * attempt as f64 / p.attempts.max(1) as f64;
+            let angle = p.perturbation * round as f64 / rounds as f64;
             match nalgebra::Unit::try_new(axis, 1e-6) {
                 Some(a) => UnitQuaternion::from_axis_angle(&a, rng.random_range(-angle..angle)),
                 None => UnitQuaternion::identity(),
@@ -355,9 +383,18 @@ fn intermediate_pose(
             };
             continue;
         }
-        return Ok(Intermediate { pose, zone: zone_pose, to_zone, release, attempts: attempt + 1, flip, placement });
+        return Ok(Intermediate {
+            pose,
+            nominal: nominal.clone(),
+            zone: zone_pose,
+            to_zone,
+            release,
+            attempts: attempt + 1,
+            flip,
+            placement,
+        });
     }
-    Err(NoPlan::NoIntermediate { attempts: p.attempts.max(1), last })
+    Err(NoPlan::NoIntermediate { attempts, last })
 }
 
 /// The axis (stone frame) about which the stone turns from ground normal `n0` to `n1` (both
