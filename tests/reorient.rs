@@ -83,3 +83,44 @@ fn stones_that_cannot_be_placed_directly_are_reoriented_into_stable_poses() {
     assert!(needing > 0, "no case needed reorientation");
     assert!(reoriented as f64 >= 0.6 * needing as f64, "{reoriented} of {needing} reoriented");
 }
+
+/// A measurement for the notes: on the default build's scenario (`CAIRN_SEEDS`, default 1),
+/// each plan stone from the ground truth — direct, reoriented, or no plan with the reason.
+/// `CAIRN_NOMINALS=N` sets how many nominal grasps the attempts take turns with.
+/// `cargo test --release --test tests build_stones_reoriented -- --ignored --nocapture`
+#[test]
+#[ignore = "a measurement (minutes)"]
+fn build_stones_reoriented() {
+    use cairn_skills::wall::scenario::{BuildParams, generate as build, truth_case};
+    let m = MachineDescription::heap().unwrap();
+    let nominals = std::env::var("CAIRN_NOMINALS").ok().and_then(|v| v.parse().ok()).unwrap_or(3);
+    let (mut direct, mut reoriented, mut failed) = (0, 0, 0);
+    for seed in std::env::var("CAIRN_SEEDS").map_or(1..=1, |_| seeds()) {
+        let b = build(&BuildParams { seed, ..BuildParams::default() }).unwrap();
+        for k in 0..b.wall.plan.stones.len() {
+            let case = truth_case(&b, k).unwrap();
+            let t = std::time::Instant::now();
+            let p = ReorientParams { seed: k as u64, nominals, ..ReorientParams::default() };
+            let what = match plan_stone(&case, &m, &p) {
+                Ok(StonePlan::Direct(_)) => {
+                    direct += 1;
+                    "direct".to_string()
+                }
+                Ok(StonePlan::Reorient(r)) => {
+                    reoriented += 1;
+                    format!(
+                        "reoriented in {} attempts, flip {:?}",
+                        r.settle_attempts,
+                        r.flip.map(|f| f.flip.to_degrees().round())
+                    )
+                }
+                Err(e) => {
+                    failed += 1;
+                    format!("no plan: {e}")
+                }
+            };
+            eprintln!("seed {seed} stone {k}: {what} ({:.1} s)", t.elapsed().as_secs_f64());
+        }
+    }
+    eprintln!("{direct} direct, {reoriented} reoriented, {failed} without a plan");
+}

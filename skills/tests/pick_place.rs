@@ -18,33 +18,58 @@ use cairn_skills::wall::site::SiteConfig;
 use std::sync::Arc;
 use std::time::Duration;
 
-/// Scans a whole generated dump and identifies its stones: (named right within 5 cm, named
-/// wrong — more than 20 cm from the stone's true place, stones in the dump).
-fn identify_dump(seed: u64, params: PerceptionParams, with_survey: bool) -> (usize, usize, usize) {
-    let b = generate(&BuildParams { seed, ..Default::default() }).unwrap();
+/// A build's world in the simulator on a loopback zenoh session, the excavator connected to it
+/// and a watch on the ground truth (the driver stops when this drops).
+struct Rig {
+    ex: Excavator,
+    truth: cairn_skills::wall::truth::TruthWatch,
+    _driver: SimDriver,
+    _sessions: [cairn_drivers::link::Session; 2],
+}
+
+/// The scene model of build `b` (with `catalog`) on one scan of the site.
+fn scanned(
+    ex: &Excavator,
+    b: &cairn_skills::wall::scenario::Build,
+    catalog: Catalog,
+    p: PerceptionParams,
+) -> SceneModel {
+    let Source::Inline(plan) = &b.scenario.task.wall_plan else { unreachable!() };
+    let mut model = SceneModel::new(catalog, plan.clone(), p);
+    let (map, _) = ex.scan(&SiteConfig::default().views, &Default::default(), 0.03, &|| false).unwrap();
+    model.apply(Update::Scanned(map));
+    model
+}
+
+fn rig(b: &cairn_skills::wall::scenario::Build, name: &str) -> Rig {
     let stones = world_stones(&b.scenario.world, &b.catalog).unwrap();
     let machine = MachineDescription::heap().unwrap();
     let ep = free_loopback_endpoint().unwrap();
     let ds = LinkConfig::listening(&ep).open().unwrap();
-    let opts = SimOptions { machine_name: "dump".into(), ..Default::default() };
+    let opts = SimOptions { machine_name: name.into(), ..Default::default() };
     let driver = SimDriver::spawn(&ds, machine.clone(), &stones, opts).unwrap();
     let cs = LinkConfig::connecting(&ep).open().unwrap();
-    let truth = cairn_skills::wall::truth::TruthWatch::new(&cs, "dump").unwrap();
-    let client = MachineClient::connect(&cs, "dump", Pacing::Acknowledged, Duration::from_secs(20)).unwrap();
+    let truth = cairn_skills::wall::truth::TruthWatch::new(&cs, name).unwrap();
+    let client = MachineClient::connect(&cs, name, Pacing::Acknowledged, Duration::from_secs(20)).unwrap();
     let ik = Arc::new(ArmIk::new(&machine).unwrap());
     let ex = Excavator {
         client,
         motion: MotionPlanner::new(&machine, ik, MotionParams::default()).unwrap(),
         filter: SelfFilter::new(&machine, 0.1).unwrap(),
-        machine: machine.clone(),
+        machine,
         params: ActParams::default(),
     };
-    let Source::Inline(plan) = &b.scenario.task.wall_plan else { unreachable!() };
+    Rig { ex, truth, _driver: driver, _sessions: [ds, cs] }
+}
+
+/// Scans a whole generated dump and identifies its stones: (named right within 5 cm, named
+/// wrong — more than 20 cm from the stone's true place, stones in the dump).
+fn identify_dump(seed: u64, params: PerceptionParams, with_survey: bool) -> (usize, usize, usize) {
+    let b = generate(&BuildParams { seed, ..Default::default() }).unwrap();
+    let Rig { ex, truth, _driver: driver, _sessions } = rig(&b, "dump");
+    let n = b.scenario.world.stones.len();
     let catalog = if with_survey { b.catalog.clone() } else { Catalog::from_stones(b.catalog.iter().cloned()) };
-    let mut model = SceneModel::new(catalog, plan.clone(), params);
-    let never = || false;
-    let (map, _) = ex.scan(&SiteConfig::default().views, &Default::default(), 0.03, &never).unwrap();
-    model.apply(Update::Scanned(map));
+    let model = scanned(&ex, &b, catalog, params);
     let (mut right, mut wrong) = (0, 0);
     for (id, pose, fit) in model.survey().unwrap() {
         let (t, _) = truth.pose(id.as_str()).unwrap();
@@ -63,7 +88,7 @@ fn identify_dump(seed: u64, params: PerceptionParams, with_survey: bool) -> (usi
     }
     drop(ex);
     drop(driver);
-    (right, wrong, stones.len())
+    (right, wrong, n)
 }
 
 /// Identification alone (the catalog without survey poses) on three ten-stone dumps: a
@@ -91,28 +116,10 @@ fn a_surveyed_dump_is_found_where_it_lies() {
 #[test]
 fn perceived_stones_are_where_they_lie_and_a_planned_grasp_lifts_one() {
     let b = generate(&BuildParams { seed: 5, stones: 4, ..Default::default() }).unwrap();
-    let stones = world_stones(&b.scenario.world, &b.catalog).unwrap();
-    let machine = MachineDescription::heap().unwrap();
-    let ep = free_loopback_endpoint().unwrap();
-    let ds = LinkConfig::listening(&ep).open().unwrap();
-    let opts = SimOptions { machine_name: "pick".into(), ..Default::default() };
-    let driver = SimDriver::spawn(&ds, machine.clone(), &stones, opts).unwrap();
-    let cs = LinkConfig::connecting(&ep).open().unwrap();
-    let truth = cairn_skills::wall::truth::TruthWatch::new(&cs, "pick").unwrap();
-    let client = MachineClient::connect(&cs, "pick", Pacing::Acknowledged, Duration::from_secs(20)).unwrap();
-    let ik = Arc::new(ArmIk::new(&machine).unwrap());
-    let ex = Excavator {
-        client,
-        motion: MotionPlanner::new(&machine, ik.clone(), MotionParams::default()).unwrap(),
-        filter: SelfFilter::new(&machine, 0.1).unwrap(),
-        machine: machine.clone(),
-        params: ActParams::default(),
-    };
-    let Source::Inline(plan) = &b.scenario.task.wall_plan else { unreachable!() };
-    let mut model = SceneModel::new(b.catalog.clone(), plan.clone(), PerceptionParams::default());
+    let Rig { ex, truth, _driver: driver, _sessions } = rig(&b, "pick");
+    let (machine, ik) = (ex.machine.clone(), Arc::new(ArmIk::new(&ex.machine).unwrap()));
+    let mut model = scanned(&ex, &b, b.catalog.clone(), PerceptionParams::default());
     let never = || false;
-    let (map, _) = ex.scan(&SiteConfig::default().views, &Default::default(), 0.03, &never).unwrap();
-    model.apply(Update::Scanned(map));
     assert!(model.ground.abs() < 0.02, "ground at {}", model.ground);
     let found = model.survey().unwrap();
     // Partial views leave some ambiguity (a roundish stone seen from one side fits turned
@@ -141,6 +148,55 @@ fn perceived_stones_are_where_they_lie_and_a_planned_grasp_lifts_one() {
     std::thread::sleep(Duration::from_millis(200));
     let (t, in_jaws) = truth.pose(&id).unwrap();
     assert!(in_jaws && t.translation.z > z0 + 0.1, "in jaws {in_jaws}, z {z0:.2} → {:.2}", t.translation.z);
+    drop(ex);
+    drop(driver);
+}
+
+/// A measurement for the notes: each plan stone of the default build (seed 1) planned from the
+/// scan (what the build plans on) and from the ground truth, with the stage counts of each.
+/// `cargo test --release -p cairn-skills --test tests perceived_against_truth -- --ignored --nocapture`
+#[test]
+#[ignore = "a measurement (minutes)"]
+fn perceived_against_truth() {
+    let b = generate(&BuildParams { seed: 1, ..Default::default() }).unwrap();
+    let Rig { ex, _driver: driver, _sessions, .. } = rig(&b, "pt");
+    let (machine, ik) = (ex.machine.clone(), Arc::new(ArmIk::new(&ex.machine).unwrap()));
+    let mut model = scanned(&ex, &b, b.catalog.clone(), PerceptionParams::default());
+    for (id, pose, fit) in model.survey().unwrap() {
+        model.apply(Update::Localized(id, pose, fit));
+    }
+    let params = cairn_skills::grasp::plan::PlanParams { reach: Some(ik), ..Default::default() };
+    let counts = |gp: &cairn_skills::grasp::plan::GraspPlan| {
+        let c = |r| gp.removed.iter().filter(|x| x.1 == r).count();
+        use cairn_skills::grasp::plan::Removed::*;
+        format!(
+            "{} grasps, removed {} not closed, {} collide at pick, {} unreachable ({:?})",
+            gp.grasps.len(),
+            c(NotForceClosed),
+            c(CollidesAtPick),
+            c(Unreachable),
+            gp.none
+        )
+    };
+    for k in 0..model.plan.stones.len() {
+        let truth = cairn_skills::wall::scenario::truth_case(&b, k).unwrap();
+        let t = truth.plan(&machine.gripper, &params).unwrap();
+        eprintln!("stone {k} truth: {}", counts(&t));
+        match model.grasp_case(k) {
+            Ok(case) => {
+                let d = (case.pick.translation.vector - truth.pick.translation.vector).norm();
+                let p = case.plan(&machine.gripper, &params).unwrap();
+                eprintln!(
+                    "stone {k} perceived ({:.0} mm off; {} pick obstacles vs {}): {}",
+                    d * 1e3,
+                    case.pick_obstacles.len(),
+                    truth.pick_obstacles.len(),
+                    counts(&p)
+                );
+            }
+            Err(e) => eprintln!("stone {k} perceived: {e}"),
+        }
+    }
     drop(ex);
     drop(driver);
 }

@@ -136,6 +136,8 @@ pub struct SceneModel {
     /// Each plan stone's desired pose as the wall plan gave it (the plan's poses follow the
     /// wall as built).
     pub first_plan: Vec<Pose>,
+    /// Maps taken so far (which map the beliefs stand on).
+    pub scans: usize,
     ids: Vec<StoneId>,
     models: Vec<Model>,
     /// Settings.
@@ -175,6 +177,7 @@ impl SceneModel {
             outcomes,
             first_plan,
             deferred: Default::default(),
+            scans: 0,
             touched: Default::default(),
             near: BTreeMap::new(),
             ids,
@@ -191,6 +194,7 @@ impl SceneModel {
                     self.ground = plane.offset / plane.normal.z.max(1e-6);
                 }
                 self.map = map;
+                self.scans += 1;
             }
             Update::Localized(id, pose, fitness) => {
                 self.unplace(&id);

@@ -150,8 +150,29 @@ pub struct Site {
     /// Held by the skill using the machine: a halted skill's work finishes stopping the
     /// machine before the next skill's commands go out.
     busy: Mutex<()>,
+    /// Plans that failed, by stone and kind (direct or reorientation), until the scene
+    /// changes: planning is deterministic, and the tree's retries on the same map repeated a
+    /// failing reorientation plan (75 s in one build) to the same end.
+    failed_plans: Mutex<std::collections::HashMap<(StoneId, bool), FailedPlan>>,
     /// Settings.
     pub config: SiteConfig,
+}
+
+/// A plan that failed, and the scene it failed on: the map, the stone's pose, its desired pose.
+struct FailedPlan {
+    scan: usize,
+    pick: Pose,
+    place: Pose,
+    why: String,
+}
+
+impl FailedPlan {
+    fn same_scene(&self, scan: usize, case: &GraspCase) -> bool {
+        let same = |a: &Pose, b: &Pose| {
+            (a.translation.vector - b.translation.vector).norm() < 1e-3 && a.rotation.angle_to(&b.rotation) < 1e-3
+        };
+        self.scan == scan && same(&self.pick, &case.pick) && same(&self.place, &case.place)
+    }
 }
 
 fn lock<T>(m: &Mutex<T>) -> MutexGuard<'_, T> {
@@ -176,6 +197,7 @@ impl Site {
             scene: Mutex::new(scene),
             held: Mutex::new(None),
             last_held: Mutex::new(None),
+            failed_plans: Mutex::new(Default::default()),
             tally: Mutex::new(Tally::default()),
             activity: Mutex::new(Activity::default()),
             busy: Mutex::new(()),
@@ -324,13 +346,15 @@ impl Site {
     /// there are none (the trigger for reorientation).
     pub fn plan_grasp(&self, id: &StoneId) -> Result<Grasps, String> {
         let (_, case) = self.case(id)?;
+        self.failed_before(id, false, &case)?;
         let t = Instant::now();
         let plan = case.plan(&self.excavator.machine.gripper, &self.config.grasp);
         lock(&self.tally).planner_seconds.push(t.elapsed().as_secs_f64());
-        let plan = plan.map_err(|e| e.to_string())?;
-        if let Some(none) = plan.none {
-            return Err(none.to_string());
-        }
+        let plan = plan.map_err(|e| e.to_string()).and_then(|p| match &p.none {
+            Some(none) => Err(none.to_string()),
+            None => Ok(p),
+        });
+        let plan = self.remember_failure(id, false, &case, plan)?;
         let placement = plan.placement;
         Ok(Grasps {
             stone: id.clone(),
@@ -345,14 +369,49 @@ impl Site {
     /// Plans a reorientation for a stone with no direct grasp.
     pub fn plan_reorientation(&self, id: &StoneId) -> Result<Reorientation, String> {
         let (_, case) = self.case(id)?;
+        self.failed_before(id, true, &case)?;
         let t = Instant::now();
         let p = ReorientParams { grasp: self.config.grasp.clone(), ..self.config.reorient.clone() };
         let r = plan_stone(&case, &self.excavator.machine, &p);
         lock(&self.tally).planner_seconds.push(t.elapsed().as_secs_f64());
-        match r.map_err(|e| e.to_string())? {
+        match self.remember_failure(id, true, &case, r.map_err(|e| e.to_string()))? {
             StonePlan::Reorient(plan) => Ok(Reorientation { stone: id.clone(), plan: Arc::from(plan) }),
             StonePlan::Direct(_) => Err("a direct grasp exists: no reorientation needed".into()),
         }
+    }
+
+    /// The reason a plan of this kind failed before for this stone on the same scene (the
+    /// same map, the stone where it was, the same desired pose): it would fail again.
+    fn failed_before(&self, id: &StoneId, reorient: bool, case: &GraspCase) -> Result<(), String> {
+        let scan = self.scene().scans;
+        match lock(&self.failed_plans).get(&(id.clone(), reorient)) {
+            Some(f) if f.same_scene(scan, case) => {
+                tracing::info!(stone = id.as_str(), "planned before on this scene: {}", f.why);
+                Err(f.why.clone())
+            }
+            _ => Ok(()),
+        }
+    }
+
+    /// Remembers a failed plan's reason with its scene; passes the result on.
+    fn remember_failure<T>(
+        &self,
+        id: &StoneId,
+        reorient: bool,
+        case: &GraspCase,
+        r: Result<T, String>,
+    ) -> Result<T, String> {
+        let key = (id.clone(), reorient);
+        match &r {
+            Ok(_) => {
+                lock(&self.failed_plans).remove(&key);
+            }
+            Err(why) => {
+                let f = FailedPlan { scan: self.scene().scans, pick: case.pick, place: case.place, why: why.clone() };
+                lock(&self.failed_plans).insert(key, f);
+            }
+        }
+        r
     }
 
     /// The grasps that carry a stone to the flipping zone.
