@@ -279,6 +279,9 @@ fn intermediate_pose(
     let n0 = zone_rotation.inverse() * Vector::z();
     let refs = case.neighbour_refs();
     let mut last = String::from("no attempt");
+    // The carries to the zone planned so far, by zone pose: attempts without a flip, or with
+    // the same flip axis, set the stone down in the zone the same way.
+    let mut carries: Vec<(Pose, GraspPlan)> = Vec::new();
     let attempts = p.attempts.max(1);
     let rounds = attempts.div_ceil(nominals.len().max(1));
     for attempt in 0..attempts {
@@ -340,16 +343,27 @@ fn intermediate_pose(
                     }
                 },
             };
-            let to_zone = plan_grasps(
-                &case.stone,
-                &zone_pose,
-                &zone.cloud,
-                &[],
-                Some(-Vector::z()),
-                &case.pick_site(),
-                &machine.gripper,
-                gp,
-            )?;
+            let same = |a: &Pose| {
+                (a.translation.vector - zone_pose.translation.vector).norm() < 1e-6
+                    && a.rotation.angle_to(&zone_pose.rotation) < 1e-6
+            };
+            let to_zone = match carries.iter().find(|(z, _)| same(z)) {
+                Some((_, plan)) => plan.clone(),
+                None => {
+                    let plan = plan_grasps(
+                        &case.stone,
+                        &zone_pose,
+                        &zone.cloud,
+                        &[],
+                        Some(-Vector::z()),
+                        &case.pick_site(),
+                        &machine.gripper,
+                        gp,
+                    )?;
+                    carries.push((zone_pose, plan.clone()));
+                    plan
+                }
+            };
             if let Some(why) = to_zone.none {
                 last = format!("no grasp moves the stone to the flipping zone: {why}");
                 continue;
