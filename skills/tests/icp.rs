@@ -80,9 +80,12 @@ fn case_with(mesh: &TriMesh, seed: u64, method: Method) -> (f64, f64, f64) {
 }
 
 fn real_meshes() -> Vec<TriMesh> {
-    let dir = Path::new(env!("CARGO_MANIFEST_DIR")).join("../../shared/stones/real-18");
+    // As the root crate's tests find them: `CAIRN_REAL_STONES`, else beside the project.
+    let dir = std::env::var_os("CAIRN_REAL_STONES")
+        .map(std::path::PathBuf::from)
+        .unwrap_or_else(|| Path::new(env!("CARGO_MANIFEST_DIR")).join("../../shared/stones/real-18"));
     let mut files: Vec<_> = std::fs::read_dir(&dir)
-        .unwrap_or_else(|e| panic!("{}: {e}", dir.display()))
+        .unwrap_or_else(|e| panic!("{}: {e} (set CAIRN_REAL_STONES to the real-18 folder)", dir.display()))
         .flatten()
         .map(|e| e.path())
         .filter(|p| p.extension().is_some_and(|x| x == "obj"))
