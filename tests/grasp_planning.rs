@@ -62,7 +62,7 @@ fn real_stones_get_force_closed_grasps_that_hold_when_lifted() {
         let pick = resting(&stone, &Pose::from_parts(nalgebra::Translation3::new(5.0, 2.0, 0.0), flat), 0.0);
         let map = ground_grid(0.0, 0.0, 0.0, 1.8, 0.02);
         let pick_ground = ground_grid(5.0, 2.0, 0.0, 2.2, 0.02);
-        let site = PickSite { pose: pick, obstacles: &pick_ground };
+        let site = PickSite { pose: pick, obstacles: &pick_ground, ground: Some(0.0) };
         let plan = plan_grasps(&stone, &place, &map, &[], None, &site, &m.gripper, &params).unwrap();
         let name = f.file_name().unwrap().to_string_lossy();
         let Some(best) = plan.grasps.first() else {

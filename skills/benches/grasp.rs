@@ -53,7 +53,7 @@ fn bench(c: &mut Criterion) {
     let neighbours = [(&left, lp), (&right, rp)];
     let pick_pose = resting(&target, 5.0, 2.0);
     let pick_cloud = ground(5.0, 2.0);
-    let pick = PickSite { pose: pick_pose, obstacles: &pick_cloud };
+    let pick = PickSite { pose: pick_pose, obstacles: &pick_cloud, ground: Some(0.0) };
     let samples = if cfg!(debug_assertions) { 200 } else { 2000 };
     let params = PlanParams { detect: DetectParams { samples, ..DetectParams::default() }, ..PlanParams::default() };
     let cloud = planning_cloud(&target, &place, &map, &neighbours, None, &CloudParams::default())

@@ -79,8 +79,6 @@ pub struct ActParams {
     /// Clamp force, N (45 kN of the gripper's 60: at 30 kN stones gripped off their centre of
     /// mass turned in the jaws on the swing).
     pub clamp_force: f64,
-    /// Extra opening over a grasp's aperture before the approach, m.
-    pub open_margin: f64,
     /// Lift after closing before the hold is checked, m.
     pub check_lift: f64,
     /// A hold needs at least this share of the expected load.
@@ -95,7 +93,6 @@ impl Default for ActParams {
     fn default() -> Self {
         ActParams {
             clamp_force: 45_000.0,
-            open_margin: 0.15,
             check_lift: 0.3,
             min_load_share: 0.5,
             release_height: 0.02,
@@ -267,13 +264,16 @@ impl Excavator {
     }
 
     /// Picks the stone at `t_world_stone` by the grasp `t_stone_grasp` (opening `aperture`):
-    /// open, move there (lift, transit, pre-grasp, approach), close, lift `check_lift` and
-    /// check the load. `mass` is the stone's, kg.
+    /// open to `approach` (the planner's approach opening), move there (lift, transit,
+    /// pre-grasp, approach), close, lift `check_lift` and check the load. `mass` is the
+    /// stone's, kg.
+    #[allow(clippy::too_many_arguments)] // the grasp's parts, each once
     pub fn pick(
         &self,
         t_world_stone: &Pose,
         t_stone_grasp: &Pose,
         aperture: f64,
+        approach: f64,
         mass: f64,
         map: &HeightMap,
         cancelled: Cancelled<'_>,
@@ -283,7 +283,7 @@ impl Excavator {
         let q0 = self.joints()?;
         let target = t_world_stone * t_stone_grasp;
         let traj = self.motion.via(&q0, &target, None, map, Load::EMPTY, true)?;
-        let mut time = self.open(aperture + self.params.open_margin, cancelled)?;
+        let mut time = self.open(approach.max(aperture), cancelled)?;
         time += self.follow(&traj, cancelled)?;
         // The tool may have turned half a turn about the approach (the symmetric gripper).
         let t_world_tcp = self.motion.tcp(&self.joints()?)?;

@@ -142,7 +142,16 @@ fn perceived_stones_are_where_they_lie_and_a_planned_grasp_lifts_one() {
     let id = case.stone.id().as_str().to_string();
     let z0 = truth.pose(&id).unwrap().0.translation.z;
     let held = gp.grasps.iter().take(3).find_map(|g| {
-        ex.pick(&case.pick, &g.t_stone_grasp, g.aperture, case.stone.mass(), &model.height_map(), &never).ok()
+        ex.pick(
+            &case.pick,
+            &g.t_stone_grasp,
+            g.aperture,
+            g.approach_aperture,
+            case.stone.mass(),
+            &model.height_map(),
+            &never,
+        )
+        .ok()
     });
     assert!(held.is_some(), "none of the three best grasps held");
     std::thread::sleep(Duration::from_millis(200));
@@ -199,4 +208,115 @@ fn perceived_against_truth() {
     }
     drop(ex);
     drop(driver);
+}
+
+/// A measurement for the notes: the best planned grasp on each plan stone of a fresh dump,
+/// each in its own simulator, step by step — how far the stone was from where it was
+/// perceived, whether the approach moved it, the opening the jaws closed to against the one
+/// planned, and the load after the check lift.
+/// `cargo test --release -p cairn-skills --test tests first_grasps -- --ignored --nocapture`
+#[test]
+#[ignore = "a measurement (minutes)"]
+fn first_grasps() {
+    let seeds: Vec<u64> =
+        std::env::var("CAIRN_SEEDS").ok().map_or(vec![1, 2], |s| s.split(',').filter_map(|x| x.parse().ok()).collect());
+    let never = || false;
+    let (mut tried, mut held_n) = (0, 0);
+    for seed in seeds {
+        let b = generate(&BuildParams { seed, ..Default::default() }).unwrap();
+        let only: Option<usize> = std::env::var("CAIRN_STONE").ok().and_then(|s| s.parse().ok());
+        for k in (0..b.catalog.len().min(10)).filter(|k| only.is_none_or(|o| o == *k)) {
+            let Rig { ex, truth, _driver: driver, _sessions } = rig(&b, &format!("fg{seed}{k}"));
+            let ik = Arc::new(ArmIk::new(&ex.machine).unwrap());
+            let mut model = scanned(&ex, &b, b.catalog.clone(), PerceptionParams::default());
+            for (id, pose, fit) in model.survey().unwrap() {
+                model.apply(Update::Localized(id, pose, fit));
+            }
+            let Ok(case) = model.grasp_case(k) else { continue };
+            let params = cairn_skills::grasp::plan::PlanParams { reach: Some(ik), ..Default::default() };
+            let gp = case.plan(&ex.machine.gripper, &params).unwrap();
+            let Some(g) = gp.grasps.first() else { continue };
+            let id = case.stone.id().as_str().to_string();
+            let (t0, _) = truth.pose(&id).unwrap();
+            let off = (t0.translation.vector - case.pick.translation.vector).norm();
+            let off_deg = t0.rotation.angle_to(&case.pick.rotation).to_degrees();
+            let target = case.pick * g.t_stone_grasp;
+            // The lowest corner of each part (palm, jaws) at the grasp, world z.
+            let model_g =
+                cairn_skills::grasp::gripper::GripperModel::new(&ex.machine.gripper, g.approach_aperture).unwrap();
+            let lows: Vec<f64> = model_g
+                .parts
+                .iter()
+                .map(|b| {
+                    let mut lo = f64::INFINITY;
+                    for c in 0..8 {
+                        let s = |k: usize| if c >> k & 1 == 1 { 1.0 } else { -1.0 };
+                        let corner =
+                            cairn_drivers::geometry::Point::new(s(0) * b.half.x, s(1) * b.half.y, s(2) * b.half.z);
+                        lo = lo.min((target * b.pose * corner).z);
+                    }
+                    lo
+                })
+                .collect();
+            eprintln!(
+                "{id}: lowest corners of the parts at the grasp (opened with the margin) {lows:.3?}; ground {:.3}",
+                model.ground
+            );
+            let map = model.height_map();
+            let Ok(traj) =
+                ex.motion.via(&ex.joints().unwrap(), &target, None, &map, cairn_skills::motion::Load::EMPTY, true)
+            else {
+                eprintln!("seed {seed} {id}: no motion");
+                continue;
+            };
+            ex.open(g.approach_aperture, &never).unwrap();
+            ex.follow(&traj, &never).unwrap();
+            std::thread::sleep(Duration::from_millis(100));
+            let (t1, _) = truth.pose(&id).unwrap();
+            let pushed = (t1.translation.vector - t0.translation.vector).norm();
+            let tc = ex.close(&never).unwrap();
+            let g1 = ex.client.gripper().unwrap();
+            let now = ex.now();
+            ex.client.acknowledge(now + 1.0);
+            ex.client.wait_until(now + 0.5, Duration::from_secs(5)).unwrap();
+            let g1b = ex.client.gripper().unwrap();
+            eprintln!("close took {tc:.2} s; state then {g1:?}; 0.5 s later {g1b:?}");
+            let (t2, _) = truth.pose(&id).unwrap();
+            let squeezed = (t2.translation.vector - t1.translation.vector).norm();
+            let tcp = ex.motion.tcp(&ex.joints().unwrap()).unwrap();
+            let up = cairn_drivers::geometry::Pose::translation(0.0, 0.0, 0.3) * tcp;
+            let lift = ex.motion.straight(&ex.joints().unwrap(), &up, "lift").unwrap();
+            ex.follow(&lift, &never).unwrap();
+            std::thread::sleep(Duration::from_millis(100));
+            let g2 = ex.client.gripper().unwrap();
+            let (t3, in_jaws) = truth.pose(&id).unwrap();
+            let ok = g2.load > 0.5 * case.stone.mass() * 9.81;
+            tried += 1;
+            held_n += usize::from(ok);
+            // Where the stone sits in the jaws' frame: across the closing axis (y), along the
+            // approach (x), sideways (z).
+            let rel = tcp.inverse() * t2;
+            eprintln!(
+                "seed {seed} {id} {}: perceived {:.0} mm {off_deg:.1}° off; approach pushed {:.0} mm, closing {:.0} mm; \
+                 opening planned {:.2} closed {:.2} force {:.0} kN; lifted {:.0} mm in jaws {in_jaws} load {:.1}/{:.1} kN; \
+                 stone in tcp frame {:.2?}; costs {:.2?}",
+                if ok { "HELD" } else { "DROPPED" },
+                off * 1e3,
+                pushed * 1e3,
+                squeezed * 1e3,
+                g.aperture,
+                g1.opening,
+                g1.clamp_force / 1e3,
+                (t3.translation.z - t0.translation.z) * 1e3,
+                g2.load / 1e3,
+                case.stone.mass() * 9.81e-3,
+                rel.translation.vector.as_slice(),
+                g.costs,
+            );
+            drop(ex);
+            drop(truth);
+            drop(driver);
+        }
+    }
+    eprintln!("{held_n} of {tried} held");
 }

@@ -28,6 +28,8 @@ pub struct GraspCase {
     pub map: Vec<Point>,
     /// What lies around the pick pose (ground and other stones, not the stone itself).
     pub pick_obstacles: Vec<Point>,
+    /// The ground plane's height at the pick site, when known.
+    pub pick_ground: Option<f64>,
     /// The wall plan's placement direction, if it gives one.
     pub placement: Option<Vector>,
 }
@@ -35,7 +37,7 @@ pub struct GraspCase {
 impl GraspCase {
     /// The pick site, borrowed.
     pub fn pick_site(&self) -> PickSite<'_> {
-        PickSite { pose: self.pick, obstacles: &self.pick_obstacles }
+        PickSite { pose: self.pick, obstacles: &self.pick_obstacles, ground: self.pick_ground }
     }
 
     /// The neighbours as the planner takes them.
@@ -155,7 +157,7 @@ pub fn case_from_scene(scene: &Scene, replace: Option<Stone>) -> Result<GraspCas
             pick_obstacles.extend(c.points);
         }
     }
-    Ok(GraspCase { stone, place, pick, neighbours, map, pick_obstacles, placement })
+    Ok(GraspCase { stone, place, pick, neighbours, map, pick_obstacles, pick_ground: Some(ground_z), placement })
 }
 
 #[cfg(test)]

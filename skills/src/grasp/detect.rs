@@ -1,7 +1,7 @@
 //! Grasp detection (Section III-B): at surface samples of the target, local frames; at each,
 //! the gripper in several orientations and openings, moved along its approach until a part
-//! touches the cloud; kept when its closing region then holds points of the target only, and
-//! enough of them.
+//! touches the target or comes within a clearance of any other point; kept when its closing
+//! region then holds points of the target only, and enough of them.
 //!
 //! Orientations: the frame turned about its z (the axis of least curvature) by `turns_z`
 //! angles spread over (−π/2, π/2), times `turns_y` tilts about its y over [0, π/4], times
@@ -39,6 +39,10 @@ pub struct DetectParams {
     pub min_points: usize,
     /// The jaw tips start this far before the sample, m (0.05).
     pub stand_off: f64,
+    /// The gripper stops this far short of the first obstacle point it would touch, m (0.04):
+    /// jaw tips set on the ground at the desired pose end on the ground at a pick in the same
+    /// orientation, where they cannot close (the pick check keeps 0.03 from the ground plane).
+    pub clearance: f64,
     /// How the jaws move (parallel, as the simulator moves them).
     pub jaws: Jaws,
     /// Seed of the sampling.
@@ -56,6 +60,7 @@ impl Default for DetectParams {
             openings: 3,
             min_points: 10,
             stand_off: 0.05,
+            clearance: 0.015,
             jaws: Jaws::Parallel,
             seed: 0,
         }
@@ -368,6 +373,8 @@ impl Context<'_> {
                 local.clear();
                 let mut advance = f64::INFINITY;
                 let mut collides = false;
+                // An obstacle (the ground, a neighbour) stops the gripper `clearance` short.
+                let stop = |lo: f64, on_target: bool| if on_target { lo } else { lo - p.clearance };
                 'points: for (r, on_target) in &turned {
                     let q = Point::new(r.x + back, r.y, r.z);
                     if !(q.y >= b[2]
@@ -386,7 +393,7 @@ impl Context<'_> {
                                 break 'points;
                             }
                             if lo > 0.0 {
-                                advance = advance.min(lo);
+                                advance = advance.min(stop(lo, *on_target));
                             }
                         }
                     }
@@ -396,7 +403,7 @@ impl Context<'_> {
                     out.start_collides += 1;
                     continue;
                 }
-                let d = advance.min(travel);
+                let d = advance.min(travel).max(0.0);
                 let (mut inside, mut foreign) = (0, false);
                 for (q, on_target) in &local {
                     if m.closing.contains(&(q - Vector::x() * d)) {

@@ -199,6 +199,19 @@ impl GripperModel {
     pub fn reach(&self) -> f64 {
         self.parts.iter().map(|b| b.pose.translation.vector.norm() + b.half.norm()).fold(0.0, f64::max)
     }
+
+    /// The lowest world height any part reaches with the grasp frame at `t_world_grasp`.
+    pub fn lowest(&self, t_world_grasp: &Pose) -> f64 {
+        let mut lo = f64::INFINITY;
+        for b in &self.parts {
+            let t = t_world_grasp * b.pose;
+            for c in 0..8 {
+                let s = |bit: usize| if c & bit == 0 { -1.0 } else { 1.0 };
+                lo = lo.min((t * Point::new(s(1) * b.half.x, s(2) * b.half.y, s(4) * b.half.z)).z);
+            }
+        }
+        lo
+    }
 }
 
 #[cfg(test)]

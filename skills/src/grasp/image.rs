@@ -192,7 +192,7 @@ mod tests {
     #[test]
     fn images_hold_the_enclosed_points_only_and_normals_in_the_grasp_frame() {
         let g = MachineDescription::heap().unwrap().gripper;
-        let (target, ground) = crate::grasp::detect::tests::box_on_ground([0.8, 0.6, 0.7], 0.03);
+        let (target, ground) = crate::grasp::detect::tests::box_on_ground([0.8, 0.6, 0.6], 0.03);
         let p = DetectParams { samples: 60, ..DetectParams::default() };
         let d = detect(&target, &ground, None, &g, &p).unwrap();
         assert!(!d.kept.is_empty());
@@ -200,7 +200,7 @@ mod tests {
         let src = ImageSource {
             target: &target,
             index: &index,
-            com: Point::new(0.0, 0.0, 0.35),
+            com: Point::new(0.0, 0.0, 0.3),
             rho: 0.3,
             max_aperture: g.max_aperture.value,
         };
@@ -229,9 +229,10 @@ mod tests {
                 assert!(occ.iter().any(|&v| v > 0.0), "view {view} of hypothesis {k} is empty");
             }
             // A grasp from above a box top sees the top face: normals back at the palm (−x).
+            // (A cell's mean normal mixes in the few points of a side face in its height band.)
             if h.approach().z < -0.99 {
                 let nx = &img[2 * SIDE * SIDE..3 * SIDE * SIDE];
-                assert!(nx.iter().any(|&n| n < -0.9), "no top-face normal in hypothesis {k}");
+                assert!(nx.iter().any(|&n| n < -0.8), "no top-face normal in hypothesis {k}");
             }
             let e = &b.extras[k * EXTRAS..(k + 1) * EXTRAS];
             assert!((e[3] as f64 - h.aperture / g.max_aperture.value).abs() < 1e-6);

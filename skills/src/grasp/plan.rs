@@ -41,7 +41,18 @@ pub struct PlanParams {
     /// generated scenes, best grasps with epsilon 0.02–0.04 dropped their stones and those
     /// with 0.08–0.14 held.
     pub min_epsilon: f64,
+    /// The jaws open this much wider than a grasp's opening for the approach at a pick, m
+    /// ([`APPROACH_MARGIN`]); the pick check sweeps them so opened.
+    pub approach_margin: f64,
+    /// At a pick every part of the gripper stays this far above the ground plane, m (0.03):
+    /// the ground beside a stone's foot is hidden from the scanners, so the map has no points
+    /// there to stop a jaw, and jaw tips pressed into the ground cannot close.
+    pub ground_clearance: f64,
 }
+
+/// How much wider than a grasp's opening the jaws approach a stone, m: room for the error of
+/// its localization.
+pub const APPROACH_MARGIN: f64 = 0.15;
 
 impl Default for PlanParams {
     fn default() -> Self {
@@ -53,6 +64,8 @@ impl Default for PlanParams {
             classifier: Classifier::Analytic,
             reach: None,
             min_epsilon: 0.05,
+            approach_margin: APPROACH_MARGIN,
+            ground_clearance: 0.01,
         }
     }
 }
@@ -99,6 +112,50 @@ pub struct PickSite<'a> {
     pub pose: Pose,
     /// The scan around it, without the stone's own points.
     pub obstacles: &'a [Point],
+    /// The height of the ground plane there, when known.
+    pub ground: Option<f64>,
+}
+
+impl PickSite<'_> {
+    /// Whether the gripper `m` (opened as it approaches), coming in along its approach from
+    /// `back` before `t_world_grasp`, touches an obstacle on the way or reaches within
+    /// `clearance` of the ground at either end (the lowest point of a straight sweep is at one
+    /// of its ends). `index` is the index of the obstacles.
+    pub fn blocks(
+        &self,
+        index: &Option<PointIndex>,
+        m: &GripperModel,
+        t_world_grasp: &Pose,
+        back: f64,
+        clearance: f64,
+    ) -> bool {
+        let low = |pose: &Pose| self.ground.is_some_and(|z| m.lowest(pose) < z + clearance);
+        low(t_world_grasp)
+            || low(&(t_world_grasp * Pose::translation(-back, 0.0, 0.0)))
+            || collides(index, self.obstacles, m, t_world_grasp, back)
+    }
+
+    /// The widest opening, from `aperture` plus the approach margin down to `aperture` itself
+    /// (in thirds of the margin), at which the gripper can approach `t_world_grasp` here clear
+    /// of everything: room for the stone's localization error where there is room (the
+    /// wider jaws of a tilted grasp reach lower, towards the ground); `None` when even the
+    /// grasp's own opening is blocked.
+    pub fn approach_opening(
+        &self,
+        index: &Option<PointIndex>,
+        g: &GripperDesc,
+        aperture: f64,
+        t_world_grasp: &Pose,
+        p: &PlanParams,
+    ) -> Option<f64> {
+        let margin = p.approach_margin.max(0.0);
+        (0..=3).rev().find_map(|k| {
+            let opening = (aperture + margin * k as f64 / 3.0).min(g.max_aperture.value);
+            let m = GripperModel::with_jaws(g, opening, p.detect.jaws).ok()?;
+            let back = m.closing.x.1 + p.detect.stand_off;
+            (!self.blocks(index, &m, t_world_grasp, back, p.ground_clearance)).then_some(opening)
+        })
+    }
 }
 
 /// A planned grasp.
@@ -108,6 +165,9 @@ pub struct PlannedGrasp {
     pub t_stone_grasp: Pose,
     /// Opening, m.
     pub aperture: f64,
+    /// The opening the jaws approach the stone with at the pick, m (at least `aperture`; as
+    /// much wider as the pick site leaves room for).
+    pub approach_aperture: f64,
     /// Jaw angle for it, rad.
     pub angle: f64,
     /// Its costs.
@@ -267,13 +327,14 @@ pub fn plan_grasps(
     // Carried to the pick pose and swept in along the approach there.
     let carry = pick.pose * place.inverse();
     let pick_index = PointIndex::new(pick.obstacles);
-    let (free, blocked): (Vec<(Hypothesis, f64)>, Vec<_>) = closed.into_iter().partition(|(h, _)| {
-        let Some(m) = models.of(h) else { return false };
-        let at_pick = carry * h.pose;
-        let back = m.closing.x.1 + p.detect.stand_off;
-        !collides(&pick_index, pick.obstacles, m, &at_pick, back)
-    });
-    removed.extend(blocked.iter().map(|(h, _)| (to_stone * h.pose, Removed::CollidesAtPick)));
+    let (free, blocked): (Vec<(Hypothesis, f64, f64)>, Vec<_>) = closed
+        .into_iter()
+        .map(|(h, e)| {
+            let opening = pick.approach_opening(&pick_index, g, h.aperture, &(carry * h.pose), p);
+            (h, e, opening.unwrap_or(f64::NAN))
+        })
+        .partition(|(_, _, opening)| opening.is_finite());
+    removed.extend(blocked.iter().map(|(h, _, _)| (to_stone * h.pose, Removed::CollidesAtPick)));
     lap("free at pick", free.len(), &mut stages);
     if free.is_empty() {
         return Ok(done(Some(NoGrasp::AllCollideAtPick), Vec::new(), stages, removed));
@@ -281,11 +342,11 @@ pub fn plan_grasps(
     let free = match &p.reach {
         None => free,
         Some(ik) => {
-            let (ok, out): (Vec<(Hypothesis, f64)>, Vec<_>) = free.into_iter().partition(|(h, _)| {
+            let (ok, out): (Vec<(Hypothesis, f64, f64)>, Vec<_>) = free.into_iter().partition(|(h, _, _)| {
                 let t_stone_grasp = to_stone * h.pose;
                 ik.reachable(&(pick.pose * t_stone_grasp)) && ik.reachable(&(place * t_stone_grasp))
             });
-            removed.extend(out.iter().map(|(h, _)| (to_stone * h.pose, Removed::Unreachable)));
+            removed.extend(out.iter().map(|(h, _, _)| (to_stone * h.pose, Removed::Unreachable)));
             lap("reachable", ok.len(), &mut stages);
             if ok.is_empty() {
                 return Ok(done(Some(NoGrasp::NoneReachable), Vec::new(), stages, removed));
@@ -293,19 +354,20 @@ pub fn plan_grasps(
             ok
         }
     };
-    let with_costs: Vec<((Hypothesis, f64), Costs)> = free
+    let with_costs: Vec<((Hypothesis, f64, f64), Costs)> = free
         .into_iter()
-        .map(|(h, e)| {
+        .map(|(h, e, opening)| {
             let c = costs(&h, &cloud.placement, &cloud.com);
-            ((h, e), c)
+            ((h, e, opening), c)
         })
         .collect();
     let ranked = rank(with_costs, &p.rank);
     let grasps = ranked
         .into_iter()
-        .map(|((h, score), costs, tier)| PlannedGrasp {
+        .map(|((h, score, opening), costs, tier)| PlannedGrasp {
             t_stone_grasp: to_stone * h.pose,
             aperture: h.aperture,
+            approach_aperture: opening,
             angle: h.angle,
             costs,
             tier,
@@ -412,9 +474,11 @@ mod tests {
         let place = Pose::translation(0.0, 0.0, 0.25);
         let (left, right) = (Pose::translation(0.0, 0.65, 0.45), Pose::translation(0.0, -0.65, 0.45));
         let pick_ground: Vec<Point> = ground(0.0).into_iter().map(|p| p + Vector::new(4.0, 0.0, 0.0)).collect();
-        let pick = PickSite { pose: Pose::translation(4.0, 0.0, 0.25), obstacles: &pick_ground };
-        let plan =
-            plan_grasps(&s, &place, &ground(0.0), &[(&n, left), (&n, right)], None, &pick, &g, &params()).unwrap();
+        let pick = PickSite { pose: Pose::translation(4.0, 0.0, 0.25), obstacles: &pick_ground, ground: Some(0.0) };
+        // Few grasps fit between the neighbours: more samples than the other tests take.
+        let p =
+            PlanParams { detect: DetectParams { samples: 500, ..DetectParams::default() }, ..PlanParams::default() };
+        let plan = plan_grasps(&s, &place, &ground(0.0), &[(&n, left), (&n, right)], None, &pick, &g, &p).unwrap();
         for st in &plan.stages {
             eprintln!("{:>15}: {:5} in {:?}", st.name, st.count, st.time);
         }
@@ -435,6 +499,39 @@ mod tests {
         assert!(free.grasps.iter().any(|gr| (gr.t_stone_grasp.rotation * Vector::y()).y.abs() > 0.8));
     }
 
+    /// The scanners do not see the ground beside a stone's foot: with only the ground farther
+    /// out in the map, the jaws of some grasps would end in the ground there (tips pressed into
+    /// it cannot close); the ground plane keeps every part of the opened gripper clear of it.
+    #[test]
+    fn at_a_pick_the_opened_jaws_stay_clear_of_the_ground_the_scan_did_not_see() {
+        let g = MachineDescription::heap().unwrap().gripper;
+        let s = block("t", [0.8, 0.6, 0.5]);
+        let place = Pose::translation(0.0, 0.0, 0.25);
+        let at = Pose::translation(4.0, 0.0, 0.25);
+        let seen: Vec<Point> = ground(0.0)
+            .into_iter()
+            .map(|p| p + Vector::new(4.0, 0.0, 0.0))
+            .filter(|p| (p - Point::new(4.0, 0.0, 0.0)).norm() > 0.9)
+            .collect();
+        let p = params();
+        let lowest = |site: &PickSite<'_>| {
+            let plan = plan_grasps(&s, &place, &ground(0.0), &[], None, site, &g, &p).unwrap();
+            assert!(!plan.grasps.is_empty(), "{:?}", plan.none);
+            plan.grasps
+                .iter()
+                .map(|gr| {
+                    assert!(gr.approach_aperture >= gr.aperture);
+                    let m = GripperModel::with_jaws(&g, gr.approach_aperture, p.detect.jaws).unwrap();
+                    m.lowest(&(at * gr.t_stone_grasp))
+                })
+                .fold(f64::INFINITY, f64::min)
+        };
+        let blind = lowest(&PickSite { pose: at, obstacles: &seen, ground: None });
+        assert!(blind < 0.0, "without the plane a jaw reaches {blind:.3} m");
+        let known = lowest(&PickSite { pose: at, obstacles: &seen, ground: Some(0.0) });
+        assert!(known >= p.ground_clearance - 1e-9, "{known:.3} m");
+    }
+
     #[test]
     fn a_pick_site_that_blocks_every_grasp_is_the_reason_given() {
         let g = MachineDescription::heap().unwrap().gripper;
@@ -445,7 +542,7 @@ mod tests {
             .flat_map(|i| (0..81).map(move |k| Point::new(4.0 - 2.0 + i as f64 * 0.05, -2.0 + k as f64 * 0.05, 0.55)))
             .chain(ground(0.0).into_iter().map(|p| p + Vector::new(4.0, 0.0, 0.0)))
             .collect();
-        let pick = PickSite { pose: Pose::translation(4.0, 0.0, 0.25), obstacles: &roof };
+        let pick = PickSite { pose: Pose::translation(4.0, 0.0, 0.25), obstacles: &roof, ground: None };
         let plan = plan_grasps(&s, &place, &ground(0.0), &[], None, &pick, &g, &params()).unwrap();
         assert_eq!(plan.none, Some(NoGrasp::AllCollideAtPick));
         assert!(plan.grasps.is_empty());

@@ -178,7 +178,7 @@ pub fn plan_stone(case: &GraspCase, machine: &MachineDescription, p: &ReorientPa
     // IV-A: the nominal grasps, collisions at the pick allowed (reachable at the desired pose):
     // the best few by cost that approach from directions 30° apart or more (the best grasps
     // are often one grasp shifted a little), the one that turns the stone least first.
-    let at_place = PickSite { pose: case.place, obstacles: &[] };
+    let at_place = PickSite { pose: case.place, obstacles: &[], ground: None };
     let nominal_plan = plan_grasps(&case.stone, &case.place, &case.map, &refs, case.placement, &at_place, g, &gp)?;
     if nominal_plan.grasps.is_empty() {
         return Err(NoPlan::NoNominal(nominal_plan.none.unwrap_or(NoGrasp::NoneDetected)));
@@ -386,7 +386,7 @@ fn intermediate_pose(
         let back = model.closing.x.1 + p.grasp.detect.stand_off;
         let nominal_ok =
             !crate::grasp::plan::collides(&index, &zone.cloud, &model, &grasp, back) && ik.reachable(&grasp);
-        let site = PickSite { pose, obstacles: &zone.cloud };
+        let site = PickSite { pose, obstacles: &zone.cloud, ground: Some(zone.ground_z) };
         let placement =
             plan_grasps(&case.stone, &case.place, &case.map, &refs, case.placement, &site, &machine.gripper, gp)?;
         if let Some(why) = placement.none {

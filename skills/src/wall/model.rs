@@ -501,6 +501,22 @@ impl SceneModel {
             .collect()
     }
 
+    /// What lies around stone `id` at `pose` for a pick there, within `radius` of `centre`: the
+    /// map's points that are not the stone's, and the models of the other loose stones
+    /// localized there at their poses — the scanners see a dump stone from above and one side,
+    /// and a jaw going down beside it meets the sides they did not see.
+    pub fn pick_obstacles(&self, id: &StoneId, pose: &Pose, centre: &Point, radius: f64) -> Vec<Point> {
+        let mut points = self.obstacles_around(id, pose, centre, radius);
+        for (other, w) in &self.stones {
+            let (Whereabouts::Loose { pose: at, .. }, Some(m)) = (w, self.model(other)) else { continue };
+            if other == id || (at.translation.vector - centre.coords).norm() > radius + m.diameter {
+                continue;
+            }
+            points.extend(m.cloud.points.iter().map(|p| at * p).filter(|p| (p - centre).norm() <= radius));
+        }
+        points
+    }
+
     /// The grasp planning case of plan stone `k`, from the beliefs: the stone where it was
     /// localized, its desired pose, the placed stones near it as neighbours, and the map
     /// around both sites.
@@ -532,7 +548,7 @@ impl SceneModel {
             .copied()
             .collect();
         let pick_c = Point::from(pick.translation.vector);
-        let pick_obstacles = self.obstacles_around(id, &pick, &pick_c, 2.6);
+        let pick_obstacles = self.pick_obstacles(id, &pick, &pick_c, 2.6);
         Ok(GraspCase {
             stone,
             place,
@@ -540,6 +556,7 @@ impl SceneModel {
             neighbours,
             map,
             pick_obstacles,
+            pick_ground: Some(self.ground),
             placement: planned.placement_direction().map(|d| d.into_inner()),
         })
     }

@@ -216,7 +216,7 @@ pub fn truth_case(b: &Build, k: usize) -> Result<GraspCase, String> {
             pick_obstacles.extend(surface_cloud(s, &pose, 0.02, 7).map_err(|e| e.to_string())?.points);
         }
     }
-    Ok(GraspCase { stone, place, pick, neighbours, map, pick_obstacles, placement: None })
+    Ok(GraspCase { stone, place, pick, neighbours, map, pick_obstacles, pick_ground: Some(ground), placement: None })
 }
 
 /// For each plan stone, whether it needs a reorientation: no grasp is force-closed,

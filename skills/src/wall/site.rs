@@ -9,7 +9,7 @@ use super::planner::{AsBuilt, AsBuiltParams, Footprint, WallParams, as_built, re
 use super::tally::{Attempt, AttemptKind, AttemptOutcome, Tally};
 use crate::excavator::{ActError, Cancelled, Excavator, Held};
 use crate::grasp::case::GraspCase;
-use crate::grasp::plan::{GraspPlan, PlanParams, PlannedGrasp};
+use crate::grasp::plan::{GraspPlan, PickSite, PlanParams, PlannedGrasp};
 use crate::motion::Load;
 use crate::perception::icp::IcpParams;
 use crate::perception::identify::Model;
@@ -433,6 +433,7 @@ impl Site {
         let g = PlannedGrasp {
             t_stone_grasp: f.t_stone_grasp,
             aperture: f.aperture,
+            approach_aperture: f.aperture,
             angle: f.angle,
             costs: r.plan.nominal.costs,
             tier: r.plan.nominal.tier,
@@ -459,11 +460,12 @@ impl Site {
             let pose = scene.loose_pose(id).ok_or_else(|| format!("stone `{}` is not localized", id.as_str()))?;
             (pose, scene.stone(id).ok_or("stone not in the catalog")?.clone())
         };
-        let (hm, obstacles) = {
+        let (hm, obstacles, ground) = {
             let scene = self.scene();
             let c = Point::from(pose.translation.vector);
-            (scene.height_map(), scene.obstacles_around(id, &pose, &c, 2.6))
+            (scene.height_map(), scene.pick_obstacles(id, &pose, &c, 2.6), scene.ground)
         };
+        let site = PickSite { pose, obstacles: &obstacles, ground: Some(ground) };
         let index = crate::perception::index::PointIndex::new(&obstacles);
         let mut grasps = grasps.clone();
         let mut motion_error = None;
@@ -472,13 +474,9 @@ impl Site {
             // stone lies elsewhere, among other things, so each is checked against the map
             // where it lies now before the arm moves.
             let gripper = &self.excavator.machine.gripper;
-            let free =
-                crate::grasp::gripper::GripperModel::with_jaws(gripper, g.aperture, self.config.grasp.detect.jaws)
-                    .is_ok_and(|m| {
-                        let back = m.closing.x.1 + self.config.grasp.detect.stand_off;
-                        !crate::grasp::plan::collides(&index, &obstacles, &m, &(pose * g.t_stone_grasp), back)
-                    });
-            if !free {
+            let opening =
+                site.approach_opening(&index, gripper, g.aperture, &(pose * g.t_stone_grasp), &self.config.grasp);
+            let Some(opening) = opening else {
                 tracing::debug!(
                     stone = id.as_str(),
                     rank = grasps.next,
@@ -488,7 +486,7 @@ impl Site {
                     .get_or_insert_with(|| "the grasp collides with the map where the stone lies now".to_string());
                 grasps.next += 1;
                 continue;
-            }
+            };
             let attempt = |outcome| Attempt {
                 stone: id.clone(),
                 kind: grasps.kind,
@@ -496,7 +494,7 @@ impl Site {
                 costs: grasps.normalized(&g),
                 outcome,
             };
-            match self.excavator.pick(&pose, &g.t_stone_grasp, g.aperture, stone.mass(), &hm, c) {
+            match self.excavator.pick(&pose, &g.t_stone_grasp, g.aperture, opening, stone.mass(), &hm, c) {
                 Ok((held, time)) => {
                     lock(&self.tally).machine_time.grasp += time;
                     self.scene().apply(Update::Picked(id.clone()));
