@@ -205,11 +205,46 @@ impl Excavator {
             return self.follow(&direct, cancelled);
         }
         let target = self.motion.tcp(q)?;
-        let mut traj = self.motion.via(&q0, &target, Some(-Vector::z()), map, carry, false)?;
+        let mut traj = match self.motion.via(&q0, &target, Some(-Vector::z()), map, carry, false) {
+            Ok(t) => t,
+            Err(e) => {
+                // No lift from here (the arm set a stone down far out and low, where neither a
+                // straight lift nor the boom alone raises the tool): fold the arm first — boom,
+                // dipper and telescope as the target holds them — if that never takes the tool
+                // below where it starts, then the rest clear of the map. Without this the
+                // machine stays where it is, and every later skill fails on the same lift.
+                let mut mid = q0.clone();
+                for j in 1..=3.min(q.0.len() - 1) {
+                    mid.0[j] = q.0[j];
+                }
+                let fold = self.motion.time(&[q0.clone(), mid.clone()]);
+                let rest = self.motion.time(&[mid, q.clone()]);
+                if !self.never_lower(&fold, 0.02)? || self.motion.check(&rest, map, carry, "the move").is_err() {
+                    return Err(e.into());
+                }
+                return self.follow(&fold.then(rest), cancelled);
+            }
+        };
         // The via move ends at the pose; end exactly at the requested joints.
         let end = traj.end().cloned().unwrap_or(q0);
         traj = traj.then(self.motion.time(&[end, q.clone()]));
         self.follow(&traj, cancelled)
+    }
+
+    /// Whether the tool stays within `slack` of its starting height or above it along `traj`
+    /// (sampled every 0.1 s).
+    fn never_lower(&self, traj: &Trajectory, slack: f64) -> Result<bool, ActError> {
+        let plan = cairn_drivers::safety::ArmPlan { knots: traj.knots.clone() };
+        let z0 =
+            traj.knots.first().map_or(Ok(f64::NEG_INFINITY), |k| self.motion.tcp(&k.1).map(|p| p.translation.z))?;
+        let n = (traj.duration() * 10.0).ceil() as usize;
+        for k in 0..=n {
+            let t = traj.duration() * k as f64 / n.max(1) as f64;
+            if self.motion.tcp(&plan.at(t))?.translation.z < z0 - slack {
+                return Ok(false);
+            }
+        }
+        Ok(true)
     }
 
     /// The jaw angle now, from the reported opening (the nearest angle within the jaws'
