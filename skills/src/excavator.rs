@@ -219,7 +219,7 @@ impl Excavator {
                 }
                 let fold = self.motion.time(&[q0.clone(), mid.clone()]);
                 let rest = self.motion.time(&[mid, q.clone()]);
-                if !self.never_lower(&fold, 0.02)? || self.motion.check(&rest, map, carry, "the move").is_err() {
+                if !self.motion.never_lower(&fold, 0.02)? || self.motion.check(&rest, map, carry, "the move").is_err() {
                     return Err(e.into());
                 }
                 return self.follow(&fold.then(rest), cancelled);
@@ -229,22 +229,6 @@ impl Excavator {
         let end = traj.end().cloned().unwrap_or(q0);
         traj = traj.then(self.motion.time(&[end, q.clone()]));
         self.follow(&traj, cancelled)
-    }
-
-    /// Whether the tool stays within `slack` of its starting height or above it along `traj`
-    /// (sampled every 0.1 s).
-    fn never_lower(&self, traj: &Trajectory, slack: f64) -> Result<bool, ActError> {
-        let plan = cairn_drivers::safety::ArmPlan { knots: traj.knots.clone() };
-        let z0 =
-            traj.knots.first().map_or(Ok(f64::NEG_INFINITY), |k| self.motion.tcp(&k.1).map(|p| p.translation.z))?;
-        let n = (traj.duration() * 10.0).ceil() as usize;
-        for k in 0..=n {
-            let t = traj.duration() * k as f64 / n.max(1) as f64;
-            if self.motion.tcp(&plan.at(t))?.translation.z < z0 - slack {
-                return Ok(false);
-            }
-        }
-        Ok(true)
     }
 
     /// The jaw angle now, from the reported opening (the nearest angle within the jaws'

@@ -247,16 +247,7 @@ fn first_grasps() {
             let lows: Vec<f64> = model_g
                 .parts
                 .iter()
-                .map(|b| {
-                    let mut lo = f64::INFINITY;
-                    for c in 0..8 {
-                        let s = |k: usize| if c >> k & 1 == 1 { 1.0 } else { -1.0 };
-                        let corner =
-                            cairn_drivers::geometry::Point::new(s(0) * b.half.x, s(1) * b.half.y, s(2) * b.half.z);
-                        lo = lo.min((target * b.pose * corner).z);
-                    }
-                    lo
-                })
+                .map(|b| b.corners().iter().map(|c| (target * c).z).fold(f64::INFINITY, f64::min))
                 .collect();
             eprintln!(
                 "{id}: lowest corners of the parts at the grasp (opened with the margin) {lows:.3?}; ground {:.3}",

@@ -39,9 +39,10 @@ pub struct DetectParams {
     pub min_points: usize,
     /// The jaw tips start this far before the sample, m (0.05).
     pub stand_off: f64,
-    /// The gripper stops this far short of the first obstacle point it would touch, m (0.04):
+    /// The gripper stops this far short of the first obstacle point it would touch, m (0.015):
     /// jaw tips set on the ground at the desired pose end on the ground at a pick in the same
-    /// orientation, where they cannot close (the pick check keeps 0.03 from the ground plane).
+    /// orientation, where they cannot close (the pick check keeps 0.01 from the ground plane;
+    /// 0.04 made grasps on thin stones too shallow to hold).
     pub clearance: f64,
     /// How the jaws move (parallel, as the simulator moves them).
     pub jaws: Jaws,
@@ -183,13 +184,7 @@ pub struct Forbidden {
 impl Forbidden {
     /// Whether any corner of the gripper at `pose` (grasp frame → cloud) is beyond the plane.
     fn crossed_by(&self, m: &GripperModel, pose: &Pose) -> bool {
-        m.parts.iter().any(|b| {
-            (0..8).any(|c| {
-                let s = |bit: usize| if c & bit == 0 { -1.0 } else { 1.0 };
-                let corner = pose * (b.pose * Point::new(s(1) * b.half.x, s(2) * b.half.y, s(4) * b.half.z));
-                (corner - self.point).dot(&self.normal) > self.margin + 1e-9
-            })
-        })
+        m.parts.iter().flat_map(|b| b.corners()).any(|c| (pose * c - self.point).dot(&self.normal) > self.margin + 1e-9)
     }
 }
 

@@ -49,6 +49,14 @@ impl GripperBox {
         Some((lo, hi))
     }
 
+    /// Its eight corners in the grasp frame.
+    pub fn corners(&self) -> [Point; 8] {
+        std::array::from_fn(|c| {
+            let s = |bit: usize| if c & bit == 0 { -1.0 } else { 1.0 };
+            self.pose * Point::new(s(1) * self.half.x, s(2) * self.half.y, s(4) * self.half.z)
+        })
+    }
+
     /// Whether the box contains `p` (grasp frame).
     pub fn contains(&self, p: &Point) -> bool {
         let q = self.pose.inverse_transform_point(p);
@@ -202,15 +210,7 @@ impl GripperModel {
 
     /// The lowest world height any part reaches with the grasp frame at `t_world_grasp`.
     pub fn lowest(&self, t_world_grasp: &Pose) -> f64 {
-        let mut lo = f64::INFINITY;
-        for b in &self.parts {
-            let t = t_world_grasp * b.pose;
-            for c in 0..8 {
-                let s = |bit: usize| if c & bit == 0 { -1.0 } else { 1.0 };
-                lo = lo.min((t * Point::new(s(1) * b.half.x, s(2) * b.half.y, s(4) * b.half.z)).z);
-            }
-        }
-        lo
+        self.parts.iter().flat_map(|b| b.corners()).map(|c| (t_world_grasp * c).z).fold(f64::INFINITY, f64::min)
     }
 }
 

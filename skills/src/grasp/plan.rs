@@ -44,7 +44,7 @@ pub struct PlanParams {
     /// The jaws open this much wider than a grasp's opening for the approach at a pick, m
     /// ([`APPROACH_MARGIN`]); the pick check sweeps them so opened.
     pub approach_margin: f64,
-    /// At a pick every part of the gripper stays this far above the ground plane, m (0.03):
+    /// At a pick every part of the gripper stays this far above the ground plane, m (0.01):
     /// the ground beside a stone's foot is hidden from the scanners, so the map has no points
     /// there to stop a jaw, and jaw tips pressed into the ground cannot close.
     pub ground_clearance: f64,
@@ -327,14 +327,14 @@ pub fn plan_grasps(
     // Carried to the pick pose and swept in along the approach there.
     let carry = pick.pose * place.inverse();
     let pick_index = PointIndex::new(pick.obstacles);
-    let (free, blocked): (Vec<(Hypothesis, f64, f64)>, Vec<_>) = closed
-        .into_iter()
-        .map(|(h, e)| {
-            let opening = pick.approach_opening(&pick_index, g, h.aperture, &(carry * h.pose), p);
-            (h, e, opening.unwrap_or(f64::NAN))
-        })
-        .partition(|(_, _, opening)| opening.is_finite());
-    removed.extend(blocked.iter().map(|(h, _, _)| (to_stone * h.pose, Removed::CollidesAtPick)));
+    // Each free one with the opening it approaches with.
+    let mut free: Vec<(Hypothesis, f64, f64)> = Vec::new();
+    for (h, e) in closed {
+        match pick.approach_opening(&pick_index, g, h.aperture, &(carry * h.pose), p) {
+            Some(opening) => free.push((h, e, opening)),
+            None => removed.push((to_stone * h.pose, Removed::CollidesAtPick)),
+        }
+    }
     lap("free at pick", free.len(), &mut stages);
     if free.is_empty() {
         return Ok(done(Some(NoGrasp::AllCollideAtPick), Vec::new(), stages, removed));

@@ -446,17 +446,33 @@ impl MotionPlanner {
         carry: Load,
         what: &'static str,
     ) -> Result<(), MotionError> {
-        let n = (traj.duration() * self.params.check_rate).ceil() as usize;
-        let plan = cairn_drivers::safety::ArmPlan { knots: traj.knots.clone() };
-        for k in 0..=n {
-            let t = traj.duration() * k as f64 / n.max(1) as f64;
-            let tcp = self.tcp(&plan.at(t))?.translation.vector;
+        for tcp in self.tcp_samples(traj)? {
             let floor = map.top(tcp.x, tcp.y, carry.radius) + carry.below + self.params.clearance / 4.0;
             if tcp.z < floor {
                 return Err(MotionError::Collision { what, x: tcp.x, y: tcp.y, depth: floor - tcp.z });
             }
         }
         Ok(())
+    }
+
+    /// Whether the tool never goes more than `slack` below where `traj` starts (sampled at
+    /// `check_rate`): a move out of a low pose that only rises pushes into nothing.
+    pub fn never_lower(&self, traj: &Trajectory, slack: f64) -> Result<bool, MotionError> {
+        let samples = self.tcp_samples(traj)?;
+        let z0 = samples.first().map_or(f64::NEG_INFINITY, |p| p.z);
+        Ok(samples.iter().all(|p| p.z >= z0 - slack))
+    }
+
+    /// The TCP position at every sample of `traj`, `check_rate` per second, both ends included.
+    fn tcp_samples(&self, traj: &Trajectory) -> Result<Vec<Vector>, MotionError> {
+        let n = (traj.duration() * self.params.check_rate).ceil() as usize;
+        let plan = cairn_drivers::safety::ArmPlan { knots: traj.knots.clone() };
+        (0..=n)
+            .map(|k| {
+                let t = traj.duration() * k as f64 / n.max(1) as f64;
+                Ok(self.tcp(&plan.at(t))?.translation.vector)
+            })
+            .collect()
     }
 }
 
@@ -551,6 +567,17 @@ mod tests {
             "x",
         );
         assert!(matches!(e, Err(MotionError::Collision { .. })), "{e:?}");
+    }
+
+    #[test]
+    fn a_move_that_only_rises_never_goes_lower() {
+        let (_, p) = planner();
+        let q0 = cairn_drivers::sim::carry_pose();
+        let low = p.solve_near(&down_at(5.0, -2.0, 0.5), &q0, true, "low").unwrap();
+        let (z_low, z_high) = (p.tcp(&low).unwrap().translation.z, p.tcp(&q0).unwrap().translation.z);
+        assert!(z_low < z_high - 0.5);
+        assert!(p.never_lower(&p.time(&[low.clone(), q0.clone()]), 0.02).unwrap());
+        assert!(!p.never_lower(&p.time(&[q0, low]), 0.02).unwrap());
     }
 
     #[test]
