@@ -426,6 +426,27 @@ fn flip_axis(case: &GraspCase, n0: &Vector, n1: &Vector) -> Option<Vector> {
 }
 
 /// IV-B: the grasp that turns the stone from `zone_pose` to `intermediate`.
+/// `t_stone_grasp` (the stone at `zone_pose`), backed off along its approach as little as
+/// needed for every part of `model` to clear the ground at `ground_z` by the pick check's
+/// clearance: at most 0.15 m, and only an approach that points down can rise so; `None` when
+/// it cannot.
+fn clear_of_ground(
+    t_stone_grasp: &Pose,
+    model: &GripperModel,
+    zone_pose: &Pose,
+    ground_z: f64,
+    p: &ReorientParams,
+) -> Option<Pose> {
+    let world = zone_pose * t_stone_grasp;
+    let need = ground_z + p.grasp.ground_clearance - model.lowest(&world);
+    if need <= 0.0 {
+        return Some(*t_stone_grasp);
+    }
+    let down = -(world.rotation * Vector::x()).z;
+    let back = need / down.max(1e-9) + 1e-3;
+    (down > 0.05 && back <= 0.15).then(|| t_stone_grasp * Pose::translation(-back, 0.0, 0.0))
+}
+
 #[allow(clippy::too_many_arguments)] // the plan's parts, each once
 fn flip_grasp(
     case: &GraspCase,
@@ -471,6 +492,13 @@ fn flip_grasp(
         .flat_map(|(tilt, side)| [0.0, 0.1, 0.2, 0.3, 0.45].into_iter().map(move |h| (tilt, side, h)))
         .flat_map(|(tilt, side, h)| [0.0, 0.15, 0.3, -0.15, -0.3].into_iter().map(move |w| (tilt, side, h, w)));
     let mut reasons: std::collections::BTreeMap<&'static str, usize> = Default::default();
+    // Whether the jaws of `model` at `t_stone_grasp` hold enough of the stone and no ground.
+    let enough = |t_stone_grasp: &Pose, model: &GripperModel| {
+        let inside = |pts: &[Point]| {
+            pts.iter().filter(|q| model.closing.contains(&t_stone_grasp.inverse_transform_point(q))).count()
+        };
+        inside(&ground0) == 0 && inside(&stone_pts) >= p.grasp.detect.min_points
+    };
     // (T_stone_grasp, gripper, approach below horizontal) of each candidate that encloses
     // the stone at the zone pose without touching the ground.
     let mut found: Vec<(Pose, GripperModel, f64)> = Vec::new();
@@ -491,10 +519,7 @@ fn flip_grasp(
             continue;
         }
         let t_stone_grasp = start * Pose::translation(d, 0.0, 0.0);
-        let inside = |pts: &[Point]| {
-            pts.iter().filter(|q| model.closing.contains(&t_stone_grasp.inverse_transform_point(q))).count()
-        };
-        if inside(&ground0) > 0 || inside(&stone_pts) < p.grasp.detect.min_points {
+        if !enough(&t_stone_grasp, &model) {
             *reasons.entry("encloses ground or too little").or_default() += 1;
             continue;
         }
@@ -523,6 +548,15 @@ fn flip_grasp(
         }
     }
     for (t_stone_grasp, model, tilt) in found {
+        // Jaws on the zone's ground cannot close (the same clearance as at any pick): a
+        // downward approach backs off until every part clears it, if the jaws still hold the
+        // stone then.
+        let Some(t_stone_grasp) =
+            clear_of_ground(&t_stone_grasp, &model, zone_pose, zone.ground_z, p).filter(|t| enough(t, &model))
+        else {
+            *reasons.entry("jaws on the ground at the zone").or_default() += 1;
+            continue;
+        };
         // At the release the gripper must clear the ground: raised as little as needed.
         let Some(raise) = raises.iter().copied().find(|h| {
             let up = Pose::translation(0.0, 0.0, *h) * release;
