@@ -95,7 +95,7 @@ fn scan(surfaces: &PointCloud, sensors: &[Point], rng: &mut ChaCha8Rng) -> Point
     let labels = surfaces.labels.as_ref().unwrap();
     let mut out = PointCloud { points: Vec::new(), normals: None, labels: Some(Vec::new()) };
     for s in sensors {
-        let mut nearest: std::collections::HashMap<(i64, i64), (f64, usize)> = Default::default();
+        let mut nearest: std::collections::BTreeMap<(i64, i64), (f64, usize)> = Default::default();
         for (i, p) in surfaces.points.iter().enumerate() {
             let d = p - s;
             let r = d.norm();
