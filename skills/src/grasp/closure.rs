@@ -51,7 +51,8 @@ pub struct Closure {
     pub contacts: [Vec<Contact>; 2],
     /// The line between the patches lies in both friction cones.
     pub antipodal: bool,
-    /// Ferrari–Canny epsilon (≤ 0: the origin is not inside the wrench hull).
+    /// Ferrari–Canny epsilon (≤ 0: the origin is not inside the wrench hull; 0 when the grasp
+    /// is not antipodal, where it is not computed).
     pub epsilon: f64,
 }
 
@@ -82,8 +83,13 @@ pub fn force_closure(
     });
     let com = t_grasp_stone * com;
     let antipodal = antipodal(&contacts, p.mu);
-    let epsilon =
-        if contacts.iter().any(Vec::is_empty) || !(rho > 0.0) { 0.0 } else { ferrari_canny(&contacts, &com, rho, p) };
+    // The hull only when it can decide: a grasp that is not antipodal is not force-closed
+    // whatever its epsilon (most hypotheses; the hull was most of this test's time).
+    let epsilon = if !antipodal || contacts.iter().any(Vec::is_empty) || !(rho > 0.0) {
+        0.0
+    } else {
+        ferrari_canny(&contacts, &com, rho, p)
+    };
     Closure { contacts, antipodal, epsilon }
 }
 

@@ -234,6 +234,7 @@ pub fn detect(
         turns: &turns,
         forbidden,
         p,
+        sweep: Sweep::new(&models, &bounds, p.stand_off),
         major,
     };
     // Samples in parallel, merged in order (the result does not depend on the core count).
@@ -286,6 +287,42 @@ fn part_bounds(m: &GripperModel) -> [f64; 6] {
     b
 }
 
+/// The sweep's extent, the same at every sample: each model starts with the sample at
+/// `x = back` (its jaw tips `stand_off` before it) and travels until its palm's front reaches it.
+struct Sweep {
+    backs: Vec<f64>,
+    travels: Vec<f64>,
+    /// What any opening could touch or enclose, relative to the sample in the grasp frame:
+    /// the union of the parts' swept boxes, [x0, x1, y0, y1, z0, z1].
+    union: [f64; 6],
+    /// The distance from the sample to the union's farthest corner: the neighbourhood every
+    /// orientation's sweep lies in.
+    radius: f64,
+}
+
+impl Sweep {
+    fn new(models: &[GripperModel], bounds: &[[f64; 6]], stand_off: f64) -> Self {
+        let backs: Vec<f64> = models.iter().map(|m| m.closing.x.1 + stand_off).collect();
+        let travels: Vec<f64> = models.iter().zip(&backs).map(|(m, b)| b - m.closing.x.0).collect();
+        let union = bounds.iter().zip(backs.iter().zip(&travels)).fold(
+            [f64::INFINITY, f64::NEG_INFINITY, f64::INFINITY, f64::NEG_INFINITY, f64::INFINITY, f64::NEG_INFINITY],
+            |u, (b, (back, travel))| {
+                [
+                    u[0].min(b[0] - back),
+                    u[1].max(b[1] + travel - back),
+                    u[2].min(b[2]),
+                    u[3].max(b[3]),
+                    u[4].min(b[4]),
+                    u[5].max(b[5]),
+                ]
+            },
+        );
+        let far = |lo: f64, hi: f64| lo.abs().max(hi.abs());
+        let radius = Vector::new(far(union[0], union[1]), far(union[2], union[3]), far(union[4], union[5])).norm();
+        Sweep { backs, travels, union, radius }
+    }
+}
+
 /// What every sample's search reads.
 struct Context<'a> {
     target: &'a PointCloud,
@@ -299,6 +336,7 @@ struct Context<'a> {
     turns: &'a [Rotation3<f64>],
     forbidden: Option<&'a Forbidden>,
     p: &'a DetectParams,
+    sweep: Sweep,
     /// The target's longest principal axis (frames on flat faces follow it).
     major: Vector,
 }
@@ -313,52 +351,35 @@ impl Context<'_> {
             return;
         };
         out.frames += 1;
-        // One neighbourhood for every hypothesis here: the TCP stays within `back` before and
-        // the palm's depth past the sample, and every part within its reach of the TCP.
-        let radius = self
-            .models
-            .iter()
-            .map(|m| m.reach() + (m.closing.x.1 + p.stand_off).max(-m.closing.x.0))
-            .fold(0.0, f64::max);
-        let near = self.index.within(&frame.origin, radius);
+        // One neighbourhood for every hypothesis here: the farthest corner of the swept union.
+        let union = &self.sweep.union;
+        let near = self.index.within(&frame.origin, self.sweep.radius);
         let rel: Vec<Vector> = near.iter().map(|&i| self.all[i] - frame.origin).collect();
-        // What any opening could touch or enclose: the union of the parts' swept boxes, the
-        // sample at x = back (each model's own `back`).
-        let backs: Vec<f64> = self.models.iter().map(|m| m.closing.x.1 + p.stand_off).collect();
-        let travels: Vec<f64> = self.models.iter().zip(&backs).map(|(m, b)| b - m.closing.x.0).collect();
-        let union = self.bounds.iter().zip(backs.iter().zip(&travels)).fold(
-            [f64::INFINITY, f64::NEG_INFINITY, f64::INFINITY, f64::NEG_INFINITY, f64::INFINITY, f64::NEG_INFINITY],
-            |u, (b, (back, travel))| {
-                [
-                    u[0].min(b[0] - back),
-                    u[1].max(b[1] + travel - back),
-                    u[2].min(b[2]),
-                    u[3].max(b[3]),
-                    u[4].min(b[4]),
-                    u[5].max(b[5]),
-                ]
-            },
-        );
+        let (backs, travels) = (&self.sweep.backs, &self.sweep.travels);
         let mut turned: Vec<(Vector, bool)> = Vec::with_capacity(rel.len());
         let mut local: Vec<(Point, bool)> = Vec::with_capacity(rel.len());
         for turn in self.turns {
             let rotation = grasp_rotation(&frame, turn);
-            let inv = rotation.inverse().to_rotation_matrix();
-            // Each point turned once per orientation, relative to the sample.
+            let inv = rotation.inverse().to_rotation_matrix().into_inner();
+            let (rx, ry, rz) = (inv.row(0).transpose(), inv.row(1).transpose(), inv.row(2).transpose());
+            // Each point turned once per orientation, relative to the sample; the union's
+            // thinnest side (across the jaws' width) first, so most points cost one dot product.
             turned.clear();
             for (k, r) in rel.iter().enumerate() {
-                let q = inv * r;
-                if q.y >= union[2]
-                    && q.y <= union[3]
-                    && q.z >= union[4]
-                    && q.z <= union[5]
-                    && q.x >= union[0]
-                    && q.x <= union[1]
-                {
-                    turned.push((q, near[k] < self.nt));
+                let z = rz.dot(r);
+                if z < union[4] || z > union[5] {
+                    continue;
+                }
+                let y = ry.dot(r);
+                if y < union[2] || y > union[3] {
+                    continue;
+                }
+                let x = rx.dot(r);
+                if x >= union[0] && x <= union[1] {
+                    turned.push((Vector::new(x, y, z), near[k] < self.nt));
                 }
             }
-            for (((m, b), back), travel) in self.models.iter().zip(self.bounds).zip(&backs).zip(&travels) {
+            for (((m, b), back), travel) in self.models.iter().zip(self.bounds).zip(backs).zip(travels) {
                 let (back, travel) = (*back, *travel);
                 out.tried += 1;
                 // In the start frame: the sample at x = back. Only points in the parts' swept

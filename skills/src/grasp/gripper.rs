@@ -25,6 +25,16 @@ impl GripperBox {
     /// Advances `d` along the grasp frame's +x (the approach) at which this box contains
     /// `p` (grasp frame): `[lo, hi]`, or `None` if it never does.
     pub fn sweep_interval(&self, p: &Point) -> Option<(f64, f64)> {
+        let r = &self.pose.rotation;
+        if r.i == 0.0 && r.j == 0.0 && r.k == 0.0 {
+            // Axis-aligned (the palm, parallel jaws): the same slabs without rotating anything,
+            // the exact same figures (detection's hot loop; 40 % of a plan before).
+            let q = p - self.pose.translation.vector;
+            if q.y.abs() > self.half.y || q.z.abs() > self.half.z {
+                return None;
+            }
+            return Some((q.x - self.half.x, q.x + self.half.x));
+        }
         // In the box frame the gripper moves by d·a; the point moves by −d·a relative to it.
         let q = self.pose.inverse_transform_point(p);
         let a = self.pose.inverse_transform_vector(&Vector::x());
