@@ -3,13 +3,15 @@
 //! produce a reorientation whose intermediate pose is stable in rapier (released again as the
 //! simulator holds it, it stays) and from which a collision-free, reachable placement grasp exists.
 //!
-//! The target is 90 % of the cases that need one; the planner reaches 5 of 6 on the
-//! default seeds (seed 4 fails: from every intermediate pose tried, each force-closed
-//! placement grasp collides with the zone's ground). Taking turns with three distinct nominal
-//! grasps, the smallest flip first, lifted it from 3 of 8 (the best nominal grasp alone: its
-//! flip is often a half turn, which puts a jaw against the ground). The floor asserted below
-//! (60 %) guards against regression; every plan produced must pass the checks. Seeds: `CAIRN_SEEDS=A-B`
-//! (default 2–7).
+//! The target is 90 % of the cases that need one. On seeds 2–13 (release, this
+//! test's 400 samples) the planner reaches 10 of 11 (seed 4 fails: from every intermediate
+//! pose tried, each force-closed placement grasp collides with the zone's ground; seed 13
+//! needs none). Taking turns with three distinct nominal grasps, the smallest flip first,
+//! lifted it from 3 of 8 (the best nominal grasp alone: its flip is often a half turn, which
+//! puts a jaw against the ground); flip grasps that also close across the middle plane and
+//! level at the zone, at every opening, from 9 of 11 (seed 10's flips of 40–50°). The floor
+//! asserted below (80 %) guards against regression; every plan produced must pass the checks.
+//! Seeds: `CAIRN_SEEDS=A-B` (default 2–7).
 
 use cairn_drivers::format::scenario::Terrain;
 use cairn_drivers::machine::MachineDescription;
@@ -84,7 +86,7 @@ fn stones_that_cannot_be_placed_directly_are_reoriented_into_stable_poses() {
     let needing = reoriented + failed.len();
     eprintln!("{direct} direct, {reoriented} reoriented, {} failed ({failed:?})", failed.len());
     assert!(needing > 0, "no case needed reorientation");
-    assert!(reoriented as f64 >= 0.6 * needing as f64, "{reoriented} of {needing} reoriented");
+    assert!(reoriented as f64 >= 0.8 * needing as f64, "{reoriented} of {needing} reoriented");
 }
 
 /// A measurement for the notes: on the default build's scenario (`CAIRN_SEEDS`, default 1),

@@ -115,6 +115,21 @@ pub struct ClosingRegion {
 }
 
 impl ClosingRegion {
+    /// Its corners (grasp frame): on each jaw's inner face, at the palm's front and at the
+    /// tips, at either edge of the jaws' width. The region is their convex hull, so its lowest
+    /// or farthest point is one of them.
+    pub fn corners(&self) -> [Point; 8] {
+        std::array::from_fn(|c| {
+            let (b, inward) = &self.jaws[c / 4];
+            let x = if c & 1 == 0 { self.x.0 } else { self.x.1 };
+            let z = if c & 2 == 0 { -self.half_z } else { self.half_z };
+            // The inner face's plane, solved for y at (x, z).
+            let n = b.pose.rotation * Vector::y();
+            let on = b.pose * Point::new(0.0, inward * b.half.y, 0.0);
+            Point::new(x, (n.dot(&on.coords) - n.x * x - n.z * z) / n.y, z)
+        })
+    }
+
     /// Whether `p` (grasp frame) lies between the jaws. The tips' plane is not inside: a point
     /// there is touched end-on by a jaw (the jaw stands on it), not enclosed.
     pub fn contains(&self, p: &Point) -> bool {
@@ -254,6 +269,35 @@ mod tests {
                 }
             }
             assert!(inside > 500, "{inside}");
+            // Its corners bound it: every point inside lies within their box, and each corner
+            // has points of the region within a centimetre.
+            let corners = c.corners();
+            let (lo, hi) = corners
+                .iter()
+                .fold((Point::from(Vector::repeat(f64::MAX)), Point::from(Vector::repeat(f64::MIN))), |(l, h), q| {
+                    (l.inf(q), h.sup(q))
+                });
+            for i in 0..=40 {
+                for k in 0..=40 {
+                    for l in 0..=8 {
+                        let p = Point::new(
+                            -1.0 + 1.5 * i as f64 / 40.0,
+                            -1.0 + 2.0 * k as f64 / 40.0,
+                            -0.4 + 0.8 * l as f64 / 8.0,
+                        );
+                        if c.contains(&p) {
+                            assert!(
+                                (0..3).all(|d| p[d] >= lo[d] - 1e-9 && p[d] <= hi[d] + 1e-9),
+                                "{p} outside the corners"
+                            );
+                        }
+                    }
+                }
+            }
+            for q in corners {
+                let toward = (Point::new((c.x.0 + c.x.1) / 2.0, 0.0, 0.0) - q).normalize() * 0.01;
+                assert!(c.contains(&(q + toward)), "{q} is not a corner of {c:?}");
+            }
             // The jaws are on either side in y; the region is about as wide as the aperture at
             // the tips (the aperture is measured at the inner tip corners, a little further out).
             assert!(m.parts[1].pose.translation.vector.y > 0.3 && m.parts[2].pose.translation.vector.y < -0.3);

@@ -14,10 +14,13 @@
 //!   again, up to a bound.
 //! - Reorientation grasp (IV-B): in the stone's frame, the ground planes at the zone pose and
 //!   at the intermediate pose meet along the flip axis; the approach lies in their middle plane
-//!   (along the flip axis, tilted down by at most π/4), the jaws close in that plane. The open
-//!   gripper moves along the approach until it touches the ground or the stone, then closes.
-//!   Those lines are few; detection's own hypotheses at the zone pose whose jaws close within
-//!   20° of the middle plane are tried after them. The grasp must hold the stone
+//!   (along the flip axis, tilted down by at most π/4: it then has the same elevation at both
+//!   poses). The paper closes the jaws in that plane; we also try closing across it and level
+//!   at the zone, at each opening detection tries: for a flip under about 60° the middle plane
+//!   stands nearly upright, and closing in it puts a jaw under the stone. The open gripper
+//!   moves along the approach until it touches the ground or the stone, then closes.
+//!   Those lines are few; detection's own hypotheses at the zone pose whose approach lies
+//!   within 20° of the middle plane are tried after them. The grasp must hold the stone
 //!   (closing region on the stone only, analytic force closure) and be reachable at the zone
 //!   pose, lifted by `lift`, and at the release, which is raised as far as the jaws need to
 //!   clear the ground. The flip is computed between the zone pose and the release orientation;
@@ -462,72 +465,118 @@ fn flip_grasp(
     let n0 = zone_pose.rotation.inverse() * Vector::z();
     let n1 = release.rotation.inverse() * Vector::z();
     let flip = n0.dot(&n1).clamp(-1.0, 1.0).acos();
-    // The middle plane's normal (the flip axis lies in it), and the in-plane direction that
-    // points up at the zone.
+    // The middle plane's normal: a rotation about any axis in the plane can take n0 to n1,
+    // and an approach in it has the same elevation at the zone and at the release.
     let axis = *axis;
     let m = (n0 - n1).normalize();
-    let mut up = axis.cross(&m);
-    if up.dot(&n0) < 0.0 {
-        up = -up;
-    }
     let g = &machine.gripper;
-    let model = GripperModel::with_jaws(g, g.max_aperture.value, p.grasp.detect.jaws).map_err(|e| e.to_string())?;
+    // Every opening detection tries: a narrower one keeps the lower jaw out of the ground
+    // when the stone is narrower than the full aperture across the jaws.
+    let models: Vec<GripperModel> = crate::grasp::detect::openings(g, p.grasp.detect.openings.max(1))
+        .into_iter()
+        .map(|a| GripperModel::with_jaws(g, a, p.grasp.detect.jaws))
+        .collect::<Result<_, _>>()
+        .map_err(|e| e.to_string())?;
+    let reach = models.iter().map(GripperModel::reach).fold(0.0, f64::max);
     let cloud = surface_cloud(&case.stone, &Pose::identity(), p.grasp.cloud.voxel, 3).map_err(|e| e.to_string())?;
     let stone_pts = cloud.points;
-    // The ground at both poses, in the stone's frame.
-    let ground_at =
-        |pose: &Pose| -> Vec<Point> { zone.cloud.iter().map(|q| pose.inverse_transform_point(q)).collect() };
-    let ground0 = ground_at(zone_pose);
-    // At the release, the ground under the stone, and the heights tried above it.
+    // The zone is flat: its ground is the plane z = ground_z, tested against the gripper's
+    // corners (a grid of its points cost most of this search).
+    let ground_z = zone.ground_z;
+    // At the release, the heights tried above it.
     let raises = [0.0, 0.1, 0.2, 0.3, 0.4, 0.5];
     let mesh = ray_mesh(case.stone.mesh()).ok_or("the stone's mesh is unusable for contact search")?;
     let rho = case.stone.mass_properties().radius_of_gyration();
     let radius = stone_pts.iter().map(|q| q.coords.norm()).fold(0.0, f64::max);
-    // Candidates, nearest the paper's first: the approach along the flip axis (either way),
-    // tilted down by up to π/4 in the middle plane; the TCP's line through the centre of mass
-    // or shifted up (along the plane) and across the jaws' width.
-    let candidates = [0.0, FRAC_PI_8 / 2.0, FRAC_PI_8, 3.0 * FRAC_PI_8 / 2.0, FRAC_PI_4]
-        .into_iter()
-        .flat_map(|tilt| [1.0, -1.0].into_iter().map(move |side| (tilt, side)))
-        .flat_map(|(tilt, side)| [0.0, 0.1, 0.2, 0.3, 0.45].into_iter().map(move |h| (tilt, side, h)))
-        .flat_map(|(tilt, side, h)| [0.0, 0.15, 0.3, -0.15, -0.3].into_iter().map(move |w| (tilt, side, h, w)));
     let mut reasons: std::collections::BTreeMap<&'static str, usize> = Default::default();
-    // Whether the jaws of `model` at `t_stone_grasp` hold enough of the stone and no ground.
-    let enough = |t_stone_grasp: &Pose, model: &GripperModel| {
-        let inside = |pts: &[Point]| {
-            pts.iter().filter(|q| model.closing.contains(&t_stone_grasp.inverse_transform_point(q))).count()
-        };
-        inside(&ground0) == 0 && inside(&stone_pts) >= p.grasp.detect.min_points
+    // Why the jaws of `model` at `t_stone_grasp` (stone at the zone pose) do not hold enough
+    // of the stone and no ground, if they do not.
+    let enclosure = |t_stone_grasp: &Pose, model: &GripperModel| -> Result<(), &'static str> {
+        let world = zone_pose * t_stone_grasp;
+        if model.closing.corners().iter().any(|c| (world * c).z < ground_z) {
+            return Err("encloses ground");
+        }
+        let inside =
+            stone_pts.iter().filter(|q| model.closing.contains(&t_stone_grasp.inverse_transform_point(q))).count();
+        if inside < p.grasp.detect.min_points { Err("encloses too little of the stone") } else { Ok(()) }
     };
+    // Candidates, nearest the paper's first: the approach along the flip axis (either way),
+    // tilted down by up to π/4 in the middle plane. The jaws close in the middle plane (the
+    // paper's; a half turn then closes them across the stone's sides), across it (a small
+    // flip: the middle plane stands nearly upright, and closing in it would put a jaw under
+    // the stone), or level at the zone. The TCP's line runs through the centre of mass or is
+    // shifted towards the upper jaw and across the jaws' width.
+    // The in-plane direction across the flip axis that points up at the zone.
+    let mut up = axis.cross(&m);
+    if up.dot(&n0) < 0.0 {
+        up = -up;
+    }
+    let mut rotations: Vec<(Matrix3<f64>, f64)> = Vec::new();
+    for tilt in [0.0, FRAC_PI_8 / 2.0, FRAC_PI_8, 3.0 * FRAC_PI_8 / 2.0, FRAC_PI_4] {
+        for side in [1.0, -1.0] {
+            let a = (axis * side * tilt.cos() - up * tilt.sin()).normalize();
+            let in_plane = m.cross(&a);
+            let level = (-in_plane.dot(&n0)).atan2(m.dot(&n0));
+            let mut rolls = vec![0.0, std::f64::consts::FRAC_PI_2];
+            if rolls
+                .iter()
+                .all(|r: &f64| ((level - r).rem_euclid(PI)).min(PI - (level - r).rem_euclid(PI)) > 5f64.to_radians())
+            {
+                rolls.push(level);
+            }
+            for roll in rolls {
+                let mut y = in_plane * roll.cos() + m * roll.sin();
+                if y.dot(&n0) < 0.0 {
+                    y = -y;
+                }
+                rotations.push((Matrix3::from_columns(&[a, y, a.cross(&y)]), tilt));
+            }
+        }
+    }
     // (T_stone_grasp, gripper, approach below horizontal) of each candidate that encloses
     // the stone at the zone pose without touching the ground.
     let mut found: Vec<(Pose, GripperModel, f64)> = Vec::new();
-    for (tilt, side, higher, across) in candidates {
-        let a = (axis * side * tilt.cos() - up * tilt.sin()).normalize();
-        let y = m.cross(&a);
-        let r = Rotation3::from_matrix_unchecked(Matrix3::from_columns(&[a, y, m]));
-        let rot = Rotation::from_rotation_matrix(&r);
-        // Start well outside, the TCP on a line through (or above) the centre of mass; sweep in.
-        let start = Pose::from_parts((up * higher + m * across - a * (radius + model.reach())).into(), rot);
-        let local = |pts: &[Point]| -> Vec<Point> { pts.iter().map(|q| start.inverse_transform_point(q)).collect() };
-        let (ls, lg) = (local(&stone_pts), local(&ground0));
-        let Some(d) = model.free_advance(ls.iter().chain(&lg)) else {
-            *reasons.entry("starts in the ground").or_default() += 1;
-            continue;
-        };
-        if !d.is_finite() {
-            continue;
+    for (r, tilt) in &rotations {
+        let rot = Rotation::from_rotation_matrix(&Rotation3::from_matrix_unchecked(*r));
+        let (a, y, z) = (r.column(0).into_owned(), r.column(1).into_owned(), r.column(2).into_owned());
+        // The stone's points in the rotated frame, once per rotation.
+        let turned: Vec<Point> = stone_pts.iter().map(|q| Point::from(r.transpose() * q.coords)).collect();
+        for higher in [0.0, 0.15, 0.3] {
+            for across in [0.0, 0.15, -0.15] {
+                // Start well outside; sweep in.
+                let origin: Vector = y * higher + z * across - a * (radius + reach);
+                let shift = r.transpose() * origin;
+                let local: Vec<Point> = turned.iter().map(|q| q - shift).collect();
+                let start = Pose::from_parts(origin.into(), rot);
+                let world = zone_pose * start;
+                let down = -(world.rotation * Vector::x()).z;
+                for model in &models {
+                    let clearance = model.lowest(&world) - ground_z;
+                    if clearance < 0.0 {
+                        *reasons.entry("starts in the ground").or_default() += 1;
+                        continue;
+                    }
+                    let to_ground = if down > 1e-9 { clearance / down } else { f64::INFINITY };
+                    let Some(d) = model.free_advance(&local).map(|d| d.min(to_ground)) else {
+                        *reasons.entry("starts in the stone").or_default() += 1;
+                        continue;
+                    };
+                    if !d.is_finite() {
+                        continue;
+                    }
+                    let t_stone_grasp = start * Pose::translation(d, 0.0, 0.0);
+                    if let Err(why) = enclosure(&t_stone_grasp, model) {
+                        *reasons.entry(why).or_default() += 1;
+                        continue;
+                    }
+                    found.push((t_stone_grasp, model.clone(), *tilt));
+                }
+            }
         }
-        let t_stone_grasp = start * Pose::translation(d, 0.0, 0.0);
-        if !enough(&t_stone_grasp, &model) {
-            *reasons.entry("encloses ground or too little").or_default() += 1;
-            continue;
-        }
-        found.push((t_stone_grasp, model.clone(), tilt));
     }
-    // Then detection's own hypotheses at the zone pose (ground as the obstacle) whose jaws
-    // close within 20° of the middle plane, approach within π/4 of horizontal: the plane's
-    // lines are few, detection finds the places where the jaws fit.
+    // Then detection's own hypotheses at the zone pose (ground as the obstacle) whose
+    // approach lies within 20° of the middle plane and within π/4 below horizontal, any
+    // closing direction: the lines are few, detection finds the places where the jaws fit.
     if let Ok(target) = surface_cloud(&case.stone, zone_pose, p.grasp.cloud.voxel, 5) {
         let dp = DetectParams { samples: 400, ..p.grasp.detect.clone() };
         if let Ok(d) = detect(&target, &zone.cloud, None, g, &dp) {
@@ -536,10 +585,10 @@ fn flip_grasp(
                 .kept
                 .iter()
                 .filter(|h| h.approach().z <= 0.0 && h.approach().z >= -FRAC_PI_4.sin())
-                .map(|h| ((h.pose.rotation * Vector::z()).dot(&m_world).abs(), h))
-                .filter(|(c, _)| *c >= 20f64.to_radians().cos())
+                .map(|h| (h.approach().dot(&m_world).abs(), h))
+                .filter(|(c, _)| *c <= 20f64.to_radians().sin())
                 .collect();
-            near.sort_by(|a, b| b.0.total_cmp(&a.0));
+            near.sort_by(|a, b| a.0.total_cmp(&b.0));
             for (_, h) in near.into_iter().take(200) {
                 if let Ok(hm) = GripperModel::with_jaws(g, h.aperture, p.grasp.detect.jaws) {
                     found.push((zone_pose.inverse() * h.pose, hm, (-h.approach().z).asin()));
@@ -551,18 +600,18 @@ fn flip_grasp(
         // Jaws on the zone's ground cannot close (the same clearance as at any pick): a
         // downward approach backs off until every part clears it, if the jaws still hold the
         // stone then.
-        let Some(t_stone_grasp) =
-            clear_of_ground(&t_stone_grasp, &model, zone_pose, zone.ground_z, p).filter(|t| enough(t, &model))
+        let Some(t_stone_grasp) = clear_of_ground(&t_stone_grasp, &model, zone_pose, zone.ground_z, p)
+            .filter(|t| enclosure(t, &model).is_ok())
         else {
             *reasons.entry("jaws on the ground at the zone").or_default() += 1;
             continue;
         };
         // At the release the gripper must clear the ground: raised as little as needed.
-        let Some(raise) = raises.iter().copied().find(|h| {
-            let up = Pose::translation(0.0, 0.0, *h) * release;
-            let at1: Vec<Point> = zone.cloud.iter().map(|q| (up * t_stone_grasp).inverse_transform_point(q)).collect();
-            model.free_advance(&at1).is_some()
-        }) else {
+        let Some(raise) = raises
+            .iter()
+            .copied()
+            .find(|h| model.lowest(&(Pose::translation(0.0, 0.0, *h) * release * t_stone_grasp)) >= ground_z)
+        else {
             *reasons.entry("jaws in the ground at the release").or_default() += 1;
             continue;
         };
