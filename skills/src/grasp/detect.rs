@@ -212,10 +212,10 @@ pub fn detect(
         return Err(DetectError::Params("frame_radius must be positive, stand_off not negative".into()));
     }
     let frames_index = PointIndex::new(&target.points).ok_or(DetectError::NoTarget)?;
-    // One index over everything the gripper can touch: target points first.
+    // Everything the gripper can touch, target points first, bucketed in cells.
     let nt = target.len();
     let all: Vec<Point> = target.points.iter().chain(obstacles).copied().collect();
-    let index = PointIndex::new(&all).ok_or(DetectError::NoTarget)?;
+    let cells = Cells::new(&all, nt, CELL).ok_or(DetectError::NoTarget)?;
     let models: Vec<GripperModel> =
         openings(g, p.openings).into_iter().map(|a| GripperModel::with_jaws(g, a, p.jaws)).collect::<Result<_, _>>()?;
     let turns = orientations(p);
@@ -225,9 +225,7 @@ pub fn detect(
     let major = major_axis(&target.points);
     let ctx = Context {
         target,
-        all: &all,
-        nt,
-        index: &index,
+        cells: &cells,
         frames_index: &frames_index,
         models: &models,
         bounds: &bounds,
@@ -287,6 +285,198 @@ fn part_bounds(m: &GripperModel) -> [f64; 6] {
     b
 }
 
+/// A cell that reaches into the sweep's union at one orientation: its centre relative to the
+/// sample (grasp frame), and its points' range in the orientation's list once turned.
+struct Active {
+    cell: usize,
+    centre: Vector,
+    points: Option<std::ops::Range<usize>>,
+}
+
+/// The cells near a sample at one orientation, their points turned on first use.
+struct Oriented<'a> {
+    cells: &'a Cells,
+    origin: Point,
+    /// World → grasp frame.
+    inv: Matrix3<f64>,
+    /// In order of x.
+    active: Vec<Active>,
+    turned: Vec<(Vector, bool)>,
+}
+
+impl Oriented<'_> {
+    /// The points of active cell `i` relative to the sample (grasp frame), and whether each
+    /// is the target's.
+    fn points(&mut self, i: usize) -> &[(Vector, bool)] {
+        let range = match &self.active[i].points {
+            Some(r) => r.clone(),
+            None => {
+                let first = self.turned.len();
+                let (points, on_target) = self.cells.points_of(self.active[i].cell);
+                let (inv, origin) = (self.inv, self.origin);
+                self.turned.extend(points.iter().zip(on_target).map(|(p, t)| (inv * (p - origin), *t)));
+                let r = first..self.turned.len();
+                self.active[i].points = Some(r.clone());
+                r
+            }
+        };
+        &self.turned[range]
+    }
+}
+
+/// How far gripper `m` (bounds `b`), starting with the sample at `x = back`, moves along its
+/// approach before it touches a target point or comes within `clearance` of another (at most
+/// `travel`: `∞` when nothing is ahead); `None` when a point is inside a part at the start.
+/// `o` holds the cells (radius `rc`) in order of x. Exactly the per-point sweep: cells only
+/// skip points that cannot matter.
+fn sweep(
+    m: &GripperModel,
+    b: &[f64; 6],
+    back: f64,
+    travel: f64,
+    rc: f64,
+    clearance: f64,
+    o: &mut Oriented<'_>,
+) -> Option<f64> {
+    let aligned = m.parts.iter().all(|part| {
+        let r = &part.pose.rotation;
+        r.i == 0.0 && r.j == 0.0 && r.k == 0.0
+    });
+    // The farthest front face of any part at the start.
+    let front = m.parts.iter().flat_map(|part| part.corners()).map(|c| c.x).fold(f64::NEG_INFINITY, f64::max);
+    let mut advance = f64::INFINITY;
+    for i in 0..o.active.len() {
+        let centre = o.active[i].centre;
+        let c = Point::new(centre.x + back, centre.y, centre.z);
+        // Nothing of the cell within the swept bounds.
+        if c.y < b[2] - rc || c.y > b[3] + rc || c.z < b[4] - rc || c.z > b[5] + rc || c.x < b[0] - rc {
+            continue;
+        }
+        // Wholly ahead of every part, and no nearer than the contact found so far (or the
+        // travel): neither it nor any later cell changes the result.
+        let ahead = c.x - rc - front;
+        if ahead > 0.0 && ahead - clearance >= advance.min(travel) {
+            break;
+        }
+        if c.x > b[1] + travel + rc {
+            break;
+        }
+        // The parts whose swept cross-section the cell reaches (all, for turned boxes); a cell
+        // wholly inside an axis-aligned part at the start collides.
+        let mut near = [true; 3];
+        if aligned {
+            for (k, part) in m.parts.iter().enumerate() {
+                let (o, h) = (part.pose.translation.vector, part.half);
+                let (dy, dz) = ((c.y - o.y).abs(), (c.z - o.z).abs());
+                near[k] = dy <= h.y + rc && dz <= h.z + rc;
+                if (c.x - o.x).abs() <= h.x - rc && dy <= h.y - rc && dz <= h.z - rc {
+                    return None;
+                }
+            }
+            if !near.iter().any(|n| *n) {
+                continue;
+            }
+        }
+        for (r, on_target) in o.points(i) {
+            let q = Point::new(r.x + back, r.y, r.z);
+            if !(q.y >= b[2] && q.y <= b[3] && q.z >= b[4] && q.z <= b[5] && q.x >= b[0] && q.x <= b[1] + travel) {
+                continue;
+            }
+            for (part, _) in m.parts.iter().zip(near).filter(|(_, n)| *n) {
+                if let Some((lo, hi)) = part.sweep_interval(&q) {
+                    if lo <= 0.0 && hi >= 0.0 {
+                        return None;
+                    }
+                    if lo > 0.0 {
+                        // An obstacle (the ground, a neighbour) stops the gripper short.
+                        advance = advance.min(if *on_target { lo } else { lo - clearance });
+                    }
+                }
+            }
+        }
+    }
+    Some(advance)
+}
+
+/// The target points in the closing region of `m` with the sample at `x = at` (grasp frame),
+/// and whether a point of something else is in it (counting stops there).
+fn enclosed(m: &GripperModel, at: f64, rc: f64, o: &mut Oriented<'_>) -> (usize, bool) {
+    let corners = m.closing.corners();
+    let (lo, hi) =
+        corners.iter().fold((Vector::repeat(f64::INFINITY), Vector::repeat(f64::NEG_INFINITY)), |(l, h), q| {
+            (l.inf(&q.coords), h.sup(&q.coords))
+        });
+    let mut inside = 0;
+    for i in 0..o.active.len() {
+        let c = o.active[i].centre + Vector::x() * at;
+        if (0..3).any(|k| c[k] < lo[k] - rc || c[k] > hi[k] + rc) {
+            continue;
+        }
+        for (r, on_target) in o.points(i) {
+            if m.closing.contains(&Point::new(r.x + at, r.y, r.z)) {
+                if !*on_target {
+                    return (inside, true);
+                }
+                inside += 1;
+            }
+        }
+    }
+    (inside, false)
+}
+
+/// Edge of the cells detection buckets the cloud in, m: about 25 points of a 2 cm surface.
+const CELL: f64 = 0.1;
+
+/// The planning cloud bucketed in cubic cells, each cell's points contiguous, with an index
+/// over the cells' centres.
+struct Cells {
+    centres: Vec<Point>,
+    /// Each cell's points: `start..end` in `points`.
+    ranges: Vec<(usize, usize)>,
+    points: Vec<Point>,
+    on_target: Vec<bool>,
+    index: PointIndex,
+    /// Every point of a cell lies within this of its centre.
+    radius: f64,
+}
+
+impl Cells {
+    /// `all` bucketed by cells of edge `edge`; its first `nt` points are the target's.
+    fn new(all: &[Point], nt: usize, edge: f64) -> Option<Self> {
+        let key = |p: &Point| [(p.x / edge).floor() as i64, (p.y / edge).floor() as i64, (p.z / edge).floor() as i64];
+        let mut order: Vec<usize> = (0..all.len()).collect();
+        order.sort_by_key(|&i| key(&all[i]));
+        let (mut centres, mut ranges) = (Vec::new(), Vec::new());
+        let mut start = 0;
+        for k in 1..=order.len() {
+            if k == order.len() || key(&all[order[k]]) != key(&all[order[start]]) {
+                let c = key(&all[order[start]]);
+                centres.push(Point::new(
+                    (c[0] as f64 + 0.5) * edge,
+                    (c[1] as f64 + 0.5) * edge,
+                    (c[2] as f64 + 0.5) * edge,
+                ));
+                ranges.push((start, k));
+                start = k;
+            }
+        }
+        Some(Cells {
+            index: PointIndex::new(&centres)?,
+            centres,
+            ranges,
+            points: order.iter().map(|&i| all[i]).collect(),
+            on_target: order.iter().map(|&i| i < nt).collect(),
+            radius: edge * 3f64.sqrt() / 2.0 + 1e-9,
+        })
+    }
+
+    /// The points of cell `c` and whether each is the target's.
+    fn points_of(&self, c: usize) -> (&[Point], &[bool]) {
+        let (a, b) = self.ranges[c];
+        (&self.points[a..b], &self.on_target[a..b])
+    }
+}
+
 /// The sweep's extent, the same at every sample: each model starts with the sample at
 /// `x = back` (its jaw tips `stand_off` before it) and travels until its palm's front reaches it.
 struct Sweep {
@@ -326,10 +516,8 @@ impl Sweep {
 /// What every sample's search reads.
 struct Context<'a> {
     target: &'a PointCloud,
-    /// Target points, then obstacles.
-    all: &'a [Point],
-    nt: usize,
-    index: &'a PointIndex,
+    /// Target points and obstacles.
+    cells: &'a Cells,
     frames_index: &'a PointIndex,
     models: &'a [GripperModel],
     bounds: &'a [[f64; 6]],
@@ -353,84 +541,46 @@ impl Context<'_> {
         out.frames += 1;
         // One neighbourhood for every hypothesis here: the farthest corner of the swept union.
         let union = &self.sweep.union;
-        let near = self.index.within(&frame.origin, self.sweep.radius);
-        let rel: Vec<Vector> = near.iter().map(|&i| self.all[i] - frame.origin).collect();
+        let cells = self.cells;
+        let rc = cells.radius;
+        // The cells that can hold a point of the union at any orientation, relative to the sample.
+        let near: Vec<(usize, Vector)> = cells
+            .index
+            .within(&frame.origin, self.sweep.radius + rc)
+            .into_iter()
+            .map(|c| (c, cells.centres[c] - frame.origin))
+            .collect();
         let (backs, travels) = (&self.sweep.backs, &self.sweep.travels);
-        let mut turned: Vec<(Vector, bool)> = Vec::with_capacity(rel.len());
-        let mut local: Vec<(Point, bool)> = Vec::with_capacity(rel.len());
+        let mut o =
+            Oriented { cells, origin: frame.origin, inv: Matrix3::identity(), active: Vec::new(), turned: Vec::new() };
         for turn in self.turns {
             let rotation = grasp_rotation(&frame, turn);
-            let inv = rotation.inverse().to_rotation_matrix().into_inner();
-            let (rx, ry, rz) = (inv.row(0).transpose(), inv.row(1).transpose(), inv.row(2).transpose());
-            // Each point turned once per orientation, relative to the sample; the union's
-            // thinnest side (across the jaws' width) first, so most points cost one dot product.
-            turned.clear();
-            for (k, r) in rel.iter().enumerate() {
-                let z = rz.dot(r);
-                if z < union[4] || z > union[5] {
-                    continue;
-                }
-                let y = ry.dot(r);
-                if y < union[2] || y > union[3] {
-                    continue;
-                }
-                let x = rx.dot(r);
-                if x >= union[0] && x <= union[1] {
-                    turned.push((Vector::new(x, y, z), near[k] < self.nt));
+            o.inv = rotation.inverse().to_rotation_matrix().into_inner();
+            // Each cell turned once per orientation; the points of those reaching into the
+            // union only when a sweep needs them: the same points as turning every point, a
+            // fraction of the work.
+            o.turned.clear();
+            o.active.clear();
+            for (c, centre) in &near {
+                let q = o.inv * centre;
+                let outside = (0..3).any(|k| q[k] < union[2 * k] - rc || q[k] > union[2 * k + 1] + rc);
+                if !outside {
+                    o.active.push(Active { cell: *c, centre: q, points: None });
                 }
             }
+            // Nearest the palm first: the sweep's bound can then stop early.
+            o.active.sort_unstable_by(|a, b| a.centre.x.total_cmp(&b.centre.x));
             for (((m, b), back), travel) in self.models.iter().zip(self.bounds).zip(backs).zip(travels) {
                 let (back, travel) = (*back, *travel);
                 out.tried += 1;
-                // In the start frame: the sample at x = back. Only points in the parts' swept
-                // bounding box can be touched or enclosed.
-                // The sweep, point by point: the first contact ahead, or a collision at the
-                // start (most hypotheses end there, so stop at the first such point).
-                local.clear();
-                let mut advance = f64::INFINITY;
-                let mut collides = false;
-                // An obstacle (the ground, a neighbour) stops the gripper `clearance` short.
-                let stop = |lo: f64, on_target: bool| if on_target { lo } else { lo - p.clearance };
-                'points: for (r, on_target) in &turned {
-                    let q = Point::new(r.x + back, r.y, r.z);
-                    if !(q.y >= b[2]
-                        && q.y <= b[3]
-                        && q.z >= b[4]
-                        && q.z <= b[5]
-                        && q.x >= b[0]
-                        && q.x <= b[1] + travel)
-                    {
-                        continue;
-                    }
-                    for part in &m.parts {
-                        if let Some((lo, hi)) = part.sweep_interval(&q) {
-                            if lo <= 0.0 && hi >= 0.0 {
-                                collides = true;
-                                break 'points;
-                            }
-                            if lo > 0.0 {
-                                advance = advance.min(stop(lo, *on_target));
-                            }
-                        }
-                    }
-                    local.push((q, *on_target));
-                }
-                if collides {
+                // In the start frame the sample is at x = back. The first contact ahead, or a
+                // collision at the start (most hypotheses end there).
+                let Some(advance) = sweep(m, b, back, travel, rc, p.clearance, &mut o) else {
                     out.start_collides += 1;
                     continue;
-                }
+                };
                 let d = advance.min(travel).max(0.0);
-                let (mut inside, mut foreign) = (0, false);
-                for (q, on_target) in &local {
-                    if m.closing.contains(&(q - Vector::x() * d)) {
-                        if *on_target {
-                            inside += 1;
-                        } else {
-                            foreign = true;
-                            break;
-                        }
-                    }
-                }
+                let (inside, foreign) = enclosed(m, back - d, rc, &mut o);
                 let start =
                     Pose::from_parts(Translation3::from(frame.origin.coords - rotation * Vector::x() * back), rotation);
                 let pose = start * Pose::translation(d, 0.0, 0.0);
@@ -541,6 +691,76 @@ pub(crate) mod tests {
             let m = GripperModel::with_jaws(&g, h.aperture, p.jaws).unwrap();
             assert!(!f.crossed_by(&m, &h.pose));
         }
+    }
+
+    #[test]
+    fn the_cell_sweep_finds_what_sweeping_every_point_finds() {
+        use rand::{Rng, SeedableRng};
+        let g = MachineDescription::heap().unwrap().gripper;
+        let mut rng = rand_chacha::ChaCha8Rng::seed_from_u64(3);
+        let (mut collided, mut swept) = (0, 0);
+        for case in 0..600 {
+            // A random cloud, some of it "target", and a random orientation at a random sample.
+            let n = rng.random_range(10..400);
+            let all: Vec<Point> = (0..n)
+                .map(|_| {
+                    Point::new(rng.random_range(-2.0..2.0), rng.random_range(-2.0..2.0), rng.random_range(-1.0..1.0))
+                })
+                .collect();
+            let nt = n / 2;
+            let cells = Cells::new(&all, nt, CELL).unwrap();
+            let m = GripperModel::new(&g, [1.8, 1.2, 0.6][case % 3]).unwrap();
+            let b = part_bounds(&m);
+            let sweep_of = Sweep::new(std::slice::from_ref(&m), std::slice::from_ref(&b), 0.05);
+            let (back, travel) = (sweep_of.backs[0], sweep_of.travels[0]);
+            let origin = Point::new(rng.random_range(-0.5..0.5), rng.random_range(-0.5..0.5), 0.0);
+            let r = Rotation::from_euler_angles(
+                rng.random_range(-3.0..3.0),
+                rng.random_range(-3.0..3.0),
+                rng.random_range(-3.0..3.0),
+            );
+            let inv = r.inverse().to_rotation_matrix().into_inner();
+            let mut o = Oriented { cells: &cells, origin, inv, active: Vec::new(), turned: Vec::new() };
+            for c in 0..cells.centres.len() {
+                o.active.push(Active { cell: c, centre: inv * (cells.centres[c] - origin), points: None });
+            }
+            o.active.sort_unstable_by(|a, b| a.centre.x.total_cmp(&b.centre.x));
+            let got = sweep(&m, &b, back, travel, cells.radius, 0.015, &mut o).map(|a| a.min(travel));
+            // Every point, no cells.
+            let mut want = Some(f64::INFINITY);
+            for (i, p) in all.iter().enumerate() {
+                let q = Point::from(inv * (p - origin) + Vector::x() * back);
+                for part in &m.parts {
+                    if let Some((lo, hi)) = part.sweep_interval(&q) {
+                        if lo <= 0.0 && hi >= 0.0 {
+                            want = None;
+                        } else if lo > 0.0 {
+                            want = want.map(|w| w.min(if i < nt { lo } else { lo - 0.015 }));
+                        }
+                    }
+                }
+                if want.is_none() {
+                    break;
+                }
+            }
+            let want = want.map(|w| w.min(travel));
+            assert_eq!(got.is_none(), want.is_none(), "case {case}: {got:?} vs {want:?}");
+            if let (Some(a), Some(w)) = (got, want) {
+                swept += 1;
+                assert!((a - w).abs() < 1e-12, "case {case}: {a} vs {w}");
+                let d = a.max(0.0);
+                let (inside, foreign) = enclosed(&m, back - d, cells.radius, &mut o);
+                let local = |i: usize| Point::from(inv * (all[i] - origin) + Vector::x() * (back - d));
+                let all_in: Vec<usize> = (0..n).filter(|&i| m.closing.contains(&local(i))).collect();
+                assert_eq!(foreign, all_in.iter().any(|&i| i >= nt), "case {case}");
+                if !foreign {
+                    assert_eq!(inside, all_in.len(), "case {case}");
+                }
+            } else {
+                collided += 1;
+            }
+        }
+        assert!(collided > 20 && swept > 20, "{collided} collided, {swept} swept");
     }
 
     #[test]

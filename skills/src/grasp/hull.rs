@@ -7,7 +7,6 @@
 
 use nalgebra::{SMatrix, SVector};
 use rand::{Rng, SeedableRng};
-use std::collections::HashMap;
 
 /// A point in 6-D.
 pub type W6 = SVector<f64, 6>;
@@ -67,19 +66,27 @@ pub fn hull(points: &[W6]) -> Result<Vec<Facet>, HullError> {
         if visible.is_empty() {
             continue;
         }
-        // Horizon ridges: those of exactly one visible facet.
-        let mut ridges: HashMap<[usize; 5], usize> = HashMap::new();
-        for &f in &visible {
-            for drop in 0..6 {
-                *ridges.entry(ridge(&facets[f].vertices, drop)).or_insert(0) += 1;
-            }
-        }
+        // Horizon ridges: those of exactly one visible facet (sorted, so equal ridges are
+        // neighbours: cheaper than hashing them, and in a fixed order).
+        let mut ridges: Vec<[usize; 5]> = visible
+            .iter()
+            .flat_map(|&f| (0..6).map(move |drop| (f, drop)))
+            .map(|(f, d)| ridge(&facets[f].vertices, d))
+            .collect();
+        ridges.sort_unstable();
         let mut keep = vec![true; facets.len()];
         for &f in &visible {
             keep[f] = false;
         }
         let mut next: Vec<Facet> = facets.into_iter().zip(keep).filter(|(_, k)| *k).map(|(f, _)| f).collect();
-        for (r, n) in ridges {
+        let mut k = 0;
+        while k < ridges.len() {
+            let r = ridges[k];
+            let mut n = 1;
+            while k + n < ridges.len() && ridges[k + n] == r {
+                n += 1;
+            }
+            k += n;
             if n == 1 {
                 let v = [r[0], r[1], r[2], r[3], r[4], i];
                 if let Some(f) = facet(&p, v, &inside) {
