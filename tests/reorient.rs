@@ -59,7 +59,7 @@ fn stones_that_cannot_be_placed_directly_are_reoriented_into_stable_poses() {
                         .fold(f64::INFINITY, f64::min),
                 };
                 let rolling = cairn_drivers::format::scenario::Physics::default().rolling_damping;
-                let as_simulated = SettleParams { damping: (rolling, 0.0), ..SettleParams::default() };
+                let as_simulated = SettleParams { damping: (rolling, 0.0), confirm: None, ..SettleParams::default() };
                 let again = settle(&case.stone, &r.intermediate, &ground, &[], &as_simulated).unwrap();
                 let moved = (again.pose.translation.vector - r.intermediate.translation.vector).norm();
                 let turned = again.pose.rotation.angle_to(&r.intermediate.rotation);

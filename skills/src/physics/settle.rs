@@ -31,6 +31,11 @@ pub struct SettleParams {
     /// rounded boulder on flat ground otherwise rocks for tens of seconds. A rest pose is a
     /// rest pose whatever the damping: the tests re-release settled stones without it.
     pub damping: (f64, f64),
+    /// Angular and linear damping of a second release from the rest found (the simulator's
+    /// rolling resistance while a stone rests: (1, 0)), settled until it stays; `None` skips
+    /// it. Heavy damping slows a stone that is toppling off a seat enough to pass for still:
+    /// two placements of the build tipped over in the simulator from seats found so.
+    pub confirm: Option<(f64, f64)>,
 }
 
 impl Default for SettleParams {
@@ -43,6 +48,7 @@ impl Default for SettleParams {
             max_time: 20.0,
             friction: f64::from(physics::STONE_FRICTION),
             damping: (5.0, 1.0),
+            confirm: Some((1.0, 0.0)),
         }
     }
 }
@@ -76,8 +82,26 @@ pub enum SettleError {
 }
 
 /// Drops `stone` from `release` onto `terrain` among `fixed` stones (held where they are),
-/// and steps until it sleeps.
+/// and steps until it sleeps; then, with `p.confirm`, releases it again from there with that
+/// damping until it stays.
 pub fn settle(
+    stone: &Stone,
+    release: &Pose,
+    terrain: &Terrain,
+    fixed: &[(&Stone, Pose)],
+    p: &SettleParams,
+) -> Result<Settled, SettleError> {
+    let first = settle_once(stone, release, terrain, fixed, p)?;
+    let Some(damping) = p.confirm else { return Ok(first) };
+    let again = settle_once(stone, &first.pose, terrain, fixed, &SettleParams { damping, confirm: None, ..p.clone() })?;
+    Ok(Settled {
+        pose: again.pose,
+        time: first.time + again.time,
+        travel: (again.pose.translation.vector - release.translation.vector).norm(),
+    })
+}
+
+fn settle_once(
     stone: &Stone,
     release: &Pose,
     terrain: &Terrain,
@@ -165,7 +189,7 @@ mod tests {
             let low = lowest(&stone, &s.pose);
             assert!((low - 0.2).abs() < 0.02, "seed {seed}: lowest at {low}");
             // Stable: released again from where it rests, it stays.
-            let undamped = SettleParams { damping: (0.0, 0.0), ..SettleParams::default() };
+            let undamped = SettleParams { damping: (0.0, 0.0), confirm: None, ..SettleParams::default() };
             let again = settle(&stone, &s.pose, &flat, &[], &undamped).unwrap();
             let moved = (again.pose.translation.vector - s.pose.translation.vector).norm();
             let turned = again.pose.rotation.angle_to(&s.pose.rotation);

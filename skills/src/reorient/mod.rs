@@ -615,16 +615,17 @@ fn flip_grasp(
             *reasons.entry("jaws in the ground at the release").or_default() += 1;
             continue;
         };
-        let c = force_closure(&mesh, &t_stone_grasp.inverse(), &Point::origin(), rho, g, &model, &p.grasp.closure);
-        if !(c.force_closed() && c.epsilon >= p.grasp.min_epsilon) {
-            *reasons.entry("not force-closed").or_default() += 1;
-            continue;
-        }
+        // Reachability first: a few microseconds against the force-closure test's hull.
         let lifted = |pose: &Pose, h: f64| Pose::translation(0.0, 0.0, h) * pose * t_stone_grasp;
         let poses =
             [lifted(zone_pose, 0.0), lifted(zone_pose, p.lift), lifted(release, p.lift), lifted(release, raise)];
         if poses.iter().any(|t| !ik.reachable(t)) {
             *reasons.entry("unreachable").or_default() += 1;
+            continue;
+        }
+        let c = force_closure(&mesh, &t_stone_grasp.inverse(), &Point::origin(), rho, g, &model, &p.grasp.closure);
+        if !(c.force_closed() && c.epsilon >= p.grasp.min_epsilon) {
+            *reasons.entry("not force-closed").or_default() += 1;
             continue;
         }
         let f = FlipGrasp {

@@ -120,8 +120,12 @@ pub fn generate(p: &BuildParams) -> Result<Build, String> {
                 let r = Rotation::from_axis_angle(&axis, rng.random_range(0.0..std::f64::consts::TAU));
                 let release = Pose::from_parts(nalgebra::Translation3::new(x, y, s.bounding_radius() + 0.05), r);
                 // The simulator's rolling resistance, no more: at rest here is at rest there.
-                let free =
-                    SettleParams { damping: (physics.rolling_damping, 0.0), max_time: 30.0, ..SettleParams::default() };
+                let free = SettleParams {
+                    damping: (physics.rolling_damping, 0.0),
+                    max_time: 30.0,
+                    confirm: None,
+                    ..SettleParams::default()
+                };
                 rest = settle(s, &release, &terrain, &[], &free).map_err(|e| e.to_string()).and_then(|st| {
                     let t = st.pose.translation.vector;
                     let near = current.iter().any(|(o, p): &(Stone, Option<Pose>)| {
@@ -264,7 +268,7 @@ mod tests {
             let b = generate(&BuildParams { seed, stones, ..BuildParams::default() }).unwrap();
             let stones = cairn_drivers::sim::world_stones(&b.scenario.world, &b.catalog).unwrap();
             let d = b.scenario.world.physics.rolling_damping;
-            let free = SettleParams { damping: (d, 0.0), max_time: 30.0, ..SettleParams::default() };
+            let free = SettleParams { damping: (d, 0.0), max_time: 30.0, confirm: None, ..SettleParams::default() };
             for (s, pose) in &stones {
                 let again = settle(s, pose, &b.scenario.world.terrain, &[], &free).unwrap();
                 let moved = (again.pose.translation.vector - pose.translation.vector).norm();
