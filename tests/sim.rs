@@ -177,11 +177,11 @@ fn a_resumed_driver_continues_the_same_world_and_clock() {
     drop(c);
     driver.stop();
     let (snap_now, q) = {
-        let v: serde_json::Value = serde_json::from_slice(&snap).unwrap();
-        (v["now"].as_f64().unwrap(), v["q"].clone())
+        let v: cairn_drivers::sim::machine::Snapshot = ciborium::from_reader(snap.as_slice()).unwrap();
+        (v.now, v.q)
     };
     assert!(snap_now >= 2.0);
-    assert!((q[0].as_f64().unwrap() - 0.3).abs() < 1e-9);
+    assert!((q[0] - 0.3).abs() < 1e-9);
     // A new driver from the snapshot, on a new session.
     let ep = free_loopback_endpoint().unwrap();
     let ds = LinkConfig::listening(&ep).open().unwrap();
@@ -204,7 +204,7 @@ fn a_resumed_driver_continues_the_same_world_and_clock() {
     assert!(first >= snap_now - 1e-9, "the clock went back: {first} < {snap_now}");
     c.wait_until(snap_now + 0.5, T).unwrap();
     let resumed_q = c.joints().unwrap().position;
-    assert!(resumed_q.iter().zip(q.as_array().unwrap()).all(|(a, b)| (a - b.as_f64().unwrap()).abs() < 1e-9));
+    assert!(resumed_q.iter().zip(&q).all(|(a, b)| (a - b).abs() < 1e-9));
     // The stone is where the snapshot left it (fallen and resting), not back in the air.
     let t = truth.lock().unwrap().clone().expect("truth published");
     let z = t.stones[0].pose.position.z;

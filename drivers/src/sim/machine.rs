@@ -110,13 +110,17 @@ impl SimMachine {
             estopped: self.estopped,
             world: &self.world,
         };
-        serde_json::to_vec(&snap).map_err(|e| format!("snapshot: {e}"))
+        // CBOR, not JSON: rapier's sets hold maps keyed by handle pairs, which JSON cannot
+        // write (a snapshot taken while such a map is filled failed: "key must be a string").
+        let mut out = Vec::new();
+        ciborium::into_writer(&snap, &mut out).map_err(|e| format!("snapshot: {e}"))?;
+        Ok(out)
     }
 
     /// The machine resumed from a snapshot written by [`Self::snapshot`]; returns it and the
     /// snapshot's simulated time.
     pub fn resume(machine: MachineDescription, bytes: &[u8]) -> Result<(Self, f64), String> {
-        let snap: Snapshot = serde_json::from_slice(bytes).map_err(|e| format!("snapshot: {e}"))?;
+        let snap: Snapshot = ciborium::from_reader(bytes).map_err(|e| format!("snapshot: {e}"))?;
         if snap.version != crate::wire::messages::VERSION {
             return Err(format!(
                 "snapshot version {}; this build reads {}",
