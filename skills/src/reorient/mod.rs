@@ -43,6 +43,7 @@ use crate::physics::{SettleError, SettleParams, settle};
 use cairn_drivers::format::scenario::Terrain;
 use cairn_drivers::geometry::{Point, Pose, Rotation, Vector};
 use cairn_drivers::machine::MachineDescription;
+use cairn_drivers::stone::Stone;
 use nalgebra::{Matrix3, Rotation3, Translation3, UnitQuaternion};
 use rand::{Rng, SeedableRng};
 use std::f64::consts::{FRAC_PI_4, FRAC_PI_8, PI};
@@ -320,7 +321,7 @@ fn intermediate_pose(
         // machine, as at the intermediate pose, the flip is a turn of the rotator; the two
         // ways set the stone down in the zone half a turn apart, and the arm may reach it
         // only one way.
-        let axes: Vec<Option<Vector>> = match flip_axis(case, &n0, &n1) {
+        let axes: Vec<Option<Vector>> = match flip_axis(&case.stone, &n0, &n1) {
             Some(a) => vec![Some(a), Some(-a)],
             None => vec![None],
         };
@@ -335,7 +336,7 @@ fn intermediate_pose(
             // the jaws to clear the ground.
             let flip = match axis {
                 None => None,
-                Some(a) => match flip_grasp(case, &zone_pose, &release, &a, zone, ik, machine, p) {
+                Some(a) => match flip_grasp(&case.stone, &zone_pose, &release, &a, zone, ik, machine, p) {
                     Ok((f, raise)) => {
                         release.translation.vector.z += raise;
                         Some((f, a))
@@ -414,15 +415,44 @@ fn intermediate_pose(
     Err(NoPlan::NoIntermediate { attempts, last })
 }
 
+/// The flip grasp planned again for a stone found at `zone_pose` in the flipping zone, not
+/// where `plan` set it down (it settles a little differently from the carry's release): from
+/// there to the plan's release orientation, so the intermediate pose stays the plan's. The
+/// grasp and the release pose (raised as far as the jaws need), or why there is none.
+pub fn replan_flip(
+    stone: &Stone,
+    zone_pose: &Pose,
+    plan: &ReorientPlan,
+    machine: &MachineDescription,
+    p: &ReorientParams,
+) -> Result<(FlipGrasp, Pose), String> {
+    let ik = ArmIk::new(machine).map_err(|e| e.to_string())?;
+    let ground_z = stone.mesh().vertices().iter().map(|v| (zone_pose * v).z).fold(f64::INFINITY, f64::min);
+    let fz = &machine.flipping_zone;
+    let centre = Point::new(fz.center[0], fz.center[1], ground_z);
+    let zone = Zone { centre, ground_z, cloud: ground_grid(centre.x, centre.y, ground_z, 2.2, 0.02) };
+    let n0 = zone_pose.rotation.inverse() * Vector::z();
+    let n1 = plan.release.rotation.inverse() * Vector::z();
+    let axis = flip_axis(stone, &n0, &n1).ok_or("the stone already lies as the flip would leave it")?;
+    let mut last = String::new();
+    for a in [axis, -axis] {
+        match flip_grasp(stone, zone_pose, &plan.release, &a, &zone, &ik, machine, p) {
+            Ok((f, raise)) => return Ok((f, Pose::translation(0.0, 0.0, raise) * plan.release)),
+            Err(e) => last = e,
+        }
+    }
+    Err(last)
+}
+
 /// The axis (stone frame) about which the stone turns from ground normal `n0` to `n1` (both
 /// in its frame), or none when they are within 10°. For a half turn, the stone's longest
 /// horizontal extent, so that the jaws close across the narrower side.
-fn flip_axis(case: &GraspCase, n0: &Vector, n1: &Vector) -> Option<Vector> {
+fn flip_axis(stone: &Stone, n0: &Vector, n1: &Vector) -> Option<Vector> {
     if n0.dot(n1).clamp(-1.0, 1.0).acos() < 10f64.to_radians() {
         return None;
     }
     n0.cross(n1).try_normalize(1e-6).or_else(|| {
-        let e = case.stone.extents();
+        let e = stone.extents();
         let long = if e.x >= e.y { Vector::x() } else { Vector::y() };
         (long - n0 * n0.dot(&long)).try_normalize(1e-6).or_else(|| n0.cross(&Vector::x()).try_normalize(1e-6))
     })
@@ -452,7 +482,7 @@ fn clear_of_ground(
 
 #[allow(clippy::too_many_arguments)] // the plan's parts, each once
 fn flip_grasp(
-    case: &GraspCase,
+    stone: &Stone,
     zone_pose: &Pose,
     release: &Pose,
     axis: &Vector,
@@ -478,15 +508,15 @@ fn flip_grasp(
         .collect::<Result<_, _>>()
         .map_err(|e| e.to_string())?;
     let reach = models.iter().map(GripperModel::reach).fold(0.0, f64::max);
-    let cloud = surface_cloud(&case.stone, &Pose::identity(), p.grasp.cloud.voxel, 3).map_err(|e| e.to_string())?;
+    let cloud = surface_cloud(stone, &Pose::identity(), p.grasp.cloud.voxel, 3).map_err(|e| e.to_string())?;
     let stone_pts = cloud.points;
     // The zone is flat: its ground is the plane z = ground_z, tested against the gripper's
     // corners (a grid of its points cost most of this search).
     let ground_z = zone.ground_z;
     // At the release, the heights tried above it.
     let raises = [0.0, 0.1, 0.2, 0.3, 0.4, 0.5];
-    let mesh = ray_mesh(case.stone.mesh()).ok_or("the stone's mesh is unusable for contact search")?;
-    let rho = case.stone.mass_properties().radius_of_gyration();
+    let mesh = ray_mesh(stone.mesh()).ok_or("the stone's mesh is unusable for contact search")?;
+    let rho = stone.mass_properties().radius_of_gyration();
     let radius = stone_pts.iter().map(|q| q.coords.norm()).fold(0.0, f64::max);
     let mut reasons: std::collections::BTreeMap<&'static str, usize> = Default::default();
     // Why the jaws of `model` at `t_stone_grasp` (stone at the zone pose) do not hold enough
@@ -577,7 +607,7 @@ fn flip_grasp(
     // Then detection's own hypotheses at the zone pose (ground as the obstacle) whose
     // approach lies within 20° of the middle plane and within π/4 below horizontal, any
     // closing direction: the lines are few, detection finds the places where the jaws fit.
-    if let Ok(target) = surface_cloud(&case.stone, zone_pose, p.grasp.cloud.voxel, 5) {
+    if let Ok(target) = surface_cloud(stone, zone_pose, p.grasp.cloud.voxel, 5) {
         let dp = DetectParams { samples: 400, ..p.grasp.detect.clone() };
         if let Ok(d) = detect(&target, &zone.cloud, None, g, &dp) {
             let m_world = zone_pose.rotation * m;

@@ -14,7 +14,7 @@ use crate::motion::Load;
 use crate::perception::icp::IcpParams;
 use crate::perception::identify::Model;
 use crate::perception::in_hand::refine_in_hand;
-use crate::reorient::{ReorientParams, ReorientPlan, StonePlan, plan_stone};
+use crate::reorient::{FlipGrasp, ReorientParams, ReorientPlan, StonePlan, plan_stone, replan_flip};
 use cairn_drivers::geometry::{Point, Pose, Vector};
 use cairn_drivers::machine::JointState;
 use cairn_drivers::stone::{Stone, StoneId};
@@ -429,26 +429,7 @@ impl Site {
     /// The grasp that turns the stone over, releasing it at the plan's release pose; `None`
     /// when the plan needs no flip.
     pub fn flip_grasps(&self, r: &Reorientation) -> Option<Grasps> {
-        let f = r.plan.flip.as_ref()?;
-        let g = PlannedGrasp {
-            t_stone_grasp: f.t_stone_grasp,
-            aperture: f.aperture,
-            approach_aperture: f.aperture,
-            angle: f.angle,
-            costs: r.plan.nominal.costs,
-            tier: r.plan.nominal.tier,
-            epsilon: Some(f.epsilon),
-            probability: None,
-        };
-        let plan = GraspPlan { grasps: vec![g], ..r.plan.placement.clone() };
-        Some(Grasps {
-            stone: r.stone.clone(),
-            plan: Arc::new(plan),
-            next: 0,
-            target: r.plan.release,
-            placement: default_placement(),
-            kind: AttemptKind::Flip,
-        })
+        Some(flip_grasps_of(r, r.plan.flip.as_ref()?, r.plan.release))
     }
 
     /// Approaches, closes and lifts by the current grasp (or, when the arm cannot move to
@@ -788,7 +769,30 @@ impl Site {
         self.scan(c)?;
         self.localize(&r.stone)?;
         match self.flip_grasps(r) {
-            Some(g) => {
+            Some(mut g) => {
+                // Set down off the planned zone pose (the carry's release lets it settle its
+                // own way), the planned flip grasp may not fit: plan it for where it lies.
+                let (pose, stone) = {
+                    let scene = self.scene();
+                    (scene.loose_pose(&r.stone), scene.stone(&r.stone).cloned())
+                };
+                if let (Some(pose), Some(stone)) = (pose, stone) {
+                    let off = (pose.translation.vector - r.plan.zone.translation.vector).norm() > 0.02
+                        || pose.rotation.angle_to(&r.plan.zone.rotation) > 3f64.to_radians();
+                    if off {
+                        let m = &self.excavator.machine;
+                        match replan_flip(&stone, &pose, &r.plan, m, &self.config.reorient) {
+                            Ok((f, release)) => {
+                                tracing::info!(
+                                    stone = r.stone.as_str(),
+                                    "flip grasp planned again where the stone lies"
+                                );
+                                g = flip_grasps_of(r, &f, release);
+                            }
+                            Err(e) => tracing::info!(stone = r.stone.as_str(), "flip grasp not planned again: {e}"),
+                        }
+                    }
+                }
                 self.execute_grasp(&g, c)?;
                 self.carry(c)?;
                 self.place(c)
@@ -892,5 +896,28 @@ impl Site {
     /// Stops the machine (a node was halted).
     pub fn stop(&self) {
         self.excavator.stop();
+    }
+}
+
+/// Flip grasp `f` as the list ExecuteGrasp goes down, the stone released at `release`.
+fn flip_grasps_of(r: &Reorientation, f: &FlipGrasp, release: Pose) -> Grasps {
+    let g = PlannedGrasp {
+        t_stone_grasp: f.t_stone_grasp,
+        aperture: f.aperture,
+        approach_aperture: f.aperture,
+        angle: f.angle,
+        costs: r.plan.nominal.costs,
+        tier: r.plan.nominal.tier,
+        epsilon: Some(f.epsilon),
+        probability: None,
+    };
+    let plan = GraspPlan { grasps: vec![g], ..r.plan.placement.clone() };
+    Grasps {
+        stone: r.stone.clone(),
+        plan: Arc::new(plan),
+        next: 0,
+        target: release,
+        placement: default_placement(),
+        kind: AttemptKind::Flip,
     }
 }
