@@ -101,6 +101,63 @@ pub fn settle(
     })
 }
 
+/// How far each of `moving` — released where it is, free — moves and turns over `seconds`
+/// of simulated time among `fixed` stones on `terrain`, damped by `p.confirm` (the
+/// simulator's rolling resistance; else `p.damping`): whether a group of stones stands as the
+/// simulator will have it, the stones under a new one free to rock as they are there.
+pub fn drift(
+    moving: &[(&Stone, Pose)],
+    fixed: &[(&Stone, Pose)],
+    terrain: &Terrain,
+    seconds: f64,
+    p: &SettleParams,
+) -> Result<Vec<(f64, f64)>, SettleError> {
+    if !(p.dt > 0.0 && p.dt.is_finite() && seconds.is_finite() && seconds >= 0.0) {
+        return Err(SettleError::Invalid("dt must be positive, the time finite".into()));
+    }
+    let friction = p.friction as f32;
+    let damping = p.confirm.unwrap_or(p.damping);
+    let mut w = fixed_world(terrain, fixed, p)?;
+    let mut bodies = Vec::new();
+    for (s, pose) in moving {
+        if !pose.to_homogeneous().iter().all(|v| v.is_finite()) {
+            return Err(SettleError::Invalid("a pose is not finite".into()));
+        }
+        let b = w.insert_body(
+            RigidBodyBuilder::dynamic()
+                .pose(to_glam_pose(pose))
+                .angular_damping(damping.0 as f32)
+                .linear_damping(damping.1 as f32),
+        );
+        w.insert_collider(physics::stone_collider(s).friction(friction), Some(b));
+        bodies.push((b, *pose));
+    }
+    for _ in 0..(seconds / p.dt).ceil() as usize {
+        w.step();
+    }
+    Ok(bodies
+        .iter()
+        .map(|(b, start)| {
+            let now = from_glam_pose(w.bodies[*b].position());
+            ((now.translation.vector - start.translation.vector).norm(), now.rotation.angle_to(&start.rotation))
+        })
+        .collect())
+}
+
+/// A rapier world with the ground and the `fixed` stones (held where they are).
+fn fixed_world(terrain: &Terrain, fixed: &[(&Stone, Pose)], p: &SettleParams) -> Result<PhysicsWorld, SettleError> {
+    let friction = p.friction as f32;
+    let mut w = physics::world(p.dt, p.iterations);
+    let (gb, gc) = physics::ground(terrain).map_err(SettleError::Ground)?;
+    let g = w.insert_body(gb);
+    w.insert_collider(gc.friction(friction), Some(g));
+    for (s, pose) in fixed {
+        let b = w.insert_body(RigidBodyBuilder::fixed().pose(to_glam_pose(pose)));
+        w.insert_collider(physics::stone_collider(s).friction(friction), Some(b));
+    }
+    Ok(w)
+}
+
 fn settle_once(
     stone: &Stone,
     release: &Pose,
@@ -115,14 +172,7 @@ fn settle_once(
         return Err(SettleError::Invalid("dt must be positive, max_time finite, still_for not negative".into()));
     }
     let friction = p.friction as f32;
-    let mut w = physics::world(p.dt, p.iterations);
-    let (gb, gc) = physics::ground(terrain).map_err(SettleError::Ground)?;
-    let g = w.insert_body(gb);
-    w.insert_collider(gc.friction(friction), Some(g));
-    for (s, pose) in fixed {
-        let b = w.insert_body(RigidBodyBuilder::fixed().pose(to_glam_pose(pose)));
-        w.insert_collider(physics::stone_collider(s).friction(friction), Some(b));
-    }
+    let mut w = fixed_world(terrain, fixed, p)?;
     let body = w.insert_body(
         RigidBodyBuilder::dynamic()
             .pose(to_glam_pose(release))
