@@ -10,6 +10,11 @@
 //! The rolls are ours: on flat faces the axis of least curvature is arbitrary, and with it the
 //! closing direction; a stone set between wall neighbours must be gripped closing across the
 //! wall, which turns about y and z alone would find only by chance.
+//!
+//! The sweep is exact per point, but not over every point: the cloud is bucketed in 10 cm
+//! cells; at each orientation a cell is turned as a whole, and its points only when a sweep
+//! can reach them, nearest the palm first — a cell inside a part at the start is a collision
+//! at once, and the sweep ends where nothing further ahead can touch sooner.
 
 use super::frames::{LocalFrame, local_frame, sample_indices};
 use super::gripper::{GripperError, GripperModel, Jaws};
