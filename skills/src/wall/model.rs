@@ -275,6 +275,17 @@ impl SceneModel {
         self.catalog.get(id)
     }
 
+    /// A placed stone that stone `id`, lying at `at`, may touch: their centres closer across
+    /// the ground than their bounding radii and 10 cm together.
+    pub fn placed_beside(&self, id: &StoneId, at: &Pose) -> Option<&StoneId> {
+        let r = self.stone(id)?.bounding_radius();
+        self.stones.iter().find_map(|(other, w)| {
+            let (Whereabouts::Placed { pose }, Some(o)) = (w, self.stone(other)) else { return None };
+            let d = (pose.translation.vector - at.translation.vector).xy().norm();
+            (other != id && d < r + o.bounding_radius() + 0.1).then_some(other)
+        })
+    }
+
     /// Where the stone is believed to lie loose.
     pub fn loose_pose(&self, id: &StoneId) -> Option<Pose> {
         match self.stones.get(id) {
@@ -601,5 +612,13 @@ mod tests {
         m.apply(Update::Placed(id.clone(), desired));
         assert!(matches!(&m.outcomes[0], Outcome::Failed(w) if w == "why"));
         assert_eq!(m.stones.get(&id), Some(&Whereabouts::Placed { pose: desired }), "in the wall as built");
+        // Another stone lying against it is beside the wall; one in the dump is not.
+        let other = m.plan.stones[1].id.value.clone();
+        let r = m.stone(&id).unwrap().bounding_radius() + m.stone(&other).unwrap().bounding_radius();
+        let against = Pose::translation(desired.translation.x + r * 0.9, desired.translation.y, 0.3);
+        assert_eq!(m.placed_beside(&other, &against), Some(&id));
+        let apart = Pose::translation(desired.translation.x + r + 0.5, desired.translation.y, 0.3);
+        assert_eq!(m.placed_beside(&other, &apart), None);
+        assert_eq!(m.placed_beside(&id, &desired), None, "not beside itself");
     }
 }

@@ -342,10 +342,25 @@ impl Site {
         Ok((k, scene.grasp_case(k).map_err(|e| e.to_string())?))
     }
 
+    /// A loose stone lying against a placed one (fallen off the wall, or set down beside it
+    /// after a slip) is not grasped there: its grasps, and the stone they close on, took
+    /// placed stones with them — up to several metres, in three builds of seed 1 — while the
+    /// stone itself can be left where it lies. Dump and flipping-zone stones lie metres away.
+    fn against_the_wall(&self, id: &StoneId, pick: &Pose) -> Result<(), String> {
+        match self.scene().placed_beside(id, pick) {
+            Some(other) => Err(format!(
+                "it lies against the wall, beside `{}` (grasping it there would disturb the wall)",
+                other.as_str()
+            )),
+            None => Ok(()),
+        }
+    }
+
     /// Plans grasps for placing a stone where it lies now: the ranked grasps, or the reason
     /// there are none (the trigger for reorientation).
     pub fn plan_grasp(&self, id: &StoneId) -> Result<Grasps, String> {
         let (_, case) = self.case(id)?;
+        self.against_the_wall(id, &case.pick)?;
         self.failed_before(id, false, &case)?;
         let t = Instant::now();
         let plan = case.plan(&self.excavator.machine.gripper, &self.config.grasp);
@@ -369,6 +384,7 @@ impl Site {
     /// Plans a reorientation for a stone with no direct grasp.
     pub fn plan_reorientation(&self, id: &StoneId) -> Result<Reorientation, String> {
         let (_, case) = self.case(id)?;
+        self.against_the_wall(id, &case.pick)?;
         self.failed_before(id, true, &case)?;
         let t = Instant::now();
         let p = ReorientParams { grasp: self.config.grasp.clone(), ..self.config.reorient.clone() };
