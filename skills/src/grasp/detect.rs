@@ -17,7 +17,7 @@
 //! at once, and the sweep ends where nothing further ahead can touch sooner.
 
 use super::frames::{LocalFrame, local_frame, sample_indices};
-use super::gripper::{GripperError, GripperModel, Jaws};
+use super::gripper::{GripperBox, GripperError, GripperModel, Jaws};
 use crate::perception::index::PointIndex;
 use crate::perception::par_chunks;
 use cairn_drivers::cloud::PointCloud;
@@ -277,14 +277,10 @@ fn major_axis(points: &[Point]) -> Vector {
 /// The bounding box of a gripper's parts in the grasp frame: [x0, x1, y0, y1, z0, z1].
 fn part_bounds(m: &GripperModel) -> [f64; 6] {
     let mut b = [f64::INFINITY, f64::NEG_INFINITY, f64::INFINITY, f64::NEG_INFINITY, f64::INFINITY, f64::NEG_INFINITY];
-    for part in &m.parts {
-        for c in 0..8 {
-            let s = |bit: usize| if c & bit == 0 { -1.0 } else { 1.0 };
-            let q = part.pose * Point::new(s(1) * part.half.x, s(2) * part.half.y, s(4) * part.half.z);
-            for k in 0..3 {
-                b[2 * k] = b[2 * k].min(q[k]);
-                b[2 * k + 1] = b[2 * k + 1].max(q[k]);
-            }
+    for q in m.parts.iter().flat_map(|part| part.corners()) {
+        for k in 0..3 {
+            b[2 * k] = b[2 * k].min(q[k]);
+            b[2 * k + 1] = b[2 * k + 1].max(q[k]);
         }
     }
     b
@@ -343,12 +339,9 @@ fn sweep(
     clearance: f64,
     o: &mut Oriented<'_>,
 ) -> Option<f64> {
-    let aligned = m.parts.iter().all(|part| {
-        let r = &part.pose.rotation;
-        r.i == 0.0 && r.j == 0.0 && r.k == 0.0
-    });
+    let aligned = m.parts.iter().all(GripperBox::axis_aligned);
     // The farthest front face of any part at the start.
-    let front = m.parts.iter().flat_map(|part| part.corners()).map(|c| c.x).fold(f64::NEG_INFINITY, f64::max);
+    let front = b[1];
     let mut advance = f64::INFINITY;
     for i in 0..o.active.len() {
         let centre = o.active[i].centre;
@@ -611,7 +604,6 @@ impl Context<'_> {
 
 #[cfg(test)]
 pub(crate) mod tests {
-    use super::super::gripper::GripperBox;
     use super::*;
     use cairn_drivers::machine::MachineDescription;
 

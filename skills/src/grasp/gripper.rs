@@ -25,8 +25,7 @@ impl GripperBox {
     /// Advances `d` along the grasp frame's +x (the approach) at which this box contains
     /// `p` (grasp frame): `[lo, hi]`, or `None` if it never does.
     pub fn sweep_interval(&self, p: &Point) -> Option<(f64, f64)> {
-        let r = &self.pose.rotation;
-        if r.i == 0.0 && r.j == 0.0 && r.k == 0.0 {
+        if self.axis_aligned() {
             // Axis-aligned (the palm, parallel jaws): the same slabs without rotating anything,
             // the exact same figures (detection's hot loop; 40 % of a plan before).
             let q = p - self.pose.translation.vector;
@@ -57,6 +56,13 @@ impl GripperBox {
             }
         }
         Some((lo, hi))
+    }
+
+    /// Whether its axes are the grasp frame's (the palm, parallel jaws): sweeps need no
+    /// rotation then.
+    pub fn axis_aligned(&self) -> bool {
+        let r = &self.pose.rotation;
+        r.i == 0.0 && r.j == 0.0 && r.k == 0.0
     }
 
     /// Its eight corners in the grasp frame.
