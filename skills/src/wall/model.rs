@@ -294,9 +294,19 @@ impl SceneModel {
         }
     }
 
-    /// The height map of the latest map.
+    /// The height map the arm moves over: the latest map, and every stone believed in the wall
+    /// or loose at its believed pose (its model's points). A stone placed since the last scan is
+    /// not in the map: the scan after run 25's b008 swept the gripper through it and off the
+    /// wall, taking b003 with it.
     pub fn height_map(&self) -> HeightMap {
-        HeightMap::new(&self.map.points, 0.25)
+        let mut points = self.map.points.clone();
+        for (id, w) in &self.stones {
+            let (Whereabouts::Placed { pose } | Whereabouts::Loose { pose, .. }, Some(m)) = (w, self.model(id)) else {
+                continue;
+            };
+            points.extend(m.cloud.points.iter().map(|p| pose * p));
+        }
+        HeightMap::new(&points, 0.25)
     }
 
     /// Segments of the latest map (object candidates above the ground).
@@ -620,5 +630,22 @@ mod tests {
         let apart = Pose::translation(desired.translation.x + r + 0.5, desired.translation.y, 0.3);
         assert_eq!(m.placed_beside(&other, &apart), None);
         assert_eq!(m.placed_beside(&id, &desired), None, "not beside itself");
+    }
+
+    /// The arm moves over a stone placed since the last scan: the height map holds it.
+    #[test]
+    fn the_height_map_holds_a_stone_placed_since_the_last_scan() {
+        let b = generate(&BuildParams { stones: 2, ..BuildParams::default() }).unwrap();
+        let mut m = SceneModel::new(b.catalog.clone(), b.wall.plan.clone(), PerceptionParams::default());
+        m.apply(Update::Scanned(PointCloud { points: vec![Point::new(0.0, 0.0, 0.0), Point::new(9.0, 9.0, 0.0)], ..Default::default() }));
+        let id = m.plan.stones[0].id.value.clone();
+        let desired = m.plan.stones[0].t_world_stone();
+        let (x, y) = (desired.translation.x, desired.translation.y);
+        assert!(m.height_map().top(x, y, 0.3) < 0.1, "only the ground before");
+        m.apply(Update::Picked(id.clone()));
+        assert!(m.height_map().top(x, y, 0.3) < 0.1, "held: not in the map");
+        m.apply(Update::Placed(id.clone(), desired));
+        let top = m.stone(&id).unwrap().mesh().vertices().iter().map(|v| (desired * v).z).fold(0.0, f64::max);
+        assert!((m.height_map().top(x, y, 0.3) - top).abs() < 0.05, "placed: its top, {top:.2} m");
     }
 }

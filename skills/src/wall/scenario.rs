@@ -57,6 +57,9 @@ impl Default for BuildParams {
 /// metres, degrees.
 const SURVEY_ERROR: (f64, f64) = (0.03, 3.0);
 
+/// Farthest a dropped stone may roll from its slot and still count as in the dump, m.
+const MAX_ROLL: f64 = 0.5;
+
 /// A generated build: the scenario (catalog and plan inline), its stones, and the planner's
 /// answer.
 #[derive(Debug, Clone)]
@@ -128,6 +131,12 @@ pub fn generate(p: &BuildParams) -> Result<Build, String> {
                 };
                 rest = settle(s, &release, &terrain, &[], &free).map_err(|e| e.to_string()).and_then(|st| {
                     let t = st.pose.translation.vector;
+                    // Rolled out of its ring: towards the machine the cabin's LiDARs no longer
+                    // see it (seed 1's b006 came to rest 1.4 m in from its slot, never scanned).
+                    let rolled = (t.xy() - nalgebra::Vector2::new(x, y)).norm();
+                    if rolled > MAX_ROLL {
+                        return Err(format!("rolled {rolled:.2} m out of its slot"));
+                    }
                     let near = current.iter().any(|(o, p): &(Stone, Option<Pose>)| {
                         p.is_some_and(|p| {
                             (p.translation.vector - t).xy().norm() < o.bounding_radius() + s.bounding_radius() + 0.3
@@ -261,7 +270,8 @@ mod tests {
 
     /// Every dump stone lies at rest: released again where it lies, as the simulator holds
     /// it (its rolling resistance only), it stays. (A boulder caught at the end of a rock once passed for
-    /// settled, rocked on in the simulator and rolled 0.6 m during the first scan.)
+    /// settled, rocked on in the simulator and rolled 0.6 m during the first scan.) And it lies
+    /// in the dump's rings, where the scanners see it: none rolled in towards the machine.
     #[test]
     fn dump_stones_stay_where_they_lie() {
         for (seed, stones) in [(5, 4), (1, 10), (2, 10), (3, 10)] {
@@ -270,6 +280,8 @@ mod tests {
             let d = b.scenario.world.physics.rolling_damping;
             let free = SettleParams { damping: (d, 0.0), max_time: 30.0, confirm: None, ..SettleParams::default() };
             for (s, pose) in &stones {
+                let r = pose.translation.vector.xy().norm();
+                assert!((5.0 - MAX_ROLL..7.4 + MAX_ROLL).contains(&r), "seed {seed} {}: {r:.2} m out", s.id().as_str());
                 let again = settle(s, pose, &b.scenario.world.terrain, &[], &free).unwrap();
                 let moved = (again.pose.translation.vector - pose.translation.vector).norm();
                 let turned = again.pose.rotation.angle_to(&pose.rotation).to_degrees();
