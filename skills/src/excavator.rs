@@ -76,8 +76,9 @@ impl Held {
 /// Settings of the physical skills.
 #[derive(Debug, Clone, Copy, PartialEq)]
 pub struct ActParams {
-    /// Clamp force, N (45 kN of the gripper's 60: at 30 kN stones gripped off their centre of
-    /// mass turned in the jaws on the swing).
+    /// Clamp force, N (the gripper's full 60 kN: at 30 kN stones gripped off their centre of
+    /// mass turned in the jaws on the swing; at 45 kN seed 1's heaviest boulder, 1.25 t,
+    /// slipped out on the swing to the in-hand view in three builds of three).
     pub clamp_force: f64,
     /// Lift after closing before the hold is checked, m.
     pub check_lift: f64,
@@ -92,7 +93,7 @@ pub struct ActParams {
 impl Default for ActParams {
     fn default() -> Self {
         ActParams {
-            clamp_force: 45_000.0,
+            clamp_force: 60_000.0,
             check_lift: 0.3,
             min_load_share: 0.5,
             release_height: 0.02,

@@ -348,7 +348,13 @@ impl SceneModel {
         if let Some(p) = prior {
             let around =
                 self.map.filtered(|_, q| (q - hint).norm() < r + 0.1 && q.z > self.ground + self.params.clearance);
-            let local = around.filtered(|_, q| model.index.nearest(&p.inverse_transform_point(q)).1 < 0.15 * 0.15);
+            // A point nearer another believed stone's surface than this one's is that stone's:
+            // a placed stone's neighbours touch it, and their faces within 15 cm pulled
+            // IsPlaced's fit off by 5 cm and 9° on a stone lying 2 cm from its pose (run 27).
+            let local = around.filtered(|_, q| {
+                let own = model.index.nearest(&p.inverse_transform_point(q)).1;
+                own < 0.15 * 0.15 && !self.nearer_another(id, q, own)
+            });
             if local.len() >= self.params.min_points
                 && let Ok(icp) = point_to_plane(&local, &model.cloud, &model.index, &p.inverse(), &IcpParams::default())
                 && icp.fitness >= self.params.min_fitness
@@ -489,6 +495,18 @@ impl SceneModel {
         let seg_top = segment.points.iter().map(|p| p.z).fold(f64::NEG_INFINITY, f64::max);
         let off = |d: f64| (d.abs() - 0.03).max(0.0);
         fitness - 3.0 * off(lo - self.ground) - 3.0 * off(hi - seg_top)
+    }
+
+    /// Whether point `q` lies nearer the surface of a stone believed somewhere (other than
+    /// `id`, at its believed pose) than `own`, a squared distance.
+    fn nearer_another(&self, id: &StoneId, q: &Point, own: f64) -> bool {
+        self.stones.iter().any(|(other, w)| {
+            let (Whereabouts::Placed { pose } | Whereabouts::Loose { pose, .. }) = w else { return false };
+            let (Some(m), Some(s)) = (self.model(other), self.stone(other)) else { return false };
+            other != id
+                && (q - Point::from(pose.translation.vector)).norm() < s.bounding_radius() + 0.15
+                && m.index.nearest(&pose.inverse_transform_point(q)).1 < own
+        })
     }
 
     /// Whether a point is explained by a stone believed somewhere (other than `except`).

@@ -270,10 +270,27 @@ pub fn as_built(
         .map_err(|e| format!("its place on the wall as built is not stable ({e})"))?;
     let d = (settled.pose.translation.vector - c).norm();
     let a = settled.pose.rotation.angle_to(&planned.rotation);
+    // Settled on the stones held fixed where they were measured; in the simulator they are
+    // free and lie off those poses by centimetres: upper stones kept at such poses fell off
+    // in two builds of seed 1 (runs 25, 26). The pose must stand with its neighbours free.
+    const ROCKS: &str = "on the wall as built it would rock the stones under it or slide off them";
+    let standing = |pose: &Pose| {
+        if built.is_empty() || stands(stone, pose, built, ground, &p.settle) { Ok(()) } else { Err(ROCKS.to_string()) }
+    };
     if d <= p.keep_distance && a <= p.keep_angle {
+        standing(planned).map(|_| AsBuilt::Planned)
+    } else if d <= p.max_distance && a <= p.max_angle && !built.is_empty() && stands(stone, planned, built, ground, &p.settle) {
+        // Settling found another rest near it, but the plan's own stands as built.
         Ok(AsBuilt::Planned)
     } else if d <= p.max_distance && a <= p.max_angle {
-        Ok(AsBuilt::Moved(settled.pose))
+        // The plan's orientation where settling put the stone (the stones under it lie lower
+        // or aside: it follows them), else settling's own rest; the first that stands.
+        let shifted = Pose::from_parts(settled.pose.translation, planned.rotation);
+        [shifted, settled.pose]
+            .into_iter()
+            .find(|pose| standing(pose).is_ok())
+            .map(AsBuilt::Moved)
+            .ok_or_else(|| ROCKS.to_string())
     } else {
         Err(format!(
             "on the wall as built it would rest {:.0} mm and {:.0}° from its plan (the stones under it are not \
@@ -303,7 +320,7 @@ pub fn replan_on(
     let step = 0.25;
     let n = (fp.length / step).floor() as usize;
     let planned_u = (planned.translation.vector - origin).dot(&along);
-    let mut best: Option<(f64, f64, Pose)> = None;
+    let mut spots: Vec<(f64, f64, Pose)> = Vec::new();
     for turn in [0.0, std::f64::consts::FRAC_PI_2] {
         let r = Rotation::from_axis_angle(&Vector::z_axis(), turn) * planned.rotation;
         let (lo, hi) = range_along(stone, &r, &along);
@@ -321,14 +338,22 @@ pub fn replan_on(
             if offset > p.max_offset || settled.travel > 0.5 || su + slo < -0.05 || su + shi > fp.length + 0.05 {
                 continue;
             }
-            let height = settled.pose.translation.z;
-            let key = (height, (su - planned_u).abs());
-            if best.as_ref().is_none_or(|b| key.0 < b.0 - 0.05 || (key.0 < b.0 + 0.05 && key.1 < b.1)) {
-                best = Some((key.0, key.1, settled.pose));
-            }
+            spots.push((settled.pose.translation.z, (su - planned_u).abs(), settled.pose));
         }
     }
-    best.map(|b| b.2).ok_or_else(|| "no spot in the footprint where it rests on the wall as built".into())
+    // The lowest (within 5 cm), then the nearest its plan; of the first few, one that stands
+    // with its neighbours free (see `as_built`).
+    let better = |a: &(f64, f64, Pose), b: &(f64, f64, Pose)| a.0 < b.0 - 0.05 || (a.0 < b.0 + 0.05 && a.1 < b.1);
+    for _ in 0..4 {
+        let Some(k) = (0..spots.len()).reduce(|b, k| if better(&spots[k], &spots[b]) { k } else { b }) else { break };
+        let (_, _, pose) = spots.swap_remove(k);
+        let ok = stands(stone, &pose, built, ground, &p.settle);
+        tracing::debug!(stone = stone.id().as_str(), at = ?pose.translation.vector, ok, "re-planned spot stands?");
+        if ok {
+            return Ok(pose);
+        }
+    }
+    Err("no spot in the footprint where it rests and stands on the wall as built".into())
 }
 
 /// The stone's orientation in the wall.
@@ -528,14 +553,25 @@ mod tests {
             Ok(AsBuilt::Moved(pose)) => assert!(pose.translation.z < planned.translation.z - 0.01),
             Err(e) => assert!(e.contains("from its plan") || e.contains("not stable"), "{e}"),
         }
-        // A new place on the wall as built: at rest, on the footprint's line, inside it.
+        // A new place on the wall as built: at rest, on the footprint's line, inside it, and
+        // standing with its neighbours free — or none. (Over this gap the spots on the
+        // remaining stones, each at rest on them held fixed, all roll off them once free.)
         let wp = WallParams::default();
-        let new = replan_on(stone_of(upper), &planned, &rest, &fp, 0.0, &wp).unwrap();
-        let d = new.translation.vector - Vector::new(6.0, -2.0, 0.0);
-        assert!(d.x.abs() <= wp.max_offset && d.y > -0.05 && d.y < fp.length + 0.05, "{new:?}");
-        let others: Vec<(&Stone, Pose)> = rest.clone();
-        let again = settle(stone_of(upper), &new, &Terrain::Flat { height: 0.0 }, &others, &SettleParams::default());
-        assert!(again.unwrap().travel < 0.03);
+        let fits = |new: &Pose, on: &[(&Stone, Pose)]| {
+            let d = new.translation.vector - Vector::new(6.0, -2.0, 0.0);
+            assert!(d.x.abs() <= wp.max_offset && d.y > -0.05 && d.y < fp.length + 0.05, "{new:?}");
+            let again = settle(stone_of(upper), new, &Terrain::Flat { height: 0.0 }, on, &SettleParams::default());
+            assert!(again.unwrap().travel < 0.03);
+            assert!(stands(stone_of(upper), new, on, 0.0, &wp.settle));
+        };
+        match replan_on(stone_of(upper), &planned, &rest, &fp, 0.0, &wp) {
+            Ok(new) => fits(&new, &rest),
+            Err(e) => assert!(e.contains("stands"), "{e}"),
+        }
+        // On an empty footprint it finds the ground.
+        let new = replan_on(stone_of(upper), &planned, &[], &fp, 0.0, &wp).unwrap();
+        fits(&new, &[]);
+        assert!(new.translation.z < planned.translation.z - 0.2, "{new:?}");
         // Built 5 cm lower than planned, the stone above follows them down.
         let lower: Vec<(&Stone, Pose)> =
             built.iter().map(|(s, pose)| (*s, Pose::translation(0.0, 0.0, -0.05) * pose)).collect();
