@@ -15,6 +15,22 @@ use rand_chacha::ChaCha8Rng;
 
 #[test]
 fn corrects_the_grasp_and_ignores_the_gripper() {
+    let within = refined_within(5.0, 0.005, 0.5);
+    assert!(within >= 7, "{within} of 8");
+}
+
+/// A belief turned 17° off (a dump stone localized from one side; seed 3's first stone) is
+/// corrected too.
+#[test]
+fn corrects_a_grasp_believed_far_off() {
+    let within = refined_within(17.0, 0.01, 1.0);
+    // (From the belief alone: 7 of 8, one run off by 0.7 m and 93°.)
+    assert_eq!(within, 8);
+}
+
+/// How many of eight held stones, believed 3 cm and `angle_deg` off, are refined to within
+/// `metres` and `degrees`.
+fn refined_within(angle_deg: f64, metres: f64, degrees: f64) -> usize {
     let desc = MachineDescription::heap().unwrap();
     let fk = desc.kinematics().unwrap();
     let filter = SelfFilter::new(&desc, 0.03).unwrap();
@@ -37,7 +53,7 @@ fn corrects_the_grasp_and_ignores_the_gripper() {
         );
         let believed = Pose::from_parts(
             (random_unit_vector(&mut rng) * 0.03).into(),
-            Rotation::from_scaled_axis(random_unit_vector(&mut rng) * 5f64.to_radians()),
+            Rotation::from_scaled_axis(random_unit_vector(&mut rng) * angle_deg.to_radians()),
         ) * t_gripper_stone;
         let t_world_stone = t_world_gripper * t_gripper_stone;
         let sensor = fk.sensor_pose(&q, "cabin_left").unwrap().translation.vector;
@@ -61,7 +77,7 @@ fn corrects_the_grasp_and_ignores_the_gripper() {
             .unwrap();
         assert!(r.points_used <= stone_points + 50, "gripper points left: {} of {stone_points}", r.points_used);
         let e = r.t_gripper_stone * t_gripper_stone.inverse();
-        if e.translation.vector.norm() < 0.005 && e.rotation.angle() < 0.5f64.to_radians() {
+        if e.translation.vector.norm() < metres && e.rotation.angle() < degrees.to_radians() {
             within += 1;
         } else {
             eprintln!(
@@ -71,5 +87,5 @@ fn corrects_the_grasp_and_ignores_the_gripper() {
             );
         }
     }
-    assert!(within >= 7, "{within} of 8");
+    within
 }

@@ -655,7 +655,10 @@ mod tests {
     fn the_height_map_holds_a_stone_placed_since_the_last_scan() {
         let b = generate(&BuildParams { stones: 2, ..BuildParams::default() }).unwrap();
         let mut m = SceneModel::new(b.catalog.clone(), b.wall.plan.clone(), PerceptionParams::default());
-        m.apply(Update::Scanned(PointCloud { points: vec![Point::new(0.0, 0.0, 0.0), Point::new(9.0, 9.0, 0.0)], ..Default::default() }));
+        m.apply(Update::Scanned(PointCloud {
+            points: vec![Point::new(0.0, 0.0, 0.0), Point::new(9.0, 9.0, 0.0)],
+            ..Default::default()
+        }));
         let id = m.plan.stones[0].id.value.clone();
         let desired = m.plan.stones[0].t_world_stone();
         let (x, y) = (desired.translation.x, desired.translation.y);

@@ -136,10 +136,12 @@ pub fn plan_wall(stones: &[(Stone, Option<Pose>)], fp: &Footprint, p: &WallParam
                         continue;
                     }
                     // Lower courses first, then the least travel while settling; an upper
-                    // stone only where the stones under it, free, do not rock under it.
+                    // stone only where the stones under it, free, do not rock under it; a
+                    // stone on the ground only where it stands alone (one that settled leaning
+                    // on its neighbour rolled 13 cm and 17° when released beside it as built).
                     let score = course as f64 * 10.0 + settled.travel;
                     if best.as_ref().is_none_or(|b| score < b.0)
-                        && (course == 0 || stands(stone, &settled.pose, &placed, fp.ground, &p.settle))
+                        && stands(stone, &settled.pose, if course == 0 { &[] } else { &placed }, fp.ground, &p.settle)
                     {
                         let (slo, shi) = range_along(stone, &settled.pose.rotation, &along);
                         let u = d.dot(&along);
@@ -274,12 +276,23 @@ pub fn as_built(
     // free and lie off those poses by centimetres: upper stones kept at such poses fell off
     // in two builds of seed 1 (runs 25, 26). The pose must stand with its neighbours free.
     const ROCKS: &str = "on the wall as built it would rock the stones under it or slide off them";
+    // A stone on the ground stands alone (see `plan_wall`).
+    let lowest = |pose: &Pose| stone.mesh().vertices().iter().map(|v| (pose * v).z).fold(f64::INFINITY, f64::min);
     let standing = |pose: &Pose| {
-        if built.is_empty() || stands(stone, pose, built, ground, &p.settle) { Ok(()) } else { Err(ROCKS.to_string()) }
+        let on = if lowest(pose) < ground + 0.05 { &[][..] } else { built };
+        if (on.is_empty() && built.is_empty()) || stands(stone, pose, on, ground, &p.settle) {
+            Ok(())
+        } else {
+            Err(ROCKS.to_string())
+        }
     };
     if d <= p.keep_distance && a <= p.keep_angle {
         standing(planned).map(|_| AsBuilt::Planned)
-    } else if d <= p.max_distance && a <= p.max_angle && !built.is_empty() && stands(stone, planned, built, ground, &p.settle) {
+    } else if d <= p.max_distance
+        && a <= p.max_angle
+        && !built.is_empty()
+        && stands(stone, planned, built, ground, &p.settle)
+    {
         // Settling found another rest near it, but the plan's own stands as built.
         Ok(AsBuilt::Planned)
     } else if d <= p.max_distance && a <= p.max_angle {

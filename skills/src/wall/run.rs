@@ -244,6 +244,18 @@ struct Disturbances {
 
 impl Disturbances {
     fn look(&mut self, site: &Site, truth: &TruthWatch) {
+        if let Some((id, believed)) = site.held_pose()
+            && let Some((t, in_jaws)) = truth.pose(id.as_str())
+        {
+            tracing::debug!(
+                stone = id.as_str(),
+                in_jaws,
+                off = (t.translation.vector - believed.translation.vector).norm(),
+                turned = t.rotation.angle_to(&believed.rotation).to_degrees(),
+                skill = site.activity().skill.as_str(),
+                "held stone against the truth"
+            );
+        }
         for id in placed(site) {
             let Some((now, _)) = truth.pose(&id) else { continue };
             let then = *self.at_placement.entry(id.clone()).or_insert(now);

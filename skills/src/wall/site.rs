@@ -561,24 +561,51 @@ impl Site {
         // Only what lies near the believed stone.
         let believed = t_world_tcp * held.t_tcp_stone;
         let r = stone.bounding_radius() + 0.15;
-        let near = scan.filtered(|_, p| (p - Point::from(believed.translation.vector)).norm() < r);
+        // The jaws as they move in the simulator and as the planner models them (parallel
+        // plates at the opening), 5 cm grown: the self-filter knows HEAP's pivoting jaws,
+        // which leave the plates' points in the scan (41 % of seed 3's first in-hand scan,
+        // whose fit then stayed under the bar and the stone was set 15 cm off its seat).
+        let opening = ex.client.gripper().map_or(0.0, |g| g.opening);
+        let plates = crate::grasp::gripper::GripperModel::new(
+            &ex.machine.gripper,
+            opening.clamp(0.0, ex.machine.gripper.max_aperture.value),
+        )
+        .map(|m| {
+            [m.parts[1], m.parts[2]].map(|b| crate::grasp::gripper::GripperBox { half: b.half.add_scalar(0.05), ..b })
+        })
+        .ok();
+        let on_plates = |p: &Point| {
+            let local = t_world_tcp.inverse_transform_point(p);
+            plates.as_ref().is_some_and(|ps| ps.iter().any(|b| b.contains(&local)))
+        };
+        let near = scan.filtered(|_, p| (p - Point::from(believed.translation.vector)).norm() < r && !on_plates(p));
         let mut rng = <rand_chacha::ChaCha8Rng as rand::SeedableRng>::seed_from_u64(3);
         let Some(model) = Model::new(cairn_drivers::mesh::sample::sample_surface(stone.mesh(), 6000, &mut rng)) else {
             return Ok(());
         };
         let t_gripper_stone = t_world_gripper.inverse() * believed;
         let params = IcpParams { max_iterations: 30, ..IcpParams::default() };
-        if near.len() >= 100
-            && let Ok(r) = refine_in_hand(
-                &near,
-                &t_world_gripper,
-                &t_gripper_stone,
-                jaw,
-                &model.cloud,
-                &model.index,
-                &ex.filter,
-                &params,
-            )
+        let refined = (near.len() >= 100)
+            .then(|| {
+                refine_in_hand(
+                    &near,
+                    &t_world_gripper,
+                    &t_gripper_stone,
+                    jaw,
+                    &model.cloud,
+                    &model.index,
+                    &ex.filter,
+                    &params,
+                )
+            })
+            .transpose();
+        tracing::debug!(
+            stone = id.as_str(),
+            points = near.len(),
+            fitness = refined.as_ref().ok().and_then(|r| r.as_ref()).map(|r| r.icp.fitness),
+            "in-hand scan"
+        );
+        if let Ok(Some(r)) = refined
             && r.icp.fitness >= 0.6
         {
             let t_tcp_stone = t_world_tcp.inverse() * t_world_gripper * r.t_gripper_stone;
@@ -749,6 +776,15 @@ impl Site {
             self.scene().apply(Update::SetDown(id, at));
         }
         Ok(())
+    }
+
+    /// The held stone and where it is believed to be now (the tool's pose and the grasp, as
+    /// last refined); `None` when nothing is held.
+    pub fn held_pose(&self) -> Option<(StoneId, Pose)> {
+        let (id, held, _) = lock(&self.held).clone()?;
+        let ex = &self.excavator;
+        let tcp = ex.motion.tcp(&ex.joints().ok()?).ok()?;
+        Some((id, tcp * held.t_tcp_stone))
     }
 
     /// Where the held stone's centre is believed to be now (under the tool, by the grasp).
