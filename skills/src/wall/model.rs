@@ -72,6 +72,9 @@ pub enum Update {
     Deferred(StoneId),
 }
 
+/// How much better a segment's own localization must fit to replace a fit from the belief.
+const BELIEF_MARGIN: f64 = 0.05;
+
 /// Settings of the scene model's perception.
 #[derive(Debug, Clone, Copy, PartialEq)]
 pub struct PerceptionParams {
@@ -362,6 +365,7 @@ impl SceneModel {
                 best = Some((icp.t_target_source.inverse(), icp.fitness));
             }
         }
+        let mut from_belief = best.is_some();
         for (_, seg) in order.iter().take(2) {
             let cloud = seg.cloud(&self.map);
             let size = cloud.aabb().map_or(0.0, |b| b.extents().norm());
@@ -384,10 +388,14 @@ impl SceneModel {
             let near_prior = |pose: &Pose| {
                 prior.is_none_or(|p| (pose.translation.vector - p.translation.vector).norm() < self.params.prior_gate)
             };
+            // A fit from the belief stands unless a segment's own fits clearly better: a
+            // global alignment of a partial view finds wrong poses that fit about as well
+            // (IsPlaced saw a stone lying 16 mm and 0.5° from its pose 85 mm and 10.5° off).
             if let Some((pose, fit)) = found
                 && near_prior(&pose)
-                && best.as_ref().is_none_or(|b| fit > b.1)
+                && best.as_ref().is_none_or(|b| fit > b.1 + if from_belief { BELIEF_MARGIN } else { 0.0 })
             {
+                from_belief = false;
                 best = Some((pose, fit));
             }
         }

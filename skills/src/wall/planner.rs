@@ -160,7 +160,10 @@ pub fn plan_wall(stones: &[(Stone, Option<Pose>)], fp: &Footprint, p: &WallParam
                 out.push(PlannedStone::new(stone.id().clone(), &pose, None));
                 placed.push((stone, pose));
             }
-            None => left_out.push((stone.id().clone(), "no place in the footprint where it rests".into())),
+            None => left_out.push((
+                stone.id().clone(),
+                "no seat in the footprint where it rests, stands and settles back when released".into(),
+            )),
         }
     }
     Ok(PlannedWall { plan: WallPlan::new(out), course: course_of, left_out })
@@ -181,6 +184,25 @@ fn stands(stone: &Stone, seat: &Pose, placed: &[(&Stone, Pose)], ground: f64, p:
     }
     drift(&moving, &fixed, &Terrain::Flat { height: ground }, 2.0, p)
         .is_ok_and(|d| d.iter().all(|(moved, turned)| *moved < 0.01 && *turned < 2f64.to_radians()))
+        && forgiving(stone, seat, placed, ground, p)
+}
+
+/// Whether the seat forgives the placement's errors: released 2 cm above it (the machine's
+/// release height) and tilted 2° (the in-hand estimate's error) each of four ways, with the
+/// `placed` stones held, the stone settles within 3 cm and 4° of it. A seat on a rounded
+/// underside passes the still test and rocks off under such a release: seed 1's second
+/// stone, held within 1 cm and 1.6° of its plan, rocked 25° when let go and came to rest
+/// 8 cm and 10° off.
+fn forgiving(stone: &Stone, seat: &Pose, placed: &[(&Stone, Pose)], ground: f64, p: &SettleParams) -> bool {
+    let c = seat.translation.vector;
+    [Vector::x_axis(), -Vector::x_axis(), Vector::y_axis(), -Vector::y_axis()].iter().all(|axis| {
+        let tilt = Rotation::from_axis_angle(axis, 2f64.to_radians());
+        let release = Pose::from_parts((c + Vector::z() * 0.02).into(), tilt * seat.rotation);
+        settle(stone, &release, &Terrain::Flat { height: ground }, placed, p).is_ok_and(|s| {
+            (s.pose.translation.vector - c).norm() < 0.03
+                && s.pose.rotation.angle_to(&seat.rotation) < 4f64.to_radians()
+        })
+    })
 }
 
 /// Drops `stone`, turned by `r`, over world (x, y) of `c` from 3 cm above whatever lies under

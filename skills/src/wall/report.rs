@@ -80,6 +80,9 @@ pub struct Report {
     pub final_drift: f64,
     /// Every plan stone.
     pub stones: Vec<StoneResult>,
+    /// Dump stones the wall planner left out of the plan, with its reason (a generated
+    /// scenario's; a scenario file's plan says nothing of them).
+    pub left_out: Vec<(String, String)>,
     /// Wall time of the run, s.
     pub wall_seconds: f64,
     /// The tally behind the tables.
@@ -131,6 +134,10 @@ impl Report {
             self.final_drift * 1e3,
             self.wall_seconds
         );
+        if !self.left_out.is_empty() {
+            let list: Vec<String> = self.left_out.iter().map(|(id, why)| format!("`{id}` ({why})")).collect();
+            let _ = writeln!(s, "Left out of the plan by the wall planner: {}.\n", list.join(", "));
+        }
         if self.tally.restarts > 0 {
             let _ = writeln!(
                 s,

@@ -90,11 +90,11 @@ pub fn run(opts: &RunOptions, progress: &mut dyn FnMut(&Progress)) -> Result<(Re
     // The tree first: a bad file fails before anything starts.
     let mut reg = registry();
     let file = TreeFile::load(&opts.tree, &reg).map_err(|e| e.to_string())?;
-    let (scenario, catalog, plan, courses) = match &opts.scenario {
+    let (scenario, catalog, plan, courses, left_out) = match &opts.scenario {
         Some(path) => {
             let l = Scenario::load(path).map_err(|e| e.to_string())?;
             let n = l.plan.stones.len();
-            (l.scenario, l.catalog, l.plan, vec![0; n])
+            (l.scenario, l.catalog, l.plan, vec![0; n], Vec::new())
         }
         None => {
             let b = generate(&opts.build)?;
@@ -102,7 +102,8 @@ pub fn run(opts: &RunOptions, progress: &mut dyn FnMut(&Progress)) -> Result<(Re
                 Source::Inline(p) => p.clone(),
                 Source::File(_) => return Err("the generated plan is inline".into()),
             };
-            (b.scenario, b.catalog, plan, b.wall.course)
+            let left_out = b.wall.left_out.iter().map(|(id, why)| (id.as_str().to_string(), why.clone())).collect();
+            (b.scenario, b.catalog, plan, b.wall.course, left_out)
         }
     };
     if plan.stones.is_empty() {
@@ -205,6 +206,7 @@ pub fn run(opts: &RunOptions, progress: &mut dyn FnMut(&Progress)) -> Result<(Re
     };
     let report =
         make_report(&seeded, &site, &truth, &catalog, &courses, &watch, drift, started.elapsed().as_secs_f64());
+    let report = Report { left_out, ..report };
     let svg = {
         let scene = site.scene();
         let stones: Vec<_> = scene
@@ -372,6 +374,7 @@ fn make_report(
         standing: drift < 0.01,
         final_drift: if drift.is_finite() { drift } else { -1.0 },
         stones,
+        left_out: Vec::new(),
         wall_seconds,
         tally,
     }
