@@ -256,6 +256,17 @@ impl Excavator {
     ) -> Result<(PointCloud, f64), ActError> {
         let mut captures = Vec::new();
         let mut machine_time = 0.0;
+        // Up first from a low tool (the retreat after a placement, beside the stone just set
+        // down): the move to the first view is checked at the tool only, and a direct one from
+        // down there swung the arm through the wall (a placed stone flung 14 m in one build).
+        let q0 = self.joints()?;
+        let tcp = self.motion.tcp(&q0)?.translation.vector;
+        let safe = map.top(tcp.x, tcp.y, Load::EMPTY.radius) + Load::EMPTY.below + self.motion.params.clearance;
+        if tcp.z < safe
+            && let Ok(up) = self.motion.raise(&q0, safe)
+        {
+            machine_time += self.follow(&up, cancelled)?;
+        }
         let lidars: Vec<String> = self.machine.lidars.iter().map(|l| l.name.value.clone()).collect();
         for (k, q) in views.iter().enumerate() {
             machine_time += self.move_joints(q, map, Load::EMPTY, cancelled)?;
