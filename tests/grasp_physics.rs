@@ -22,6 +22,13 @@ fn gripper_above(g: &MachineDescription, tcp: Point) -> Pose {
 /// world x with `force`, lifts it 1 m in 2 s and holds it for 8 s. Returns the stone's motion
 /// in the gripper frame from the end of closing to the end (m) and whether it is still held.
 fn lift(stone: Stone, offset: f64, force: f64) -> (f64, bool) {
+    let (creep, held, _) = lift_weighed(stone, offset, force);
+    (creep, held)
+}
+
+/// [`lift`], with the gripper's load (N) clamped on the ground, lifted, and set down again,
+/// and the stone's weight.
+fn lift_weighed(stone: Stone, offset: f64, force: f64) -> (f64, bool, [f64; 4]) {
     let m = MachineDescription::heap().unwrap();
     // Resting as generated, turned about z so that the jaws close across its narrower side.
     let extent = |axis: usize| {
@@ -48,6 +55,7 @@ fn lift(stone: Stone, offset: f64, force: f64) -> (f64, bool) {
     run(&mut w, 0.5, Box::new(move |_| grip));
     w.drive_jaws(JawDrive::Clamp(force));
     run(&mut w, 2.5, Box::new(move |_| grip));
+    let on_ground = w.load();
     let t_gripper_stone0 = w.gripper_pose().inverse() * w.stone_pose(0);
     run(
         &mut w,
@@ -67,7 +75,17 @@ fn lift(stone: Stone, offset: f64, force: f64) -> (f64, bool) {
         w.load()
     );
     let held = !w.held().is_empty() && w.load() > 0.0;
-    (creep, held)
+    let lifted = w.load();
+    // Down again, 2 cm lower than it was lifted from: the ground takes the weight.
+    run(
+        &mut w,
+        3.0,
+        Box::new(move |t| {
+            let up = 1.0 - 1.02 * (0.5 - 0.5 * (std::f64::consts::PI * (t / 2.0).min(1.0)).cos());
+            Pose::translation(0.0, 0.0, up) * grip
+        }),
+    );
+    (creep, held, [on_ground, lifted, w.load(), mass * 9.81])
 }
 
 fn stones() -> Vec<Stone> {
@@ -97,6 +115,26 @@ fn a_grasp_across_the_centre_of_mass_of_a_tonne_holds() {
         }
     }
     assert!(dropped <= 2, "{dropped} of 6 dropped");
+}
+
+/// The load the gripper reports is what it carries: near nothing while the clamped stone
+/// rests on the ground, its weight once lifted, and nothing again once set down (the
+/// placement's guard stops the set-down on that fall).
+#[test]
+fn the_load_is_the_weight_the_jaws_carry() {
+    let mut weighed = 0;
+    for s in stones() {
+        let (_, held, [on_ground, lifted, set_down, weight]) = lift_weighed(s, 0.0, 25_000.0);
+        eprintln!(
+            "load on the ground {on_ground:.0} N, lifted {lifted:.0} N, set down {set_down:.0} N, weight {weight:.0} N"
+        );
+        assert!(on_ground < 0.3 * weight && set_down < 0.3 * weight);
+        if held {
+            assert!((lifted - weight).abs() < 0.1 * weight);
+            weighed += 1;
+        }
+    }
+    assert!(weighed >= 4);
 }
 
 #[test]

@@ -84,8 +84,16 @@ pub struct ActParams {
     pub check_lift: f64,
     /// A hold needs at least this share of the expected load.
     pub min_load_share: f64,
-    /// Height over the desired pose from which a stone is released, m.
-    pub release_height: f64,
+    /// Height over the desired pose at which the stone arrives along the placement
+    /// direction before the descent straight down, m.
+    pub hover_height: f64,
+    /// How far past its desired pose the guarded set-down may push a stone that has not met
+    /// its seat, m (the held pose is known to a few centimetres).
+    pub overshoot: f64,
+    /// The set-down stops when the load falls below this share of the expected: the seat
+    /// bears the rest (at 0.7 a stone touching down on an edge had turned 30° in the jaws
+    /// before the set-down stopped).
+    pub seated_load_share: f64,
     /// Wall-time limit on one command beyond its own duration, s.
     pub command_slack: f64,
 }
@@ -96,7 +104,9 @@ impl Default for ActParams {
             clamp_force: 60_000.0,
             check_lift: 0.3,
             min_load_share: 0.5,
-            release_height: 0.02,
+            overshoot: 0.03,
+            hover_height: 0.1,
+            seated_load_share: 0.85,
             command_slack: 120.0,
         }
     }
@@ -138,14 +148,35 @@ impl Excavator {
     /// Runs one command to its end, letting the machine clock run meanwhile; stops the
     /// machine when `cancelled` turns true. Returns the machine time it took.
     pub fn execute(&self, action: Action, expected: f64, cancelled: Cancelled<'_>) -> Result<f64, ActError> {
+        self.execute_until(action, expected, 0.2, &|| false, cancelled).map(|(t, _)| t)
+    }
+
+    /// [`Self::execute`], ended early where `stop` turns true: the machine stops where it is
+    /// and that is no error. The machine clock runs at most `lookahead` seconds ahead of what
+    /// has been checked (a guard needs it short). Returns the machine time it took and
+    /// whether `stop` ended it.
+    fn execute_until(
+        &self,
+        action: Action,
+        expected: f64,
+        lookahead: f64,
+        stop: &dyn Fn() -> bool,
+        cancelled: Cancelled<'_>,
+    ) -> Result<(f64, bool), ActError> {
         let t0 = self.now();
         let handle = self.client.send(action)?;
         let deadline = Instant::now() + Duration::from_secs_f64(expected.max(0.0) + self.params.command_slack);
+        let mut stopped = false;
         loop {
-            self.client.acknowledge(self.now() + 0.2);
+            self.client.acknowledge(self.now() + lookahead);
             match handle.status() {
                 Some(s) if s.is_final() => break,
                 _ => {}
+            }
+            if stop() {
+                handle.cancel()?;
+                stopped = true;
+                break;
             }
             if cancelled() {
                 let _ = handle.cancel();
@@ -163,12 +194,15 @@ impl Excavator {
             }
             std::thread::sleep(Duration::from_millis(2));
         }
-        handle.wait(Duration::from_secs(1))?;
+        match handle.wait(Duration::from_secs(1)) {
+            Err(ClientError::Aborted { .. }) if stopped => {}
+            r => r?,
+        }
         // Let the state after the command arrive (the joint and gripper states follow it).
         let end = self.now();
         self.client.acknowledge(end + 0.1);
         let _ = self.client.wait_until(end + 0.05, Duration::from_secs(5));
-        Ok(self.now() - t0)
+        Ok((self.now() - t0, stopped))
     }
 
     /// Follows a trajectory.
@@ -357,15 +391,21 @@ impl Excavator {
         })
     }
 
-    /// Where the TCP releases the held stone for `t_world_place` (`release_height` back
-    /// against the placement direction `n`).
-    fn release_tcp(&self, held: &Held, t_world_place: &Pose, n: &Vector) -> Pose {
-        let release = Pose::from_parts((-n * self.params.release_height).into(), Default::default()) * t_world_place;
-        release * held.t_tcp_stone.inverse()
+    /// The set-down's way points for the held stone's `t_world_place`, arriving along the
+    /// placement direction `n`: where the TCP hovers with the stone `hover_height` above its
+    /// place (reached along `n`), and where the straight descent from there ends, `overshoot`
+    /// below the place. The last of the way is straight down whatever `n` is: set down along a
+    /// slanted `n`, a stone held a few centimetres low met the ground short of its seat on an
+    /// edge, and fell over when let go.
+    fn set_down_path(&self, held: &Held, t_world_place: &Pose) -> (Pose, Pose) {
+        let p = &self.params;
+        let up = |h: f64| Pose::translation(0.0, 0.0, h) * t_world_place * held.t_tcp_stone.inverse();
+        (up(p.hover_height), up(-p.overshoot))
     }
 
     /// Carries the held stone to the pre-place pose of `t_world_place`: `pre_distance` back
-    /// against `placement` (the direction it moves into its slot), by lift and transit.
+    /// against `placement` (the direction it moves into its slot) from the hover over it, by
+    /// lift and transit.
     pub fn carry_to_pre_place(
         &self,
         held: &Held,
@@ -376,29 +416,43 @@ impl Excavator {
         cancelled: Cancelled<'_>,
     ) -> Result<f64, ActError> {
         let n = placement.try_normalize(1e-9).unwrap_or(-Vector::z());
-        let target = self.release_tcp(held, t_world_place, &n);
-        let pre = Pose::from_parts((-n * self.motion.params.pre_distance).into(), Default::default()) * target;
+        let (hover, end) = self.set_down_path(held, t_world_place);
+        let pre = Pose::from_parts((-n * self.motion.params.pre_distance).into(), Default::default()) * hover;
         let q0 = self.joints()?;
-        // Check the final stroke is possible before carrying the stone anywhere.
+        // Check the final strokes are possible before carrying the stone anywhere.
         let q_pre = self.motion.solve_near(&pre, &q0, false, "the pre-place pose")?;
-        self.motion.line(&q_pre, &target, "the set-down")?;
+        let path = self.motion.line(&q_pre, &hover, "the way into the slot")?;
+        self.motion.line(path.last().unwrap_or(&q_pre), &end, "the set-down")?;
         let traj = self.motion.via(&q0, &pre, Some(n), map, carry, false)?;
         self.follow(&traj, cancelled)
     }
 
-    /// From the pre-place pose: moves the stone into its slot along the placement direction,
-    /// releases it `release_height` above its pose, and backs out.
-    pub fn set_in_place(
-        &self,
-        held: &Held,
-        t_world_place: &Pose,
-        placement: Vector,
-        cancelled: Cancelled<'_>,
-    ) -> Result<f64, ActError> {
-        let n = placement.try_normalize(1e-9).unwrap_or(-Vector::z());
-        let target = self.release_tcp(held, t_world_place, &n);
-        let stroke = self.motion.straight(&self.joints()?, &target, "the set-down")?;
-        let mut time = self.follow(&stroke, cancelled)?;
+    /// From the pre-place pose: moves the stone along the placement direction to hover over
+    /// its place, then straight down, guarded: the descent runs to `overshoot` past the place
+    /// and stops where the seat takes the stone's weight (set down blind, a stone that met its
+    /// seat or a neighbour early was pushed on by the arm and turned 40° in the jaws). Then
+    /// releases it and backs out.
+    pub fn set_in_place(&self, held: &Held, t_world_place: &Pose, cancelled: Cancelled<'_>) -> Result<f64, ActError> {
+        let (hover, end) = self.set_down_path(held, t_world_place);
+        let seated =
+            || self.client.gripper().is_some_and(|g| g.load < self.params.seated_load_share * held.expected_load);
+        if seated() {
+            return Err(ActError::NotHeld("the stone is not in the jaws before the set-down".into()));
+        }
+        let mut time = 0.0;
+        let mut touched = false;
+        for (to, what) in [(hover, "the way into the slot"), (end, "the set-down")] {
+            let stroke = self.motion.straight(&self.joints()?, &to, what)?;
+            let ros = stroke.to_ros(self.motion.ik().joint_names());
+            let (t, stopped) =
+                self.execute_until(Action::Trajectory(ros), stroke.duration(), 0.03, &seated, cancelled)?;
+            time += t;
+            if stopped {
+                touched = true;
+                break;
+            }
+        }
+        tracing::debug!(touched, "set-down ended");
         let opening = self.client.gripper().map_or(0.0, |g| g.opening);
         time += self.release_and_retreat(held.planned_opening.max(opening + 0.05), cancelled)?;
         Ok(time)

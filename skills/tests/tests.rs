@@ -7,3 +7,4 @@ mod identify;
 mod in_hand;
 mod localize;
 mod pick_place;
+mod seats;

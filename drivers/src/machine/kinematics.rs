@@ -224,6 +224,16 @@ impl Kinematics {
         &self.links
     }
 
+    /// The gripper link's index in [`Kinematics::link_names`].
+    pub fn gripper_link(&self) -> usize {
+        self.gripper_link
+    }
+
+    /// `T_gripper_tcp`: the TCP in the gripper link's frame.
+    pub fn t_gripper_tcp(&self) -> Pose {
+        self.t_gripper_tcp
+    }
+
     /// Limits of each moving joint (`None` for continuous joints), joint-state order.
     pub fn limits(&self) -> Vec<Option<[f64; 2]>> {
         self.moving.iter().map(|&j| self.joints[j].limits).collect()

@@ -17,6 +17,10 @@ const JAW_TIME_LIMIT: f64 = 6.0;
 /// A jaw command ends once the jaws have been still this long (s).
 const SETTLE: f64 = 0.15;
 
+/// An opening stopped short of the opening asked ends once the jaws have been still this
+/// long (s).
+const BLOCKED: f64 = 1.0;
+
 /// A command being executed.
 #[derive(Debug, Clone)]
 struct Running<T> {
@@ -40,6 +44,11 @@ pub struct SimMachine {
     still_since: Option<f64>,
     estopped: bool,
     commander_lost: bool,
+    /// What of the machine besides the jaws touched which stone at the last step (logged
+    /// when it changes: [`SimWorld::machine_contacts`]).
+    touching: Vec<(Option<usize>, usize)>,
+    /// What the held stones touched at the last step ([`SimWorld::held_contacts`]).
+    held_touching: Vec<(usize, Option<usize>)>,
 }
 
 /// A snapshot of the simulated machine and its world, to resume from: the clock, the joint
@@ -97,6 +106,8 @@ impl SimMachine {
             still_since: None,
             estopped: false,
             commander_lost: false,
+            touching: Vec::new(),
+            held_touching: Vec::new(),
         })
     }
 
@@ -142,6 +153,8 @@ impl SimMachine {
             still_since: None,
             estopped: snap.estopped,
             commander_lost: false,
+            touching: Vec::new(),
+            held_touching: Vec::new(),
         };
         Ok((m, snap.now))
     }
@@ -257,6 +270,30 @@ impl SimMachine {
         self.commander_lost = lost;
     }
 
+    /// The aperture the jaws move to at jaw angle `a` (the plates stop at the rated aperture).
+    fn asked_aperture(&self, a: f64) -> f64 {
+        let g = &self.machine.gripper;
+        g.aperture_at(a).clamp(0.0, g.max_aperture.value)
+    }
+
+    /// Logs the machine's parts that came to touch a stone since the last step.
+    fn log_contacts(&mut self, now: f64) {
+        let touching = self.world.machine_contacts();
+        let ids = self.world.stone_ids();
+        for (part, stone) in touching.iter().filter(|c| !self.touching.contains(c)) {
+            let part = part.map_or(self.machine.gripper.link.value.as_str(), |l| self.kin.link_names()[l].as_str());
+            tracing::debug!(now, part, stone = ids[*stone].as_str(), "the machine touches a stone");
+        }
+        self.touching = touching;
+        let held = self.world.held_contacts();
+        for (stone, other) in held.iter().filter(|c| !self.held_touching.contains(c)) {
+            let other = other.map_or("the ground", |k| ids[k].as_str());
+            let (stone, t) = (ids[*stone].as_str(), self.world.stone_pose(*stone).translation.vector);
+            tracing::debug!(now, stone, other, at = ?[t.x, t.y, t.z], "the held stone touches");
+        }
+        self.held_touching = held;
+    }
+
     /// Advances to simulated time `now` (one step of the world); `progress` asks for
     /// progress feedback of running commands.
     pub fn step(&mut self, now: f64, progress: bool, said: &mut Said) {
@@ -275,6 +312,9 @@ impl SimMachine {
             tracing::error!("arm pose: {e}");
         }
         self.world.step();
+        if tracing::enabled!(tracing::Level::DEBUG) {
+            self.log_contacts(now);
+        }
         if let Some(r) = &self.jaws {
             // A jaw command ends when the jaws have stopped: at the aperture asked, on a stone,
             // or closed — or, as a gripper controller's goal does, after a time limit (jaws
@@ -282,7 +322,14 @@ impl SimMachine {
             // says what they hold).
             let moving = self.world.jaws_moving() || now - r.started < SETTLE;
             self.still_since = if moving { None } else { self.still_since.or(Some(now)) };
-            if self.still_since.is_some_and(|t| now - t >= SETTLE) || now - r.started >= JAW_TIME_LIMIT {
+            // An opening ends at the opening asked; stopped short of it (a plate held by the
+            // ground or a stone), only after a longer still time: ended at the first pause, the
+            // machine backed out with the plates still on the stone it had let go, and dragged it.
+            let still_for = match r.what {
+                JawDrive::Angle(a) if (self.world.aperture() - self.asked_aperture(a)).abs() > 0.01 => BLOCKED,
+                _ => SETTLE,
+            };
+            if self.still_since.is_some_and(|t| now - t >= still_for) || now - r.started >= JAW_TIME_LIMIT {
                 said.push((r.id, Status::Succeeded));
                 self.jaws = None;
                 self.still_since = None;

@@ -373,6 +373,48 @@ impl SimWorld {
             .map_or(0.0, |p| p.total_impulse_magnitude() as f64)
     }
 
+    /// What of the machine touches which stone now, besides the jaws: `(link, stone)` with
+    /// the link's index in [`Kinematics::link_names`], `None` for the palm. The arm is
+    /// kinematic (it pushes with any force), so a link on a stone is a planning fault; the
+    /// driver logs these (evaluation: no skill reads them).
+    pub fn machine_contacts(&self) -> Vec<(Option<usize>, usize)> {
+        let mut out = Vec::new();
+        for (i, s) in self.stones.iter().enumerate() {
+            for p in self.physics.narrow_phase.contact_pairs_with(s.collider).filter(|p| p.has_any_active_contact()) {
+                let other = if p.collider1 == s.collider { p.collider2 } else { p.collider1 };
+                let Some(body) = self.physics.colliders.get(other).and_then(|c| c.parent()) else { continue };
+                if body == self.palm {
+                    out.push((None, i));
+                } else if let Some((l, _)) = self.links.iter().find(|(_, b)| *b == body) {
+                    out.push((Some(*l), i));
+                }
+            }
+        }
+        out.sort_unstable();
+        out.dedup();
+        out
+    }
+
+    /// What each stone in both jaws touches besides the jaws: `(held, other)`, `other` the
+    /// other stone's index or `None` for the ground (for the driver's log).
+    pub fn held_contacts(&self) -> Vec<(usize, Option<usize>)> {
+        let mut out = Vec::new();
+        for i in self.held() {
+            let c = self.stones[i].collider;
+            for p in self.physics.narrow_phase.contact_pairs_with(c).filter(|p| p.has_any_active_contact()) {
+                let other = if p.collider1 == c { p.collider2 } else { p.collider1 };
+                if let Some(k) = self.stones.iter().position(|s| s.collider == other) {
+                    out.push((i, Some(k)));
+                } else if self.physics.colliders.get(other).is_some_and(|o| o.collision_groups().memberships == GROUND)
+                {
+                    out.push((i, None));
+                }
+            }
+        }
+        out.sort_unstable();
+        out
+    }
+
     /// Indices of the stones touched by both jaws.
     pub fn held(&self) -> Vec<usize> {
         (0..self.stones.len())
@@ -393,25 +435,39 @@ impl SimWorld {
         total / self.dt
     }
 
-    /// The vertical load on the gripper: the weight of the stones it holds clear of the
-    /// ground (N).
+    /// The vertical load on the gripper (N): of each stone the jaws touch, its weight less
+    /// what the ground and other stones bear of it (their contacts' normal forces, upwards),
+    /// as a boom cylinder's pressure measures it. A stone set down on a stone loses its load
+    /// as one set down on the ground does, gradually as it takes its seat. (Not only stones in
+    /// both jaws: one jaw's contact flickers for a step as a clamped stone shifts, and the
+    /// load read 0 in mid-air, which stopped a guarded set-down 5 cm above the seat.)
     pub fn load(&self) -> f64 {
-        self.held()
-            .into_iter()
+        let g = -f64::from(self.physics.gravity.z);
+        (0..self.stones.len())
+            .filter(|&i| {
+                let c = self.stones[i].collider;
+                self.jaws
+                    .iter()
+                    .any(|j| self.physics.narrow_phase.contact_pair(j.1, c).is_some_and(|p| p.has_any_active_contact()))
+            })
             .map(|i| {
                 let s = &self.stones[i];
-                let on_ground = self.physics.narrow_phase.contact_pairs_with(s.collider).any(|p| {
-                    p.has_any_active_contact()
-                        && self
-                            .physics
-                            .colliders
-                            .get(p.collider1)
-                            .zip(self.physics.colliders.get(p.collider2))
-                            .is_some_and(|(a, b)| {
-                                a.collision_groups().memberships == GROUND || b.collision_groups().memberships == GROUND
-                            })
-                });
-                if on_ground { 0.0 } else { s.mass * 9.81 }
+                let support: f64 = self
+                    .physics
+                    .narrow_phase
+                    .contact_pairs_with(s.collider)
+                    .filter(|p| p.has_any_active_contact())
+                    .filter_map(|p| {
+                        // The pair's impulse points from its first collider to its second:
+                        // it is what the first pushes the second with.
+                        let (other, sign) =
+                            if p.collider1 == s.collider { (p.collider2, -1.0) } else { (p.collider1, 1.0) };
+                        let group = self.physics.colliders.get(other)?.collision_groups().memberships;
+                        (group & (GROUND | STONES) != Group::empty()).then(|| sign * f64::from(p.total_impulse().z))
+                    })
+                    .sum::<f64>()
+                    / self.dt;
+                (s.mass * g - support).max(0.0)
             })
             .sum()
     }

@@ -59,10 +59,12 @@ pub enum MotionError {
         reason: Unreachable,
     },
     /// A sample of the motion passes through the map.
-    #[error("{what}: the tool would pass {depth:.2} m into the map at ({x:.2}, {y:.2})")]
+    #[error("{what}: {part} would pass {depth:.2} m into the map at ({x:.2}, {y:.2})")]
     Collision {
         /// Which segment.
         what: &'static str,
+        /// What of the machine: the tool, or an arm link.
+        part: &'static str,
         /// Where.
         x: f64,
         /// Where.
@@ -180,6 +182,9 @@ pub struct MotionPlanner {
     ik: Arc<ArmIk>,
     rates: Vec<f64>,
     continuous: Vec<bool>,
+    /// Points on the surface of the arm's moving link boxes (boom onwards), in their links'
+    /// frames: (link index, points). Transits check them against the map as well as the tool.
+    arm_points: Vec<(usize, Vec<Point>)>,
     /// Its settings.
     pub params: MotionParams,
 }
@@ -193,7 +198,8 @@ impl MotionPlanner {
             return Err(MotionError::Kinematics("every joint needs a positive rate limit".into()));
         }
         let continuous = kin.limits().iter().map(Option::is_none).collect();
-        Ok(MotionPlanner { kin, ik, rates, continuous, params })
+        let arm_points = arm_points(machine, &kin)?;
+        Ok(MotionPlanner { kin, ik, rates, continuous, arm_points, params })
     }
 
     /// The forward kinematics.
@@ -438,7 +444,11 @@ impl MotionPlanner {
 
     /// Checks every sample of `traj` (at `check_rate`) against `map`: the tool, with `carry`
     /// below it, must stay `clearance / 4` above the map (transits are planned at least
-    /// `clearance / 2` above it; joint-space interpolation sags a little between knots).
+    /// `clearance / 2` above it; joint-space interpolation sags a little between knots); and
+    /// the arm's links must stay above it, or, where a link starts below the map's top (an
+    /// arm reaching over a stone it has just set down), go no deeper than it starts: the
+    /// deepest point of each link is compared (the tool check alone let a scan view's move
+    /// swing the dipper through the wall).
     pub fn check(
         &self,
         traj: &Trajectory,
@@ -446,10 +456,33 @@ impl MotionPlanner {
         carry: Load,
         what: &'static str,
     ) -> Result<(), MotionError> {
-        for tcp in self.tcp_samples(traj)? {
+        let mut start_depth: Vec<f64> = Vec::new();
+        for (k, q) in self.samples(traj).iter().enumerate() {
+            let poses = self.kin.link_poses(q).map_err(|e| MotionError::Kinematics(e.to_string()))?;
+            let tcp = (poses[self.kin.gripper_link()] * self.kin.t_gripper_tcp()).translation.vector;
             let floor = map.top(tcp.x, tcp.y, carry.radius) + carry.below + self.params.clearance / 4.0;
             if tcp.z < floor {
-                return Err(MotionError::Collision { what, x: tcp.x, y: tcp.y, depth: floor - tcp.z });
+                return Err(MotionError::Collision {
+                    what,
+                    part: "the tool",
+                    x: tcp.x,
+                    y: tcp.y,
+                    depth: floor - tcp.z,
+                });
+            }
+            for (i, (l, pts)) in self.arm_points.iter().enumerate() {
+                // The link's deepest point below the map's top.
+                let (depth, at) = pts
+                    .iter()
+                    .map(|p| poses[*l] * p)
+                    .map(|p| (map.top(p.x, p.y, 0.0) - p.z, p))
+                    .fold((f64::NEG_INFINITY, Point::origin()), |a, b| if b.0 > a.0 { b } else { a });
+                if k == 0 {
+                    start_depth.push(depth.max(0.0));
+                } else if depth > start_depth[i] + ARM_SLACK {
+                    let part = "an arm link";
+                    return Err(MotionError::Collision { what, part, x: at.x, y: at.y, depth });
+                }
             }
         }
         Ok(())
@@ -465,15 +498,61 @@ impl MotionPlanner {
 
     /// The TCP position at every sample of `traj`, `check_rate` per second, both ends included.
     fn tcp_samples(&self, traj: &Trajectory) -> Result<Vec<Vector>, MotionError> {
+        self.samples(traj).iter().map(|q| Ok(self.tcp(q)?.translation.vector)).collect()
+    }
+
+    /// The joint state at every sample of `traj`, `check_rate` per second, both ends included.
+    fn samples(&self, traj: &Trajectory) -> Vec<JointState> {
         let n = (traj.duration() * self.params.check_rate).ceil() as usize;
         let plan = cairn_drivers::safety::ArmPlan { knots: traj.knots.clone() };
-        (0..=n)
-            .map(|k| {
-                let t = traj.duration() * k as f64 / n.max(1) as f64;
-                Ok(self.tcp(&plan.at(t))?.translation.vector)
-            })
-            .collect()
+        (0..=n).map(|k| plan.at(traj.duration() * k as f64 / n.max(1) as f64)).collect()
     }
+}
+
+/// How much deeper than it starts an arm link may go below the map's top, m (the cells'
+/// tops are the highest point in 25 cm: a link sliding along a stone's flank reads deeper).
+const ARM_SLACK: f64 = 0.05;
+
+/// Points on the boxes of the links a joint after the turn moves (boom, dipper, telescope: the
+/// chassis and cabin turn in place, clear of the map), in each link's frame: a grid over each
+/// box's faces.
+fn arm_points(machine: &MachineDescription, kin: &Kinematics) -> Result<Vec<(usize, Vec<Point>)>, MotionError> {
+    let err = |e: cairn_drivers::machine::KinematicsError| MotionError::Kinematics(e.to_string());
+    let home = kin.zero_state();
+    let mut bent = home.clone();
+    if let Some(b) = bent.0.get_mut(1) {
+        *b += 0.1;
+    }
+    let (a, b) = (kin.link_poses(&home).map_err(err)?, kin.link_poses(&bent).map_err(err)?);
+    let mut out = Vec::new();
+    for (i, name) in kin.link_names().iter().enumerate() {
+        let Some(link) = machine.links.iter().find(|l| l.name.value == *name) else { continue };
+        let moved = (a[i].translation.vector - b[i].translation.vector).norm() + a[i].rotation.angle_to(&b[i].rotation);
+        if link.collision.is_empty() || moved < 1e-9 {
+            continue;
+        }
+        let mut pts = Vec::new();
+        for bx in &link.collision {
+            let half = Vector::from(bx.size.value) / 2.0;
+            let c = Vector::from(bx.center);
+            // A grid on the box's faces, at most 0.2 m apart (edges alone let a stone's top
+            // under the middle of the boom's face pass between them).
+            let n = half.map(|h| (h * 2.0 / 0.2).ceil().max(1.0) as usize);
+            for i in 0..=n.x {
+                for j in 0..=n.y {
+                    for k in 0..=n.z {
+                        if !(i == 0 || i == n.x || j == 0 || j == n.y || k == 0 || k == n.z) {
+                            continue;
+                        }
+                        let f = |m: usize, n: usize, h: f64| -h + 2.0 * h * m as f64 / n as f64;
+                        pts.push(Point::from(c + Vector::new(f(i, n.x, half.x), f(j, n.y, half.y), f(k, n.z, half.z))));
+                    }
+                }
+            }
+        }
+        out.push((i, pts));
+    }
+    Ok(out)
 }
 
 /// The highest map point along the straight line (in plan view) between two poses.
@@ -567,6 +646,35 @@ mod tests {
             "x",
         );
         assert!(matches!(e, Err(MotionError::Collision { .. })), "{e:?}");
+    }
+
+    #[test]
+    fn a_move_that_swings_an_arm_link_through_the_map_is_refused() {
+        let (_, p) = planner();
+        let q0 = cairn_drivers::sim::carry_pose();
+        let mut q1 = q0.clone();
+        q1.0[0] += 1.0; // a turn: the boom sweeps an arc inside the tool's
+        let traj = p.time(&[q0.clone(), q1]);
+        let ground: Vec<Point> =
+            (-40..=40).flat_map(|i| (-40..=40).map(move |j| Point::new(i as f64 * 0.2, j as f64 * 0.2, 0.0))).collect();
+        p.check(&traj, &HeightMap::new(&ground, 0.25), Load::EMPTY, "the turn").unwrap();
+        // A column under the boom's middle halfway through the turn, far from the tool.
+        let plan = cairn_drivers::safety::ArmPlan { knots: traj.knots.clone() };
+        let mid = plan.at(traj.duration() / 2.0);
+        let kin = p.kinematics();
+        let boom = kin.link_names().iter().position(|n| n == "boom").unwrap();
+        let under = kin.link_poses(&mid).unwrap()[boom] * Point::new(1.3, 0.0, -0.2);
+        let tool = p.tcp(&mid).unwrap().translation.vector;
+        assert!((tool.xy() - under.coords.xy()).norm() > Load::EMPTY.radius + 0.5);
+        let moving: Vec<&str> = p.arm_points.iter().map(|(l, _)| kin.link_names()[*l].as_str()).collect();
+        assert_eq!(moving, ["boom", "dipper", "tele"]);
+        let mut column = ground.clone();
+        column.push(Point::new(under.x, under.y, under.z + 0.3));
+        let e = p.check(&traj, &HeightMap::new(&column, 0.25), Load::EMPTY, "the turn");
+        assert!(matches!(e, Err(MotionError::Collision { part: "an arm link", .. })), "{e:?}");
+        // A move that starts with a link that deep may leave, but not go deeper.
+        let back = p.time(&[mid.clone(), q0.clone()]);
+        p.check(&back, &HeightMap::new(&column, 0.25), Load::EMPTY, "the way out").unwrap();
     }
 
     #[test]

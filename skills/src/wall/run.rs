@@ -168,6 +168,8 @@ pub fn run(opts: &RunOptions, progress: &mut dyn FnMut(&Progress)) -> Result<(Re
             progress(&snapshot(&site));
             watch.look(&site, &truth);
             last_shown = Instant::now();
+        } else if tracing::enabled!(tracing::Level::DEBUG) {
+            watch.trace_placement(&site, &truth);
         }
         if site.tally().machine_time.total() > opts.max_machine_time {
             tree.halt_tree();
@@ -242,6 +244,10 @@ struct Disturbances {
     at_placement: std::collections::BTreeMap<String, Pose>,
     /// Stone → the activity during which it was first seen moved more than 5 cm.
     seen: std::collections::BTreeMap<String, String>,
+    /// Machine time of the last placement trace.
+    traced_at: f64,
+    /// The stone last held or worked on.
+    current: Option<cairn_drivers::stone::StoneId>,
 }
 
 impl Disturbances {
@@ -258,6 +264,7 @@ impl Disturbances {
                 "held stone against the truth"
             );
         }
+        self.trace_placement(site, truth);
         for id in placed(site) {
             let Some((now, _)) = truth.pose(&id) else { continue };
             let then = *self.at_placement.entry(id.clone()).or_insert(now);
@@ -271,6 +278,40 @@ impl Disturbances {
                 tracing::warn!(stone = id.as_str(), moved, during = during.as_str(), "a placed stone moved");
                 self.seen.insert(id, during);
             }
+        }
+    }
+
+    /// Logs (debug) the stone of the running skill against its plan, through the placement and
+    /// the check after it (where stones were seen rocking off their seats), every 0.25 s of
+    /// machine time.
+    fn trace_placement(&mut self, site: &Site, truth: &TruthWatch) {
+        let now = site.excavator.now();
+        if now < self.traced_at + 0.25 {
+            return;
+        }
+        self.traced_at = now;
+        let a = site.activity();
+        // The Place skill names no stone: the one last held or worked on.
+        if let Some(id) = a.stone.clone().or_else(|| site.held_pose().map(|h| h.0)) {
+            self.current = Some(id);
+        }
+        if let Some(id) = &self.current
+            && matches!(a.skill.as_str(), "Place" | "IsPlaced")
+            && let Some((t, in_jaws)) = truth.pose(id.as_str())
+            && let Some(want) = site.scene().plan.stones.iter().find(|s| s.id.value == *id).map(|s| s.t_world_stone())
+        {
+            let g = site.excavator.client.gripper();
+            tracing::debug!(
+                stone = id.as_str(),
+                in_jaws,
+                off = (t.translation.vector - want.translation.vector).norm(),
+                turned = t.rotation.angle_to(&want.rotation).to_degrees(),
+                load = g.as_ref().map_or(-1.0, |g| g.load),
+                opening = g.as_ref().map_or(-1.0, |g| g.opening),
+                skill = a.skill.as_str(),
+                machine_time = now,
+                "stone being placed against its plan"
+            );
         }
     }
 }
