@@ -73,6 +73,9 @@ impl Held {
     }
 }
 
+/// How far the tool lifts to free a jaw that did not open (m).
+const UNBLOCK_LIFT: f64 = 0.03;
+
 /// Settings of the physical skills.
 #[derive(Debug, Clone, Copy, PartialEq)]
 pub struct ActParams {
@@ -469,6 +472,21 @@ impl Excavator {
     /// up.
     pub fn release_and_retreat(&self, opening: f64, cancelled: Cancelled<'_>) -> Result<f64, ActError> {
         let mut time = self.open(opening, cancelled)?;
+        let reached = || self.client.gripper().map_or(0.0, |g| g.opening);
+        tracing::debug!(asked = opening, reached = reached(), "opened");
+        if reached() < opening.min(self.machine.gripper.max_aperture.value) - 0.03 {
+            // A jaw is held (a plate pressed on the ground or against the stone): backing out
+            // now drags the stone along. Lift the tool a little off what holds it and open
+            // again.
+            let q = self.joints()?;
+            let tcp = self.motion.tcp(&q)?;
+            let up = Pose::from_parts((tcp.translation.vector + Vector::z() * UNBLOCK_LIFT).into(), tcp.rotation);
+            if let Ok(traj) = self.motion.straight(&q, &up, "the lift off a held jaw") {
+                time += self.follow(&traj, cancelled)?;
+                time += self.open(opening, cancelled)?;
+            }
+            tracing::debug!(asked = opening, reached = reached(), "opened again after a lift");
+        }
         let q = self.joints()?;
         let tcp = self.motion.tcp(&q)?;
         let back = tcp.rotation * Vector::x() * -self.motion.params.pre_distance;

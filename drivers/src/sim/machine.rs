@@ -4,7 +4,7 @@
 //! come in through [`SimMachine::apply`] and their outcomes go out as feedback. No zenoh, no
 //! threads.
 
-use super::world::{JawDrive, SimWorld, Surroundings};
+use super::world::{JawDrive, Part, SimWorld, Surroundings};
 use crate::geometry::Pose;
 use crate::machine::{JointState, Kinematics, MachineDescription};
 use crate::safety::{self, ArmPlan, Workspace};
@@ -46,7 +46,7 @@ pub struct SimMachine {
     commander_lost: bool,
     /// What of the machine besides the jaws touched which stone at the last step (logged
     /// when it changes: [`SimWorld::machine_contacts`]).
-    touching: Vec<(Option<usize>, usize)>,
+    touching: Vec<(Part, Option<usize>)>,
     /// What the held stones touched at the last step ([`SimWorld::held_contacts`]).
     held_touching: Vec<(usize, Option<usize>)>,
 }
@@ -280,14 +280,22 @@ impl SimMachine {
     fn log_contacts(&mut self, now: f64) {
         let touching = self.world.machine_contacts();
         let ids = self.world.stone_ids();
-        for (part, stone) in touching.iter().filter(|c| !self.touching.contains(c)) {
-            let part = part.map_or(self.machine.gripper.link.value.as_str(), |l| self.kin.link_names()[l].as_str());
-            tracing::debug!(now, part, stone = ids[*stone].as_str(), "the machine touches a stone");
+        let name = |part: &Part| match part {
+            Part::Link(l) => self.kin.link_names()[*l].clone(),
+            Part::Palm => self.machine.gripper.link.value.clone(),
+            Part::Jaw(k) => format!("jaw {k}"),
+        };
+        let what = |o: &Option<usize>| o.map_or("the ground", |k| ids[k].as_str());
+        for (part, o) in touching.iter().filter(|c| !self.touching.contains(c)) {
+            tracing::debug!(now, part = name(part), other = what(o), "the machine touches");
+        }
+        for (part, o) in self.touching.iter().filter(|c| matches!(c.0, Part::Jaw(_)) && !touching.contains(c)) {
+            tracing::debug!(now, part = name(part), other = what(o), "the machine no longer touches");
         }
         self.touching = touching;
         let held = self.world.held_contacts();
         for (stone, other) in held.iter().filter(|c| !self.held_touching.contains(c)) {
-            let other = other.map_or("the ground", |k| ids[k].as_str());
+            let other = what(other);
             let (stone, t) = (ids[*stone].as_str(), self.world.stone_pose(*stone).translation.vector);
             tracing::debug!(now, stone, other, at = ?[t.x, t.y, t.z], "the held stone touches");
         }

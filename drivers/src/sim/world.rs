@@ -48,6 +48,17 @@ pub struct Surroundings {
 const MAX_STONE_SPEED: f32 = 8.0;
 const MAX_STONE_SPIN: f32 = 8.0;
 
+/// A part of the simulated machine (for [`SimWorld::machine_contacts`]).
+#[derive(Clone, Copy, Debug, PartialEq, Eq, PartialOrd, Ord)]
+pub enum Part {
+    /// The link with this index in [`Kinematics::link_names`].
+    Link(usize),
+    /// The gripper's palm.
+    Palm,
+    /// Jaw 0 (at +y, the clamping one) or jaw 1.
+    Jaw(usize),
+}
+
 /// Friction of the jaws on stone (as stone on stone).
 pub const JAW_FRICTION: f32 = 0.6;
 
@@ -373,20 +384,31 @@ impl SimWorld {
             .map_or(0.0, |p| p.total_impulse_magnitude() as f64)
     }
 
-    /// What of the machine touches which stone now, besides the jaws: `(link, stone)` with
-    /// the link's index in [`Kinematics::link_names`], `None` for the palm. The arm is
-    /// kinematic (it pushes with any force), so a link on a stone is a planning fault; the
-    /// driver logs these (evaluation: no skill reads them).
-    pub fn machine_contacts(&self) -> Vec<(Option<usize>, usize)> {
+    /// What of the machine touches which stone (or the ground, `None`) now. The arm is
+    /// kinematic (it pushes with any force), so a link on a stone is a planning fault; a jaw
+    /// on the ground or on a stone it does not hold blocks it. The driver logs these
+    /// (evaluation: no skill reads them).
+    pub fn machine_contacts(&self) -> Vec<(Part, Option<usize>)> {
+        let parts = self.links.iter().map(|&(l, b)| (Part::Link(l), b)).chain([
+            (Part::Palm, self.palm),
+            (Part::Jaw(0), self.jaws[0].0),
+            (Part::Jaw(1), self.jaws[1].0),
+        ]);
         let mut out = Vec::new();
-        for (i, s) in self.stones.iter().enumerate() {
-            for p in self.physics.narrow_phase.contact_pairs_with(s.collider).filter(|p| p.has_any_active_contact()) {
-                let other = if p.collider1 == s.collider { p.collider2 } else { p.collider1 };
-                let Some(body) = self.physics.colliders.get(other).and_then(|c| c.parent()) else { continue };
-                if body == self.palm {
-                    out.push((None, i));
-                } else if let Some((l, _)) = self.links.iter().find(|(_, b)| *b == body) {
-                    out.push((Some(*l), i));
+        for (part, body) in parts {
+            for &c in self.physics.bodies[body].colliders() {
+                for p in self.physics.narrow_phase.contact_pairs_with(c).filter(|p| p.has_any_active_contact()) {
+                    let other = if p.collider1 == c { p.collider2 } else { p.collider1 };
+                    if let Some(k) = self.stones.iter().position(|s| s.collider == other) {
+                        out.push((part, Some(k)));
+                    } else if self
+                        .physics
+                        .colliders
+                        .get(other)
+                        .is_some_and(|o| o.collision_groups().memberships == GROUND)
+                    {
+                        out.push((part, None));
+                    }
                 }
             }
         }
@@ -415,16 +437,18 @@ impl SimWorld {
         out
     }
 
+    /// How many of the two jaws touch stone `i`.
+    fn jaws_touching(&self, i: usize) -> usize {
+        let c = self.stones[i].collider;
+        self.jaws
+            .iter()
+            .filter(|j| self.physics.narrow_phase.contact_pair(j.1, c).is_some_and(|p| p.has_any_active_contact()))
+            .count()
+    }
+
     /// Indices of the stones touched by both jaws.
     pub fn held(&self) -> Vec<usize> {
-        (0..self.stones.len())
-            .filter(|&i| {
-                let c = self.stones[i].collider;
-                self.jaws
-                    .iter()
-                    .all(|j| self.physics.narrow_phase.contact_pair(j.1, c).is_some_and(|p| p.has_any_active_contact()))
-            })
-            .collect()
+        (0..self.stones.len()).filter(|&i| self.jaws_touching(i) == 2).collect()
     }
 
     /// The clamp force: the normal force of jaw 0 on what it touches (N).
@@ -440,16 +464,13 @@ impl SimWorld {
     /// as a boom cylinder's pressure measures it. A stone set down on a stone loses its load
     /// as one set down on the ground does, gradually as it takes its seat. (Not only stones in
     /// both jaws: one jaw's contact flickers for a step as a clamped stone shifts, and the
-    /// load read 0 in mid-air, which stopped a guarded set-down 5 cm above the seat.)
+    /// load read 0 in mid-air, which stopped a guarded set-down 5 cm above the seat.) Less
+    /// what the ground bears of the jaws: set down with the plates reaching below the stone,
+    /// the plates met the ground first, the load stayed whole, and the arm pressed them in.
     pub fn load(&self) -> f64 {
         let g = -f64::from(self.physics.gravity.z);
-        (0..self.stones.len())
-            .filter(|&i| {
-                let c = self.stones[i].collider;
-                self.jaws
-                    .iter()
-                    .any(|j| self.physics.narrow_phase.contact_pair(j.1, c).is_some_and(|p| p.has_any_active_contact()))
-            })
+        let stones: f64 = (0..self.stones.len())
+            .filter(|&i| self.jaws_touching(i) > 0)
             .map(|i| {
                 let s = &self.stones[i];
                 let support: f64 = self
@@ -469,7 +490,23 @@ impl SimWorld {
                     / self.dt;
                 (s.mass * g - support).max(0.0)
             })
-            .sum()
+            .sum();
+        (stones - self.jaws_on_ground()).max(0.0)
+    }
+
+    /// What the ground bears of the jaws (N, upwards): a plate set on the ground unloads the
+    /// boom as a stone set down does.
+    fn jaws_on_ground(&self) -> f64 {
+        let mut up = 0.0;
+        for j in &self.jaws {
+            for p in self.physics.narrow_phase.contact_pairs_with(j.1).filter(|p| p.has_any_active_contact()) {
+                let (other, sign) = if p.collider1 == j.1 { (p.collider2, -1.0) } else { (p.collider1, 1.0) };
+                if self.physics.colliders.get(other).is_some_and(|o| o.collision_groups().memberships == GROUND) {
+                    up += sign * f64::from(p.total_impulse().z);
+                }
+            }
+        }
+        up / self.dt
     }
 
     /// The true pose of stone `i`.
