@@ -186,6 +186,17 @@ pub fn run(opts: &RunOptions, progress: &mut dyn FnMut(&Progress)) -> Result<(Re
     // compared before and after (ground truth).
     let placed_ids = placed(&site);
     let before: Vec<_> = placed_ids.iter().map(|id| truth.pose(id)).collect();
+    for (id, whereabouts) in &site.scene().stones {
+        // Upper stones were seated on these measurements.
+        if let (Whereabouts::Placed { pose }, Some((t, _))) = (whereabouts, truth.pose(id.as_str())) {
+            tracing::debug!(
+                stone = id.as_str(),
+                off = (t.translation.vector - pose.translation.vector).norm(),
+                turned = t.rotation.angle_to(&pose.rotation).to_degrees(),
+                "placed stone as measured against the truth"
+            );
+        }
+    }
     let t_end = site.excavator.now() + 3.0;
     site.excavator.client.acknowledge(t_end + 0.2);
     let _ = site.excavator.client.wait_until(t_end, Duration::from_secs(30));
