@@ -185,6 +185,11 @@ fn act(e: ActError) -> String {
 
 /// How far the held stone reaches below the TCP with the tool at orientation `r` (negative:
 /// the stone's lowest point in the TCP-centred world-aligned frame).
+/// How far below the stone's bottom at its seat the jaws may reach, m: the grasp planner
+/// allows 0.03 ([`crate::grasp::scene::PlanningCloud::forbidden`]), and the in-hand estimate
+/// is good to about a centimetre.
+const JAW_DEPTH_ALLOWED: f64 = 0.04;
+
 fn lowest(stone: &cairn_drivers::stone::Stone, held: &Held, r: &nalgebra::UnitQuaternion<f64>) -> f64 {
     stone.mesh().vertices().iter().map(|v| (r * (held.t_tcp_stone * v)).z).fold(f64::INFINITY, f64::min)
 }
@@ -632,6 +637,18 @@ impl Site {
     pub fn carry(&self, c: Cancelled<'_>) -> Result<(), String> {
         let Some((id, held, grasps)) = lock(&self.held).clone() else { return Err("nothing is held".into()) };
         let stone = self.scene().stone(&id).cloned().ok_or("stone not in the catalog")?;
+        let out_of_wall = |why: String| {
+            lock(&self.tally).close(AttemptOutcome::OutOfWall);
+            self.set_down(&id, &held, &stone, c)?;
+            Err(format!("placement not executed ({why}); the stone was set down"))
+        };
+        if let Some(depth) = self.jaws_under_seat(&held, &grasps.target, &stone) {
+            return out_of_wall(format!(
+                "as the stone sits in the jaws, they would reach {:.0} mm below it at its seat and meet what it \
+                 rests on first",
+                depth * 1e3
+            ));
+        }
         let hm = self.scene().height_map();
         match self.excavator.carry_to_pre_place(&held, &grasps.target, grasps.placement, &hm, held.carry(&stone), c) {
             Ok(time) => {
@@ -639,13 +656,25 @@ impl Site {
                 Ok(())
             }
             Err(e) if e.interrupted() => Err(e.to_string()),
-            Err(e) => {
-                let why = e.to_string();
-                lock(&self.tally).close(AttemptOutcome::OutOfWall);
-                self.set_down(&id, &held, &stone, c)?;
-                Err(format!("placement not executed ({why}); the stone was set down"))
-            }
+            Err(e) => out_of_wall(e.to_string()),
         }
+    }
+
+    /// How far below the stone's bottom at `target` the jaws would reach, as the stone sits
+    /// in them now, past [`JAW_DEPTH_ALLOWED`] (m); `None` when they stay above that. The
+    /// grasp was checked as planned; an in-hand refinement that finds the stone elsewhere in
+    /// the jaws moves the jaws at the seat with it (seed 2: found 22 cm from its plan in the
+    /// jaws, a stone set down with a jaw on the ground beside it hung off its seat, and
+    /// toppled when let go).
+    fn jaws_under_seat(&self, held: &Held, target: &Pose, stone: &cairn_drivers::stone::Stone) -> Option<f64> {
+        let g = &self.excavator.machine.gripper;
+        let opening = self.excavator.client.gripper().map_or(held.closed_opening, |s| s.opening);
+        let jaws = crate::grasp::gripper::GripperModel::new(g, opening.clamp(0.0, g.max_aperture.value)).ok()?;
+        // The grasp frame is the TCP frame.
+        let lowest_jaw = jaws.lowest(&(target * held.t_tcp_stone.inverse()));
+        let bottom = stone.mesh().vertices().iter().map(|v| (target * v).z).fold(f64::INFINITY, f64::min);
+        let depth = bottom - lowest_jaw - JAW_DEPTH_ALLOWED;
+        (depth > 0.0).then_some(depth)
     }
 
     /// From the pre-place pose: sets the held stone into its target and releases it.
