@@ -64,13 +64,13 @@ fn bench(c: &mut Criterion) {
         b.iter(|| black_box(planning_cloud(&target, &place, &map, &neighbours, None, &params.cloud)))
     });
     group.bench_function("detection_2000x10x3", |b| {
-        b.iter(|| black_box(detect(&cloud.target, &cloud.obstacles, &cloud.forbidden, &g, &params.detect)))
+        b.iter(|| black_box(detect(&cloud.target, &cloud.obstacles, Some(&cloud.forbidden), &g, &params.detect)))
     });
     let net = Arc::new(GraspNet::shipped().unwrap_or_else(|e| panic!("{e}")));
     let learned = PlanParams { classifier: Classifier::Learned(net.clone()), ..params.clone() };
     let cascade = PlanParams { classifier: Classifier::Cascade { net: net.clone(), sieve: 0.1 }, ..params.clone() };
-    let d =
-        detect(&cloud.target, &cloud.obstacles, &cloud.forbidden, &g, &params.detect).unwrap_or_else(|e| panic!("{e}"));
+    let d = detect(&cloud.target, &cloud.obstacles, Some(&cloud.forbidden), &g, &params.detect)
+        .unwrap_or_else(|e| panic!("{e}"));
     let models = Models::for_hypotheses(&d.kept, &g, params.detect.jaws);
     let index = PointIndex::new(&cloud.target.points).unwrap_or_else(|| panic!("no target points"));
     let src = ImageSource::for_plan(&cloud, &index, &target, &g);

@@ -51,7 +51,7 @@ impl Dataset {
     ) -> Result<usize, GraspError> {
         let refs = case.neighbour_refs();
         let cloud = planning_cloud(&case.stone, &case.place, &case.map, &refs, case.placement, &p.cloud)?;
-        let d = detect(&cloud.target, &cloud.obstacles, &cloud.forbidden, g, &p.detect)?;
+        let d = detect(&cloud.target, &cloud.obstacles, Some(&cloud.forbidden), g, &p.detect)?;
         let step = d.kept.len().div_ceil(limit.max(1)).max(1);
         let kept: Vec<_> = d.kept.into_iter().step_by(step).collect();
         if kept.is_empty() {

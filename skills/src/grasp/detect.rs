@@ -194,12 +194,12 @@ impl Forbidden {
 }
 
 /// Detects grasp hypotheses on `target` (its surface points, with outward normals) among
-/// `obstacles` (every other point of the planning cloud), for gripper `g`; grasps reaching
-/// beyond any `forbidden` plane are dropped.
+/// `obstacles` (every other point of the planning cloud), for gripper `g`; with `forbidden`,
+/// grasps reaching beyond that plane are dropped.
 pub fn detect(
     target: &PointCloud,
     obstacles: &[Point],
-    forbidden: &[Forbidden],
+    forbidden: Option<&Forbidden>,
     g: &GripperDesc,
     p: &DetectParams,
 ) -> Result<Detection, DetectError> {
@@ -520,7 +520,7 @@ struct Context<'a> {
     models: &'a [GripperModel],
     bounds: &'a [[f64; 6]],
     turns: &'a [Rotation3<f64>],
-    forbidden: &'a [Forbidden],
+    forbidden: Option<&'a Forbidden>,
     p: &'a DetectParams,
     sweep: Sweep,
     /// The target's longest principal axis (frames on flat faces follow it).
@@ -586,7 +586,7 @@ impl Context<'_> {
                     out.foreign_points += 1;
                 } else if inside < p.min_points {
                     out.too_few_points += 1;
-                } else if self.forbidden.iter().any(|f| f.crossed_by(m, &pose)) {
+                } else if self.forbidden.is_some_and(|f| f.crossed_by(m, &pose)) {
                     out.beyond_plane += 1;
                 } else {
                     out.kept.push(Hypothesis {
@@ -645,7 +645,7 @@ pub(crate) mod tests {
         let g = MachineDescription::heap().unwrap().gripper;
         let (target, ground) = box_on_ground([0.8, 0.6, 0.7], 0.04);
         let p = DetectParams { samples: 120, ..DetectParams::default() };
-        let d = detect(&target, &ground, &[], &g, &p).unwrap();
+        let d = detect(&target, &ground, None, &g, &p).unwrap();
         eprintln!(
             "{} frames, {} tried: {} kept, {} start collides, {} foreign, {} too few",
             d.frames,
@@ -682,7 +682,7 @@ pub(crate) mod tests {
         assert!(d.kept.iter().any(|h| h.approach().z < -0.9));
         // A constraint plane at the box's half height: no part may go below it.
         let f = Forbidden { point: Point::new(0.0, 0.0, 0.35), normal: -Vector::z(), margin: 0.0 };
-        let d2 = detect(&target, &ground, &[f], &g, &p).unwrap();
+        let d2 = detect(&target, &ground, Some(&f), &g, &p).unwrap();
         assert!(d2.beyond_plane > 0 && d2.kept.len() < d.kept.len());
         for h in &d2.kept {
             let m = GripperModel::with_jaws(&g, h.aperture, p.jaws).unwrap();
@@ -765,12 +765,12 @@ pub(crate) mod tests {
         let g = MachineDescription::heap().unwrap().gripper;
         let (target, ground) = box_on_ground([0.8, 0.6, 0.7], 0.1);
         let none = PointCloud { points: vec![], normals: Some(vec![]), labels: None };
-        assert!(matches!(detect(&none, &ground, &[], &g, &DetectParams::default()), Err(DetectError::NoTarget)));
+        assert!(matches!(detect(&none, &ground, None, &g, &DetectParams::default()), Err(DetectError::NoTarget)));
         let bare = PointCloud { normals: None, ..target.clone() };
-        assert!(matches!(detect(&bare, &ground, &[], &g, &DetectParams::default()), Err(DetectError::Cloud(_))));
+        assert!(matches!(detect(&bare, &ground, None, &g, &DetectParams::default()), Err(DetectError::Cloud(_))));
         let p = DetectParams { frame_radius: -1.0, ..DetectParams::default() };
-        assert!(matches!(detect(&target, &ground, &[], &g, &p), Err(DetectError::Params(_))));
+        assert!(matches!(detect(&target, &ground, None, &g, &p), Err(DetectError::Params(_))));
         let nan = [Point::new(f64::NAN, 0.0, 0.0)];
-        assert!(matches!(detect(&target, &nan, &[], &g, &DetectParams::default()), Err(DetectError::Cloud(_))));
+        assert!(matches!(detect(&target, &nan, None, &g, &DetectParams::default()), Err(DetectError::Cloud(_))));
     }
 }

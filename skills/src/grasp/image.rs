@@ -194,7 +194,7 @@ mod tests {
         let g = MachineDescription::heap().unwrap().gripper;
         let (target, ground) = crate::grasp::detect::tests::box_on_ground([0.8, 0.6, 0.6], 0.03);
         let p = DetectParams { samples: 60, ..DetectParams::default() };
-        let d = detect(&target, &ground, &[], &g, &p).unwrap();
+        let d = detect(&target, &ground, None, &g, &p).unwrap();
         assert!(!d.kept.is_empty());
         let index = PointIndex::new(&target.points).unwrap();
         let src = ImageSource {

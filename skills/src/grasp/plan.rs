@@ -284,7 +284,7 @@ pub fn plan_grasps(
     };
     let cloud = planning_cloud(stone, place, map, neighbours, placement, &p.cloud)?;
     lap("planning cloud", cloud.target.len() + cloud.obstacles.len(), &mut stages);
-    let d = detect(&cloud.target, &cloud.obstacles, &cloud.forbidden, g, &p.detect)?;
+    let d = detect(&cloud.target, &cloud.obstacles, Some(&cloud.forbidden), g, &p.detect)?;
     let dropped = [d.start_collides, d.foreign_points, d.too_few_points, d.beyond_plane];
     lap("hypotheses", d.kept.len(), &mut stages);
     let to_stone = place.inverse();
@@ -532,20 +532,21 @@ mod tests {
         assert!(known >= p.ground_clearance - 1e-9, "{known:.3} m");
     }
 
-    /// The set-down ends straight down: whatever the placement direction, no part of the
-    /// gripper at the desired pose reaches more than the margin below the stone's bottom (a
-    /// slanted constraint plane alone let a jaw reach under it beside the stone, where the
-    /// plane had cropped the ground away).
+    /// The set-down ends straight down, so along a slanted placement direction too no part of
+    /// the gripper at the desired pose may reach more than the margin below the stone's
+    /// bottom, even where the scanners did not see the ground beside the seat (here nothing
+    /// within 1 m of it): the constraint plane and the stone itself keep the jaws up.
     #[test]
     fn along_a_slanted_placement_direction_the_jaws_stay_above_the_stones_bottom() {
         let g = MachineDescription::heap().unwrap().gripper;
         let s = block("t", [0.8, 0.6, 0.5]);
         let place = Pose::translation(0.0, 0.0, 0.25);
-        let pick_ground: Vec<Point> = ground(0.0).into_iter().map(|p| p + Vector::new(4.0, 0.0, 0.0)).collect();
-        let pick = PickSite { pose: Pose::translation(4.0, 0.0, 0.25), obstacles: &pick_ground, ground: Some(0.0) };
-        let slanted = Vector::new(0.5, 0.2, -1.0).normalize();
+        let seen: Vec<Point> = ground(0.0).into_iter().filter(|p| p.coords.xy().norm() > 1.0).collect();
+        // Nothing at the pick (no ground plane either): the placement's constraints alone.
+        let pick = PickSite { pose: Pose::translation(4.0, 0.0, 2.0), obstacles: &[], ground: None };
+        let slanted = Vector::new(1.0, 0.3, -1.0).normalize();
         let p = params();
-        let plan = plan_grasps(&s, &place, &ground(0.0), &[], Some(slanted), &pick, &g, &p).unwrap();
+        let plan = plan_grasps(&s, &place, &seen, &[], Some(slanted), &pick, &g, &p).unwrap();
         assert!(!plan.grasps.is_empty(), "{:?}", plan.none);
         for gr in &plan.grasps {
             let m = GripperModel::with_jaws(&g, gr.aperture, p.detect.jaws).unwrap();

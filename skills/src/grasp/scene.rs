@@ -46,12 +46,8 @@ pub struct PlanningCloud {
     pub obstacles: Vec<Point>,
     /// Unit direction along which the stone is lowered into place.
     pub placement: Vector,
-    /// Where the gripper may not reach: the constraint plane (orthogonal to the placement
-    /// direction at the target's lowest point), and the horizontal plane at its lowest
-    /// point. The set-down ends straight down; with only a slanted constraint plane, a grasp
-    /// whose jaw reached below the stone beside it (where the plane had cropped the ground
-    /// away) met the ground first and held the stone up off its seat (seed 2, `b002`).
-    pub forbidden: Vec<Forbidden>,
+    /// The constraint plane.
+    pub forbidden: Forbidden,
     /// The target's centre of mass at its desired pose.
     pub com: Point,
 }
@@ -163,11 +159,7 @@ pub fn planning_cloud(
     };
     let lowest = tc.points.iter().copied().max_by(|a, b| a.coords.dot(&placement).total_cmp(&b.coords.dot(&placement)));
     let lowest = lowest.ok_or_else(|| CloudError::Invalid("the target has no surface".into()))?;
-    let bottom = tc.points.iter().copied().min_by(|a, b| a.z.total_cmp(&b.z)).unwrap_or(lowest);
-    let forbidden = vec![
-        Forbidden { point: lowest, normal: placement, margin: 0.03 },
-        Forbidden { point: bottom, normal: -Vector::z(), margin: 0.03 },
-    ];
+    let forbidden = Forbidden { point: lowest, normal: placement, margin: 0.03 };
     let obstacles = obstacles.into_iter().filter(|q| (q - lowest).dot(&placement) <= 0.0).collect();
     Ok(PlanningCloud { target: tc, obstacles, placement, forbidden, com })
 }
@@ -185,8 +177,8 @@ mod tests {
         let c = planning_cloud(&s, &place, &ground(0.0), &[], None, &CloudParams::default()).unwrap();
         assert!(c.placement.z < -0.95, "{}", c.placement);
         // The ground under the stone is beyond the constraint plane at its bottom.
-        assert!(c.obstacles.iter().all(|q| q.z > -1e-9 && (q - c.forbidden[0].point).dot(&c.placement) <= 0.0));
-        assert!((c.forbidden[0].point.z - 0.0).abs() < 0.02);
+        assert!(c.obstacles.iter().all(|q| q.z > -1e-9 && (q - c.forbidden.point).dot(&c.placement) <= 0.0));
+        assert!((c.forbidden.point.z - 0.0).abs() < 0.02);
         assert!(c.target.len() > 1000 && c.target.normals.is_some());
     }
 

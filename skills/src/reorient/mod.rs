@@ -609,7 +609,7 @@ fn flip_grasp(
     // closing direction: the lines are few, detection finds the places where the jaws fit.
     if let Ok(target) = surface_cloud(stone, zone_pose, p.grasp.cloud.voxel, 5) {
         let dp = DetectParams { samples: 400, ..p.grasp.detect.clone() };
-        if let Ok(d) = detect(&target, &zone.cloud, &[], g, &dp) {
+        if let Ok(d) = detect(&target, &zone.cloud, None, g, &dp) {
             let m_world = zone_pose.rotation * m;
             let mut near: Vec<(f64, &crate::grasp::detect::Hypothesis)> = d
                 .kept
