@@ -44,8 +44,8 @@ pub struct SimMachine {
     still_since: Option<f64>,
     estopped: bool,
     commander_lost: bool,
-    /// What of the machine besides the jaws touched which stone at the last step (logged
-    /// when it changes: [`SimWorld::machine_contacts`]).
+    /// What of the machine touched which stone or the ground at the last step (logged when
+    /// it changes: [`SimWorld::machine_contacts`]).
     touching: Vec<(Part, Option<usize>)>,
     /// What the held stones touched at the last step ([`SimWorld::held_contacts`]).
     held_touching: Vec<(usize, Option<usize>)>,

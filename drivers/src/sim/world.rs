@@ -397,19 +397,7 @@ impl SimWorld {
         let mut out = Vec::new();
         for (part, body) in parts {
             for &c in self.physics.bodies[body].colliders() {
-                for p in self.physics.narrow_phase.contact_pairs_with(c).filter(|p| p.has_any_active_contact()) {
-                    let other = if p.collider1 == c { p.collider2 } else { p.collider1 };
-                    if let Some(k) = self.stones.iter().position(|s| s.collider == other) {
-                        out.push((part, Some(k)));
-                    } else if self
-                        .physics
-                        .colliders
-                        .get(other)
-                        .is_some_and(|o| o.collision_groups().memberships == GROUND)
-                    {
-                        out.push((part, None));
-                    }
-                }
+                out.extend(self.stones_and_ground_touching(c).into_iter().map(|o| (part, o)));
             }
         }
         out.sort_unstable();
@@ -422,19 +410,43 @@ impl SimWorld {
     pub fn held_contacts(&self) -> Vec<(usize, Option<usize>)> {
         let mut out = Vec::new();
         for i in self.held() {
-            let c = self.stones[i].collider;
-            for p in self.physics.narrow_phase.contact_pairs_with(c).filter(|p| p.has_any_active_contact()) {
-                let other = if p.collider1 == c { p.collider2 } else { p.collider1 };
-                if let Some(k) = self.stones.iter().position(|s| s.collider == other) {
-                    out.push((i, Some(k)));
-                } else if self.physics.colliders.get(other).is_some_and(|o| o.collision_groups().memberships == GROUND)
-                {
-                    out.push((i, None));
-                }
-            }
+            out.extend(self.stones_and_ground_touching(self.stones[i].collider).into_iter().map(|o| (i, o)));
         }
         out.sort_unstable();
         out
+    }
+
+    /// What touches collider `c` now, of the stones (`Some(index)`) and the ground (`None`).
+    fn stones_and_ground_touching(&self, c: ColliderHandle) -> Vec<Option<usize>> {
+        let mut out = Vec::new();
+        for p in self.physics.narrow_phase.contact_pairs_with(c).filter(|p| p.has_any_active_contact()) {
+            let other = if p.collider1 == c { p.collider2 } else { p.collider1 };
+            if let Some(k) = self.stones.iter().position(|s| s.collider == other) {
+                out.push(Some(k));
+            } else if self.physics.colliders.get(other).is_some_and(|o| o.collision_groups().memberships == GROUND) {
+                out.push(None);
+            }
+        }
+        out
+    }
+
+    /// How hard what belongs to the groups `from` pushes collider `c` upwards now (N): the
+    /// vertical part of their contacts' impulses over the step.
+    fn upward_push(&self, c: ColliderHandle, from: Group) -> f64 {
+        let impulse: f64 = self
+            .physics
+            .narrow_phase
+            .contact_pairs_with(c)
+            .filter(|p| p.has_any_active_contact())
+            .filter_map(|p| {
+                // The pair's impulse points from its first collider to its second: it is what
+                // the first pushes the second with.
+                let (other, sign) = if p.collider1 == c { (p.collider2, -1.0) } else { (p.collider1, 1.0) };
+                let group = self.physics.colliders.get(other)?.collision_groups().memberships;
+                (group & from != Group::empty()).then(|| sign * f64::from(p.total_impulse().z))
+            })
+            .sum();
+        impulse / self.dt
     }
 
     /// How many of the two jaws touch stone `i`.
@@ -473,40 +485,12 @@ impl SimWorld {
             .filter(|&i| self.jaws_touching(i) > 0)
             .map(|i| {
                 let s = &self.stones[i];
-                let support: f64 = self
-                    .physics
-                    .narrow_phase
-                    .contact_pairs_with(s.collider)
-                    .filter(|p| p.has_any_active_contact())
-                    .filter_map(|p| {
-                        // The pair's impulse points from its first collider to its second:
-                        // it is what the first pushes the second with.
-                        let (other, sign) =
-                            if p.collider1 == s.collider { (p.collider2, -1.0) } else { (p.collider1, 1.0) };
-                        let group = self.physics.colliders.get(other)?.collision_groups().memberships;
-                        (group & (GROUND | STONES) != Group::empty()).then(|| sign * f64::from(p.total_impulse().z))
-                    })
-                    .sum::<f64>()
-                    / self.dt;
-                (s.mass * g - support).max(0.0)
+                (s.mass * g - self.upward_push(s.collider, GROUND | STONES)).max(0.0)
             })
             .sum();
-        (stones - self.jaws_on_ground()).max(0.0)
-    }
-
-    /// What the ground bears of the jaws (N, upwards): a plate set on the ground unloads the
-    /// boom as a stone set down does.
-    fn jaws_on_ground(&self) -> f64 {
-        let mut up = 0.0;
-        for j in &self.jaws {
-            for p in self.physics.narrow_phase.contact_pairs_with(j.1).filter(|p| p.has_any_active_contact()) {
-                let (other, sign) = if p.collider1 == j.1 { (p.collider2, -1.0) } else { (p.collider1, 1.0) };
-                if self.physics.colliders.get(other).is_some_and(|o| o.collision_groups().memberships == GROUND) {
-                    up += sign * f64::from(p.total_impulse().z);
-                }
-            }
-        }
-        up / self.dt
+        // A plate set on the ground unloads the boom as a stone set down does.
+        let jaws_on_ground: f64 = self.jaws.iter().map(|j| self.upward_push(j.1, GROUND)).sum();
+        (stones - jaws_on_ground).max(0.0)
     }
 
     /// The true pose of stone `i`.

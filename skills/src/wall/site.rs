@@ -183,13 +183,13 @@ fn act(e: ActError) -> String {
     e.to_string()
 }
 
-/// How far the held stone reaches below the TCP with the tool at orientation `r` (negative:
-/// the stone's lowest point in the TCP-centred world-aligned frame).
 /// How far below the stone's bottom at its seat the jaws may reach, m: the grasp planner
 /// allows 0.03 ([`crate::grasp::scene::PlanningCloud::forbidden`]), and the in-hand estimate
 /// is good to about a centimetre.
 const JAW_DEPTH_ALLOWED: f64 = 0.04;
 
+/// How far the held stone reaches below the TCP with the tool at orientation `r` (negative:
+/// the stone's lowest point in the TCP-centred world-aligned frame).
 fn lowest(stone: &cairn_drivers::stone::Stone, held: &Held, r: &nalgebra::UnitQuaternion<f64>) -> f64 {
     stone.mesh().vertices().iter().map(|v| (r * (held.t_tcp_stone * v)).z).fold(f64::INFINITY, f64::min)
 }
