@@ -112,6 +112,25 @@ pub fn drift(
     seconds: f64,
     p: &SettleParams,
 ) -> Result<Vec<(f64, f64)>, SettleError> {
+    let now = released(moving, fixed, terrain, seconds, p)?;
+    Ok(moving
+        .iter()
+        .zip(now)
+        .map(|((_, start), now)| {
+            ((now.translation.vector - start.translation.vector).norm(), now.rotation.angle_to(&start.rotation))
+        })
+        .collect())
+}
+
+/// Where each of `moving`, released where it is, free, lies after `seconds` among `fixed`
+/// stones on `terrain` (damped as in [`drift`]).
+pub fn released(
+    moving: &[(&Stone, Pose)],
+    fixed: &[(&Stone, Pose)],
+    terrain: &Terrain,
+    seconds: f64,
+    p: &SettleParams,
+) -> Result<Vec<Pose>, SettleError> {
     if !(p.dt > 0.0 && p.dt.is_finite() && seconds.is_finite() && seconds >= 0.0) {
         return Err(SettleError::Invalid("dt must be positive, the time finite".into()));
     }
@@ -130,18 +149,12 @@ pub fn drift(
                 .linear_damping(damping.1 as f32),
         );
         w.insert_collider(physics::stone_collider(s).friction(friction), Some(b));
-        bodies.push((b, *pose));
+        bodies.push(b);
     }
     for _ in 0..(seconds / p.dt).ceil() as usize {
         w.step();
     }
-    Ok(bodies
-        .iter()
-        .map(|(b, start)| {
-            let now = from_glam_pose(w.bodies[*b].position());
-            ((now.translation.vector - start.translation.vector).norm(), now.rotation.angle_to(&start.rotation))
-        })
-        .collect())
+    Ok(bodies.iter().map(|b| from_glam_pose(w.bodies[*b].position())).collect())
 }
 
 /// A rapier world with the ground and the `fixed` stones (held where they are).

@@ -12,7 +12,7 @@
 //! improvement): a stone at rest on flat ground stays at rest so, and a grasp from above at
 //! the pick is one from above at the wall.
 
-use crate::physics::settle::{SettleError, SettleParams, Settled, drift, settle};
+use crate::physics::settle::{SettleError, SettleParams, Settled, drift, released, settle};
 use cairn_drivers::format::plan::{PlannedStone, WallPlan};
 use cairn_drivers::format::scenario::Terrain;
 use cairn_drivers::geometry::convert::to_glam_pose;
@@ -169,11 +169,26 @@ pub fn plan_wall(stones: &[(Stone, Option<Pose>)], fp: &Footprint, p: &WallParam
     Ok(PlannedWall { plan: WallPlan::new(out), course: course_of, left_out })
 }
 
-/// Whether `stone` at `seat` and the `placed` stones near it, all free in rapier (the rest
-/// held), stay within 1 cm and 2° for 2 s. The planner settles a stone onto the ones below
-/// held fixed; in the simulator they are free, and a rounded boulder rocks under a stone
-/// seated off its centre: the build lost one such stone four runs out of four.
+/// Whether `stone` at `seat` stands as the simulator will have it: its [`rest_on_wall`] lies
+/// within 1 cm and 2° of the seat. The planner settles a stone onto the ones below held fixed;
+/// in the simulator they are free, and a rounded boulder rocks under a stone seated off its
+/// centre: the build lost one such stone four runs out of four.
 fn stands(stone: &Stone, seat: &Pose, placed: &[(&Stone, Pose)], ground: f64, p: &SettleParams) -> bool {
+    rest_on_wall(stone, seat, placed, ground, p).is_some_and(|rest| {
+        (rest.translation.vector - seat.translation.vector).norm() < 0.01
+            && rest.rotation.angle_to(&seat.rotation) < 2f64.to_radians()
+    })
+}
+
+/// Where `stone`, released at `seat` with the `placed` stones near it free in rapier (the rest
+/// held), comes to rest after 2 s — when that rest is a seat: the stone moved less than 3 cm
+/// and 4° getting there (it did not slide or roll off), the stones near it less than 1.5 cm
+/// and 2° (it does not push the wall about), all of them still over the next second (less
+/// than 5 mm and 1°), and the rest [`forgiving`]. A seat found with the stones under it held
+/// settles a little further once they are free; taking that rest instead of refusing the seat
+/// kept upper stones that a test of "moves less than 1 cm" gave up by a millimetre or two
+/// (seed 2: 12 mm, 1.5°).
+fn rest_on_wall(stone: &Stone, seat: &Pose, placed: &[(&Stone, Pose)], ground: f64, p: &SettleParams) -> Option<Pose> {
     let near = |o: &Stone, pose: &Pose| {
         (pose.translation.vector - seat.translation.vector).norm() < o.bounding_radius() + stone.bounding_radius()
     };
@@ -182,9 +197,23 @@ fn stands(stone: &Stone, seat: &Pose, placed: &[(&Stone, Pose)], ground: f64, p:
     for (o, pose) in placed {
         if near(o, pose) { moving.push((*o, *pose)) } else { fixed.push((*o, *pose)) }
     }
-    drift(&moving, &fixed, &Terrain::Flat { height: ground }, 2.0, p)
-        .is_ok_and(|d| d.iter().all(|(moved, turned)| *moved < 0.01 && *turned < 2f64.to_radians()))
-        && forgiving(stone, seat, placed, ground, p)
+    let terrain = Terrain::Flat { height: ground };
+    let first = released(&moving, &fixed, &terrain, 2.0, p).ok()?;
+    let off =
+        |a: &Pose, b: &Pose| ((a.translation.vector - b.translation.vector).norm(), a.rotation.angle_to(&b.rotation));
+    let moved: Vec<(f64, f64)> = moving.iter().zip(&first).map(|((_, start), now)| off(start, now)).collect();
+    let rest: Vec<(&Stone, Pose)> = moving.iter().zip(&first).map(|((s, _), now)| (*s, *now)).collect();
+    let still = drift(&rest, &fixed, &terrain, 1.0, p);
+    tracing::debug!(stone = stone.id().as_str(), ?moved, ?still, "rest on the wall: moved, then moved again");
+    let (d, a) = moved[0];
+    if d > 0.03 || a > 4f64.to_radians() || moved[1..].iter().any(|(d, a)| *d > 0.015 || *a > 2f64.to_radians()) {
+        return None;
+    }
+    if !still.ok()?.iter().all(|(d, a)| *d < 0.005 && *a < 1f64.to_radians()) {
+        return None;
+    }
+    let wall: Vec<(&Stone, Pose)> = fixed.into_iter().chain(rest[1..].iter().copied()).collect();
+    forgiving(stone, &rest[0].1, &wall, ground, p).then_some(rest[0].1)
 }
 
 /// Whether the seat forgives the placement's errors: released 2 cm above it (the machine's
@@ -276,6 +305,8 @@ pub fn as_built(
     p: &AsBuiltParams,
 ) -> Result<AsBuilt, String> {
     let c = planned.translation.vector;
+    let rested = at_rest(built, ground, &p.settle);
+    let built = &rested[..];
     // Released from its planned pose, raised as little as frees it from the stones as built.
     let shape = physics::stone_shape(stone.mesh());
     let clear = |pose: &Pose| {
@@ -298,50 +329,59 @@ pub fn as_built(
     // free and lie off those poses by centimetres: upper stones kept at such poses fell off
     // in two builds of seed 1 (runs 25, 26). The pose must stand with its neighbours free.
     const ROCKS: &str = "on the wall as built it would rock the stones under it or slide off them";
-    // A stone on the ground stands alone (see `plan_wall`).
-    let lowest = |pose: &Pose| stone.mesh().vertices().iter().map(|v| (pose * v).z).fold(f64::INFINITY, f64::min);
-    let standing = |pose: &Pose| {
-        let on = if lowest(pose) < ground + 0.05 { &[][..] } else { built };
-        if (on.is_empty() && built.is_empty()) || stands(stone, pose, on, ground, &p.settle) {
-            Ok(())
-        } else {
-            Err(ROCKS.to_string())
-        }
-    };
-    if d <= p.keep_distance && a <= p.keep_angle {
-        standing(planned).map(|_| AsBuilt::Planned)
-    } else if d <= p.max_distance
-        && a <= p.max_angle
-        && !built.is_empty()
-        && stands(stone, planned, built, ground, &p.settle)
-    {
-        // Settling found another rest near it, but the plan's own stands as built.
-        Ok(AsBuilt::Planned)
-    } else if d <= p.max_distance && a <= p.max_angle {
-        // The plan's orientation where settling put the stone (the stones under it lie lower
-        // or aside: it follows them), else settling's own rest; the first that stands.
-        let shifted = Pose::from_parts(settled.pose.translation, planned.rotation);
-        [shifted, settled.pose]
-            .into_iter()
-            .find(|pose| standing(pose).is_ok())
-            .map(AsBuilt::Moved)
-            .ok_or_else(|| ROCKS.to_string())
-    } else {
-        Err(format!(
+    if d > p.max_distance || a > p.max_angle {
+        return Err(format!(
             "on the wall as built it would rest {:.0} mm and {:.0}° from its plan (the stones under it are not \
              where the plan put them)",
             d * 1e3,
             a.to_degrees()
-        ))
+        ));
+    }
+    // A stone on the ground stands alone (see `plan_wall`); the first on an empty site as
+    // the plan checked it.
+    let lowest = |pose: &Pose| stone.mesh().vertices().iter().map(|v| (pose * v).z).fold(f64::INFINITY, f64::min);
+    let on = |pose: &Pose| if lowest(pose) < ground + 0.05 { &[][..] } else { built };
+    if d <= p.keep_distance && a <= p.keep_angle && built.is_empty() {
+        return Ok(AsBuilt::Planned);
+    }
+    // The plan's own pose; the plan's orientation where settling put the stone (the stones
+    // under it lie lower or aside: it follows them); settling's own rest: the first whose rest
+    // with its neighbours free is a seat near the plan.
+    let shifted = Pose::from_parts(settled.pose.translation, planned.rotation);
+    for from in [*planned, shifted, settled.pose] {
+        let Some(rest) = rest_on_wall(stone, &from, on(&from), ground, &p.settle) else { continue };
+        let (d, a) = ((rest.translation.vector - c).norm(), rest.rotation.angle_to(&planned.rotation));
+        if d <= p.keep_distance && a <= p.keep_angle {
+            return Ok(AsBuilt::Planned);
+        }
+        if d <= p.max_distance && a <= p.max_angle {
+            return Ok(AsBuilt::Moved(rest));
+        }
+    }
+    Err(ROCKS.to_string())
+}
+
+/// The `built` stones where they come to rest, released together, free, from where they were
+/// measured (damped as settling is, 2 s). A scan measures a stone within a centimetre or two
+/// of where it lies: one measured floating drops when released and one measured in the ground
+/// jumps out of it, and either, taken as measured, made every seat above it fail the test that
+/// the stones under a new one stand (seed 2: all three upper stones given up over a ground
+/// course placed within 4 cm). Poses that cannot be simulated are kept as measured.
+fn at_rest<'a>(built: &[(&'a Stone, Pose)], ground: f64, p: &SettleParams) -> Vec<(&'a Stone, Pose)> {
+    let damped = SettleParams { confirm: None, ..p.clone() };
+    match released(built, &[], &Terrain::Flat { height: ground }, 2.0, &damped) {
+        Ok(poses) => built.iter().zip(poses).map(|((s, _), pose)| (*s, pose)).collect(),
+        Err(_) => built.to_vec(),
     }
 }
 
 /// A new desired pose for a stone whose planned place the wall as built no longer offers (a
 /// stone under it was never placed, or lies elsewhere): the stone, in its planned orientation or
-/// turned a quarter about the vertical, dropped over spots every `step` metres along the
-/// footprint onto the ground and the `built` stones; of the spots where it comes to rest on
+/// turned by eighths of a turn about the vertical, dropped over spots every `step` metres along
+/// the footprint onto the ground and the `built` stones; of the spots where it comes to rest on
 /// the centre line without sliding far, the lowest (the wall fills up course by course), then
-/// the nearest to its planned place. An error when none is.
+/// the nearest to its planned place, the first whose [`rest_on_wall`] is a seat (that rest).
+/// An error when none is.
 pub fn replan_on(
     stone: &Stone,
     planned: &Pose,
@@ -352,11 +392,13 @@ pub fn replan_on(
 ) -> Result<Pose, String> {
     let along = Vector::new(fp.heading.cos(), fp.heading.sin(), 0.0);
     let origin = Vector::new(fp.start[0], fp.start[1], 0.0);
+    let rested = at_rest(built, ground, &p.settle);
+    let built = &rested[..];
     let step = 0.25;
     let n = (fp.length / step).floor() as usize;
     let planned_u = (planned.translation.vector - origin).dot(&along);
     let mut spots: Vec<(f64, f64, Pose)> = Vec::new();
-    for turn in [0.0, std::f64::consts::FRAC_PI_2] {
+    for turn in [0.0, 1.0, 2.0, 3.0].map(|k| k * std::f64::consts::FRAC_PI_4) {
         let r = Rotation::from_axis_angle(&Vector::z_axis(), turn) * planned.rotation;
         let (lo, hi) = range_along(stone, &r, &along);
         for k in 0..=n {
@@ -379,13 +421,13 @@ pub fn replan_on(
     // The lowest (within 5 cm), then the nearest its plan; of the first few, one that stands
     // with its neighbours free (see `as_built`).
     let better = |a: &(f64, f64, Pose), b: &(f64, f64, Pose)| a.0 < b.0 - 0.05 || (a.0 < b.0 + 0.05 && a.1 < b.1);
-    for _ in 0..4 {
+    for _ in 0..12 {
         let Some(k) = (0..spots.len()).reduce(|b, k| if better(&spots[k], &spots[b]) { k } else { b }) else { break };
         let (_, _, pose) = spots.swap_remove(k);
-        let ok = stands(stone, &pose, built, ground, &p.settle);
-        tracing::debug!(stone = stone.id().as_str(), at = ?pose.translation.vector, ok, "re-planned spot stands?");
-        if ok {
-            return Ok(pose);
+        let rest = rest_on_wall(stone, &pose, built, ground, &p.settle);
+        tracing::debug!(stone = stone.id().as_str(), at = ?pose.translation.vector, ok = rest.is_some(), "re-planned spot stands?");
+        if let Some(rest) = rest {
+            return Ok(rest);
         }
     }
     Err("no spot in the footprint where it rests and stands on the wall as built".into())
@@ -545,25 +587,15 @@ mod tests {
         }
     }
 
-    #[test]
-    fn the_plan_holds_on_a_wall_built_as_planned_and_moves_over_a_gap() {
-        let fp = Footprint {
-            start: [6.0, -2.0],
-            heading: std::f64::consts::FRAC_PI_2,
-            length: 3.0,
-            courses: 2,
-            ground: 0.0,
-        };
-        let st = stones(5);
-        let w = plan_wall(&st, &fp, &WallParams::default()).unwrap();
-        let upper = w.course.iter().position(|c| *c == 1).expect("a stone in the second course");
-        let stone_of = |k: usize| &st.iter().find(|s| s.0.id() == &w.plan.stones[k].id.value).unwrap().0;
-        let built: Vec<(&Stone, Pose)> = (0..upper).map(|k| (stone_of(k), w.plan.stones[k].t_world_stone())).collect();
-        let planned = w.plan.stones[upper].t_world_stone();
-        let p = AsBuiltParams::default();
-        // Built as planned, the plan holds, or moves by less than the placement tolerance (5 cm,
-        // 5°: a seat can have two rests a few degrees apart; this one measured 1.8 cm, 2.9°).
-        match as_built(stone_of(upper), &planned, &built, 0.0, &p) {
+    /// A 3 m footprint of two courses.
+    fn short_footprint() -> Footprint {
+        Footprint { start: [6.0, -2.0], heading: std::f64::consts::FRAC_PI_2, length: 3.0, courses: 2, ground: 0.0 }
+    }
+
+    /// The plan holds on the wall as built, or moves by less than the placement tolerance (5
+    /// cm, 5°: a seat can have two rests a few degrees apart; one measured 1.8 cm, 2.9°).
+    fn assert_holds(found: Result<AsBuilt, String>, planned: &Pose) {
+        match found {
             Ok(AsBuilt::Planned) => {}
             Ok(AsBuilt::Moved(m)) => {
                 let (d, a) = (
@@ -574,6 +606,19 @@ mod tests {
             }
             Err(e) => panic!("{e}"),
         }
+    }
+
+    #[test]
+    fn the_plan_holds_on_a_wall_built_as_planned_and_moves_over_a_gap() {
+        let fp = short_footprint();
+        let st = stones(5);
+        let w = plan_wall(&st, &fp, &WallParams::default()).unwrap();
+        let upper = w.course.iter().position(|c| *c == 1).expect("a stone in the second course");
+        let stone_of = |k: usize| &st.iter().find(|s| s.0.id() == &w.plan.stones[k].id.value).unwrap().0;
+        let built: Vec<(&Stone, Pose)> = (0..upper).map(|k| (stone_of(k), w.plan.stones[k].t_world_stone())).collect();
+        let planned = w.plan.stones[upper].t_world_stone();
+        let p = AsBuiltParams::default();
+        assert_holds(as_built(stone_of(upper), &planned, &built, 0.0, &p), &planned);
         // Without the stones under it, it would fall to the ground: not its place any more.
         let under: Vec<usize> = (0..upper)
             .filter(|k| {
@@ -615,6 +660,37 @@ mod tests {
                 assert!((pose.translation.z - (planned.translation.z - 0.05)).abs() < 0.02, "{pose:?}")
             }
             other => panic!("{other:?}"),
+        }
+    }
+
+    #[test]
+    fn the_plan_holds_on_a_wall_measured_a_centimetre_off() {
+        let fp = short_footprint();
+        let st = stones(5);
+        let w = plan_wall(&st, &fp, &WallParams::default()).unwrap();
+        let stone_of = |k: usize| &st.iter().find(|s| s.0.id() == &w.plan.stones[k].id.value).unwrap().0;
+        let p = AsBuiltParams::default();
+        for upper in (0..w.plan.stones.len()).filter(|k| w.course[*k] == 1) {
+            // Each stone under it measured as a scan finds it: a centimetre or so up or aside,
+            // a degree turned.
+            let built: Vec<(&Stone, Pose)> = (0..upper)
+                .map(|k| {
+                    let off = [
+                        Pose::translation(0.0, 0.0, 0.012),
+                        Pose::translation(0.01, 0.0, 0.004),
+                        Pose::translation(0.0, -0.01, -0.003),
+                    ][k % 3];
+                    let turn = Pose::from_parts(
+                        Default::default(),
+                        Rotation::from_axis_angle(&Vector::x_axis(), 1f64.to_radians()),
+                    );
+                    let planned = w.plan.stones[k].t_world_stone();
+                    let c = Pose::translation(planned.translation.x, planned.translation.y, planned.translation.z);
+                    (stone_of(k), off * c * turn * c.inverse() * planned)
+                })
+                .collect();
+            let planned = w.plan.stones[upper].t_world_stone();
+            assert_holds(as_built(stone_of(upper), &planned, &built, 0.0, &p), &planned);
         }
     }
 
