@@ -202,13 +202,15 @@ fn rest_on_wall(stone: &Stone, seat: &Pose, placed: &[(&Stone, Pose)], ground: f
     let off =
         |a: &Pose, b: &Pose| ((a.translation.vector - b.translation.vector).norm(), a.rotation.angle_to(&b.rotation));
     let moved: Vec<(f64, f64)> = moving.iter().zip(&first).map(|((_, start), now)| off(start, now)).collect();
-    let rest: Vec<(&Stone, Pose)> = moving.iter().zip(&first).map(|((s, _), now)| (*s, *now)).collect();
-    let still = drift(&rest, &fixed, &terrain, 1.0, p);
-    tracing::debug!(stone = stone.id().as_str(), ?moved, ?still, "rest on the wall: moved, then moved again");
+    tracing::debug!(stone = stone.id().as_str(), ?moved, "rest on the wall: how far each stone moved");
     let (d, a) = moved[0];
     if d > 0.03 || a > 4f64.to_radians() || moved[1..].iter().any(|(d, a)| *d > 0.015 || *a > 2f64.to_radians()) {
         return None;
     }
+    // Still over the next second (only asked of a rest that may be a seat).
+    let rest: Vec<(&Stone, Pose)> = moving.iter().zip(&first).map(|((s, _), now)| (*s, *now)).collect();
+    let still = drift(&rest, &fixed, &terrain, 1.0, p);
+    tracing::debug!(stone = stone.id().as_str(), ?still, "rest on the wall: how far each moved in the next second");
     if !still.ok()?.iter().all(|(d, a)| *d < 0.005 && *a < 1f64.to_radians()) {
         return None;
     }
