@@ -93,10 +93,17 @@ pub struct ActParams {
     /// How far past its desired pose the guarded set-down may push a stone that has not met
     /// its seat, m (the held pose is known to a few centimetres).
     pub overshoot: f64,
-    /// The set-down stops when the load falls below this share of the expected: the seat
-    /// bears the rest (at 0.7 a stone touching down on an edge had turned 30° in the jaws
-    /// before the set-down stopped).
+    /// The set-down's fast descent stops when the load falls below this share of the
+    /// expected: the stone has met its seat (at 0.7 a stone touching down on an edge had
+    /// turned 30° in the jaws before the set-down stopped).
     pub seated_load_share: f64,
+    /// Then the stone is pressed on, at most `press_depth`, until the load falls below this
+    /// share: the seat bears the stone before the jaws open (opened at 0.85, a stone dropped
+    /// the last millimetres onto its seat, rolled and pushed its neighbours).
+    pub pressed_load_share: f64,
+    /// How far past the touch the press may go, m (a straight 3 cm stroke takes 2.7 s at the
+    /// machine's acceleration limits: slow enough to stop on the load).
+    pub press_depth: f64,
     /// Wall-time limit on one command beyond its own duration, s.
     pub command_slack: f64,
 }
@@ -110,6 +117,8 @@ impl Default for ActParams {
             overshoot: 0.03,
             hover_height: 0.1,
             seated_load_share: 0.85,
+            pressed_load_share: 0.3,
+            press_depth: 0.03,
             command_slack: 120.0,
         }
     }
@@ -433,8 +442,8 @@ impl Excavator {
     /// From the pre-place pose: moves the stone along the placement direction to hover over
     /// its place, then straight down, guarded: the descent runs to `overshoot` past the place
     /// and stops where the seat takes the stone's weight (set down blind, a stone that met its
-    /// seat or a neighbour early was pushed on by the arm and turned 40° in the jaws). Then
-    /// releases it and backs out.
+    /// seat or a neighbour early was pushed on by the arm and turned 40° in the jaws); then
+    /// presses it on slowly until the seat bears it. Then releases it and backs out.
     pub fn set_in_place(&self, held: &Held, t_world_place: &Pose, cancelled: Cancelled<'_>) -> Result<f64, ActError> {
         let (hover, end) = self.set_down_path(held, t_world_place);
         let seated =
@@ -442,23 +451,57 @@ impl Excavator {
         if seated() {
             return Err(ActError::NotHeld("the stone is not in the jaws before the set-down".into()));
         }
-        let mut time = 0.0;
-        let mut touched = false;
-        for (to, what) in [(hover, "the way into the slot"), (end, "the set-down")] {
-            let stroke = self.motion.straight(&self.joints()?, &to, what)?;
+        let guarded = |to: &Pose, what: &'static str| -> Result<(f64, bool), ActError> {
+            let stroke = self.motion.straight(&self.joints()?, to, what)?;
             let ros = stroke.to_ros(self.motion.ik().joint_names());
-            let (t, stopped) =
-                self.execute_until(Action::Trajectory(ros), stroke.duration(), 0.03, &seated, cancelled)?;
-            time += t;
-            if stopped {
+            self.execute_until(Action::Trajectory(ros), stroke.duration(), 0.03, &seated, cancelled)
+        };
+        let (mut time, mut met) = guarded(&hover, "the way into the slot")?;
+        let mut touched = false;
+        // Down to the end, each touch pressed on; a stone that slid off what it met (its load
+        // whole again after the press: an edge of a neighbour, met on the way in) goes on down.
+        for _ in 0..3 {
+            if !met {
+                if self.motion.tcp(&self.joints()?)?.translation.z <= end.translation.z + 0.005 {
+                    break;
+                }
+                let (t, stopped) = guarded(&end, "the set-down")?;
+                time += t;
+                if !stopped {
+                    break;
+                }
+            }
+            time += self.press_on_seat(held, cancelled)?;
+            if seated() {
                 touched = true;
                 break;
             }
+            tracing::debug!("the stone slid off what it met: on down");
+            met = false;
         }
-        tracing::debug!(touched, "set-down ended");
+        tracing::debug!(touched, load = self.client.gripper().map(|g| g.load), "set-down ended");
         let opening = self.client.gripper().map_or(0.0, |g| g.opening);
         time += self.release_and_retreat(held.planned_opening.max(opening + 0.05), cancelled)?;
         Ok(time)
+    }
+
+    /// The press after the touch: straight down until the seat bears all but
+    /// `pressed_load_share` of the stone or `press_depth` is gone.
+    fn press_on_seat(&self, held: &Held, cancelled: Cancelled<'_>) -> Result<f64, ActError> {
+        let p = &self.params;
+        let borne = || self.client.gripper().is_some_and(|g| g.load < p.pressed_load_share * held.expected_load);
+        if borne() {
+            return Ok(0.0);
+        }
+        let q = self.joints()?;
+        let tcp = self.motion.tcp(&q)?;
+        let down = Pose::from_parts((tcp.translation.vector - Vector::z() * p.press_depth).into(), tcp.rotation);
+        let Ok(stroke) = self.motion.straight(&q, &down, "the press on the seat") else {
+            return Ok(0.0);
+        };
+        let ros = stroke.to_ros(self.motion.ik().joint_names());
+        let (t, _) = self.execute_until(Action::Trajectory(ros), stroke.duration(), 0.03, &borne, cancelled)?;
+        Ok(t)
     }
 
     /// Opens the jaws 0.3 m wider than they are now (where nothing is known about what is

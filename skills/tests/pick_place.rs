@@ -1,6 +1,7 @@
 //! Scan, identify, plan and pick against the simulator over zenoh (the Scan, Localize,
 //! PlanGrasp and ExecuteGrasp skills without the tree): the dump's stones are identified and
-//! localized from the LiDAR scan, and the planned grasp on the perceived stone lifts it.
+//! localized from the LiDAR scan, and the planned grasp on the perceived stone lifts it and
+//! sets it back down.
 
 use cairn_drivers::client::{MachineClient, Pacing};
 use cairn_drivers::format::scenario::Source;
@@ -114,7 +115,7 @@ fn a_surveyed_dump_is_found_where_it_lies() {
 }
 
 #[test]
-fn perceived_stones_are_where_they_lie_and_a_planned_grasp_lifts_one() {
+fn perceived_stones_are_where_they_lie_and_a_planned_grasp_lifts_one_and_sets_it_back() {
     let b = generate(&BuildParams { seed: 5, stones: 4, ..Default::default() }).unwrap();
     let Rig { ex, truth, _driver: driver, _sessions } = rig(&b, "pick");
     let (machine, ik) = (ex.machine.clone(), Arc::new(ArmIk::new(&ex.machine).unwrap()));
@@ -140,7 +141,8 @@ fn perceived_stones_are_where_they_lie_and_a_planned_grasp_lifts_one() {
     let gp = case.plan(&machine.gripper, &params).unwrap();
     assert!(!gp.grasps.is_empty(), "{:?}", gp.none);
     let id = case.stone.id().as_str().to_string();
-    let z0 = truth.pose(&id).unwrap().0.translation.z;
+    let t0 = truth.pose(&id).unwrap().0;
+    let z0 = t0.translation.z;
     let held = gp.grasps.iter().take(3).find_map(|g| {
         ex.pick(
             &case.pick,
@@ -153,10 +155,26 @@ fn perceived_stones_are_where_they_lie_and_a_planned_grasp_lifts_one() {
         )
         .ok()
     });
-    assert!(held.is_some(), "none of the three best grasps held");
+    let Some((held, _)) = held else { panic!("none of the three best grasps held") };
     std::thread::sleep(Duration::from_millis(200));
     let (t, in_jaws) = truth.pose(&id).unwrap();
     assert!(in_jaws && t.translation.z > z0 + 0.1, "in jaws {in_jaws}, z {z0:.2} → {:.2}", t.translation.z);
+    // Set back down where it was perceived, so where it truly was (the perception error is
+    // carried both ways; not the shift of the closing jaws, which InHandRefine measures on
+    // the swing): the guarded set-down presses it onto the ground before letting go, so it
+    // is left standing as it was held, at the ground's height.
+    let down = -nalgebra::Vector3::z();
+    let map = model.height_map();
+    ex.carry_to_pre_place(&held, &case.pick, down, &map, held.carry(&case.stone), &never).unwrap();
+    ex.set_in_place(&held, &case.pick, &never).unwrap();
+    std::thread::sleep(Duration::from_millis(200));
+    let (t1, in_jaws) = truth.pose(&id).unwrap();
+    let dv = t1.translation.vector - t0.translation.vector;
+    let a = t1.rotation.angle_to(&t0.rotation);
+    eprintln!("set back down ({:.3} {:.3} {:.3}) m and {:.1}° from where it was", dv.x, dv.y, dv.z, a.to_degrees());
+    assert!(!in_jaws, "still in the jaws");
+    assert!(dv.z.abs() < 0.01 && a < 3f64.to_radians(), "{:.3} m up, {:.1}° turned", dv.z, a.to_degrees());
+    assert!(dv.xy().norm() < 0.08, "{:.3} m aside", dv.xy().norm());
     drop(ex);
     drop(driver);
 }
