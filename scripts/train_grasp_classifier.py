@@ -102,7 +102,7 @@ def main():
     ap.add_argument("--test", action="append", default=[], help="NAME=DIR, held-out stones")
     ap.add_argument("--out", required=True)
     ap.add_argument("--figures", required=True)
-    ap.add_argument("--epochs", type=int, default=30)
+    ap.add_argument("--epochs", type=int, default=12)
     ap.add_argument("--seed", type=int, default=1)
     a = ap.parse_args()
     torch.manual_seed(a.seed)
@@ -140,7 +140,7 @@ def main():
             loss.backward()
             opt.step()
             sched.step()
-            total += float(loss) * len(b)
+            total += loss.item() * len(b)
         pv = scores(model, va_i, va_e)
         f = figures(pv, va_y, 0.5)
         print(f"epoch {epoch + 1}: loss {total / len(ty):.4f}; validation accuracy {f['accuracy']:.4f} "
