@@ -13,8 +13,11 @@
 //!
 //! The sweep is exact per point, but not over every point: the cloud is bucketed in 10 cm
 //! cells; at each orientation a cell is turned as a whole, and its points only when a sweep
-//! can reach them, nearest the palm first — a cell inside a part at the start is a collision
-//! at once, and the sweep ends where nothing further ahead can touch sooner.
+//! can reach them. A collision at the start (85 % of hypotheses on a boulder in a wall
+//! course) is looked for first, over the cells the parts cover, in any order; only the rest
+//! order their cells by x and sweep nearest the palm first, each part passing over cells
+//! beyond the contact found so far, and the sweep ends where nothing further ahead can touch
+//! sooner. Exact throughout: the same hypotheses as sweeping every point (a property test).
 
 use super::frames::{LocalFrame, local_frame, sample_indices};
 use super::gripper::{GripperBox, GripperError, GripperModel, Jaws};
@@ -224,7 +227,6 @@ pub fn detect(
     let models: Vec<GripperModel> =
         openings(g, p.openings).into_iter().map(|a| GripperModel::with_jaws(g, a, p.jaws)).collect::<Result<_, _>>()?;
     let turns = orientations(p);
-    let bounds: Vec<[f64; 6]> = models.iter().map(part_bounds).collect();
     let candidates: Vec<usize> = (0..nt).collect();
     let samples = sample_indices(&candidates, p.samples, p.seed);
     let major = major_axis(&target.points);
@@ -233,11 +235,10 @@ pub fn detect(
         cells: &cells,
         frames_index: &frames_index,
         models: &models,
-        bounds: &bounds,
         turns: &turns,
         forbidden,
         p,
-        sweep: Sweep::new(&models, &bounds, p.stand_off),
+        sweep: Sweep::new(&models, p.stand_off),
         major,
     };
     // Samples in parallel, merged in order (the result does not depend on the core count).
@@ -274,10 +275,29 @@ fn major_axis(points: &[Point]) -> Vector {
     e.eigenvectors.column(k).into_owned()
 }
 
-/// The bounding box of a gripper's parts in the grasp frame: [x0, x1, y0, y1, z0, z1].
-fn part_bounds(m: &GripperModel) -> [f64; 6] {
-    let mut b = [f64::INFINITY, f64::NEG_INFINITY, f64::INFINITY, f64::NEG_INFINITY, f64::INFINITY, f64::NEG_INFINITY];
-    for q in m.parts.iter().flat_map(|part| part.corners()) {
+/// Bounds that hold nothing: [x0, x1, y0, y1, z0, z1] = [∞, −∞, …].
+const EMPTY: [f64; 6] =
+    [f64::INFINITY, f64::NEG_INFINITY, f64::INFINITY, f64::NEG_INFINITY, f64::INFINITY, f64::NEG_INFINITY];
+
+/// The bounds holding both `a` and `b`.
+fn merged(a: &[f64; 6], b: &[f64; 6]) -> [f64; 6] {
+    [a[0].min(b[0]), a[1].max(b[1]), a[2].min(b[2]), a[3].max(b[3]), a[4].min(b[4]), a[5].max(b[5])]
+}
+
+/// Bounds `b` moved along x: its back by `back`, its front by `front`.
+fn stretched(b: &[f64; 6], back: f64, front: f64) -> [f64; 6] {
+    [b[0] + back, b[1] + front, b[2], b[3], b[4], b[5]]
+}
+
+/// Bounds `b` grown by `pad` on every side.
+fn padded(b: &[f64; 6], pad: f64) -> [f64; 6] {
+    [b[0] - pad, b[1] + pad, b[2] - pad, b[3] + pad, b[4] - pad, b[5] + pad]
+}
+
+/// The bounding box of `points`: [x0, x1, y0, y1, z0, z1].
+fn box_bounds(points: &[Point]) -> [f64; 6] {
+    let mut b = EMPTY;
+    for q in points {
         for k in 0..3 {
             b[2 * k] = b[2 * k].min(q[k]);
             b[2 * k + 1] = b[2 * k + 1].max(q[k]);
@@ -300,12 +320,24 @@ struct Oriented<'a> {
     origin: Point,
     /// World → grasp frame.
     inv: Matrix3<f64>,
-    /// In order of x.
+    /// The cells reaching into the sweep's union.
     active: Vec<Active>,
+    /// Those that can reach a part at the start of some opening's sweep (indices in `active`).
+    at_start: Vec<u32>,
+    /// Every active cell's x and index, in order of x once [`Oriented::order_by_x`] ran.
+    by_x: Vec<(f64, u32)>,
     turned: Vec<(Vector, bool)>,
 }
 
 impl Oriented<'_> {
+    /// Orders the active cells by x (nearest the palm first): what the sweep needs to stop
+    /// early.
+    fn order_by_x(&mut self) {
+        self.by_x.clear();
+        self.by_x.extend(self.active.iter().enumerate().map(|(i, a)| (a.centre.x, i as u32)));
+        self.by_x.sort_unstable_by(|a, b| a.0.total_cmp(&b.0));
+    }
+
     /// The points of active cell `i` relative to the sample (grasp frame), and whether each
     /// is the target's.
     fn points(&mut self, i: usize) -> &[(Vector, bool)] {
@@ -325,14 +357,14 @@ impl Oriented<'_> {
     }
 }
 
-/// How far gripper `m` (bounds `b`), starting with the sample at `x = back`, moves along its
+/// How far gripper `m` (its parts' bounds `boxes`), starting with the sample at `x = back`, moves along its
 /// approach before it touches a target point or comes within `clearance` of another (at most
 /// `travel`: `∞` when nothing is ahead); `None` when a point is inside a part at the start.
-/// `o` holds the cells (radius `rc`) in order of x. Exactly the per-point sweep: cells only
+/// `o` holds the cells (radius `rc`), ordered by x. Exactly the per-point sweep: cells only
 /// skip points that cannot matter.
 fn sweep(
     m: &GripperModel,
-    b: &[f64; 6],
+    boxes: &[[f64; 6]; 3],
     back: f64,
     travel: f64,
     rc: f64,
@@ -340,10 +372,12 @@ fn sweep(
     o: &mut Oriented<'_>,
 ) -> Option<f64> {
     let aligned = m.parts.iter().all(GripperBox::axis_aligned);
+    let b = &boxes.iter().fold(EMPTY, |u, p| merged(&u, p));
     // The farthest front face of any part at the start.
     let front = b[1];
     let mut advance = f64::INFINITY;
-    for i in 0..o.active.len() {
+    for k in 0..o.by_x.len() {
+        let i = o.by_x[k].1 as usize;
         let centre = o.active[i].centre;
         let c = Point::new(centre.x + back, centre.y, centre.z);
         // Nothing of the cell within the swept bounds.
@@ -371,16 +405,30 @@ fn sweep(
                     return None;
                 }
             }
-            if !near.iter().any(|n| *n) {
-                continue;
+        }
+        // A part the cell is wholly ahead of, farther than the contact found so far, cannot
+        // change it (the palm trails the jaw tips by most of a metre: the stone between the
+        // jaws lies in its path, but beyond where the tips stop).
+        for (n, pb) in near.iter_mut().zip(boxes) {
+            let ahead = c.x - rc - pb[1];
+            if ahead > 0.0 && ahead - clearance >= advance.min(travel) {
+                *n = false;
             }
+        }
+        if !near.iter().any(|n| *n) {
+            continue;
         }
         for (r, on_target) in o.points(i) {
             let q = Point::new(r.x + back, r.y, r.z);
             if !(q.y >= b[2] && q.y <= b[3] && q.z >= b[4] && q.z <= b[5] && q.x >= b[0] && q.x <= b[1] + travel) {
                 continue;
             }
-            for (part, _) in m.parts.iter().zip(near).filter(|(_, n)| *n) {
+            // (Over borrowed slices: zipping the array by value copied it per point, a tenth
+            // of detection.)
+            for (part, &n) in m.parts.iter().zip(&near) {
+                if !n {
+                    continue;
+                }
                 if let Some((lo, hi)) = part.sweep_interval(&q) {
                     if lo <= 0.0 && hi >= 0.0 {
                         return None;
@@ -394,6 +442,30 @@ fn sweep(
         }
     }
     Some(advance)
+}
+
+/// Whether a point lies inside a part of gripper `m` (the parts' bounds `boxes`) with the
+/// sample at `x = back`: exactly
+/// when [`sweep`] gives `None`, found without ordering the cells (most hypotheses end here, so
+/// the sort the sweep needs is only paid for the rest).
+fn collides_at_start(m: &GripperModel, boxes: &[[f64; 6]; 3], back: f64, rc: f64, o: &mut Oriented<'_>) -> bool {
+    for k in 0..o.at_start.len() {
+        let i = o.at_start[k] as usize;
+        let c = o.active[i].centre + Vector::x() * back;
+        let near = boxes.map(|b| (0..3).all(|a| c[a] >= b[2 * a] - rc && c[a] <= b[2 * a + 1] + rc));
+        if !near.iter().any(|n| *n) {
+            continue;
+        }
+        for (r, _) in o.points(i) {
+            let q = Point::new(r.x + back, r.y, r.z);
+            for (part, &n) in m.parts.iter().zip(&near) {
+                if n && part.sweep_interval(&q).is_some_and(|(lo, hi)| lo <= 0.0 && hi >= 0.0) {
+                    return true;
+                }
+            }
+        }
+    }
+    false
 }
 
 /// The target points in the closing region of `m` with the sample at `x = at` (grasp frame),
@@ -486,28 +558,66 @@ struct Sweep {
     /// The distance from the sample to the union's farthest corner: the neighbourhood every
     /// orientation's sweep lies in.
     radius: f64,
+    /// Each model's parts' bounds in the grasp frame.
+    parts: Vec<[[f64; 6]; 3]>,
+    /// What any opening's parts cover at the start, relative to the sample (grasp frame).
+    start: [f64; 6],
 }
 
 impl Sweep {
-    fn new(models: &[GripperModel], bounds: &[[f64; 6]], stand_off: f64) -> Self {
+    fn new(models: &[GripperModel], stand_off: f64) -> Self {
         let backs: Vec<f64> = models.iter().map(|m| m.closing.x.1 + stand_off).collect();
         let travels: Vec<f64> = models.iter().zip(&backs).map(|(m, b)| b - m.closing.x.0).collect();
-        let union = bounds.iter().zip(backs.iter().zip(&travels)).fold(
-            [f64::INFINITY, f64::NEG_INFINITY, f64::INFINITY, f64::NEG_INFINITY, f64::INFINITY, f64::NEG_INFINITY],
-            |u, (b, (back, travel))| {
-                [
-                    u[0].min(b[0] - back),
-                    u[1].max(b[1] + travel - back),
-                    u[2].min(b[2]),
-                    u[3].max(b[3]),
-                    u[4].min(b[4]),
-                    u[5].max(b[5]),
-                ]
-            },
-        );
+        let parts: Vec<[[f64; 6]; 3]> =
+            models.iter().map(|m| m.parts.map(|part| box_bounds(&part.corners()))).collect();
+        let (mut union, mut start) = (EMPTY, EMPTY);
+        for ((p, back), travel) in parts.iter().zip(&backs).zip(&travels) {
+            for b in p {
+                union = merged(&union, &stretched(b, -back, travel - back));
+                start = merged(&start, &stretched(b, -back, -back));
+            }
+        }
         let far = |lo: f64, hi: f64| lo.abs().max(hi.abs());
         let radius = Vector::new(far(union[0], union[1]), far(union[2], union[3]), far(union[4], union[5])).norm();
-        Sweep { backs, travels, union, radius }
+        Sweep { backs, travels, union, radius, parts, start }
+    }
+}
+
+/// The cells near a sample, their centres relative to it in columns: turning them all at each
+/// orientation is a straight loop over arrays, the one step of detection that sees every cell.
+struct Near {
+    cell: Vec<usize>,
+    x: Vec<f64>,
+    y: Vec<f64>,
+    z: Vec<f64>,
+}
+
+impl Near {
+    fn new(cells: &Cells, near: Vec<usize>, origin: &Point) -> Self {
+        let d: Vec<Vector> = near.iter().map(|&c| cells.centres[c] - origin).collect();
+        Near {
+            x: d.iter().map(|v| v.x).collect(),
+            y: d.iter().map(|v| v.y).collect(),
+            z: d.iter().map(|v| v.z).collect(),
+            cell: near,
+        }
+    }
+
+    /// Into `out`, the indices of the cells whose centre, turned by `inv`, lies within `b`.
+    fn within(&self, inv: &Matrix3<f64>, b: &[f64; 6], out: &mut Vec<u32>) {
+        out.clear();
+        out.resize(self.cell.len(), 0);
+        let mut n = 0;
+        let r = |k: usize| (inv[(k, 0)], inv[(k, 1)], inv[(k, 2)]);
+        let ((a0, a1, a2), (b0, b1, b2), (c0, c1, c2)) = (r(0), r(1), r(2));
+        for (i, ((x, y), z)) in self.x.iter().zip(&self.y).zip(&self.z).enumerate() {
+            let (qx, qy, qz) = (a0 * x + a1 * y + a2 * z, b0 * x + b1 * y + b2 * z, c0 * x + c1 * y + c2 * z);
+            // Without branches: whether a cell is in is a coin toss.
+            let keep = (qx >= b[0]) & (qx <= b[1]) & (qy >= b[2]) & (qy <= b[3]) & (qz >= b[4]) & (qz <= b[5]);
+            out[n] = i as u32;
+            n += keep as usize;
+        }
+        out.truncate(n);
     }
 }
 
@@ -518,7 +628,6 @@ struct Context<'a> {
     cells: &'a Cells,
     frames_index: &'a PointIndex,
     models: &'a [GripperModel],
-    bounds: &'a [[f64; 6]],
     turns: &'a [Rotation3<f64>],
     forbidden: Option<&'a Forbidden>,
     p: &'a DetectParams,
@@ -542,15 +651,19 @@ impl Context<'_> {
         let cells = self.cells;
         let rc = cells.radius;
         // The cells that can hold a point of the union at any orientation, relative to the sample.
-        let near: Vec<(usize, Vector)> = cells
-            .index
-            .within(&frame.origin, self.sweep.radius + rc)
-            .into_iter()
-            .map(|c| (c, cells.centres[c] - frame.origin))
-            .collect();
+        let near = Near::new(cells, cells.index.within(&frame.origin, self.sweep.radius + rc), &frame.origin);
+        let mut inside: Vec<u32> = Vec::with_capacity(near.cell.len());
         let (backs, travels) = (&self.sweep.backs, &self.sweep.travels);
-        let mut o =
-            Oriented { cells, origin: frame.origin, inv: Matrix3::identity(), active: Vec::new(), turned: Vec::new() };
+        let mut o = Oriented {
+            cells,
+            origin: frame.origin,
+            inv: Matrix3::identity(),
+            active: Vec::new(),
+            at_start: Vec::new(),
+            by_x: Vec::new(),
+            turned: Vec::new(),
+        };
+        let start = &self.sweep.start;
         for turn in self.turns {
             let rotation = grasp_rotation(&frame, turn);
             o.inv = rotation.inverse().to_rotation_matrix().into_inner();
@@ -559,21 +672,33 @@ impl Context<'_> {
             // fraction of the work.
             o.turned.clear();
             o.active.clear();
-            for (c, centre) in &near {
-                let q = o.inv * centre;
-                let outside = (0..3).any(|k| q[k] < union[2 * k] - rc || q[k] > union[2 * k + 1] + rc);
-                if !outside {
-                    o.active.push(Active { cell: *c, centre: q, points: None });
+            o.at_start.clear();
+            let (u, st) = (padded(union, rc), padded(start, rc));
+            near.within(&o.inv, &u, &mut inside);
+            for &k in &inside {
+                let k = k as usize;
+                let q = o.inv * Vector::new(near.x[k], near.y[k], near.z[k]);
+                if q.x >= st[0] && q.x <= st[1] && q.y >= st[2] && q.y <= st[3] && q.z >= st[4] && q.z <= st[5] {
+                    o.at_start.push(o.active.len() as u32);
                 }
+                o.active.push(Active { cell: near.cell[k], centre: q, points: None });
             }
-            // Nearest the palm first: the sweep's bound can then stop early.
-            o.active.sort_unstable_by(|a, b| a.centre.x.total_cmp(&b.centre.x));
-            for (((m, b), back), travel) in self.models.iter().zip(self.bounds).zip(backs).zip(travels) {
+            let mut sorted = false;
+            let parts = &self.sweep.parts;
+            for (((m, boxes), back), travel) in self.models.iter().zip(parts).zip(backs).zip(travels) {
                 let (back, travel) = (*back, *travel);
                 out.tried += 1;
-                // In the start frame the sample is at x = back. The first contact ahead, or a
-                // collision at the start (most hypotheses end there).
-                let Some(advance) = sweep(m, b, back, travel, rc, p.clearance, &mut o) else {
+                // In the start frame the sample is at x = back. A collision at the start
+                // (most hypotheses end there), or the first contact ahead.
+                if collides_at_start(m, boxes, back, rc, &mut o) {
+                    out.start_collides += 1;
+                    continue;
+                }
+                if !sorted {
+                    o.order_by_x();
+                    sorted = true;
+                }
+                let Some(advance) = sweep(m, boxes, back, travel, rc, p.clearance, &mut o) else {
                     out.start_collides += 1;
                     continue;
                 };
@@ -707,8 +832,7 @@ pub(crate) mod tests {
             let nt = n / 2;
             let cells = Cells::new(&all, nt, CELL).unwrap();
             let m = GripperModel::new(&g, [1.8, 1.2, 0.6][case % 3]).unwrap();
-            let b = part_bounds(&m);
-            let sweep_of = Sweep::new(std::slice::from_ref(&m), std::slice::from_ref(&b), 0.05);
+            let sweep_of = Sweep::new(std::slice::from_ref(&m), 0.05);
             let (back, travel) = (sweep_of.backs[0], sweep_of.travels[0]);
             let origin = Point::new(rng.random_range(-0.5..0.5), rng.random_range(-0.5..0.5), 0.0);
             let r = Rotation::from_euler_angles(
@@ -717,12 +841,22 @@ pub(crate) mod tests {
                 rng.random_range(-3.0..3.0),
             );
             let inv = r.inverse().to_rotation_matrix().into_inner();
-            let mut o = Oriented { cells: &cells, origin, inv, active: Vec::new(), turned: Vec::new() };
+            let mut o = Oriented {
+                cells: &cells,
+                origin,
+                inv,
+                active: Vec::new(),
+                at_start: (0..cells.centres.len() as u32).collect(),
+                by_x: Vec::new(),
+                turned: Vec::new(),
+            };
             for c in 0..cells.centres.len() {
                 o.active.push(Active { cell: c, centre: inv * (cells.centres[c] - origin), points: None });
             }
-            o.active.sort_unstable_by(|a, b| a.centre.x.total_cmp(&b.centre.x));
-            let got = sweep(&m, &b, back, travel, cells.radius, 0.015, &mut o).map(|a| a.min(travel));
+            o.order_by_x();
+            let collides = collides_at_start(&m, &sweep_of.parts[0], back, cells.radius, &mut o);
+            let got = sweep(&m, &sweep_of.parts[0], back, travel, cells.radius, 0.015, &mut o).map(|a| a.min(travel));
+            assert_eq!(collides, got.is_none(), "case {case}");
             // Every point, no cells.
             let mut want = Some(f64::INFINITY);
             for (i, p) in all.iter().enumerate() {

@@ -142,7 +142,11 @@ impl ClosingRegion {
         if p.x < self.x.0 || p.x >= self.x.1 - 1e-9 || p.z.abs() > self.half_z {
             return false;
         }
-        self.jaws.iter().all(|(b, inward)| b.pose.inverse_transform_point(p).y * inward > b.half.y)
+        self.jaws.iter().all(|(b, inward)| {
+            // Parallel jaws need no rotation (detection counts millions of points here).
+            let y = if b.axis_aligned() { p.y - b.pose.translation.y } else { b.pose.inverse_transform_point(p).y };
+            y * inward > b.half.y
+        })
     }
 }
 
