@@ -93,18 +93,20 @@ impl<'a> ImageSource<'a> {
         let centre = h.pose * (lo + span / 2.0);
         let normals = self.target.normals.as_deref().unwrap_or(&[]);
         let inv = h.pose.inverse();
+        // As a matrix: each point is turned with 9 products, not a quaternion's 30.
+        let (turn, shift) = (inv.rotation.to_rotation_matrix().into_inner(), inv.translation.vector);
         let plane = SIDE * SIDE;
         let cell = |a: f64| ((a * SIDE as f64) as usize).min(SIDE - 1);
         // Projections: sums per cell, averaged below. Jaw views: the nearest point per cell.
         let mut count = [[0.0f32; SIDE * SIDE]; 2];
         let mut nearest = [[(f64::INFINITY, Vector::zeros()); SIDE * SIDE]; 2];
         for i in self.index.within(&centre, span.norm() / 2.0) {
-            let q = inv * self.target.points[i];
+            let q = Point::from(turn * self.target.points[i].coords + shift);
             if !c.contains(&q) {
                 continue;
             }
             let u = (q - lo).component_div(&span);
-            let n = normals.get(i).map_or(Vector::zeros(), |n| inv.rotation * n);
+            let n = normals.get(i).map_or(Vector::zeros(), |n| turn * n);
             // (row axis, column axis, depth axis) of each projection.
             for (k, (r, col, d)) in [(0, 1, 2), (1, 2, 0)].into_iter().enumerate() {
                 let at = cell(u[r]) * SIDE + cell(u[col]);
