@@ -9,11 +9,12 @@
 //! scripts/setup). (Under `cargo test` / nextest, where this runs once as a smoke test in the
 //! debug profile, it plans from 200 samples.)
 
-use cairn_drivers::geometry::{Point, Pose};
+use cairn_drivers::geometry::{Point, Pose, Vector};
 use cairn_drivers::machine::MachineDescription;
 use cairn_drivers::stone::Stone;
 use cairn_drivers::stone::procedural::{BoulderParams, boulder};
 use cairn_skills::grasp::detect::{DetectParams, detect};
+use cairn_skills::grasp::hull::{W6, epsilon};
 use cairn_skills::grasp::image::ImageSource;
 use cairn_skills::grasp::learned::GraspNet;
 use cairn_skills::grasp::plan::{Classifier, Models, PickSite, PlanParams, plan_grasps};
@@ -86,6 +87,10 @@ fn bench(c: &mut Criterion) {
     group.bench_function("plan_analytic", |b| {
         b.iter(|| black_box(plan_grasps(&target, &place, &map, &neighbours, None, &pick, &g, &params)))
     });
+    // The analytic test's hull on an antipodal grasp's wrenches: 4 contacts per jaw on
+    // opposite faces, 8-edge cones at mu 0.5, torques over a 0.4 m radius of gyration.
+    let wrenches = box_grasp_wrenches();
+    group.bench_function("wrench_hull_64", |b| b.iter(|| black_box(epsilon(black_box(&wrenches)))));
     group.finish();
     // The counts and per-stage times of one plan each, for the record.
     for (name, p) in [("learned", &learned), ("cascade", &cascade), ("analytic", &params)] {
@@ -97,6 +102,24 @@ fn bench(c: &mut Criterion) {
             eprintln!("detection dropped (start collides, foreign, too few, beyond plane): {:?}", plan.dropped);
         }
     }
+}
+
+fn box_grasp_wrenches() -> Vec<W6> {
+    let mut out = Vec::new();
+    for (side, ny) in [(0.3, -1.0), (-0.3, 1.0)] {
+        for (x, z) in [(-0.1, -0.15), (0.12, -0.1), (-0.08, 0.14), (0.1, 0.12)] {
+            let (p, n) = (Vector::new(x, side, z), Vector::new(0.0, ny, 0.0));
+            let t1 = n.cross(&Vector::x()).normalize();
+            let t2 = n.cross(&t1);
+            for e in 0..8 {
+                let a = std::f64::consts::TAU * e as f64 / 8.0;
+                let f = (n + (t1 * a.cos() + t2 * a.sin()) * 0.5).normalize();
+                let tau = p.cross(&f) / 0.4;
+                out.push(W6::from_column_slice(&[f.x, f.y, f.z, tau.x, tau.y, tau.z]));
+            }
+        }
+    }
+    out
 }
 
 criterion_group!(benches, bench);

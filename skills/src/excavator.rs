@@ -443,7 +443,8 @@ impl Excavator {
     /// its place, then straight down, guarded: the descent runs to `overshoot` past the place
     /// and stops where the seat takes the stone's weight (set down blind, a stone that met its
     /// seat or a neighbour early was pushed on by the arm and turned 40° in the jaws); then
-    /// presses it on slowly until the seat bears it. Then releases it and backs out.
+    /// presses it on, at most `press_depth`, until the seat bears all but `pressed_load_share`
+    /// of it (a stone that slid off what it met goes on down). Then releases it and backs out.
     pub fn set_in_place(&self, held: &Held, t_world_place: &Pose, cancelled: Cancelled<'_>) -> Result<f64, ActError> {
         let (hover, end) = self.set_down_path(held, t_world_place);
         let seated =
