@@ -357,9 +357,10 @@ impl Oriented<'_> {
     }
 }
 
-/// How far gripper `m` (its parts' bounds `boxes`), starting with the sample at `x = back`, moves along its
-/// approach before it touches a target point or comes within `clearance` of another (at most
-/// `travel`: `∞` when nothing is ahead); `None` when a point is inside a part at the start.
+/// How far gripper `m` (its parts' bounds `boxes`), starting with the sample at `x = back`,
+/// moves along its approach before it touches a target point or comes within `clearance` of
+/// another (at most `travel`: `∞` when nothing is ahead); `None` when a point is inside a part
+/// at the start.
 /// `o` holds the cells (radius `rc`), ordered by x. Exactly the per-point sweep: cells only
 /// skip points that cannot matter.
 fn sweep(
@@ -445,9 +446,8 @@ fn sweep(
 }
 
 /// Whether a point lies inside a part of gripper `m` (the parts' bounds `boxes`) with the
-/// sample at `x = back`: exactly
-/// when [`sweep`] gives `None`, found without ordering the cells (most hypotheses end here, so
-/// the sort the sweep needs is only paid for the rest).
+/// sample at `x = back`: exactly when [`sweep`] gives `None`, found without ordering the cells
+/// (most hypotheses end here, so the sort the sweep needs is only paid for the rest).
 fn collides_at_start(m: &GripperModel, boxes: &[[f64; 6]; 3], back: f64, rc: f64, o: &mut Oriented<'_>) -> bool {
     for k in 0..o.at_start.len() {
         let i = o.at_start[k] as usize;
@@ -604,6 +604,8 @@ impl Near {
     }
 
     /// Into `out`, the indices of the cells whose centre, turned by `inv`, lies within `b`.
+    /// (Only indices: writing the turned centre of every cell, kept or not, cost more than
+    /// turning the kept ones again.)
     fn within(&self, inv: &Matrix3<f64>, b: &[f64; 6], out: &mut Vec<u32>) {
         out.clear();
         out.resize(self.cell.len(), 0);
@@ -653,6 +655,9 @@ impl Context<'_> {
         // The cells that can hold a point of the union at any orientation, relative to the sample.
         let near = Near::new(cells, cells.index.within(&frame.origin, self.sweep.radius + rc), &frame.origin);
         let mut inside: Vec<u32> = Vec::with_capacity(near.cell.len());
+        // The union and the parts at the start, grown by a cell's radius: what a cell's centre
+        // must lie in for the cell to matter.
+        let (u, st) = (padded(union, rc), padded(&self.sweep.start, rc));
         let (backs, travels) = (&self.sweep.backs, &self.sweep.travels);
         let mut o = Oriented {
             cells,
@@ -663,7 +668,6 @@ impl Context<'_> {
             by_x: Vec::new(),
             turned: Vec::new(),
         };
-        let start = &self.sweep.start;
         for turn in self.turns {
             let rotation = grasp_rotation(&frame, turn);
             o.inv = rotation.inverse().to_rotation_matrix().into_inner();
@@ -673,7 +677,6 @@ impl Context<'_> {
             o.turned.clear();
             o.active.clear();
             o.at_start.clear();
-            let (u, st) = (padded(union, rc), padded(start, rc));
             near.within(&o.inv, &u, &mut inside);
             for &k in &inside {
                 let k = k as usize;
