@@ -14,7 +14,7 @@ use cairn_drivers::machine::MachineDescription;
 use cairn_drivers::stone::Stone;
 use cairn_drivers::stone::procedural::{BoulderParams, boulder};
 use cairn_skills::grasp::detect::{DetectParams, detect};
-use cairn_skills::grasp::hull::{W6, epsilon};
+use cairn_skills::grasp::hull::{W6, epsilon, hull};
 use cairn_skills::grasp::image::ImageSource;
 use cairn_skills::grasp::learned::GraspNet;
 use cairn_skills::grasp::plan::{Classifier, Models, PickSite, PlanParams, plan_grasps};
@@ -90,7 +90,10 @@ fn bench(c: &mut Criterion) {
     // The analytic test's hull on an antipodal grasp's wrenches: 4 contacts per jaw on
     // opposite faces, 8-edge cones at mu 0.5, torques over a 0.4 m radius of gyration.
     let wrenches = box_grasp_wrenches();
-    group.bench_function("wrench_hull_64", |b| b.iter(|| black_box(epsilon(black_box(&wrenches)))));
+    // The whole hull (what the epsilon used to cost: the baseline) and the epsilon from the
+    // part of it near the origin (what the test runs).
+    group.bench_function("wrench_hull_64", |b| b.iter(|| black_box(hull(black_box(&wrenches)).map(|f| f.len()))));
+    group.bench_function("wrench_epsilon_64", |b| b.iter(|| black_box(epsilon(black_box(&wrenches)))));
     group.finish();
     // The counts and per-stage times of one plan each, for the record.
     for (name, p) in [("learned", &learned), ("cascade", &cascade), ("analytic", &params)] {

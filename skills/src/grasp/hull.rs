@@ -33,8 +33,17 @@ pub enum HullError {
 /// Relative size of the joggle.
 const JOGGLE: f64 = 1e-9;
 
-/// The facets of the convex hull of `points`.
-pub fn hull(points: &[W6]) -> Result<Vec<Facet>, HullError> {
+/// The input joggled, the tolerance, the initial simplex and a point inside it: what both the
+/// full hull and [`epsilon`]'s partial one start from.
+struct Start {
+    p: Vec<W6>,
+    tol: f64,
+    simplex: [usize; 7],
+    inside: W6,
+    facets: Vec<Facet>,
+}
+
+fn start(points: &[W6]) -> Result<Start, HullError> {
     let scale = points.iter().map(|p| p.amax()).fold(0.0, f64::max);
     if !(scale.is_finite() && scale > 0.0) || points.len() < 7 {
         return Err(HullError::Degenerate);
@@ -57,46 +66,57 @@ pub fn hull(points: &[W6]) -> Result<Vec<Facet>, HullError> {
         }
         facets.push(facet(&p, v, &inside).ok_or(HullError::Degenerate)?);
     }
-    for (i, q) in p.iter().enumerate() {
-        if simplex.contains(&i) {
-            continue;
+    Ok(Start { p, tol, simplex, inside, facets })
+}
+
+/// The facets of the convex hull of `points`.
+pub fn hull(points: &[W6]) -> Result<Vec<Facet>, HullError> {
+    let Start { p, tol, simplex, inside, mut facets } = start(points)?;
+    for i in 0..p.len() {
+        if !simplex.contains(&i) {
+            facets = add_point(&p, facets, i, &inside, tol);
         }
-        let visible: Vec<usize> =
-            (0..facets.len()).filter(|&f| facets[f].normal.dot(q) > facets[f].offset + tol).collect();
-        if visible.is_empty() {
-            continue;
-        }
-        // Horizon ridges: those of exactly one visible facet (sorted, so equal ridges are
-        // neighbours: cheaper than hashing them, and in a fixed order).
-        let mut ridges: Vec<[usize; 5]> = visible
-            .iter()
-            .flat_map(|&f| (0..6).map(move |drop| (f, drop)))
-            .map(|(f, d)| ridge(&facets[f].vertices, d))
-            .collect();
-        ridges.sort_unstable();
-        let mut keep = vec![true; facets.len()];
-        for &f in &visible {
-            keep[f] = false;
-        }
-        let mut next: Vec<Facet> = facets.into_iter().zip(keep).filter(|(_, k)| *k).map(|(f, _)| f).collect();
-        let mut k = 0;
-        while k < ridges.len() {
-            let r = ridges[k];
-            let mut n = 1;
-            while k + n < ridges.len() && ridges[k + n] == r {
-                n += 1;
-            }
-            k += n;
-            if n == 1 {
-                let v = [r[0], r[1], r[2], r[3], r[4], i];
-                if let Some(f) = facet(&p, v, &inside) {
-                    next.push(f);
-                }
-            }
-        }
-        facets = next;
     }
     Ok(facets)
+}
+
+/// Beneath–beyond: the hull of `facets` and point `i`. The facets `i` sees go; each horizon
+/// ridge (a ridge of exactly one visible facet) makes a new facet with `i`.
+fn add_point(p: &[W6], facets: Vec<Facet>, i: usize, inside: &W6, tol: f64) -> Vec<Facet> {
+    let q = &p[i];
+    let visible: Vec<usize> = (0..facets.len()).filter(|&f| facets[f].normal.dot(q) > facets[f].offset + tol).collect();
+    if visible.is_empty() {
+        return facets;
+    }
+    // Horizon ridges: those of exactly one visible facet (sorted, so equal ridges are
+    // neighbours: cheaper than hashing them, and in a fixed order).
+    let mut ridges: Vec<[usize; 5]> = visible
+        .iter()
+        .flat_map(|&f| (0..6).map(move |drop| (f, drop)))
+        .map(|(f, d)| ridge(&facets[f].vertices, d))
+        .collect();
+    ridges.sort_unstable();
+    let mut keep = vec![true; facets.len()];
+    for &f in &visible {
+        keep[f] = false;
+    }
+    let mut next: Vec<Facet> = facets.into_iter().zip(keep).filter(|(_, k)| *k).map(|(f, _)| f).collect();
+    let mut k = 0;
+    while k < ridges.len() {
+        let r = ridges[k];
+        let mut n = 1;
+        while k + n < ridges.len() && ridges[k + n] == r {
+            n += 1;
+        }
+        k += n;
+        if n == 1 {
+            let v = [r[0], r[1], r[2], r[3], r[4], i];
+            if let Some(f) = facet(p, v, inside) {
+                next.push(f);
+            }
+        }
+    }
+    next
 }
 
 /// The ridge of a facet without vertex `drop`, sorted (a key).
@@ -206,11 +226,37 @@ fn initial_simplex(p: &[W6], tol: f64) -> Option<[usize; 7]> {
 /// The Ferrari–Canny epsilon of a set of wrenches: the distance from the origin to the hull's
 /// boundary when the origin is inside; ≤ 0 when it is outside or on it; 0 when the wrenches
 /// span less than 6-D (some wrench cannot be resisted).
+///
+/// Only the hull's part nearest the origin is built, as EPA does for penetration depths: the
+/// polytope grows from the initial simplex by the input point farthest out along its facet
+/// nearest the origin, until no point lies beyond that facet. The facet is then one of the
+/// whole hull's, and the nearest: the polytope lies inside the hull, so no facet of the hull is
+/// nearer than the polytope's nearest. On a grasp's 64 wrenches the full hull has about 4000
+/// facets; this adds the few points that shape the boundary near the origin.
 pub fn epsilon(wrenches: &[W6]) -> f64 {
+    let Ok(Start { p, tol, inside, mut facets, .. }) = start(wrenches) else { return 0.0 };
+    // Each round adds a point not yet in the polytope (it lies beyond a facet), so there are
+    // at most as many rounds as points.
+    for _ in 0..=p.len() {
+        let Some(near) = facets.iter().min_by(|a, b| a.offset.total_cmp(&b.offset)) else { return 0.0 };
+        let Some((far, reach)) =
+            p.iter().enumerate().map(|(i, q)| (i, near.normal.dot(q))).max_by(|a, b| a.1.total_cmp(&b.1))
+        else {
+            return 0.0;
+        };
+        if reach <= near.offset + tol {
+            return near.offset;
+        }
+        facets = add_point(&p, facets, far, &inside, tol);
+    }
+    full_epsilon(wrenches)
+}
+
+/// The epsilon from the whole hull: the least offset of all its facets.
+fn full_epsilon(wrenches: &[W6]) -> f64 {
     match hull(wrenches) {
         Ok(facets) if !facets.is_empty() => facets.iter().map(|f| f.offset).fold(f64::INFINITY, f64::min),
-        Ok(_) => 0.0,
-        Err(HullError::Degenerate) => 0.0,
+        _ => 0.0,
     }
 }
 
@@ -267,6 +313,28 @@ mod tests {
             .collect();
         assert_eq!(epsilon(&flat), 0.0);
         assert_eq!(epsilon(&[]), 0.0);
+    }
+
+    #[test]
+    fn the_partial_hull_gives_the_whole_hulls_epsilon() {
+        let mut rng = rand_chacha::ChaCha8Rng::seed_from_u64(11);
+        let mut inside = [0; 2];
+        for case in 0..60 {
+            // Clouds around the origin, some shifted so that the origin is near or beyond the
+            // boundary.
+            let shift = W6::from_fn(|_, _| rng.random_range(-1.0..1.0)) * (case % 4) as f64 * 0.3;
+            let n = 20 + case % 50;
+            let pts: Vec<W6> = (0..n).map(|_| W6::from_fn(|_, _| rng.random_range(-1.0..1.0)) + shift).collect();
+            let (fast, full) = (epsilon(&pts), full_epsilon(&pts));
+            inside[usize::from(full > 0.0)] += 1;
+            if full > 0.0 {
+                assert!((fast - full).abs() < 1e-9, "case {case}: {fast} against {full}");
+            } else {
+                assert!(fast <= 0.0, "case {case}: {fast} against {full}");
+            }
+        }
+        // Both kinds were met, often.
+        assert!(inside.iter().all(|&n| n >= 10), "origin outside, inside: {inside:?}");
     }
 
     #[test]
