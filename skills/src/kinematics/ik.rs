@@ -17,7 +17,7 @@
 use cairn_drivers::geometry::{Point, Pose, Rotation, Vector};
 use cairn_drivers::machine::{JointKind, JointState, MachineDescription};
 use nalgebra::{Matrix3, Rotation3};
-use std::f64::consts::PI;
+use std::f64::consts::{PI, TAU};
 
 /// Joint order of a state: the machine's moving joints.
 const TURN: usize = 0;
@@ -122,6 +122,10 @@ pub struct ArmIk {
     t_ee_tcp: Pose,
     /// Joint margin of the redundancy rule (rad or m).
     pub margin: f64,
+    /// Whether the dipper's limits admit the elbow down (index 0) and up (1) at some
+    /// extension: HEAP's admit only the elbow down, and the redundancy rule's search over the
+    /// other found nothing at twice the cost.
+    elbows: [bool; 2],
 }
 
 fn wrap(a: f64) -> f64 {
@@ -198,18 +202,21 @@ impl ArmIk {
         let ee = kin.link_pose(&q0, &moving[6].child.value).map_err(|e| bad(e.to_string()))?;
         let tcp = kin.tcp_pose(&q0).map_err(|e| bad(e.to_string()))?;
         let d = o(2);
+        let link1 = ((d[0] * d[0] + d[2] * d[2]).sqrt(), d[2].atan2(d[0]));
+        let elbows = elbows(limits[DIPPER], limits[TELE], link1.1, (o(3)[0], o(3)[2]), (o(4)[0], o(4)[2]));
         Ok(ArmIk {
             names,
             limits,
             t_world_turn: kin.t_world_base() * Pose::translation(0.0, 0.0, o(0)[2]),
             boom: Vector::from(o(1)),
-            link1: ((d[0] * d[0] + d[2] * d[2]).sqrt(), d[2].atan2(d[0])),
+            link1,
             tele: (o(3)[0], o(3)[2]),
             pitch: (o(4)[0], o(4)[2]),
             roto: (o(5)[0], o(5)[2]),
             yaw_x: o(6)[0],
             t_ee_tcp: ee.inverse() * tcp,
             margin: 0.05,
+            elbows,
         })
     }
 
@@ -272,19 +279,20 @@ impl ArmIk {
                 }
             };
             for elbow_up in [true, false] {
-                let r = self.arm(b.target, b.phi, elbow_up).ok_or(Miss::Arm(b.target, b.phi, elbow_up)).map(
-                    |[boom, dipper, tele, pitch]| {
-                        let mut q = vec![0.0; 7];
-                        q[TURN] = b.turn;
-                        q[BOOM] = boom;
-                        q[DIPPER] = dipper;
-                        q[TELE] = tele;
-                        q[PITCH] = pitch;
-                        q[TILT] = b.tilt;
-                        q[ROTATOR] = b.yaw;
-                        Solution { q: JointState(q), forward: b.forward, elbow_up }
-                    },
-                );
+                // An elbow the dipper's limits rule out finds nothing: a miss without the search.
+                let solved =
+                    if self.elbows[usize::from(elbow_up)] { self.arm(b.target, b.phi, elbow_up) } else { None };
+                let r = solved.ok_or(Miss::Arm(b.target, b.phi, elbow_up)).map(|[boom, dipper, tele, pitch]| {
+                    let mut q = vec![0.0; 7];
+                    q[TURN] = b.turn;
+                    q[BOOM] = boom;
+                    q[DIPPER] = dipper;
+                    q[TELE] = tele;
+                    q[PITCH] = pitch;
+                    q[TILT] = b.tilt;
+                    q[ROTATOR] = b.yaw;
+                    Solution { q: JointState(q), forward: b.forward, elbow_up }
+                });
                 if f(r) {
                     return Ok(());
                 }
@@ -449,11 +457,14 @@ impl ArmIk {
         if !(-1.0..=1.0).contains(&c) {
             return Err(Unreachable::OutOfReach { distance: dist2.sqrt(), min: (r1 - r2).abs(), max: r1 + r2 });
         }
-        // Standard angles (counter-clockwise in x–z from x): α = ψ − joint sum.
-        let rel = if elbow_up { c.acos() } else { -c.acos() };
+        // Standard angles (counter-clockwise in x–z from x): α = ψ − joint sum. The elbow's
+        // cosine is c and its sine ±√(1 − c²): no sin or cos of the angle (this runs at every
+        // extension the redundancy rule tries).
+        let (rel, sin_rel) =
+            if elbow_up { (c.acos(), (1.0 - c * c).sqrt()) } else { (-c.acos(), -(1.0 - c * c).sqrt()) };
         let dipper = psi2 - psi1 - rel;
         // α1 = atan2(pz, px) − atan2(r2 sin rel, r1 + r2 cos rel); boom = ψ1 − α1.
-        let alpha1 = pz.atan2(px) - (r2 * rel.sin()).atan2(r1 + r2 * rel.cos());
+        let alpha1 = pz.atan2(px) - (r2 * sin_rel).atan2(r1 + r2 * c);
         let boom = wrap(psi1 - alpha1);
         let dipper = wrap(dipper);
         let pitch = wrap(phi - boom - dipper);
@@ -475,6 +486,23 @@ impl ArmIk {
             })
             .max_by(|a, b| a.2.total_cmp(&b.2))
     }
+}
+
+/// Whether some extension in `tele` and some elbow angle put the dipper within `dipper` (its
+/// limits), for the elbow down and up. [`ArmIk::planar`]'s dipper is ψ2 − ψ1 − rel with rel in
+/// [0, π] (up) or [−π, 0] (down), wrapped into (−π, π]; ψ2 = atan2(h, l) is monotonic in the
+/// extension, so each elbow's dippers fill one interval (before wrapping) between its ends.
+fn elbows(dipper: [f64; 2], tele: [f64; 2], psi1: f64, tele_origin: (f64, f64), pitch: (f64, f64)) -> [bool; 2] {
+    let h = tele_origin.1 + pitch.1;
+    let psi2 = |t: f64| h.atan2(tele_origin.0 + t + pitch.0);
+    let (a, b) = (psi2(tele[0]) - psi1, psi2(tele[1]) - psi1);
+    let (lo, hi) = (a.min(b), a.max(b));
+    // A little slack: a limit met to the last bit still admits the elbow.
+    const SLACK: f64 = 1e-6;
+    let meets = |from: f64, to: f64| {
+        [-TAU, 0.0, TAU].iter().any(|k| from <= dipper[1] + k + SLACK && to >= dipper[0] + k - SLACK)
+    };
+    [meets(lo, hi + PI), meets(lo - PI, hi)]
 }
 
 /// The most telling reason among the branches' failures: a joint limit beats a tilt limit
@@ -554,6 +582,28 @@ mod tests {
             let b = self.turn_branches(pose).ok()?.into_iter().flatten().find(|b| b.forward == forward)?;
             self.planar(b.target, b.phi, tele, elbow_up).ok()
         }
+    }
+
+    #[test]
+    fn skipping_the_elbow_the_limits_rule_out_changes_no_answer() {
+        let (m, ik) = heap();
+        // HEAP's dipper (0.58 … 2.78 rad) admits only the elbow down.
+        assert_eq!(ik.elbows, [true, false]);
+        let both = ArmIk { elbows: [true, true], ..ik.clone() };
+        let fk = m.kinematics().unwrap();
+        let mut rng = rand_chacha::ChaCha8Rng::seed_from_u64(21);
+        for k in 0..400 {
+            let mut pose = fk.tcp_pose(&random_state(&ik, &mut rng)).unwrap();
+            // Every fourth beyond reach or turned past the tilt limit.
+            if k % 4 == 0 {
+                pose = Pose::translation(rng.random_range(-4.0..4.0), 0.0, rng.random_range(-2.0..2.0)) * pose;
+            }
+            assert_eq!(ik.solve(&pose), both.solve(&pose), "pose {k}");
+            assert_eq!(ik.first(&pose), both.first(&pose), "pose {k}");
+        }
+        // Limits wide enough for either elbow admit both.
+        assert_eq!(elbows([-3.0, 3.0], [0.0, 1.8], 0.0, (1.0, 0.1), (0.3, 0.0)), [true, true]);
+        assert_eq!(elbows([-2.5, -0.5], [0.0, 1.8], 0.0, (1.0, 0.1), (0.3, 0.0)), [false, true]);
     }
 
     #[test]
