@@ -10,7 +10,8 @@
 //! 52 % of its placements needed a reorientation. With `prefer_current`, the stone keeps its
 //! current up-direction and only turns about the vertical (the paper's own suggested
 //! improvement): a stone at rest on flat ground stays at rest so, and a grasp from above at
-//! the pick is one from above at the wall.
+//! the pick is one from above at the wall. A stone with no seat so is tried lying flat before
+//! it is left out (it will need a reorientation).
 
 use crate::physics::settle::{SettleError, SettleParams, Settled, drift, released, settle};
 use cairn_drivers::format::plan::{PlannedStone, WallPlan};
@@ -72,93 +73,32 @@ pub struct PlannedWall {
 }
 
 /// Plans a wall from `stones` (each with its current pose, when known), in the given order.
+///
+/// Each stone takes the lowest course that has a seat for it, and in that course the seat it
+/// settled into with the least travel (and, on the ground, the least wall length it takes).
+/// Seats are tried with the stone turned by eighths of a turn about the vertical from its
+/// orientation (its current one with `prefer_current`); a stone that has none so is tried lying
+/// flat (it will need reorientation) before it is left out.
 pub fn plan_wall(stones: &[(Stone, Option<Pose>)], fp: &Footprint, p: &WallParams) -> Result<PlannedWall, String> {
     if !(fp.length > 0.0 && fp.length.is_finite() && fp.courses > 0) {
         return Err("the footprint needs a positive length and at least one course".into());
     }
     let mut rng = rand_chacha::ChaCha8Rng::seed_from_u64(p.seed);
-    let along = Vector::new(fp.heading.cos(), fp.heading.sin(), 0.0);
-    let origin = Vector::new(fp.start[0], fp.start[1], 0.0);
-    let mut placed: Vec<(&Stone, Pose)> = Vec::new();
+    let mut wall = Courses { fp, p, placed: Vec::new(), course_of: Vec::new(), taken: vec![Vec::new(); fp.courses] };
     let mut out = Vec::new();
-    let mut course_of: Vec<usize> = Vec::new();
     let mut left_out = Vec::new();
-    // Per course: the along-wall intervals its stones take.
-    let mut taken: Vec<Vec<(f64, f64)>> = vec![Vec::new(); fp.courses];
     for (stone, current) in stones {
         let yaw = fp.heading + rng.random_range(-0.3..0.3);
-        let mut best: Option<(f64, usize, Pose, (f64, f64))> = None;
-        #[allow(clippy::needless_range_loop)] // the course below is read too
-        for course in 0..fp.courses {
-            // Along-wall positions to try: right after what the course holds, and over the
-            // joints and centres of the course below (stones bridge the joints under them).
-            let below: Vec<f64> = placed
-                .iter()
-                .zip(&course_of)
-                .filter(|(_, c)| course > 0 && **c == course - 1)
-                .map(|((_, pose), _)| (pose.translation.vector - origin).dot(&along))
-                .collect();
-            if course > 0 && below.is_empty() {
-                continue;
-            }
-            let mut spots: Vec<f64> =
-                below.windows(2).map(|w| (w[0] + w[1]) / 2.0).chain(below.iter().copied()).collect();
-            // … and right after each stone of the course, and at the footprint's start.
-            spots.push(f64::NEG_INFINITY);
-            spots.extend(taken[course].iter().map(|t| t.1 + p.gap));
-            for turn in [0.0, std::f64::consts::FRAC_PI_2] {
-                let r = Rotation::from_axis_angle(&Vector::z_axis(), turn)
-                    * orientation(stone, current.as_ref(), yaw, p.prefer_current);
-                let (lo, hi) = range_along(stone, &r, &along);
-                for &spot in &spots {
-                    // The stone's centre along the wall: at the spot (a start edge for the
-                    // "after" spots), inside the footprint, clear of the course's stones.
-                    let s = if spot == f64::NEG_INFINITY {
-                        -lo
-                    } else if taken[course].iter().any(|t| (t.1 + p.gap - spot).abs() < 1e-9) {
-                        spot - lo
-                    } else {
-                        spot
-                    };
-                    let free =
-                        taken[course].iter().all(|t| s + hi + p.gap <= t.0 + 1e-9 || s + lo >= t.1 + p.gap - 1e-9);
-                    if s + lo < -1e-9 || s + hi > fp.length || !free {
-                        continue;
-                    }
-                    let c = origin + along * s;
-                    let Ok(settled) = drop_onto(stone, &r, &c, &placed, fp.ground, &p.settle) else { continue };
-                    let d = settled.pose.translation.vector - origin;
-                    let offset = (d - along * d.dot(&along)).xy().norm();
-                    let lowest =
-                        stone.mesh().vertices().iter().map(|v| (settled.pose * v).z).fold(f64::INFINITY, f64::min);
-                    // An upper-course stone must rest on the course below, not slide off it.
-                    if offset > p.max_offset || (course > 0 && lowest < fp.ground + 0.15) {
-                        continue;
-                    }
-                    // Lower courses first, then the least travel while settling; an upper
-                    // stone only where the stones under it, free, do not rock under it; a
-                    // stone on the ground only where it stands alone (one that settled leaning
-                    // on its neighbour rolled 13 cm and 17° when released beside it as built).
-                    let score = course as f64 * 10.0 + settled.travel;
-                    if best.as_ref().is_none_or(|b| score < b.0)
-                        && stands(stone, &settled.pose, if course == 0 { &[] } else { &placed }, fp.ground, &p.settle)
-                    {
-                        let (slo, shi) = range_along(stone, &settled.pose.rotation, &along);
-                        let u = d.dot(&along);
-                        best = Some((score, course, settled.pose, (u + slo, u + shi)));
-                    }
-                }
-            }
-            if best.as_ref().is_some_and(|b| b.1 == course) {
-                break; // placed in the lowest course that takes it
-            }
+        let mut bases = vec![orientation(stone, current.as_ref(), yaw, p.prefer_current)];
+        if p.prefer_current && current.is_some() {
+            bases.push(lying_flat(stone, yaw));
         }
-        match best {
-            Some((_, course, pose, span)) => {
-                taken[course].push(span);
-                course_of.push(course);
-                out.push(PlannedStone::new(stone.id().clone(), &pose, None));
-                placed.push((stone, pose));
+        match bases.iter().find_map(|base| wall.seat(stone, base)) {
+            Some(seat) => {
+                wall.taken[seat.course].push(seat.span);
+                wall.course_of.push(seat.course);
+                out.push(PlannedStone::new(stone.id().clone(), &seat.pose, None));
+                wall.placed.push((stone, seat.pose));
             }
             None => left_out.push((
                 stone.id().clone(),
@@ -166,7 +106,158 @@ pub fn plan_wall(stones: &[(Stone, Option<Pose>)], fp: &Footprint, p: &WallParam
             )),
         }
     }
-    Ok(PlannedWall { plan: WallPlan::new(out), course: course_of, left_out })
+    Ok(PlannedWall { plan: WallPlan::new(out), course: wall.course_of, left_out })
+}
+
+/// The wall as planned so far.
+struct Courses<'a> {
+    fp: &'a Footprint,
+    p: &'a WallParams,
+    /// The planned stones at their seats, in build order …
+    placed: Vec<(&'a Stone, Pose)>,
+    /// … and the course of each.
+    course_of: Vec<usize>,
+    /// Per course: the along-wall intervals its stones take.
+    taken: Vec<Vec<(f64, f64)>>,
+}
+
+/// A seat found for a stone.
+struct Seat {
+    course: usize,
+    pose: Pose,
+    /// The along-wall interval it takes.
+    span: (f64, f64),
+    /// Lower is better.
+    score: f64,
+}
+
+impl Courses<'_> {
+    fn along(&self) -> Vector {
+        Vector::new(self.fp.heading.cos(), self.fp.heading.sin(), 0.0)
+    }
+
+    fn origin(&self) -> Vector {
+        Vector::new(self.fp.start[0], self.fp.start[1], 0.0)
+    }
+
+    /// The seat for `stone`, turned from `base` about the vertical, in the lowest course that
+    /// has one. The candidates of a course settle in parallel; the test that a seat stands is
+    /// the costly one, so it runs in score order and stops at the first that passes.
+    fn seat(&self, stone: &Stone, base: &Rotation) -> Option<Seat> {
+        let (fp, p, along) = (self.fp, self.p, self.along());
+        // Why candidate seats failed: outside or taken, no rest, off the line or under the
+        // course, not standing.
+        let mut failed = [0usize; 4];
+        let mut found = None;
+        for course in 0..fp.courses {
+            let Some(spots) = self.spots(course) else { continue };
+            let turns = (0..4)
+                .map(|k| Rotation::from_axis_angle(&Vector::z_axis(), k as f64 * std::f64::consts::FRAC_PI_4) * base);
+            let mut tries: Vec<(Rotation, f64)> = Vec::new();
+            for r in turns {
+                let (lo, hi) = range_along(stone, &r, &along);
+                for &spot in &spots {
+                    // The stone's centre along the wall: at the spot (a start edge for the
+                    // "after" spots), inside the footprint, clear of the course's stones.
+                    let taken = &self.taken[course];
+                    let s = if spot == f64::NEG_INFINITY {
+                        -lo
+                    } else if taken.iter().any(|t| (t.1 + p.gap - spot).abs() < 1e-9) {
+                        spot - lo
+                    } else {
+                        spot
+                    };
+                    let free = taken.iter().all(|t| s + hi + p.gap <= t.0 + 1e-9 || s + lo >= t.1 + p.gap - 1e-9);
+                    if s + lo < -1e-9 || s + hi > fp.length || !free {
+                        failed[0] += 1;
+                    } else {
+                        tries.push((r, s));
+                    }
+                }
+            }
+            let settled = crate::perception::par_chunks(tries.len(), 1, |range| {
+                range.map(|i| self.candidate(stone, course, &tries[i].0, tries[i].1)).collect::<Vec<_>>()
+            });
+            let mut seats: Vec<Seat> = Vec::new();
+            for c in settled.into_iter().flatten() {
+                match c {
+                    Ok(seat) => seats.push(seat),
+                    Err(k) => failed[k] += 1,
+                }
+            }
+            seats.sort_by(|a, b| a.score.total_cmp(&b.score));
+            let on = if course == 0 { &[][..] } else { &self.placed[..] };
+            for seat in seats {
+                if stands(stone, &seat.pose, on, fp.ground, &p.settle) {
+                    found = Some(seat);
+                    break;
+                }
+                failed[3] += 1;
+            }
+            if found.is_some() {
+                break; // placed in the lowest course that takes it
+            }
+        }
+        tracing::debug!(
+            stone = stone.id().as_str(),
+            ?failed,
+            course = ?found.as_ref().map(|s| s.course),
+            "wall planner: seats tried (failed: outside or taken, no rest, off the line or under the course, not standing)"
+        );
+        found
+    }
+
+    /// Along-wall positions to try in `course`: at the footprint's start and right after each
+    /// stone of the course; above, also over the joints of the course below, its stones'
+    /// centres and the quarters between them (stones bridge the joints under them). None for
+    /// an upper course over an empty one.
+    fn spots(&self, course: usize) -> Option<Vec<f64>> {
+        let (along, origin) = (self.along(), self.origin());
+        let mut below: Vec<f64> = self
+            .placed
+            .iter()
+            .zip(&self.course_of)
+            .filter(|(_, c)| course > 0 && **c == course - 1)
+            .map(|((_, pose), _)| (pose.translation.vector - origin).dot(&along))
+            .collect();
+        if course > 0 && below.is_empty() {
+            return None;
+        }
+        below.sort_by(f64::total_cmp);
+        let mut spots: Vec<f64> = below
+            .windows(2)
+            .flat_map(|w| [0.25, 0.5, 0.75].map(|f| w[0] + (w[1] - w[0]) * f))
+            .chain(below.iter().copied())
+            .collect();
+        spots.push(f64::NEG_INFINITY);
+        spots.extend(self.taken[course].iter().map(|t| t.1 + self.p.gap));
+        Some(spots)
+    }
+
+    /// `stone`, turned by `r`, dropped with its centre `s` along the wall onto what is planned:
+    /// the seat it settles into, or which test it failed (an index into the planner's counts).
+    fn candidate(&self, stone: &Stone, course: usize, r: &Rotation, s: f64) -> Result<Seat, usize> {
+        let (fp, p, along, origin) = (self.fp, self.p, self.along(), self.origin());
+        let c = origin + along * s;
+        let settled = drop_onto(stone, r, &c, &self.placed, fp.ground, &p.settle).map_err(|_| 1usize)?;
+        let d = settled.pose.translation.vector - origin;
+        let offset = (d - along * d.dot(&along)).xy().norm();
+        let lowest = stone.mesh().vertices().iter().map(|v| (settled.pose * v).z).fold(f64::INFINITY, f64::min);
+        // An upper-course stone must rest on the course below, not slide off it.
+        if offset > p.max_offset || (course > 0 && lowest < fp.ground + 0.15) {
+            return Err(2);
+        }
+        let (slo, shi) = range_along(stone, &settled.pose.rotation, &along);
+        let u = d.dot(&along);
+        // Lower courses first, then the least travel while settling, and on the ground the
+        // least length of wall taken (a stone set askew there leaves less room for the rest);
+        // an upper stone only where the stones under it, free, do not rock under it; a stone
+        // on the ground only where it stands alone (one that settled leaning on its neighbour
+        // rolled 13 cm and 17° when released beside it as built).
+        let length = if course == 0 { shi - slo } else { 0.0 };
+        let score = course as f64 * 10.0 + settled.travel + 0.5 * length;
+        Ok(Seat { course, pose: settled.pose, span: (u + slo, u + shi), score })
+    }
 }
 
 /// Whether `stone` at `seat` stands as the simulator will have it: its [`rest_on_wall`] lies
@@ -399,27 +490,32 @@ pub fn replan_on(
     let step = 0.25;
     let n = (fp.length / step).floor() as usize;
     let planned_u = (planned.translation.vector - origin).dot(&along);
-    let mut spots: Vec<(f64, f64, Pose)> = Vec::new();
+    let mut tries: Vec<(Rotation, f64)> = Vec::new();
     for turn in [0.0, 1.0, 2.0, 3.0].map(|k| k * std::f64::consts::FRAC_PI_4) {
         let r = Rotation::from_axis_angle(&Vector::z_axis(), turn) * planned.rotation;
         let (lo, hi) = range_along(stone, &r, &along);
-        for k in 0..=n {
-            let u = k as f64 * step;
-            if u + lo < 0.0 || u + hi > fp.length {
-                continue;
-            }
-            let c = origin + along * u;
-            let Ok(settled) = drop_onto(stone, &r, &c, built, ground, &p.settle) else { continue };
-            let d = settled.pose.translation.vector - origin;
-            let offset = (d - along * d.dot(&along)).xy().norm();
-            let su = d.dot(&along);
-            let (slo, shi) = range_along(stone, &settled.pose.rotation, &along);
-            if offset > p.max_offset || settled.travel > 0.5 || su + slo < -0.05 || su + shi > fp.length + 0.05 {
-                continue;
-            }
-            spots.push((settled.pose.translation.z, (su - planned_u).abs(), settled.pose));
-        }
+        tries.extend((0..=n).map(|k| k as f64 * step).filter(|u| u + lo >= 0.0 && u + hi <= fp.length).map(|u| (r, u)));
     }
+    // The drops are independent: one core each.
+    let dropped = crate::perception::par_chunks(tries.len(), 1, |range| {
+        range
+            .filter_map(|i| {
+                let (r, u) = &tries[i];
+                let settled = drop_onto(stone, r, &(origin + along * *u), built, ground, &p.settle).ok()?;
+                let d = settled.pose.translation.vector - origin;
+                let offset = (d - along * d.dot(&along)).xy().norm();
+                let su = d.dot(&along);
+                let (slo, shi) = range_along(stone, &settled.pose.rotation, &along);
+                let inside = su + slo >= -0.05 && su + shi <= fp.length + 0.05;
+                (offset <= p.max_offset && settled.travel <= 0.5 && inside).then_some((
+                    settled.pose.translation.z,
+                    (su - planned_u).abs(),
+                    settled.pose,
+                ))
+            })
+            .collect::<Vec<_>>()
+    });
+    let mut spots: Vec<(f64, f64, Pose)> = dropped.into_iter().flatten().collect();
     // The lowest (within 5 cm), then the nearest its plan; of the first few, one that stands
     // with its neighbours free (see `as_built`).
     let better = |a: &(f64, f64, Pose), b: &(f64, f64, Pose)| a.0 < b.0 - 0.05 || (a.0 < b.0 + 0.05 && a.1 < b.1);

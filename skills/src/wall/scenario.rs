@@ -271,11 +271,15 @@ mod tests {
     /// Every dump stone lies at rest: released again where it lies, as the simulator holds
     /// it (its rolling resistance only), it stays. (A boulder caught at the end of a rock once passed for
     /// settled, rocked on in the simulator and rolled 0.6 m during the first scan.) And it lies
-    /// in the dump's rings, where the scanners see it: none rolled in towards the machine.
+    /// in the dump's rings, where the scanners see it: none rolled in towards the machine. And
+    /// the wall planner finds a seat for all but at most two of them.
     #[test]
-    fn dump_stones_stay_where_they_lie() {
+    fn dump_stones_stay_where_they_lie_and_the_wall_takes_most() {
         for (seed, stones) in [(5, 4), (1, 10), (2, 10), (3, 10)] {
             let b = generate(&BuildParams { seed, stones, ..BuildParams::default() }).unwrap();
+            // The planner seats most of the dump (it seated 5 to 7 of 10 before it tried eighths
+            // of a turn, the quarters between joints and, failing those, the stone laid flat).
+            assert!(b.wall.plan.stones.len() + 2 >= stones, "seed {seed}: {:?}", b.wall.left_out);
             let stones = cairn_drivers::sim::world_stones(&b.scenario.world, &b.catalog).unwrap();
             let d = b.scenario.world.physics.rolling_damping;
             let free = SettleParams { damping: (d, 0.0), max_time: 30.0, confirm: None, ..SettleParams::default() };
