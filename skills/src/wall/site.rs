@@ -563,9 +563,6 @@ impl Site {
         let t_world_tcp = ex.motion.tcp(&q).map_err(|e| e.to_string())?;
         let t_world_gripper = kin.link_pose(&q, &ex.machine.gripper.link.value).map_err(|e| e.to_string())?;
         let jaw = ex.jaw_angle();
-        // Only what lies near the believed stone.
-        let believed = t_world_tcp * held.t_tcp_stone;
-        let r = stone.bounding_radius() + 0.15;
         // The jaws as they move in the simulator and as the planner models them (parallel
         // plates at the opening), 5 cm grown: the self-filter knows HEAP's pivoting jaws,
         // which leave the plates' points in the scan (41 % of seed 3's first in-hand scan,
@@ -583,50 +580,61 @@ impl Site {
             let local = t_world_tcp.inverse_transform_point(p);
             plates.as_ref().is_some_and(|ps| ps.iter().any(|b| b.contains(&local)))
         };
-        let near = scan.filtered(|_, p| (p - Point::from(believed.translation.vector)).norm() < r && !on_plates(p));
         let mut rng = <rand_chacha::ChaCha8Rng as rand::SeedableRng>::seed_from_u64(3);
         let Some(model) = Model::new(cairn_drivers::mesh::sample::sample_surface(stone.mesh(), 6000, &mut rng)) else {
             return Ok(());
         };
-        let t_gripper_stone = t_world_gripper.inverse() * believed;
         let params = IcpParams { max_iterations: 30, ..IcpParams::default() };
-        let refined = (near.len() >= 100)
-            .then(|| {
-                refine_in_hand(
-                    &near,
-                    &t_world_gripper,
-                    &t_gripper_stone,
-                    jaw,
-                    &model.cloud,
-                    &model.index,
-                    &ex.filter,
-                    &params,
-                )
+        let r = stone.bounding_radius() + 0.15;
+        // The stone's model registered to the scan points near where `t_tcp_stone` puts it:
+        // the refined `T_tcp_stone` when the fit holds (fitness 0.6 and more).
+        let fit = |t_tcp_stone: &Pose| -> Option<Pose> {
+            let believed = t_world_tcp * t_tcp_stone;
+            let near = scan.filtered(|_, p| (p - Point::from(believed.translation.vector)).norm() < r && !on_plates(p));
+            let t_gripper_stone = t_world_gripper.inverse() * believed;
+            let refined = (near.len() >= 100)
+                .then(|| {
+                    refine_in_hand(
+                        &near,
+                        &t_world_gripper,
+                        &t_gripper_stone,
+                        jaw,
+                        &model.cloud,
+                        &model.index,
+                        &ex.filter,
+                        &params,
+                    )
+                })
+                .transpose();
+            let fitness = refined.as_ref().ok().and_then(|r| r.as_ref()).map(|r| r.icp.fitness);
+            tracing::debug!(stone = id.as_str(), points = near.len(), fitness, "in-hand scan");
+            let r = refined.ok().flatten().filter(|r| r.icp.fitness >= 0.6)?;
+            Some(t_world_tcp.inverse() * t_world_gripper * r.t_gripper_stone)
+        };
+        let Some(first) = fit(&held.t_tcp_stone) else { return Ok(()) };
+        let moved = (first.translation.vector - held.t_tcp_stone.translation.vector).norm();
+        tracing::debug!(stone = id.as_str(), moved, "in-hand refinement");
+        // A small correction is taken. A large one (over 0.3 m: the stone was picked where it
+        // was not believed to lie) was fitted to the points cropped around the wrong belief, so
+        // it is fitted again from where it landed and taken only if that fit agrees within
+        // 3 cm and 3° (seed 1's b010 sat 0.41 m off in the jaws; the fit found it, was refused
+        // as implausible, and the stone was set down 0.65 m from its seat against a neighbour).
+        let refined = if moved < 0.3 {
+            Some(first)
+        } else {
+            fit(&first).filter(|again| {
+                let (d, a) = (
+                    (again.translation.vector - first.translation.vector).norm(),
+                    again.rotation.angle_to(&first.rotation),
+                );
+                tracing::debug!(stone = id.as_str(), moved = d, turned = a.to_degrees(), "in-hand refinement, again");
+                d < 0.03 && a < 3f64.to_radians()
             })
-            .transpose();
-        tracing::debug!(
-            stone = id.as_str(),
-            points = near.len(),
-            fitness = refined.as_ref().ok().and_then(|r| r.as_ref()).map(|r| r.icp.fitness),
-            "in-hand scan"
-        );
-        if let Ok(Some(r)) = refined
-            && r.icp.fitness >= 0.6
+        };
+        if let Some(t_tcp_stone) = refined
+            && let Some(h) = lock(&self.held).as_mut()
         {
-            let t_tcp_stone = t_world_tcp.inverse() * t_world_gripper * r.t_gripper_stone;
-            let moved = (t_tcp_stone.translation.vector - held.t_tcp_stone.translation.vector).norm();
-            tracing::debug!(
-                stone = id.as_str(),
-                moved,
-                fitness = r.icp.fitness,
-                points = near.len(),
-                "in-hand refinement"
-            );
-            if moved < 0.3
-                && let Some(h) = lock(&self.held).as_mut()
-            {
-                h.1.t_tcp_stone = t_tcp_stone;
-            }
+            h.1.t_tcp_stone = t_tcp_stone;
         }
         Ok(())
     }
