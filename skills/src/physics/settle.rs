@@ -14,9 +14,9 @@ use rapier3d::prelude::*;
 /// Settling settings.
 #[derive(Debug, Clone, PartialEq)]
 pub struct SettleParams {
-    /// Physics step, s (1/100).
+    /// Physics step, s (1/240, the simulator's).
     pub dt: f64,
-    /// Solver iterations (4).
+    /// Solver iterations (8).
     pub iterations: usize,
     /// How long the stone must stay still before it counts as settled, s (0.5).
     pub still_for: f64,
@@ -27,7 +27,7 @@ pub struct SettleParams {
     pub max_time: f64,
     /// Friction, stone on ground and stone (the simulator's default).
     pub friction: f64,
-    /// Angular and linear damping, 1/s (2, 0.5): rolling resistance, which rapier lacks — a
+    /// Angular and linear damping, 1/s (5, 1): rolling resistance, which rapier lacks — a
     /// rounded boulder on flat ground otherwise rocks for tens of seconds. A rest pose is a
     /// rest pose whatever the damping: the tests re-release settled stones without it.
     pub damping: (f64, f64),
