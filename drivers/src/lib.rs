@@ -10,7 +10,7 @@
 //!   topology, repair), mass properties and surface sampling;
 //! - [`stone`]: stones, procedural boulders and the catalog;
 //! - [`machine`]: the machine description (HEAP by default) and forward kinematics;
-//! - [`format`]: the files a user writes (catalog manifest, wall plan, scenario), versioned,
+//! - [`format`](mod@format): the files a user writes (catalog manifest, wall plan, scenario), versioned,
 //!   with JSON Schemas and `file:line:column` errors;
 //! - [`scene`]: a seeded scene generator (dump area and wall course), the shared fixture;
 //! - [`wire`]: the zenoh protocol's messages (CDR, ROS 2 layouts) and keys;

@@ -3,7 +3,7 @@
 //! and verify the hold, place it, set it down. Every command goes through the driver (which
 //! checks it before anything moves); a cancelled skill stops the machine.
 //!
-//! Time: the client paces the driver ([`Pacing::Acknowledged`]): the machine's clock runs
+//! Time: the client paces the driver ([`cairn_drivers::client::Pacing::Acknowledged`]): the machine's clock runs
 //! while a command runs and waits while the skills think, so that machine time measures the
 //! machine's work and planning costs none of it.
 

@@ -10,6 +10,7 @@ pub mod grasp;
 pub mod kinematics;
 pub mod motion;
 pub mod nodes;
+pub(crate) mod parallel;
 pub mod perception;
 pub mod physics;
 pub mod reorient;

@@ -21,8 +21,8 @@
 
 use super::frames::{LocalFrame, local_frame, sample_indices};
 use super::gripper::{GripperBox, GripperError, GripperModel, Jaws};
+use crate::parallel::par_chunks;
 use crate::perception::index::PointIndex;
-use crate::perception::par_chunks;
 use cairn_drivers::cloud::PointCloud;
 use cairn_drivers::geometry::{Point, Pose, Rotation, Vector};
 use cairn_drivers::machine::GripperDesc;

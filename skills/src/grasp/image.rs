@@ -16,8 +16,8 @@
 use super::detect::Hypothesis;
 use super::gripper::GripperModel;
 use super::scene::PlanningCloud;
+use crate::parallel::par_chunks;
 use crate::perception::index::PointIndex;
-use crate::perception::par_chunks;
 use cairn_drivers::cloud::PointCloud;
 use cairn_drivers::geometry::{Point, Vector};
 use cairn_drivers::machine::GripperDesc;

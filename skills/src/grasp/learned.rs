@@ -80,7 +80,7 @@ impl GraspNet {
     }
 
     /// A model from an ONNX file (inputs `images` [n, 15, 16, 16] and `extras` [n, 4], output
-    /// `probability` [n]).
+    /// `probability` \[n\]).
     pub fn from_file(path: &Path) -> Result<Self, LearnedError> {
         let bytes = std::fs::read(path)
             .map_err(|e| LearnedError::Model { path: path.display().to_string(), message: e.to_string() })?;

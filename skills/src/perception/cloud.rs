@@ -80,8 +80,9 @@ pub fn estimate_normals(c: &PointCloud, k: usize, orient: Orientation) -> Result
     };
     let order = super::morton_order(&c.points);
     let mut normals = vec![Vector::z(); c.len()];
-    let parts =
-        super::par_chunks(c.len(), 2048, |r| order[r].iter().map(|&i| normal_at(&c.points[i])).collect::<Vec<_>>());
+    let parts = crate::parallel::par_chunks(c.len(), 2048, |r| {
+        order[r].iter().map(|&i| normal_at(&c.points[i])).collect::<Vec<_>>()
+    });
     for (&i, n) in order.iter().zip(parts.into_iter().flatten()) {
         normals[i] = n;
     }

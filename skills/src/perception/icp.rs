@@ -126,7 +126,7 @@ pub(crate) fn gauss_newton(
     let normal_equations = |t: &Pose, d2max: f64| -> Sums {
         let r = t.rotation.to_rotation_matrix().into_inner();
         let stride = if d2max > (COARSE_UNTIL * p.end_distance).powi(2) { coarse } else { 1 };
-        super::par_chunks(order.len(), 1024, |range| {
+        crate::parallel::par_chunks(order.len(), 1024, |range| {
             let mut sums = (Matrix6::zeros(), Vector6::zeros(), 0);
             for &i in order[range].iter().step_by(stride) {
                 add(t, &r, i, d2max, &mut sums);

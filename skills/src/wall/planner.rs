@@ -1,7 +1,7 @@
-//! The wall planner: a simple stand-in for the paper's reference [5] (a wall planner that
+//! The wall planner: a simple stand-in for the paper's reference \[5\] (a wall planner that
 //! chose each stone's pose from a catalog of scanned stones). Stones are laid course by course
 //! along the footprint's centre line, each settled in rapier (the simulator's colliders, via
-//! [`crate::physics::settle`]) onto the ground and the stones already planned, so that every
+//! [`crate::physics::settle()`]) onto the ground and the stones already planned, so that every
 //! desired pose is at rest and leans on what is below it; neighbours in a course are set
 //! `gap` apart before settling, so they touch or nearly.
 //!
@@ -175,7 +175,7 @@ impl Courses<'_> {
                     }
                 }
             }
-            let settled = crate::perception::par_chunks(tries.len(), 1, |range| {
+            let settled = crate::parallel::par_chunks(tries.len(), 1, |range| {
                 range.map(|i| self.candidate(stone, course, &tries[i].0, tries[i].1)).collect::<Vec<_>>()
             });
             let mut seats: Vec<Seat> = Vec::new();
@@ -473,7 +473,7 @@ fn at_rest<'a>(built: &[(&'a Stone, Pose)], ground: f64, p: &SettleParams) -> Ve
 /// turned by eighths of a turn about the vertical, dropped over spots every `step` metres along
 /// the footprint onto the ground and the `built` stones; of the spots where it comes to rest on
 /// the centre line without sliding far, the lowest (the wall fills up course by course), then
-/// the nearest to its planned place, the first whose [`rest_on_wall`] is a seat (that rest).
+/// the nearest to its planned place, the first whose rest on the wall is a seat (that rest).
 /// An error when none is.
 pub fn replan_on(
     stone: &Stone,
@@ -497,7 +497,7 @@ pub fn replan_on(
         tries.extend((0..=n).map(|k| k as f64 * step).filter(|u| u + lo >= 0.0 && u + hi <= fp.length).map(|u| (r, u)));
     }
     // The drops are independent: one core each.
-    let dropped = crate::perception::par_chunks(tries.len(), 1, |range| {
+    let dropped = crate::parallel::par_chunks(tries.len(), 1, |range| {
         range
             .filter_map(|i| {
                 let (r, u) = &tries[i];
