@@ -69,7 +69,7 @@ impl Held {
     /// centre from the TCP plus its bounding radius, whatever the tool's orientation).
     pub fn carry(&self, stone: &cairn_drivers::stone::Stone) -> Load {
         let r = stone.bounding_radius();
-        Load { below: self.t_tcp_stone.translation.vector.norm() + r, radius: r + 0.3 }
+        Load { below: self.t_tcp_stone.translation.vector.norm() + r, radius: r + 0.3, opening: self.closed_opening }
     }
 }
 
@@ -237,8 +237,9 @@ impl Excavator {
         self.execute(Action::Close { force: self.params.clamp_force }, 5.0, cancelled)
     }
 
-    /// Moves the arm to `q` in joint space: directly when that stays clear of the map (the
-    /// scan views, parking), else by way of a lift and a transit at a safe height.
+    /// Moves the arm to `q` (its turn and rotator the short way round) in joint space:
+    /// directly when that stays clear of the map (the scan views, parking), else by way of a
+    /// lift and a transit at a safe height.
     pub fn move_joints(
         &self,
         q: &JointState,
@@ -247,6 +248,10 @@ impl Excavator {
         cancelled: Cancelled<'_>,
     ) -> Result<f64, ActError> {
         let q0 = self.joints()?;
+        // The same pose the short way round: a view asked for at turn −2.2 from a turn of 2.5
+        // is met at 4.08, not by a turn the long way (the via move ends at 4.08 anyway, and
+        // its last leg swung the lowered arm a whole revolution through the wall).
+        let q = &self.motion.unwrap_near(q.clone(), &q0);
         let direct = self.motion.time(&[q0.clone(), q.clone()]);
         if self.motion.check(&direct, map, carry, "the move").is_ok() {
             return self.follow(&direct, cancelled);
@@ -272,9 +277,13 @@ impl Excavator {
                 return self.follow(&fold.then(rest), cancelled);
             }
         };
-        // The via move ends at the pose; end exactly at the requested joints.
+        // The via move ends at the pose, maybe with the arm's redundancy resolved otherwise;
+        // end exactly at the requested joints when the way there is clear too.
         let end = traj.end().cloned().unwrap_or(q0);
-        traj = traj.then(self.motion.time(&[end, q.clone()]));
+        let last = self.motion.time(&[end, q.clone()]);
+        if self.motion.check(&last, map, carry, "the move").is_ok() {
+            traj = traj.then(last);
+        }
         self.follow(&traj, cancelled)
     }
 

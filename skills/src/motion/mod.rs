@@ -161,18 +161,21 @@ impl HeightMap {
 }
 
 /// What the tool carries into a transit: how far below the TCP the gripper (and a held
-/// stone) reach, and how far out sideways, m.
+/// stone) reach, and how far out sideways, m; and how wide the jaws are open.
 #[derive(Debug, Clone, Copy, PartialEq)]
 pub struct Load {
     /// Depth below the TCP.
     pub below: f64,
     /// Radius around the TCP.
     pub radius: f64,
+    /// Opening between the jaws, m (the jaws' outer faces are a plate's thickness further out
+    /// on each side); the check takes the jaws at most at the gripper's largest opening.
+    pub opening: f64,
 }
 
 impl Load {
-    /// The open gripper alone (jaw tips near the TCP).
-    pub const EMPTY: Load = Load { below: 0.3, radius: 1.0 };
+    /// The open gripper alone (jaw tips near the TCP), opened as wide as it goes.
+    pub const EMPTY: Load = Load { below: 0.3, radius: 1.0, opening: f64::INFINITY };
 }
 
 /// The motion planner of one machine.
@@ -182,9 +185,17 @@ pub struct MotionPlanner {
     ik: Arc<ArmIk>,
     rates: Vec<f64>,
     continuous: Vec<bool>,
-    /// Points on the surface of the arm's moving link boxes (boom onwards), in their links'
-    /// frames: (link index, points). Transits check them against the map as well as the tool.
+    /// Points on the surface of the arm's moving link boxes (boom onwards) and of the
+    /// gripper's palm, in their links' frames: (link index, points). Transits check them
+    /// against the map as well as the tool.
     arm_points: Vec<(usize, Vec<Point>)>,
+    /// The jaws, checked with the arm: points on the box between the jaw plates' outer faces
+    /// in the gripper's frame, y scaled to ±1 (times half the opening plus a plate's
+    /// thickness at a check).
+    jaw_points: Vec<Point>,
+    /// The gripper's jaw plate thickness and largest opening, m.
+    jaw_thickness: f64,
+    max_aperture: f64,
     /// Its settings.
     pub params: MotionParams,
 }
@@ -198,8 +209,9 @@ impl MotionPlanner {
             return Err(MotionError::Kinematics("every joint needs a positive rate limit".into()));
         }
         let continuous = kin.limits().iter().map(Option::is_none).collect();
-        let arm_points = arm_points(machine, &kin)?;
-        Ok(MotionPlanner { kin, ik, rates, continuous, arm_points, params })
+        let (arm_points, jaw_points) = arm_points(machine, &kin)?;
+        let (jaw_thickness, max_aperture) = (machine.gripper.jaw.thickness, machine.gripper.max_aperture.value);
+        Ok(MotionPlanner { kin, ik, rates, continuous, arm_points, jaw_points, jaw_thickness, max_aperture, params })
     }
 
     /// The forward kinematics.
@@ -249,7 +261,9 @@ impl MotionPlanner {
         best.map(|b| b.1).ok_or(MotionError::Unreachable { what, reason: reason.unwrap_or(Unreachable::NotFinite) })
     }
 
-    fn unwrap_near(&self, mut q: JointState, near: &JointState) -> JointState {
+    /// `q` with its continuous joints (the turn, the rotator) moved by whole turns to the
+    /// values nearest `near`'s: the same pose, reached the short way round.
+    pub fn unwrap_near(&self, mut q: JointState, near: &JointState) -> JointState {
         for (i, c) in self.continuous.iter().enumerate() {
             if *c {
                 let d = q.0[i] - near.0[i];
@@ -445,10 +459,11 @@ impl MotionPlanner {
     /// Checks every sample of `traj` (at `check_rate`) against `map`: the tool, with `carry`
     /// below it, must stay `clearance / 4` above the map (transits are planned at least
     /// `clearance / 2` above it; joint-space interpolation sags a little between knots); and
-    /// the arm's links must stay above it, or, where a link starts below the map's top (an
-    /// arm reaching over a stone it has just set down), go no deeper than it starts: the
-    /// deepest point of each link is compared (the tool check alone let a scan view's move
-    /// swing the dipper through the wall).
+    /// the arm's links and the gripper's jaws must stay above it, or, where one starts below
+    /// the map's top (jaws beside a stone just set down), never go deeper than the least depth
+    /// it has reached so far: the deepest point of each is compared. The tool check alone let
+    /// a scan view's move swing the dipper through the wall; an allowance kept at the start's
+    /// depth for the whole move let jaws that started beside one stone sweep into another.
     pub fn check(
         &self,
         traj: &Trajectory,
@@ -456,7 +471,12 @@ impl MotionPlanner {
         carry: Load,
         what: &'static str,
     ) -> Result<(), MotionError> {
-        let mut start_depth: Vec<f64> = Vec::new();
+        // Per link, the least depth below the map's top reached so far (0 once clear).
+        let mut allowed: Vec<f64> = Vec::new();
+        let g = self.kin.gripper_link();
+        let reach = carry.opening.clamp(0.0, self.max_aperture) / 2.0 + self.jaw_thickness;
+        let jaws: Vec<Point> = self.jaw_points.iter().map(|p| Point::new(p.x, p.y * reach, p.z)).collect();
+        let parts = || self.arm_points.iter().map(|(l, pts)| (*l, pts.as_slice())).chain([(g, jaws.as_slice())]);
         for (k, q) in self.samples(traj).iter().enumerate() {
             let poses = self.kin.link_poses(q).map_err(|e| MotionError::Kinematics(e.to_string()))?;
             let tcp = (poses[self.kin.gripper_link()] * self.kin.t_gripper_tcp()).translation.vector;
@@ -470,18 +490,20 @@ impl MotionPlanner {
                     depth: floor - tcp.z,
                 });
             }
-            for (i, (l, pts)) in self.arm_points.iter().enumerate() {
+            for (i, (l, pts)) in parts().enumerate() {
                 // The link's deepest point below the map's top.
                 let (depth, at) = pts
                     .iter()
-                    .map(|p| poses[*l] * p)
+                    .map(|p| poses[l] * p)
                     .map(|p| (map.top(p.x, p.y, 0.0) - p.z, p))
                     .fold((f64::NEG_INFINITY, Point::origin()), |a, b| if b.0 > a.0 { b } else { a });
                 if k == 0 {
-                    start_depth.push(depth.max(0.0));
-                } else if depth > start_depth[i] + ARM_SLACK {
-                    let part = "an arm link";
+                    allowed.push(depth.max(0.0));
+                } else if depth > allowed[i] + ARM_SLACK {
+                    let part = if l == g { "the gripper" } else { "an arm link" };
                     return Err(MotionError::Collision { what, part, x: at.x, y: at.y, depth });
+                } else {
+                    allowed[i] = allowed[i].min(depth.max(0.0));
                 }
             }
         }
@@ -515,8 +537,10 @@ const ARM_SLACK: f64 = 0.05;
 
 /// Points on the boxes of the links a joint after the turn moves (boom, dipper, telescope: the
 /// chassis and cabin turn in place, clear of the map), in each link's frame: a grid over each
-/// box's faces.
-fn arm_points(machine: &MachineDescription, kin: &Kinematics) -> Result<Vec<(usize, Vec<Point>)>, MotionError> {
+/// box's faces, the gripper's palm among them; and, apart, on the box between the jaw plates'
+/// outer faces at the largest opening, in the gripper's frame, y divided by its half-width.
+type ArmPoints = (Vec<(usize, Vec<Point>)>, Vec<Point>);
+fn arm_points(machine: &MachineDescription, kin: &Kinematics) -> Result<ArmPoints, MotionError> {
     let err = |e: cairn_drivers::machine::KinematicsError| MotionError::Kinematics(e.to_string());
     let home = kin.zero_state();
     let mut bent = home.clone();
@@ -533,26 +557,44 @@ fn arm_points(machine: &MachineDescription, kin: &Kinematics) -> Result<Vec<(usi
         }
         let mut pts = Vec::new();
         for bx in &link.collision {
-            let half = Vector::from(bx.size.value) / 2.0;
-            let c = Vector::from(bx.center);
-            // A grid on the box's faces, at most 0.2 m apart (edges alone let a stone's top
-            // under the middle of the boom's face pass between them).
-            let n = half.map(|h| (h * 2.0 / 0.2).ceil().max(1.0) as usize);
-            for i in 0..=n.x {
-                for j in 0..=n.y {
-                    for k in 0..=n.z {
-                        if !(i == 0 || i == n.x || j == 0 || j == n.y || k == 0 || k == n.z) {
-                            continue;
-                        }
-                        let f = |m: usize, n: usize, h: f64| -h + 2.0 * h * m as f64 / n as f64;
-                        pts.push(Point::from(c + Vector::new(f(i, n.x, half.x), f(j, n.y, half.y), f(k, n.z, half.z))));
-                    }
-                }
-            }
+            box_face_points(Vector::from(bx.center), Vector::from(bx.size.value) / 2.0, &mut pts);
         }
         out.push((i, pts));
     }
-    Ok(out)
+    let g = &machine.gripper;
+    let mut palm = Vec::new();
+    box_face_points(Vector::from(g.palm.center), Vector::from(g.palm.size.value) / 2.0, &mut palm);
+    out.push((kin.gripper_link(), palm));
+    // The jaw plates run from the pivots' x a jaw's length out, a jaw's width across z, and
+    // slide along y up to half the largest opening plus a plate's thickness.
+    let (j, z) = (&g.jaw, g.tcp.xyz[2]);
+    let reach = g.max_aperture.value / 2.0 + j.thickness;
+    let mut jaws = Vec::new();
+    box_face_points(
+        Vector::new(g.pivot_x + j.length / 2.0, 0.0, z),
+        Vector::new(j.length / 2.0, reach, j.width / 2.0),
+        &mut jaws,
+    );
+    Ok((out, jaws.into_iter().map(|p| Point::new(p.x, p.y / reach, p.z)).collect()))
+}
+
+/// Appends a grid on the faces of the box at `center` with half-extents `half`, its points at
+/// most 0.2 m apart (edges alone let a stone's top under the middle of the boom's face pass
+/// between them).
+fn box_face_points(center: Vector, half: Vector, out: &mut Vec<Point>) {
+    let n = half.map(|h| (h * 2.0 / 0.2).ceil().max(1.0) as usize);
+    let f = |m: usize, n: usize, h: f64| -h + 2.0 * h * m as f64 / n as f64;
+    for i in 0..=n.x {
+        for j in 0..=n.y {
+            for k in 0..=n.z {
+                if i == 0 || i == n.x || j == 0 || j == n.y || k == 0 || k == n.z {
+                    out.push(Point::from(
+                        center + Vector::new(f(i, n.x, half.x), f(j, n.y, half.y), f(k, n.z, half.z)),
+                    ));
+                }
+            }
+        }
+    }
 }
 
 /// The highest map point along the straight line (in plan view) between two poses.
@@ -667,7 +709,7 @@ mod tests {
         let tool = p.tcp(&mid).unwrap().translation.vector;
         assert!((tool.xy() - under.coords.xy()).norm() > Load::EMPTY.radius + 0.5);
         let moving: Vec<&str> = p.arm_points.iter().map(|(l, _)| kin.link_names()[*l].as_str()).collect();
-        assert_eq!(moving, ["boom", "dipper", "tele"]);
+        assert_eq!(moving, ["boom", "dipper", "tele", "gripper"]); // the last: the palm
         let mut column = ground.clone();
         column.push(Point::new(under.x, under.y, under.z + 0.3));
         let e = p.check(&traj, &HeightMap::new(&column, 0.25), Load::EMPTY, "the turn");
@@ -675,6 +717,81 @@ mod tests {
         // A move that starts with a link that deep may leave, but not go deeper.
         let back = p.time(&[mid.clone(), q0.clone()]);
         p.check(&back, &HeightMap::new(&column, 0.25), Load::EMPTY, "the way out").unwrap();
+    }
+
+    #[test]
+    fn turning_the_jaws_down_into_a_stone_the_tool_clears_is_refused() {
+        let (_, p) = planner();
+        // At the carry pose, turning the rotator a quarter turn swings one jaw down while the
+        // TCP stays where it is.
+        let q0 = cairn_drivers::sim::carry_pose();
+        let mut turned = q0.clone();
+        turned.0[6] += std::f64::consts::FRAC_PI_2;
+        let traj = p.time(&[q0.clone(), turned.clone()]);
+        let tcp = p.tcp(&turned).unwrap().translation.vector;
+        let g = p.kinematics().gripper_link();
+        let t_world_gripper = p.kinematics().link_poses(&turned).unwrap()[g];
+        let reach = p.max_aperture / 2.0 + p.jaw_thickness;
+        let jaws = p.jaw_points.iter().map(|q| t_world_gripper * Point::new(q.x, q.y * reach, q.z));
+        let lowest = jaws.min_by(|a, b| a.z.total_cmp(&b.z)).unwrap();
+        let floor = tcp.z - Load::EMPTY.below - p.params.clearance / 4.0;
+        assert!(lowest.z < floor - 0.3, "the jaw reaches {} below the TCP", tcp.z - lowest.z);
+        // A stone's top under that jaw, between the jaw's reach and the tool's floor.
+        let top = (lowest.z + floor) / 2.0;
+        let stone: Vec<Point> = (-2..=2)
+            .flat_map(|i| (-2..=2).map(move |j| Point::new(lowest.x + i as f64 * 0.1, lowest.y + j as f64 * 0.1, top)))
+            .collect();
+        let e = p.check(&traj, &HeightMap::new(&stone, 0.25), Load::EMPTY, "the turn");
+        assert!(matches!(e, Err(MotionError::Collision { part: "the gripper", .. })), "{e:?}");
+        // Clear once the stone is lower than the jaw reaches, or the jaws are closed.
+        let low: Vec<Point> = stone.iter().map(|q| Point::new(q.x, q.y, lowest.z - 0.2)).collect();
+        p.check(&traj, &HeightMap::new(&low, 0.25), Load::EMPTY, "the turn").unwrap();
+        let closed = Load { opening: 0.0, ..Load::EMPTY };
+        p.check(&traj, &HeightMap::new(&stone, 0.25), closed, "the turn").unwrap();
+    }
+
+    #[test]
+    fn jaws_that_start_beside_a_stone_may_rise_from_it_but_not_sweep_into_another() {
+        let (_, p) = planner();
+        let q0 = cairn_drivers::sim::carry_pose();
+        // The gripper straight down with its jaw tips 0.3 m below a stone's top beside it.
+        let at = |x: f64, z: f64| p.solve_near(&down_at(x, 0.0, z), &q0, true, "at").unwrap();
+        let stone = |x: f64| -> Vec<Point> {
+            (-2..=2)
+                .flat_map(|i| (-2..=2).map(move |j| Point::new(x + i as f64 * 0.1, 1.2 + j as f64 * 0.1, 1.0)))
+                .collect()
+        };
+        let mut pts = stone(5.0);
+        pts.extend(stone(4.0));
+        let map = HeightMap::new(&pts, 0.25);
+        let bare = Load { below: 0.0, radius: 0.0, opening: 1.8 };
+        let up = p.time(&[at(5.0, 0.9), at(5.0, 1.8)]);
+        p.check(&up, &map, bare, "the rise").unwrap();
+        // Over to the other stone and down beside it as deep: the allowance ended where the
+        // jaws came out of the first.
+        let across = p.time(&[at(5.0, 0.9), at(5.0, 1.8), at(4.0, 1.8), at(4.0, 0.9)]);
+        let e = p.check(&across, &map, bare, "the sweep");
+        assert!(matches!(e, Err(MotionError::Collision { part: "the gripper", .. })), "{e:?}");
+    }
+
+    #[test]
+    fn the_turn_and_rotator_are_unwrapped_the_short_way_round() {
+        let (_, p) = planner();
+        let mut near = cairn_drivers::sim::carry_pose();
+        near.0[0] = 2.5;
+        near.0[6] = -3.0;
+        let mut q = near.clone();
+        q.0[0] = -2.2;
+        q.0[1] += 0.1;
+        q.0[6] = 3.0;
+        let u = p.unwrap_near(q.clone(), &near);
+        assert!((u.0[0] - (-2.2 + 2.0 * PI)).abs() < 1e-12, "{u:?}");
+        assert!((u.0[6] - (3.0 - 2.0 * PI)).abs() < 1e-12, "{u:?}");
+        // The revolute joints stay as they are, and the pose is the same.
+        assert_eq!(u.0[1..6], q.0[1..6]);
+        let (a, b) = (p.tcp(&u).unwrap(), p.tcp(&q).unwrap());
+        assert!((a.translation.vector - b.translation.vector).norm() < 1e-9);
+        assert!(a.rotation.angle_to(&b.rotation) < 1e-9);
     }
 
     #[test]
