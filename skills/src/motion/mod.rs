@@ -392,10 +392,25 @@ impl MotionPlanner {
         let heights = [1.0, 0.75, 0.5, 1.5, 2.0].map(|f| (floor + p.clearance * f).max(least));
         let mut first_err = None;
         for transit_z in heights {
-            match self.via_at(q0, &start, &pre, &t_target, transit_z, map, carry) {
-                Ok(t) => return Ok(t),
-                Err(e) => {
-                    first_err.get_or_insert(e);
+            // The floor is taken along the straight line in plan view, but a joint-space
+            // transit swings round the turn axis, over whatever lies on its arc (the wall, on
+            // the way from a view on one side to the dump on the other): where a sample meets
+            // the map, the same transit that much higher.
+            let mut z = transit_z;
+            for _ in 0..3 {
+                match self.via_at(q0, &start, &pre, &t_target, z, map, carry) {
+                    Ok(t) => return Ok(t),
+                    Err(e) => {
+                        let deeper = match e {
+                            MotionError::Collision { what: "the transit", depth, .. } => Some(depth),
+                            _ => None,
+                        };
+                        first_err.get_or_insert(e);
+                        match deeper {
+                            Some(d) => z += d + p.clearance / 2.0,
+                            None => break,
+                        }
+                    }
                 }
             }
         }
@@ -663,6 +678,38 @@ mod tests {
         let tail = traj.duration() * 0.97;
         let near = p.tcp(&plan.at(tail)).unwrap().translation.vector;
         assert!((near.xy() - target.translation.vector.xy()).norm() < 0.02, "{near}");
+    }
+
+    #[test]
+    fn a_transit_rises_over_what_lies_on_its_arc_off_the_straight_line() {
+        let (_, p) = planner();
+        let q0 = cairn_drivers::sim::carry_pose();
+        // A turn of about 110°: the tool's arc bulges 2.6 m off the straight line from the
+        // start to the target, beyond the window the transit's floor is read over.
+        let target = down_at(-2.0, 5.2, 0.6);
+        let ground: Vec<Point> =
+            (-30..=30).flat_map(|i| (-30..=30).map(move |j| Point::new(i as f64 * 0.3, j as f64 * 0.3, 0.0))).collect();
+        let flat = p.via(&q0, &target, None, &HeightMap::new(&ground, 0.25), Load::EMPTY, true).unwrap();
+        let samples = p.tcp_samples(&flat).unwrap();
+        let (start, end) = (samples[0].xy(), samples[samples.len() - 1].xy());
+        let chord = (end - start).normalize();
+        let off = |t: &Vector| ((t.xy() - start) - chord * (t.xy() - start).dot(&chord)).norm();
+        let mid = samples.iter().max_by(|a, b| off(a).total_cmp(&off(b))).unwrap();
+        assert!(off(mid) > 2.0, "the arc passes {} m off the line", off(mid));
+        // A stone there whose top stands 0.2 m above where the tool passed on flat ground.
+        let top = mid.z + 0.2;
+        let mut pts = ground.clone();
+        for i in -3..=3 {
+            for j in -3..=3 {
+                pts.push(Point::new(mid.x + i as f64 * 0.1, mid.y + j as f64 * 0.1, top));
+            }
+        }
+        let map = HeightMap::new(&pts, 0.25);
+        let traj = p.via(&q0, &target, None, &map, Load::EMPTY, true).unwrap();
+        let over: Vec<Vector> =
+            p.tcp_samples(&traj).unwrap().into_iter().filter(|t| (t.xy() - mid.xy()).norm() < 0.5).collect();
+        assert!(!over.is_empty(), "the transit passes over the stone");
+        assert!(over.iter().all(|t| t.z > top + Load::EMPTY.below), "{over:?}");
     }
 
     #[test]
