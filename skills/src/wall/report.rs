@@ -20,7 +20,7 @@ pub struct StoneResult {
     pub outcome: String,
     /// Why it failed.
     pub reason: Option<String>,
-    /// Whether it went through the flipping zone.
+    /// Whether it was turned over in the flipping zone (a flip set it down there).
     pub reoriented: bool,
     /// Whether any of its grasps slipped.
     pub slipped: bool,

@@ -7,7 +7,7 @@ use super::model::{Outcome, PerceptionParams, SceneModel, Whereabouts};
 use super::report::{Report, StoneResult, picture, tables};
 use super::scenario::{BuildParams, generate};
 use super::site::{Activity, Site, SiteConfig};
-use super::tally::{AttemptKind, AttemptOutcome};
+use super::tally::AttemptOutcome;
 use super::truth::TruthWatch;
 use crate::excavator::{ActParams, Excavator};
 use crate::kinematics::ArmIk;
@@ -360,7 +360,7 @@ fn make_report(
     for (k, ps) in plan.stones.iter().enumerate() {
         let id = &ps.id.value;
         let mine: Vec<_> = tally.attempts.iter().filter(|a| a.stone == *id).collect();
-        let reoriented = mine.iter().any(|a| a.kind != AttemptKind::Placement);
+        let reoriented = tally.reoriented(id);
         let slipped = mine.iter().any(|a| a.outcome == AttemptOutcome::Slipped);
         let (outcome, reason) = match &scene.outcomes[k] {
             Outcome::Placed => ("placed", None),

@@ -161,6 +161,14 @@ impl Tally {
     pub fn count(&self, kind: Option<AttemptKind>, outcome: AttemptOutcome) -> usize {
         self.attempts.iter().filter(|a| kind.is_none_or(|k| a.kind == k) && a.outcome == outcome).count()
     }
+
+    /// Whether stone `id` was turned over in the flipping zone: a flip set it down there. A
+    /// stone dropped on the way to the zone, then placed from where it fell, was not.
+    pub fn reoriented(&self, id: &StoneId) -> bool {
+        self.attempts
+            .iter()
+            .any(|a| a.stone == *id && a.kind == AttemptKind::Flip && a.outcome == AttemptOutcome::Moved)
+    }
 }
 
 #[cfg(test)]
@@ -183,5 +191,23 @@ mod tests {
         // Nothing released: nothing to undo.
         t.undone(&id);
         assert_eq!(t.count(None, AttemptOutcome::Halted), 1);
+    }
+
+    #[test]
+    fn a_stone_is_reoriented_once_a_flip_set_it_down_not_when_it_fell_on_the_way() {
+        let id: StoneId = "b1".parse().unwrap();
+        let mut t = Tally::default();
+        let a = |kind, outcome| Attempt { stone: id.clone(), kind, rank: 0, costs: [1.0; 3], outcome };
+        t.open(a(AttemptKind::ToZone, AttemptOutcome::Held));
+        t.close(AttemptOutcome::OutOfWall);
+        assert!(!t.reoriented(&id), "dropped on the way to the zone");
+        t.open(a(AttemptKind::ToZone, AttemptOutcome::Held));
+        t.close(AttemptOutcome::Moved);
+        t.open(a(AttemptKind::Flip, AttemptOutcome::NotHeld));
+        assert!(!t.reoriented(&id), "in the zone, not yet turned");
+        t.open(a(AttemptKind::Flip, AttemptOutcome::Held));
+        t.close(AttemptOutcome::Moved);
+        assert!(t.reoriented(&id));
+        assert!(!t.reoriented(&"b2".parse().unwrap()));
     }
 }
