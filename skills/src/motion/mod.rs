@@ -494,7 +494,7 @@ impl MotionPlanner {
         let parts = || self.arm_points.iter().map(|(l, pts)| (*l, pts.as_slice())).chain([(g, jaws.as_slice())]);
         for (k, q) in self.samples(traj).iter().enumerate() {
             let poses = self.kin.link_poses(q).map_err(|e| MotionError::Kinematics(e.to_string()))?;
-            let tcp = (poses[self.kin.gripper_link()] * self.kin.t_gripper_tcp()).translation.vector;
+            let tcp = (poses[g] * self.kin.t_gripper_tcp()).translation.vector;
             let floor = map.top(tcp.x, tcp.y, carry.radius) + carry.below + self.params.clearance / 4.0;
             if tcp.z < floor {
                 return Err(MotionError::Collision {

@@ -186,6 +186,9 @@ impl Courses<'_> {
                 }
             }
             seats.sort_by(|a, b| a.score.total_cmp(&b.score));
+            // The best that stands: an upper stone where the stones under it, free, do not rock
+            // under it; a stone on the ground where it stands alone (one that settled leaning
+            // on its neighbour rolled 13 cm and 17° when released beside it as built).
             let on = if course == 0 { &[][..] } else { &self.placed[..] };
             for seat in seats {
                 if stands(stone, &seat.pose, on, fp.ground, &p.settle) {
@@ -240,24 +243,33 @@ impl Courses<'_> {
         let (fp, p, along, origin) = (self.fp, self.p, self.along(), self.origin());
         let c = origin + along * s;
         let settled = drop_onto(stone, r, &c, &self.placed, fp.ground, &p.settle).map_err(|_| 1usize)?;
-        let d = settled.pose.translation.vector - origin;
-        let offset = (d - along * d.dot(&along)).xy().norm();
+        let line = on_line(stone, &settled.pose, &origin, &along);
         let lowest = stone.mesh().vertices().iter().map(|v| (settled.pose * v).z).fold(f64::INFINITY, f64::min);
         // An upper-course stone must rest on the course below, not slide off it.
-        if offset > p.max_offset || (course > 0 && lowest < fp.ground + 0.15) {
+        if line.offset > p.max_offset || (course > 0 && lowest < fp.ground + 0.15) {
             return Err(2);
         }
-        let (slo, shi) = range_along(stone, &settled.pose.rotation, &along);
-        let u = d.dot(&along);
         // Lower courses first, then the least travel while settling, and on the ground the
-        // least length of wall taken (a stone set askew there leaves less room for the rest);
-        // an upper stone only where the stones under it, free, do not rock under it; a stone
-        // on the ground only where it stands alone (one that settled leaning on its neighbour
-        // rolled 13 cm and 17° when released beside it as built).
-        let length = if course == 0 { shi - slo } else { 0.0 };
+        // least length of wall taken (a stone set askew there leaves less room for the rest).
+        let length = if course == 0 { line.span.1 - line.span.0 } else { 0.0 };
         let score = course as f64 * 10.0 + settled.travel + 0.5 * length;
-        Ok(Seat { course, pose: settled.pose, span: (u + slo, u + shi), score })
+        Ok(Seat { course, pose: settled.pose, span: line.span, score })
     }
+}
+
+/// Where a stone at `pose` lies against the footprint's centre line (from `origin` along
+/// `along`): how far off it, m; where along it its centre is; the span along it it covers.
+struct OnLine {
+    offset: f64,
+    u: f64,
+    span: (f64, f64),
+}
+
+fn on_line(stone: &Stone, pose: &Pose, origin: &Vector, along: &Vector) -> OnLine {
+    let d = pose.translation.vector - origin;
+    let u = d.dot(along);
+    let (lo, hi) = range_along(stone, &pose.rotation, along);
+    OnLine { offset: (d - along * u).xy().norm(), u, span: (u + lo, u + hi) }
 }
 
 /// Whether `stone` at `seat` stands as the simulator will have it: its [`rest_on_wall`] lies
@@ -502,14 +514,11 @@ pub fn replan_on(
             .filter_map(|i| {
                 let (r, u) = &tries[i];
                 let settled = drop_onto(stone, r, &(origin + along * *u), built, ground, &p.settle).ok()?;
-                let d = settled.pose.translation.vector - origin;
-                let offset = (d - along * d.dot(&along)).xy().norm();
-                let su = d.dot(&along);
-                let (slo, shi) = range_along(stone, &settled.pose.rotation, &along);
-                let inside = su + slo >= -0.05 && su + shi <= fp.length + 0.05;
-                (offset <= p.max_offset && settled.travel <= 0.5 && inside).then_some((
+                let line = on_line(stone, &settled.pose, &origin, &along);
+                let inside = line.span.0 >= -0.05 && line.span.1 <= fp.length + 0.05;
+                (line.offset <= p.max_offset && settled.travel <= 0.5 && inside).then_some((
                     settled.pose.translation.z,
-                    (su - planned_u).abs(),
+                    (line.u - planned_u).abs(),
                     settled.pose,
                 ))
             })
