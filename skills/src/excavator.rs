@@ -489,7 +489,16 @@ impl Excavator {
             tracing::debug!("the stone slid off what it met: on down");
             met = false;
         }
-        tracing::debug!(touched, load = self.client.gripper().map(|g| g.load), "set-down ended");
+        let believed = self.motion.tcp(&self.joints()?)? * held.t_tcp_stone;
+        let off = believed.translation.vector - t_world_place.translation.vector;
+        tracing::debug!(
+            touched,
+            load = self.client.gripper().map(|g| g.load),
+            above = off.z,
+            aside = off.xy().norm(),
+            turned = believed.rotation.angle_to(&t_world_place.rotation).to_degrees(),
+            "set-down ended (the stone as believed held, against its place)"
+        );
         let opening = self.client.gripper().map_or(0.0, |g| g.opening);
         time += self.release_and_retreat(held.planned_opening.max(opening + 0.05), cancelled)?;
         Ok(time)

@@ -776,6 +776,14 @@ impl Site {
         let a = pose.rotation.angle_to(&desired.rotation);
         lock(&self.tally).record_placement(id, d, a);
         let off = format!("{:.0} mm and {:.1}° from its desired pose", d * 1e3, a.to_degrees());
+        let (r, p, y) = pose.rotation.euler_angles();
+        let (dr, dp, dy) = desired.rotation.euler_angles();
+        tracing::debug!(
+            stone = id.as_str(),
+            found = ?[pose.translation.x, pose.translation.y, pose.translation.z, r.to_degrees(), p.to_degrees(), y.to_degrees()],
+            desired = ?[desired.translation.x, desired.translation.y, desired.translation.z, dr.to_degrees(), dp.to_degrees(), dy.to_degrees()],
+            "placement check"
+        );
         if d <= self.config.place_distance && a <= self.config.place_angle {
             scene.apply(Update::Placed(id.clone(), pose));
             Ok(())
