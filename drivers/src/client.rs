@@ -2,7 +2,8 @@
 //! it to its result (with timeout and cancel), read the latest joint, gripper and driver
 //! state, follow the machine clock, and keep the heartbeat going.
 //!
-//! The heartbeat runs on its own thread at 20 Hz. Its stamp is the machine time the commander
+//! The heartbeat runs on its own thread, at 20 Hz and whenever its stamp has moved on 20 ms
+//! of machine time. Its stamp is the machine time the commander
 //! has caught up with: by default the latest clock it received ([`Pacing::Free`]: a simulator
 //! runs as fast as it can), or the time the tick loop last acknowledged
 //! ([`Pacing::Acknowledged`]: a simulator never runs more than 250 ms ahead of the tree, so
@@ -25,6 +26,13 @@ use std::time::{Duration, Instant};
 use zenoh::qos::{CongestionControl, Priority};
 use zenoh::sample::SampleKind;
 use zenoh::{Session, Wait};
+
+/// The heartbeat's period when its stamp stands still.
+const BEAT_EVERY: Duration = Duration::from_millis(50);
+/// How far the stamp moves on, machine seconds, before a beat goes out at once.
+const BEAT_STEP: f64 = 0.02;
+/// How often the heartbeat looks at the stamp.
+const BEAT_POLL: Duration = Duration::from_millis(3);
 
 /// How the heartbeat's stamp follows the machine clock.
 #[derive(Debug, Clone, Copy, PartialEq, Eq)]
@@ -191,6 +199,7 @@ impl MachineClient {
             .name("cairn-heartbeat".into())
             .spawn(move || {
                 let mut seq = 0u64;
+                let mut last: Option<(f64, Instant)> = None;
                 while !st.load(Ordering::SeqCst) {
                     let stamp = {
                         let s = sh.lock();
@@ -202,12 +211,20 @@ impl MachineClient {
                             Pacing::Acknowledged => (clock - s.acknowledged <= 1.0).then_some(s.acknowledged),
                         }
                     };
-                    if let Some(stamp) = stamp {
+                    // A beat at least every `BEAT_EVERY`, and as soon as the stamp has moved
+                    // on by `BEAT_STEP`: a simulator paced by the beat runs as fast as its
+                    // physics, not at the lead per beat period (with a beat every 50 ms,
+                    // about 9× real time, which capped the wall build).
+                    let due = |stamp: f64| {
+                        last.is_none_or(|(s, at): (f64, Instant)| stamp - s >= BEAT_STEP || at.elapsed() >= BEAT_EVERY)
+                    };
+                    if let Some(stamp) = stamp.filter(|&s| due(s)) {
                         seq += 1;
                         let hb = Heartbeat { version: VERSION, seq, stamp: Time::from_secs(stamp) };
                         let _ = heartbeat.put(encode(&hb)).wait();
+                        last = Some((stamp, Instant::now()));
                     }
-                    std::thread::sleep(Duration::from_millis(50));
+                    std::thread::sleep(BEAT_POLL);
                 }
             })
             .map_err(|e| ClientError::Zenoh(e.to_string()))?;

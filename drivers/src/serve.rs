@@ -44,9 +44,12 @@ pub struct Outputs {
     clock: Publisher<'static>,
 }
 
-/// A publisher with the driver's QoS: express, interactive-high, `cc` congestion control.
+/// A publisher with the driver's QoS: interactive-high, `cc` congestion control, batched
+/// (not express: an express put is its own write to the socket, 0.25 ms each over loopback
+/// TCP on this machine, which cost a simulator at 50 Hz of joint and gripper states more than
+/// its physics; batched, the transmit thread takes what has queued in one write).
 pub fn publisher(session: &Session, key: String, cc: CongestionControl) -> zenoh::Result<Publisher<'static>> {
-    session.declare_publisher(key).congestion_control(cc).priority(Priority::InteractiveHigh).express(true).wait()
+    session.declare_publisher(key).congestion_control(cc).priority(Priority::InteractiveHigh).express(false).wait()
 }
 
 impl Ports {

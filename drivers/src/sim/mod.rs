@@ -396,7 +396,12 @@ fn run(mut sim: SimMachine, mut l: Loop, rx: Receiver<Inbox>, stop: &AtomicBool)
                 l.log(EventKind::Moved);
             }
             l.say(said);
-            l.out.clock(l.now);
+            // The clock with the states, and where time stops for the heartbeat (so that the
+            // commander sees the time it is to catch up with): one per physics step was
+            // 240 messages a simulated second for nothing.
+            if crossed(50.0) || !l.may_step() {
+                l.out.clock(l.now);
+            }
             if crossed(50.0) {
                 l.publish_state(&sim);
             }
