@@ -72,6 +72,26 @@ fn commands_are_followed_refused_and_latched() {
 }
 
 #[test]
+fn an_acknowledging_commander_lets_time_run_to_its_lead_and_sees_where_it_stopped() {
+    let (driver, _ds, cs) = start("sim-g");
+    let c = MachineClient::connect(&cs, "sim-g", Pacing::Acknowledged, T).unwrap();
+    let lead = SimOptions::default().lead;
+    let dt = SimOptions::default().dt;
+    for k in 1..=3 {
+        // Acknowledged one step at a time off the states' 50 Hz: where time stops is seen.
+        let a = c.clock().unwrap() + 0.3 + k as f64 * 0.37 * dt;
+        c.acknowledge(a);
+        let stopped = c.wait_until(a + lead - dt, T).unwrap();
+        std::thread::sleep(Duration::from_millis(150));
+        let t = c.clock().unwrap();
+        assert!(t <= a + lead + 1e-6, "time ran past the lead: {t} > {a} + {lead}");
+        assert!(t >= stopped, "the clock went back: {t} < {stopped}");
+    }
+    drop(c);
+    driver.stop();
+}
+
+#[test]
 fn a_lost_commander_stops_the_arm_within_bounds() {
     let (driver, _ds, cs) = start("sim-b");
     let c = MachineClient::connect(&cs, "sim-b", Pacing::Free, T).unwrap();
