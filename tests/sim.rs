@@ -78,7 +78,8 @@ fn an_acknowledging_commander_lets_time_run_to_its_lead_and_sees_where_it_stoppe
     let lead = SimOptions::default().lead;
     let dt = SimOptions::default().dt;
     for k in 1..=3 {
-        // Acknowledged one step at a time off the states' 50 Hz: where time stops is seen.
+        // Stamps off the 50 Hz at which the clock goes out with the states: the clock is
+        // still seen where time stops.
         let a = c.clock().unwrap() + 0.3 + k as f64 * 0.37 * dt;
         c.acknowledge(a);
         let stopped = c.wait_until(a + lead - dt, T).unwrap();

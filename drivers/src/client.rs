@@ -213,8 +213,8 @@ impl MachineClient {
                     };
                     // A beat at least every `BEAT_EVERY`, and as soon as the stamp has moved
                     // on by `BEAT_STEP`: a simulator paced by the beat runs as fast as its
-                    // physics, not at the lead per beat period (with a beat every 50 ms,
-                    // about 9× real time, which capped the wall build).
+                    // physics, not at most the lead and look-ahead per beat period (with a
+                    // beat every 50 ms, about 9× real time).
                     let due = |stamp: f64| {
                         last.is_none_or(|(s, at): (f64, Instant)| stamp - s >= BEAT_STEP || at.elapsed() >= BEAT_EVERY)
                     };

@@ -489,14 +489,15 @@ impl Excavator {
             tracing::debug!("the stone slid off what it met: on down");
             met = false;
         }
-        let believed = self.motion.tcp(&self.joints()?)? * held.t_tcp_stone;
-        let off = believed.translation.vector - t_world_place.translation.vector;
+        // (A log only: a failed joint read must not keep the stone from being released.)
+        let believed = self.joints().ok().and_then(|q| self.motion.tcp(&q).ok()).map(|t| t * held.t_tcp_stone);
+        let off = believed.map(|b| b.translation.vector - t_world_place.translation.vector);
         tracing::debug!(
             touched,
             load = self.client.gripper().map(|g| g.load),
-            above = off.z,
-            aside = off.xy().norm(),
-            turned = believed.rotation.angle_to(&t_world_place.rotation).to_degrees(),
+            above = off.map(|o| o.z),
+            aside = off.map(|o| o.xy().norm()),
+            turned = believed.map(|b| b.rotation.angle_to(&t_world_place.rotation).to_degrees()),
             "set-down ended (the stone as believed held, against its place)"
         );
         let opening = self.client.gripper().map_or(0.0, |g| g.opening);

@@ -71,6 +71,14 @@ pub fn pose_xyz_rpy(xyz: [f64; 3], rpy: [f64; 3]) -> Pose {
     )
 }
 
+/// A pose as x, y, z (m) and roll, pitch, yaw (degrees, [`pose_xyz_rpy`]'s convention): how
+/// logs show one.
+pub fn xyz_rpy_degrees(t: &Pose) -> [f64; 6] {
+    let v = t.translation.vector;
+    let (r, p, y) = t.rotation.euler_angles();
+    [v.x, v.y, v.z, r.to_degrees(), p.to_degrees(), y.to_degrees()]
+}
+
 /// A direction drawn uniformly on the unit sphere (rejection sampling in the unit ball).
 pub fn random_unit_vector(rng: &mut impl rand::Rng) -> Vector {
     loop {

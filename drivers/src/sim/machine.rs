@@ -290,13 +290,9 @@ impl SimMachine {
             tracing::debug!(now, part = name(part), other = what(o), "the machine touches");
         }
         for (part, o) in self.touching.iter().filter(|c| matches!(c.0, Part::Jaw(_)) && !touching.contains(c)) {
-            // Where the stone let go of lies in truth: beside where it is localized next, what
+            // The true pose of the stone let go of: set beside where it is localized next, it
             // tells an in-hand error from a stone that moved after its release.
-            let truth = o.map(|k| {
-                let t = self.world.stone_pose(k);
-                let (r, p, y) = t.rotation.euler_angles();
-                [t.translation.x, t.translation.y, t.translation.z, r.to_degrees(), p.to_degrees(), y.to_degrees()]
-            });
+            let truth = o.map(|k| crate::geometry::xyz_rpy_degrees(&self.world.stone_pose(k)));
             tracing::debug!(now, part = name(part), other = what(o), ?truth, "the machine no longer touches");
         }
         self.touching = touching;

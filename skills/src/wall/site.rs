@@ -15,7 +15,7 @@ use crate::perception::icp::IcpParams;
 use crate::perception::identify::Model;
 use crate::perception::in_hand::refine_in_hand;
 use crate::reorient::{FlipGrasp, ReorientParams, ReorientPlan, StonePlan, plan_stone, replan_flip};
-use cairn_drivers::geometry::{Point, Pose, Vector};
+use cairn_drivers::geometry::{Point, Pose, Vector, xyz_rpy_degrees};
 use cairn_drivers::machine::JointState;
 use cairn_drivers::stone::{Stone, StoneId};
 use std::sync::{Arc, Mutex, MutexGuard};
@@ -776,12 +776,10 @@ impl Site {
         let a = pose.rotation.angle_to(&desired.rotation);
         lock(&self.tally).record_placement(id, d, a);
         let off = format!("{:.0} mm and {:.1}° from its desired pose", d * 1e3, a.to_degrees());
-        let (r, p, y) = pose.rotation.euler_angles();
-        let (dr, dp, dy) = desired.rotation.euler_angles();
         tracing::debug!(
             stone = id.as_str(),
-            found = ?[pose.translation.x, pose.translation.y, pose.translation.z, r.to_degrees(), p.to_degrees(), y.to_degrees()],
-            desired = ?[desired.translation.x, desired.translation.y, desired.translation.z, dr.to_degrees(), dp.to_degrees(), dy.to_degrees()],
+            found = ?xyz_rpy_degrees(&pose),
+            desired = ?xyz_rpy_degrees(&desired),
             "placement check"
         );
         if d <= self.config.place_distance && a <= self.config.place_angle {
