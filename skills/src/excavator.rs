@@ -11,7 +11,7 @@ use crate::motion::{HeightMap, Load, MotionError, MotionPlanner, Trajectory};
 use crate::perception::accumulate::{Capture, SelfFilter, accumulate};
 use cairn_drivers::client::{ClientError, MachineClient};
 use cairn_drivers::cloud::{PointCloud, SourceLabel};
-use cairn_drivers::geometry::{Point, Pose, Vector};
+use cairn_drivers::geometry::{Point, Pose, Vector, xyz_rpy_degrees};
 use cairn_drivers::machine::{JointState, MachineDescription};
 use cairn_drivers::wire::messages::Action;
 use std::time::{Duration, Instant};
@@ -466,6 +466,10 @@ impl Excavator {
             let ros = stroke.to_ros(self.motion.ik().joint_names());
             self.execute_until(Action::Trajectory(ros), stroke.duration(), 0.03, &seated, cancelled)
         };
+        if tracing::enabled!(tracing::Level::DEBUG) {
+            let believed = self.joints().ok().and_then(|q| self.motion.tcp(&q).ok()).map(|t| t * held.t_tcp_stone);
+            tracing::debug!(believed = ?believed.map(|b| xyz_rpy_degrees(&b)), "set-down begins (the stone as believed held)");
+        }
         let (mut time, mut met) = guarded(&hover, "the way into the slot")?;
         let mut touched = false;
         // Down to the end, each touch pressed on; a stone that slid off what it met (its load
@@ -498,6 +502,7 @@ impl Excavator {
             above = off.map(|o| o.z),
             aside = off.map(|o| o.xy().norm()),
             turned = believed.map(|b| b.rotation.angle_to(&t_world_place.rotation).to_degrees()),
+            believed = ?believed.map(|b| xyz_rpy_degrees(&b)),
             "set-down ended (the stone as believed held, against its place)"
         );
         let opening = self.client.gripper().map_or(0.0, |g| g.opening);

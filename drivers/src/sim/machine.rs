@@ -194,6 +194,15 @@ impl SimMachine {
     pub fn apply(&mut self, id: u64, action: &Action, now: f64) -> Said {
         let mut said = Vec::new();
         let reject = |why: String| vec![(id, Status::Rejected(why))];
+        if tracing::enabled!(tracing::Level::DEBUG) {
+            // The true pose of a held stone as each command starts: beside the commander's
+            // estimate it tells an in-hand error from a stone turned in the jaws by a set-down.
+            let ids = self.world.stone_ids();
+            for k in self.world.held() {
+                let truth = crate::geometry::xyz_rpy_degrees(&self.world.stone_pose(k));
+                tracing::debug!(now, id, stone = ids[k].as_str(), ?truth, "held as a command comes in");
+            }
+        }
         match action {
             Action::EStop => {
                 self.halt("e-stop", &mut said);

@@ -101,29 +101,10 @@ pub fn settle(
     })
 }
 
-/// How far each of `moving` — released where it is, free — moves and turns over `seconds`
-/// of simulated time among `fixed` stones on `terrain`, damped by `p.confirm` (the
-/// simulator's rolling resistance; else `p.damping`): whether a group of stones stands as the
-/// simulator will have it, the stones under a new one free to rock as they are there.
-pub fn drift(
-    moving: &[(&Stone, Pose)],
-    fixed: &[(&Stone, Pose)],
-    terrain: &Terrain,
-    seconds: f64,
-    p: &SettleParams,
-) -> Result<Vec<(f64, f64)>, SettleError> {
-    let now = released(moving, fixed, terrain, seconds, p)?;
-    Ok(moving
-        .iter()
-        .zip(now)
-        .map(|((_, start), now)| {
-            ((now.translation.vector - start.translation.vector).norm(), now.rotation.angle_to(&start.rotation))
-        })
-        .collect())
-}
-
 /// Where each of `moving`, released where it is, free, lies after `seconds` among `fixed`
-/// stones on `terrain` (damped as in [`drift`]).
+/// stones on `terrain`, damped by `p.confirm` (the simulator's rolling resistance; else
+/// `p.damping`): whether a group of stones stands as the simulator will have it, the stones
+/// under a new one free to rock as they are there.
 pub fn released(
     moving: &[(&Stone, Pose)],
     fixed: &[(&Stone, Pose)],

@@ -13,7 +13,7 @@
 //! the pick is one from above at the wall. A stone with no seat so is tried lying flat before
 //! it is left out (it will need a reorientation).
 
-use crate::physics::settle::{SettleError, SettleParams, Settled, drift, released, settle};
+use crate::physics::settle::{SettleError, SettleParams, Settled, released, settle};
 use cairn_drivers::format::plan::{PlannedStone, WallPlan};
 use cairn_drivers::format::scenario::Terrain;
 use cairn_drivers::geometry::convert::to_glam_pose;
@@ -21,7 +21,7 @@ use cairn_drivers::geometry::{Pose, Rotation, UnitVector, Vector};
 use cairn_drivers::physics;
 use cairn_drivers::scene::lying_flat;
 use cairn_drivers::stone::{Stone, StoneId};
-use parry3d::query::intersection_test;
+use parry3d::query::{distance, intersection_test};
 use rand::{Rng, SeedableRng};
 
 /// Where the wall goes: a straight footprint on flat ground.
@@ -51,14 +51,50 @@ pub struct WallParams {
     pub seed: u64,
     /// How far a settled stone may end from the centre line, m.
     pub max_offset: f64,
+    /// The release errors a seat must forgive ([`ReleaseErrors::SET_DOWN`]).
+    pub release: ReleaseErrors,
     /// Settling.
     pub settle: SettleParams,
 }
 
 impl Default for WallParams {
     fn default() -> Self {
-        WallParams { gap: 0.08, prefer_current: false, seed: 1, max_offset: 0.4, settle: SettleParams::default() }
+        WallParams {
+            gap: 0.08,
+            prefer_current: false,
+            seed: 1,
+            max_offset: 0.4,
+            release: ReleaseErrors::SET_DOWN,
+            settle: SettleParams::default(),
+        }
     }
+}
+
+/// The errors of a release a seat must forgive: the stone let go 2 cm above its seat, tilted
+/// by `tilt` each of four ways and shifted by `shift` each of four ways (see [`forgiving`]).
+#[derive(Debug, Clone, Copy, PartialEq)]
+pub struct ReleaseErrors {
+    /// Tilt, rad.
+    pub tilt: f64,
+    /// Shift, m (0: none tried).
+    pub shift: f64,
+    /// Settle damped as the simulator damps a resting stone (`SettleParams::confirm`), not
+    /// with settling's heavy damping, which slows a stone rolling off its seat to a stop.
+    pub as_simulated: bool,
+}
+
+impl ReleaseErrors {
+    /// What the machine's set-downs leave, which the planner's seats forgive: 3° and 2 cm,
+    /// damped as simulated. Seed 1's set-downs let stones go 2–3 cm and 2–5° off their seats,
+    /// and a seat on a rounded underside that forgave a 2° tilt under heavy damping rocked such
+    /// a stone over: `b003`, let go 23 mm and 2.6° off, rolled to 63 mm and 9.7°.
+    pub const SET_DOWN: ReleaseErrors =
+        ReleaseErrors { tilt: 0.052_359_877_559_829_89, shift: 0.02, as_simulated: true };
+    /// What a seat on the wall as built must forgive for its stone to be fetched at all: 2°,
+    /// heavily damped. Asking the planner's test there gave up a ground stone of seed 1 that
+    /// the plan had passed (its neighbour as measured lay 15 mm off), and with it every stone
+    /// planned over it.
+    pub const STANDS: ReleaseErrors = ReleaseErrors { tilt: 0.034_906_585_039_886_59, shift: 0.0, as_simulated: false };
 }
 
 /// The planner's answer: the plan, and the stones it could not use with the reason.
@@ -191,7 +227,7 @@ impl Courses<'_> {
             // on its neighbour rolled 13 cm and 17° when released beside it as built).
             let on = if course == 0 { &[][..] } else { &self.placed[..] };
             for seat in seats {
-                if stands(stone, &seat.pose, on, fp.ground, &p.settle) {
+                if stands(stone, &seat.pose, on, fp.ground, &p.release, &p.settle) {
                     found = Some(seat);
                     break;
                 }
@@ -276,22 +312,38 @@ fn on_line(stone: &Stone, pose: &Pose, origin: &Vector, along: &Vector) -> OnLin
 /// within 1 cm and 2° of the seat. The planner settles a stone onto the ones below held fixed;
 /// in the simulator they are free, and a rounded boulder rocks under a stone seated off its
 /// centre: the build lost one such stone four runs out of four.
-fn stands(stone: &Stone, seat: &Pose, placed: &[(&Stone, Pose)], ground: f64, p: &SettleParams) -> bool {
-    rest_on_wall(stone, seat, placed, ground, p).is_some_and(|rest| {
+fn stands(
+    stone: &Stone,
+    seat: &Pose,
+    placed: &[(&Stone, Pose)],
+    ground: f64,
+    e: &ReleaseErrors,
+    p: &SettleParams,
+) -> bool {
+    rest_on_wall(stone, seat, placed, ground, e, p).is_some_and(|rest| {
         (rest.translation.vector - seat.translation.vector).norm() < 0.01
             && rest.rotation.angle_to(&seat.rotation) < 2f64.to_radians()
     })
 }
 
 /// Where `stone`, released at `seat` with the `placed` stones near it free in rapier (the rest
-/// held), comes to rest after 2 s — when that rest is a seat: the stone moved less than 3 cm
-/// and 4° getting there (it did not slide or roll off), the stones near it less than 1.5 cm
-/// and 2° (it does not push the wall about), all of them still over the next second (less
-/// than 5 mm and 1°), and the rest [`forgiving`]. A seat found with the stones under it held
-/// settles a little further once they are free; taking that rest instead of refusing the seat
-/// kept upper stones that a test of "moves less than 1 cm" gave up by a millimetre or two
-/// (seed 2: 12 mm, 1.5°).
-fn rest_on_wall(stone: &Stone, seat: &Pose, placed: &[(&Stone, Pose)], ground: f64, p: &SettleParams) -> Option<Pose> {
+/// held), comes to rest — when that rest is a seat: after 2 s, and then over each next second
+/// until all of them are still (less than 5 mm and 1° in that second; at most three more
+/// seconds), the stone has moved less than 3 cm and 4° (it did not slide or roll off) and the
+/// stones near it less than 1.5 cm and 2° (it does not push the wall about); and the rest is
+/// [`forgiving`]. A seat found with the stones under it held settles a little further once
+/// they are free; taking that rest instead of refusing the seat kept upper stones that a test
+/// of "moves less than 1 cm" gave up by a millimetre or two (seed 2: 12 mm, 1.5°), and the
+/// seconds more kept one still settling in, 7–9 mm in its third second, which a single second
+/// gave up.
+fn rest_on_wall(
+    stone: &Stone,
+    seat: &Pose,
+    placed: &[(&Stone, Pose)],
+    ground: f64,
+    e: &ReleaseErrors,
+    p: &SettleParams,
+) -> Option<Pose> {
     let near = |o: &Stone, pose: &Pose| {
         (pose.translation.vector - seat.translation.vector).norm() < o.bounding_radius() + stone.bounding_radius()
     };
@@ -301,42 +353,71 @@ fn rest_on_wall(stone: &Stone, seat: &Pose, placed: &[(&Stone, Pose)], ground: f
         if near(o, pose) { moving.push((*o, *pose)) } else { fixed.push((*o, *pose)) }
     }
     let terrain = Terrain::Flat { height: ground };
-    let first = released(&moving, &fixed, &terrain, 2.0, p).ok()?;
     let off =
         |a: &Pose, b: &Pose| ((a.translation.vector - b.translation.vector).norm(), a.rotation.angle_to(&b.rotation));
-    let moved: Vec<(f64, f64)> = moving.iter().zip(&first).map(|((_, start), now)| off(start, now)).collect();
-    tracing::debug!(stone = stone.id().as_str(), ?moved, "rest on the wall: how far each stone moved");
-    let (d, a) = moved[0];
-    if d > 0.03 || a > 4f64.to_radians() || moved[1..].iter().any(|(d, a)| *d > 0.015 || *a > 2f64.to_radians()) {
-        return None;
+    let mut now = released(&moving, &fixed, &terrain, 2.0, p).ok()?;
+    for second in 0..=3 {
+        let moved: Vec<(f64, f64)> = moving.iter().zip(&now).map(|((_, start), now)| off(start, now)).collect();
+        tracing::debug!(stone = stone.id().as_str(), second, ?moved, "rest on the wall: how far each stone moved");
+        let (d, a) = moved[0];
+        if d > 0.03 || a > 4f64.to_radians() || moved[1..].iter().any(|(d, a)| *d > 0.015 || *a > 2f64.to_radians()) {
+            return None;
+        }
+        let rest: Vec<(&Stone, Pose)> = moving.iter().zip(&now).map(|((s, _), now)| (*s, *now)).collect();
+        if second == 3 {
+            return None; // still moving
+        }
+        let next = released(&rest, &fixed, &terrain, 1.0, p).ok()?;
+        if rest.iter().zip(&next).all(|((_, a), b)| {
+            let (d, turn) = off(a, b);
+            d < 0.005 && turn < 1f64.to_radians()
+        }) {
+            let wall: Vec<(&Stone, Pose)> = fixed.into_iter().chain(rest[1..].iter().copied()).collect();
+            return forgiving(stone, &rest[0].1, &wall, ground, e, p).then_some(rest[0].1);
+        }
+        now = next;
     }
-    // Still over the next second (only asked of a rest that may be a seat).
-    let rest: Vec<(&Stone, Pose)> = moving.iter().zip(&first).map(|((s, _), now)| (*s, *now)).collect();
-    let still = drift(&rest, &fixed, &terrain, 1.0, p);
-    tracing::debug!(stone = stone.id().as_str(), ?still, "rest on the wall: how far each moved in the next second");
-    if !still.ok()?.iter().all(|(d, a)| *d < 0.005 && *a < 1f64.to_radians()) {
-        return None;
-    }
-    let wall: Vec<(&Stone, Pose)> = fixed.into_iter().chain(rest[1..].iter().copied()).collect();
-    forgiving(stone, &rest[0].1, &wall, ground, p).then_some(rest[0].1)
+    None
 }
 
-/// Whether the seat forgives the placement's errors: released 2 cm above it (the machine's
-/// release height) and tilted 2° (the in-hand estimate's error) each of four ways, with the
-/// `placed` stones held, the stone settles within 3 cm and 4° of it. A seat on a rounded
-/// underside passes the still test and rocks off under such a release: seed 1's second
-/// stone, held within 1 cm and 1.6° of its plan, rocked 25° when let go and came to rest
-/// 8 cm and 10° off.
-fn forgiving(stone: &Stone, seat: &Pose, placed: &[(&Stone, Pose)], ground: f64, p: &SettleParams) -> bool {
+/// Whether the seat forgives the placement's errors `e`: released 2 cm above it (the
+/// machine's release height), tilted each of four ways and shifted each of four ways, with the
+/// `placed` stones held, the stone settles within 3 cm and 4° of the seat (of the seat shifted
+/// so, for a shifted release).
+fn forgiving(
+    stone: &Stone,
+    seat: &Pose,
+    placed: &[(&Stone, Pose)],
+    ground: f64,
+    e: &ReleaseErrors,
+    p: &SettleParams,
+) -> bool {
     let c = seat.translation.vector;
-    [Vector::x_axis(), -Vector::x_axis(), Vector::y_axis(), -Vector::y_axis()].iter().all(|axis| {
-        let tilt = Rotation::from_axis_angle(axis, 2f64.to_radians());
-        let release = Pose::from_parts((c + Vector::z() * 0.02).into(), tilt * seat.rotation);
-        settle(stone, &release, &Terrain::Flat { height: ground }, placed, p).is_ok_and(|s| {
-            (s.pose.translation.vector - c).norm() < 0.03
-                && s.pose.rotation.angle_to(&seat.rotation) < 4f64.to_radians()
+    let damped =
+        SettleParams { damping: if e.as_simulated { p.confirm.unwrap_or(p.damping) } else { p.damping }, ..p.clone() };
+    let ways = [Vector::x_axis(), -Vector::x_axis(), Vector::y_axis(), -Vector::y_axis()];
+    let tilts = ways.iter().map(|axis| (Vector::zeros(), Rotation::from_axis_angle(axis, e.tilt)));
+    let shifts = ways.iter().filter(|_| e.shift > 0.0).map(|way| (way.into_inner() * e.shift, Rotation::identity()));
+    let releases: Vec<(Vector, Rotation)> = tilts.chain(shifts).collect();
+    // The releases settle on both cores; the first that fails stops the rest.
+    let failed = std::sync::atomic::AtomicBool::new(false);
+    let passed = crate::parallel::par_chunks(releases.len(), 1, |range| {
+        releases[range].iter().all(|(shift, tilt)| {
+            if failed.load(std::sync::atomic::Ordering::Relaxed) {
+                return false;
+            }
+            let release = Pose::from_parts((c + shift + Vector::z() * 0.02).into(), tilt * seat.rotation);
+            let ok = settle(stone, &release, &Terrain::Flat { height: ground }, placed, &damped).is_ok_and(|s| {
+                (s.pose.translation.vector - (c + shift)).norm() < 0.03
+                    && s.pose.rotation.angle_to(&seat.rotation) < 4f64.to_radians()
+            });
+            if !ok {
+                failed.store(true, std::sync::atomic::Ordering::Relaxed);
+            }
+            ok
         })
-    })
+    });
+    passed.into_iter().all(|ok| ok)
 }
 
 /// Drops `stone`, turned by `r`, over world (x, y) of `c` from 3 cm above whatever lies under
@@ -371,6 +452,8 @@ pub struct AsBuiltParams {
     pub max_distance: f64,
     /// … and turn, rad (20°).
     pub max_angle: f64,
+    /// The release errors its seat must forgive ([`ReleaseErrors::STANDS`]).
+    pub release: ReleaseErrors,
     /// Settling.
     pub settle: SettleParams,
 }
@@ -382,6 +465,7 @@ impl Default for AsBuiltParams {
             keep_angle: 2f64.to_radians(),
             max_distance: 0.25,
             max_angle: 20f64.to_radians(),
+            release: ReleaseErrors::STANDS,
             settle: SettleParams::default(),
         }
     }
@@ -446,7 +530,16 @@ pub fn as_built(
     // the plan checked it.
     let lowest = |pose: &Pose| stone.mesh().vertices().iter().map(|v| (pose * v).z).fold(f64::INFINITY, f64::min);
     let on = |pose: &Pose| if lowest(pose) < ground + 0.05 { &[][..] } else { built };
-    if d <= p.keep_distance && a <= p.keep_angle && built.is_empty() {
+    // Where no stone as built comes within 2 cm of it, the wall as built changes nothing the
+    // plan's test of the seat saw: that test stands. (Seed 1's second ground stone, which the
+    // plan had passed, failed the test again at fetch time with nothing within a metre of it:
+    // a seat near the edge of the test, whose outcome the pose's last digits can flip. It was
+    // given up, and with it every stone planned over it.)
+    let untouched = built.iter().all(|(o, op)| {
+        distance(&to_glam_pose(planned), shape.as_ref(), &to_glam_pose(op), physics::stone_shape(o.mesh()).as_ref())
+            .is_ok_and(|gap| gap.distance > 0.02)
+    });
+    if d <= p.keep_distance && a <= p.keep_angle && untouched {
         return Ok(AsBuilt::Planned);
     }
     // The plan's own pose; the plan's orientation where settling put the stone (the stones
@@ -454,7 +547,7 @@ pub fn as_built(
     // with its neighbours free is a seat near the plan.
     let shifted = Pose::from_parts(settled.pose.translation, planned.rotation);
     for from in [*planned, shifted, settled.pose] {
-        let Some(rest) = rest_on_wall(stone, &from, on(&from), ground, &p.settle) else { continue };
+        let Some(rest) = rest_on_wall(stone, &from, on(&from), ground, &p.release, &p.settle) else { continue };
         let (d, a) = ((rest.translation.vector - c).norm(), rest.rotation.angle_to(&planned.rotation));
         if d <= p.keep_distance && a <= p.keep_angle {
             return Ok(AsBuilt::Planned);
@@ -481,17 +574,20 @@ fn at_rest<'a>(built: &[(&'a Stone, Pose)], ground: f64, p: &SettleParams) -> Ve
 }
 
 /// A new desired pose for a stone whose planned place the wall as built no longer offers (a
-/// stone under it was never placed, or lies elsewhere): the stone, in its planned orientation or
-/// turned by eighths of a turn about the vertical, dropped over spots every `step` metres along
+/// stone under it was never placed, or lies elsewhere): the stone, in its planned orientation
+/// and in the one it lies in now (`current`, when known: a rest on flat ground, so a seat
+/// where a ground stone is missing, and one it needs no turning over for), each also turned by
+/// eighths of a turn about the vertical, dropped over spots every `step` metres along
 /// the footprint onto the ground and the `built` stones; of the spots where it comes to rest on
 /// the centre line without sliding far, the lowest (the wall fills up course by course), then
-/// the nearest to its planned place, the first whose rest on the wall is a seat (that rest).
-/// An error when none is.
+/// the nearest to its planned place, the first whose rest on the wall is a seat (that rest),
+/// forgiving `p.release`. An error when none is.
 pub fn replan_on(
     stone: &Stone,
     planned: &Pose,
     built: &[(&Stone, Pose)],
     fp: &Footprint,
+    current: Option<&Pose>,
     ground: f64,
     p: &WallParams,
 ) -> Result<Pose, String> {
@@ -503,8 +599,9 @@ pub fn replan_on(
     let n = (fp.length / step).floor() as usize;
     let planned_u = (planned.translation.vector - origin).dot(&along);
     let mut tries: Vec<(Rotation, f64)> = Vec::new();
-    for turn in [0.0, 1.0, 2.0, 3.0].map(|k| k * std::f64::consts::FRAC_PI_4) {
-        let r = Rotation::from_axis_angle(&Vector::z_axis(), turn) * planned.rotation;
+    let bases = std::iter::once(planned.rotation).chain(current.map(|c| c.rotation));
+    for (base, turn) in bases.flat_map(|b| [0.0, 1.0, 2.0, 3.0].map(|k| (b, k * std::f64::consts::FRAC_PI_4))) {
+        let r = Rotation::from_axis_angle(&Vector::z_axis(), turn) * base;
         let (lo, hi) = range_along(stone, &r, &along);
         tries.extend((0..=n).map(|k| k as f64 * step).filter(|u| u + lo >= 0.0 && u + hi <= fp.length).map(|u| (r, u)));
     }
@@ -531,7 +628,7 @@ pub fn replan_on(
     for _ in 0..12 {
         let Some(k) = (0..spots.len()).reduce(|b, k| if better(&spots[k], &spots[b]) { k } else { b }) else { break };
         let (_, _, pose) = spots.swap_remove(k);
-        let rest = rest_on_wall(stone, &pose, built, ground, &p.settle);
+        let rest = rest_on_wall(stone, &pose, built, ground, &p.release, &p.settle);
         tracing::debug!(stone = stone.id().as_str(), at = ?pose.translation.vector, ok = rest.is_some(), "re-planned spot stands?");
         if let Some(rest) = rest {
             return Ok(rest);
@@ -596,6 +693,7 @@ mod tests {
             &Pose::translation(0.0, 0.0, 0.65),
             &[(&broad, Pose::translation(0.0, 0.0, 0.25))],
             0.0,
+            &ReleaseErrors::SET_DOWN,
             &p
         ));
         // Seated off the top of a rounded boulder (a rest with the boulder held, as the seats
@@ -615,11 +713,30 @@ mod tests {
                     continue; // slid off onto the ground
                 }
                 seats += 1;
-                rocking += usize::from(!stands(&top, &seat.pose, &[(&base, base_pose)], 0.0, &p));
+                rocking +=
+                    usize::from(!stands(&top, &seat.pose, &[(&base, base_pose)], 0.0, &ReleaseErrors::SET_DOWN, &p));
             }
         }
         eprintln!("{rocking} of {seats} seats rock their boulder");
         assert!(seats >= 2 && rocking >= 1, "{rocking} of {seats} seats rock their boulder");
+    }
+
+    #[test]
+    fn a_seat_forgives_the_set_down_where_it_is_broad_and_not_where_it_balances() {
+        let slab = |name: &str, size: [f64; 3]| {
+            Stone::from_mesh(name.parse().unwrap(), cairn_drivers::mesh::box_mesh(size), 2700.0).unwrap().0
+        };
+        let p = SettleParams::default();
+        let top = slab("t", [1.0, 0.8, 0.3]);
+        // Flat on the ground.
+        assert!(forgiving(&top, &Pose::translation(0.0, 0.0, 0.15), &[], 0.0, &ReleaseErrors::SET_DOWN, &p));
+        // Balanced across a ridge: a block turned 45° about the wall's axis, its edge up.
+        let ridge = slab("r", [1.2, 0.5, 0.5]);
+        let turned = Rotation::from_axis_angle(&Vector::x_axis(), std::f64::consts::FRAC_PI_4);
+        let edge = 0.25 * std::f64::consts::SQRT_2;
+        let ridge_pose = Pose::from_parts(nalgebra::Translation3::new(0.0, 0.0, edge), turned);
+        let on_ridge = Pose::translation(0.0, 0.0, 2.0 * edge + 0.15);
+        assert!(!forgiving(&top, &on_ridge, &[(&ridge, ridge_pose)], 0.0, &ReleaseErrors::SET_DOWN, &p));
     }
 
     fn stones(n: usize) -> Vec<(Stone, Option<Pose>)> {
@@ -687,11 +804,18 @@ mod tests {
         let p = WallParams { prefer_current: true, ..Default::default() };
         let w = plan_wall(&st, &fp, &p).unwrap();
         assert_eq!(w.plan.stones.len(), 2, "{:?}", w.left_out);
-        for (ps, (_, current)) in w.plan.stones.iter().zip(&st) {
+        // Kept, where the rest it lies in forgives a set-down's errors (else it is planned
+        // lying flat, as a stone with no seat so is).
+        let mut kept = 0;
+        for (ps, (stone, current)) in w.plan.stones.iter().zip(&st) {
             let up_now = current.unwrap().rotation.inverse() * Vector::z();
             let up_wall = ps.t_world_stone().rotation.inverse() * Vector::z();
-            assert!(up_now.dot(&up_wall) > 0.98, "{up_now} vs {up_wall}");
+            if forgiving(stone, &current.unwrap(), &[], 0.0, &p.release, &p.settle) {
+                assert!(up_now.dot(&up_wall) > 0.98, "{up_now} vs {up_wall}");
+                kept += 1;
+            }
         }
+        assert!(kept >= 1, "no stone's current rest forgives a set-down");
     }
 
     /// A 3 m footprint of two courses.
@@ -744,19 +868,20 @@ mod tests {
         // standing with its neighbours free — or none. (Over this gap the spots on the
         // remaining stones, each at rest on them held fixed, all roll off them once free.)
         let wp = WallParams::default();
+        let stands_only = WallParams { release: ReleaseErrors::STANDS, ..wp.clone() };
         let fits = |new: &Pose, on: &[(&Stone, Pose)]| {
             let d = new.translation.vector - Vector::new(6.0, -2.0, 0.0);
             assert!(d.x.abs() <= wp.max_offset && d.y > -0.05 && d.y < fp.length + 0.05, "{new:?}");
             let again = settle(stone_of(upper), new, &Terrain::Flat { height: 0.0 }, on, &SettleParams::default());
             assert!(again.unwrap().travel < 0.03);
-            assert!(stands(stone_of(upper), new, on, 0.0, &wp.settle));
+            assert!(stands(stone_of(upper), new, on, 0.0, &ReleaseErrors::STANDS, &wp.settle));
         };
-        match replan_on(stone_of(upper), &planned, &rest, &fp, 0.0, &wp) {
+        match replan_on(stone_of(upper), &planned, &rest, &fp, None, 0.0, &stands_only) {
             Ok(new) => fits(&new, &rest),
             Err(e) => assert!(e.contains("stands"), "{e}"),
         }
         // On an empty footprint it finds the ground.
-        let new = replan_on(stone_of(upper), &planned, &[], &fp, 0.0, &wp).unwrap();
+        let new = replan_on(stone_of(upper), &planned, &[], &fp, None, 0.0, &stands_only).unwrap();
         fits(&new, &[]);
         assert!(new.translation.z < planned.translation.z - 0.2, "{new:?}");
         // Built 5 cm lower than planned, the stone above follows them down.

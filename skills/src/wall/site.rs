@@ -254,9 +254,13 @@ impl Site {
                 let result = match scene.stone(&id) {
                     Some(stone) => {
                         let planned = next.t_world_stone();
+                        let current = match scene.stones.get(&id) {
+                            Some(Whereabouts::Loose { pose, .. }) => Some(*pose),
+                            _ => None,
+                        };
                         as_built(stone, &planned, &built, scene.ground, &self.config.as_built).or_else(|why| {
                             let Some((fp, wp)) = &self.config.replan else { return Err(why) };
-                            replan_on(stone, &planned, &built, fp, scene.ground, wp)
+                            replan_on(stone, &planned, &built, fp, current.as_ref(), scene.ground, wp)
                                 .map(AsBuilt::Moved)
                                 .map_err(|e| format!("{why}; {e}"))
                         })
