@@ -70,8 +70,9 @@ impl Default for WallParams {
     }
 }
 
-/// The errors of a release a seat must forgive: the stone let go 2 cm above its seat, tilted
-/// by `tilt` each of four ways and shifted by `shift` each of four ways (see [`forgiving`]).
+/// The errors of a release a seat must forgive: let go 2 cm above its seat, tilted by `tilt`
+/// each of four ways and shifted by `shift` each of four ways, the stone must settle within
+/// 3 cm and 4° of the seat (shifted).
 #[derive(Debug, Clone, Copy, PartialEq)]
 pub struct ReleaseErrors {
     /// Tilt, rad.
