@@ -93,8 +93,7 @@ impl ReleaseErrors {
         ReleaseErrors { tilt: 0.052_359_877_559_829_89, shift: 0.02, as_simulated: true };
     /// What a seat on the wall as built must forgive for its stone to be fetched at all: 2°,
     /// heavily damped. Asking the planner's test there gave up a ground stone of seed 1 that
-    /// the plan had passed (its neighbour as measured lay 15 mm off), and with it every stone
-    /// planned over it.
+    /// the plan had passed, and with it every stone planned over it.
     pub const STANDS: ReleaseErrors = ReleaseErrors { tilt: 0.034_906_585_039_886_59, shift: 0.0, as_simulated: false };
 }
 
