@@ -118,7 +118,8 @@ pub struct Detection {
     pub foreign_points: usize,
     /// Dropped: the closing region holds too few target points.
     pub too_few_points: usize,
-    /// Dropped: the gripper reaches beyond the constraint plane.
+    /// Dropped: the gripper reaches beyond the constraint plane. Tested first where it is
+    /// decided before the sweep (beyond the plane wherever the gripper would stop), else last.
     pub beyond_plane: usize,
 }
 
@@ -194,6 +195,20 @@ impl Forbidden {
     fn crossed_by(&self, m: &GripperModel, pose: &Pose) -> bool {
         m.parts.iter().flat_map(|b| b.corners()).any(|c| (pose * c - self.point).dot(&self.normal) > self.margin + 1e-9)
     }
+
+    /// Whether the gripper whose parts' corners (grasp frame) are `corners`, starting at
+    /// `start` and moving up to `travel` along its approach, is beyond the plane wherever it
+    /// stops: how far its farthest corner reaches past the plane changes linearly with the
+    /// advance, so it is beyond at every stop when it is at both ends. Decided before the
+    /// sweep, this spares the sweep of hypotheses [`Forbidden::crossed_by`] would drop after it
+    /// (on a flat placement most of them: the jaws reach below the stone's foot). With a
+    /// micrometre's slack, so that it never drops one the exact test keeps.
+    fn crossed_throughout(&self, corners: &[Point], start: &Pose, travel: f64) -> bool {
+        let n = start.rotation.inverse() * self.normal;
+        let reach = corners.iter().map(|c| c.coords.dot(&n)).fold(f64::NEG_INFINITY, f64::max);
+        let at_start = (start.translation.vector - self.point.coords).dot(&self.normal) + reach;
+        at_start.min(at_start + travel * n.x) > self.margin + 1e-6
+    }
 }
 
 /// Detects grasp hypotheses on `target` (its surface points, with outward normals) among
@@ -239,6 +254,7 @@ pub fn detect(
         forbidden,
         p,
         sweep: Sweep::new(&models, p.stand_off),
+        corners: models.iter().map(|m| m.parts.iter().flat_map(|b| b.corners()).collect()).collect(),
         major,
     };
     // Samples in parallel, merged in order (the result does not depend on the core count).
@@ -476,10 +492,21 @@ fn enclosed(m: &GripperModel, at: f64, rc: f64, o: &mut Oriented<'_>) -> (usize,
         corners.iter().fold((Vector::repeat(f64::INFINITY), Vector::repeat(f64::NEG_INFINITY)), |(l, h), q| {
             (l.inf(&q.coords), h.sup(&q.coords))
         });
+    // A box-shaped region (parallel jaws) holds every point of a cell wholly inside it: such
+    // cells count whole, unturned (the middle of a stone between the jaws is most of them).
+    let boxed = m.closing.is_box();
     let mut inside = 0;
     for i in 0..o.active.len() {
         let c = o.active[i].centre + Vector::x() * at;
         if (0..3).any(|k| c[k] < lo[k] - rc || c[k] > hi[k] + rc) {
+            continue;
+        }
+        if boxed && (0..3).all(|k| c[k] - rc > lo[k] && c[k] + rc < hi[k] - 1e-9) {
+            let (all, targets) = o.cells.counts(o.active[i].cell);
+            if targets < all {
+                return (inside, true);
+            }
+            inside += all;
             continue;
         }
         for (r, on_target) in o.points(i) {
@@ -505,6 +532,8 @@ struct Cells {
     ranges: Vec<(usize, usize)>,
     points: Vec<Point>,
     on_target: Vec<bool>,
+    /// Each cell's count of target points.
+    targets: Vec<usize>,
     index: PointIndex,
     /// Every point of a cell lies within this of its centre.
     radius: f64,
@@ -530,14 +559,22 @@ impl Cells {
                 start = k;
             }
         }
+        let on_target: Vec<bool> = order.iter().map(|&i| i < nt).collect();
         Some(Cells {
             index: PointIndex::new(&centres)?,
             centres,
+            targets: ranges.iter().map(|&(a, b)| on_target[a..b].iter().filter(|t| **t).count()).collect(),
             ranges,
             points: order.iter().map(|&i| all[i]).collect(),
-            on_target: order.iter().map(|&i| i < nt).collect(),
+            on_target,
             radius: edge * 3f64.sqrt() / 2.0 + 1e-9,
         })
+    }
+
+    /// How many points cell `c` holds, and how many of them are the target's.
+    fn counts(&self, c: usize) -> (usize, usize) {
+        let (a, b) = self.ranges[c];
+        (b - a, self.targets[c])
     }
 
     /// The points of cell `c` and whether each is the target's.
@@ -634,6 +671,8 @@ struct Context<'a> {
     forbidden: Option<&'a Forbidden>,
     p: &'a DetectParams,
     sweep: Sweep,
+    /// Each model's parts' corners (grasp frame).
+    corners: Vec<Vec<Point>>,
     /// The target's longest principal axis (frames on flat faces follow it).
     major: Vector,
 }
@@ -688,9 +727,17 @@ impl Context<'_> {
             }
             let mut sorted = false;
             let parts = &self.sweep.parts;
-            for (((m, boxes), back), travel) in self.models.iter().zip(parts).zip(backs).zip(travels) {
+            for ((((m, boxes), back), travel), corners) in
+                self.models.iter().zip(parts).zip(backs).zip(travels).zip(&self.corners)
+            {
                 let (back, travel) = (*back, *travel);
                 out.tried += 1;
+                let start =
+                    Pose::from_parts(Translation3::from(frame.origin.coords - rotation * Vector::x() * back), rotation);
+                if self.forbidden.is_some_and(|f| f.crossed_throughout(corners, &start, travel)) {
+                    out.beyond_plane += 1;
+                    continue;
+                }
                 // In the start frame the sample is at x = back. A collision at the start
                 // (most hypotheses end there), or the first contact ahead.
                 if collides_at_start(m, boxes, back, rc, &mut o) {
@@ -707,8 +754,6 @@ impl Context<'_> {
                 };
                 let d = advance.min(travel).max(0.0);
                 let (inside, foreign) = enclosed(m, back - d, rc, &mut o);
-                let start =
-                    Pose::from_parts(Translation3::from(frame.origin.coords - rotation * Vector::x() * back), rotation);
                 let pose = start * Pose::translation(d, 0.0, 0.0);
                 if foreign {
                     out.foreign_points += 1;
@@ -818,6 +863,107 @@ pub(crate) mod tests {
         }
     }
 
+    /// Every cell active (and a candidate at the start) at the orientation `inv`.
+    fn every_cell(cells: &Cells, origin: Point, inv: Matrix3<f64>) -> Oriented<'_> {
+        let mut o = Oriented {
+            cells,
+            origin,
+            inv,
+            active: Vec::new(),
+            at_start: (0..cells.centres.len() as u32).collect(),
+            by_x: Vec::new(),
+            turned: Vec::new(),
+        };
+        for c in 0..cells.centres.len() {
+            o.active.push(Active { cell: c, centre: inv * (cells.centres[c] - origin), points: None });
+        }
+        o
+    }
+
+    #[test]
+    fn beyond_the_plane_throughout_means_beyond_it_wherever_the_sweep_stops() {
+        use rand::{Rng, SeedableRng};
+        let g = MachineDescription::heap().unwrap().gripper;
+        let mut rng = rand_chacha::ChaCha8Rng::seed_from_u64(9);
+        let (mut early, mut late) = (0, 0);
+        for case in 0..3000 {
+            let m = GripperModel::new(&g, [1.8, 1.2, 0.6][case % 3]).unwrap();
+            let corners: Vec<Point> = m.parts.iter().flat_map(|b| b.corners()).collect();
+            let normal = Vector::new(rng.random_range(-1.0..1.0), rng.random_range(-1.0..1.0), -1.0).normalize();
+            let f = Forbidden { point: Point::new(0.0, 0.0, -0.5), normal, margin: 0.03 };
+            let start = Pose::from_parts(
+                Translation3::new(
+                    rng.random_range(-2.0..2.0),
+                    rng.random_range(-2.0..2.0),
+                    rng.random_range(-2.0..2.0),
+                ),
+                Rotation::from_euler_angles(
+                    rng.random_range(-3.0..3.0),
+                    rng.random_range(-3.0..3.0),
+                    rng.random_range(-3.0..3.0),
+                ),
+            );
+            let travel = rng.random_range(0.0..2.0);
+            let stops = [0.0, travel, rng.random_range(0.0..=travel)];
+            let crossed = stops.map(|d| f.crossed_by(&m, &(start * Pose::translation(d, 0.0, 0.0))));
+            if f.crossed_throughout(&corners, &start, travel) {
+                early += 1;
+                assert!(crossed.iter().all(|c| *c), "case {case}: {crossed:?}");
+            } else if crossed[0] && crossed[1] {
+                late += 1;
+            }
+        }
+        // Decided early nearly whenever both ends are beyond (all but the micrometre's slack).
+        assert!(early > 500 && late < early / 100, "{early} early, {late} late");
+    }
+
+    #[test]
+    fn cells_wholly_between_the_jaws_count_as_their_points_do() {
+        use rand::{Rng, SeedableRng};
+        let g = MachineDescription::heap().unwrap().gripper;
+        let mut rng = rand_chacha::ChaCha8Rng::seed_from_u64(5);
+        let mut dense = 0;
+        for case in 0..120 {
+            // A solid block of target points 2.5 cm apart, sometimes with foreign points in it.
+            let side: f64 = rng.random_range(0.2..1.0);
+            let k = (side / 0.025) as i32;
+            let mut all: Vec<Point> = Vec::new();
+            for i in 0..k {
+                for j in 0..k {
+                    for l in 0..k {
+                        let c = |n: i32| n as f64 * 0.025 - side / 2.0;
+                        all.push(Point::new(c(i), c(j), c(l)));
+                    }
+                }
+            }
+            let nt = all.len();
+            if case % 3 == 0 {
+                let at = Point::new(rng.random_range(-0.3..0.3), rng.random_range(-0.3..0.3), 0.0);
+                all.extend((0..5).map(|i| at + Vector::new(0.01 * i as f64, 0.0, 0.0)));
+            }
+            let cells = Cells::new(&all, nt, CELL).unwrap();
+            let m = GripperModel::new(&g, [1.8, 1.2, 0.6][case % 3]).unwrap();
+            let origin = Point::new(rng.random_range(-0.2..0.2), rng.random_range(-0.2..0.2), 0.0);
+            let r = Rotation::from_euler_angles(
+                rng.random_range(-0.5..0.5),
+                rng.random_range(-0.5..0.5),
+                rng.random_range(-3.0..3.0),
+            );
+            let inv = r.inverse().to_rotation_matrix().into_inner();
+            let mut o = every_cell(&cells, origin, inv);
+            let at = rng.random_range(m.closing.x.0..m.closing.x.1);
+            let (inside, foreign) = enclosed(&m, at, cells.radius, &mut o);
+            let local = |i: usize| Point::from(inv * (all[i] - origin) + Vector::x() * at);
+            let all_in: Vec<usize> = (0..all.len()).filter(|&i| m.closing.contains(&local(i))).collect();
+            assert_eq!(foreign, all_in.iter().any(|&i| i >= nt), "case {case}");
+            if !foreign {
+                assert_eq!(inside, all_in.len(), "case {case}");
+                dense += usize::from(inside > 1000);
+            }
+        }
+        assert!(dense > 10, "only {dense} cases held a dense block");
+    }
+
     #[test]
     fn the_cell_sweep_finds_what_sweeping_every_point_finds() {
         use rand::{Rng, SeedableRng};
@@ -844,18 +990,7 @@ pub(crate) mod tests {
                 rng.random_range(-3.0..3.0),
             );
             let inv = r.inverse().to_rotation_matrix().into_inner();
-            let mut o = Oriented {
-                cells: &cells,
-                origin,
-                inv,
-                active: Vec::new(),
-                at_start: (0..cells.centres.len() as u32).collect(),
-                by_x: Vec::new(),
-                turned: Vec::new(),
-            };
-            for c in 0..cells.centres.len() {
-                o.active.push(Active { cell: c, centre: inv * (cells.centres[c] - origin), points: None });
-            }
+            let mut o = every_cell(&cells, origin, inv);
             o.order_by_x();
             let collides = collides_at_start(&m, &sweep_of.parts[0], back, cells.radius, &mut o);
             let got = sweep(&m, &sweep_of.parts[0], back, travel, cells.radius, 0.015, &mut o).map(|a| a.min(travel));

@@ -136,6 +136,12 @@ impl ClosingRegion {
         })
     }
 
+    /// Whether the region is the box its corners bound (parallel jaws; turned jaws make a
+    /// wedge).
+    pub fn is_box(&self) -> bool {
+        self.jaws.iter().all(|(b, _)| b.axis_aligned())
+    }
+
     /// Whether `p` (grasp frame) lies between the jaws. The tips' plane is not inside: a point
     /// there is touched end-on by a jaw (the jaw stands on it), not enclosed.
     pub fn contains(&self, p: &Point) -> bool {

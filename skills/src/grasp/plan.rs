@@ -276,107 +276,187 @@ pub fn plan_grasps(
     g: &GripperDesc,
     p: &PlanParams,
 ) -> Result<GraspPlan, GraspError> {
-    let mut stages = Vec::new();
-    let mut clock = Instant::now();
-    let mut lap = |name: &'static str, count: usize, stages: &mut Vec<StageReport>| {
-        stages.push(StageReport { name, count, time: clock.elapsed() });
-        clock = Instant::now();
-    };
-    let cloud = planning_cloud(stone, place, map, neighbours, placement, &p.cloud)?;
-    lap("planning cloud", cloud.target.len() + cloud.obstacles.len(), &mut stages);
-    let d = detect(&cloud.target, &cloud.obstacles, Some(&cloud.forbidden), g, &p.detect)?;
-    let dropped = [d.start_collides, d.foreign_points, d.too_few_points, d.beyond_plane];
-    lap("hypotheses", d.kept.len(), &mut stages);
-    let to_stone = place.inverse();
-    let mut removed: Vec<(Pose, Removed)> = Vec::new();
-    let done = |none, grasps, stages, removed| GraspPlan {
-        grasps,
-        none,
-        placement: cloud.placement,
-        stages,
-        dropped,
-        removed,
-    };
-    if d.kept.is_empty() {
-        return Ok(done(Some(NoGrasp::NoneDetected), Vec::new(), stages, removed));
-    }
-    let models = Models::for_hypotheses(&d.kept, g, p.detect.jaws);
-    // Each hypothesis' score: positive when force-closed.
-    let verdicts = match &p.classifier {
-        Classifier::Analytic => analytic_verdicts(stone, place, &d.kept, &models, g, p)?,
-        Classifier::Learned(net) => learned_probabilities(net, stone, &cloud, &d.kept, &models, g)?
-            .into_iter()
-            .map(|q| if q >= net.threshold { f64::from(q) } else { 0.0 })
-            .collect(),
-        Classifier::Cascade { net, sieve } => {
-            let q = learned_probabilities(net, stone, &cloud, &d.kept, &models, g)?;
-            let pass: Vec<Hypothesis> =
-                d.kept.iter().zip(&q).filter(|(_, q)| **q >= *sieve).map(|(h, _)| h.clone()).collect();
-            let mut analytic = analytic_verdicts(stone, place, &pass, &models, g, p)?.into_iter();
-            q.iter().map(|q| if *q >= *sieve { analytic.next().unwrap_or(0.0) } else { 0.0 }).collect()
+    Ok(AtPlace::plan(stone, place, map, neighbours, placement, g, p)?.from_pick(pick, g, p))
+}
+
+/// The half of a grasp plan that depends on the desired pose alone: the planning cloud,
+/// detection and force closure there. One placement planned from several pick sites (the
+/// reorientation planner asks the direct pick, the nominal grasps and every intermediate
+/// pose it settles) shares it, so detection and force closure run once.
+#[derive(Debug, Clone)]
+pub struct AtPlace {
+    /// The desired pose.
+    place: Pose,
+    /// The force-closed hypotheses (world frame, the stone at `place`) with their scores.
+    closed: Vec<(Hypothesis, f64)>,
+    /// Why there are none, when there are none.
+    none: Option<NoGrasp>,
+    placement: Vector,
+    com: Point,
+    stages: Vec<StageReport>,
+    dropped: [usize; 4],
+    removed: Vec<(Pose, Removed)>,
+    learned: bool,
+}
+
+impl AtPlace {
+    /// The planning cloud, detection and force closure for `stone` at `place` (the scene's
+    /// parts as [`plan_grasps`] takes them).
+    pub fn plan(
+        stone: &Stone,
+        place: &Pose,
+        map: &[Point],
+        neighbours: &[(&Stone, Pose)],
+        placement: Option<Vector>,
+        g: &GripperDesc,
+        p: &PlanParams,
+    ) -> Result<AtPlace, GraspError> {
+        let mut stages = Vec::new();
+        let mut clock = Instant::now();
+        let mut lap = |name: &'static str, count: usize, stages: &mut Vec<StageReport>| {
+            stages.push(StageReport { name, count, time: clock.elapsed() });
+            clock = Instant::now();
+        };
+        let cloud = planning_cloud(stone, place, map, neighbours, placement, &p.cloud)?;
+        lap("planning cloud", cloud.target.len() + cloud.obstacles.len(), &mut stages);
+        let d = detect(&cloud.target, &cloud.obstacles, Some(&cloud.forbidden), g, &p.detect)?;
+        let dropped = [d.start_collides, d.foreign_points, d.too_few_points, d.beyond_plane];
+        lap("hypotheses", d.kept.len(), &mut stages);
+        let to_stone = place.inverse();
+        let learned = matches!(p.classifier, Classifier::Learned(_));
+        let mut at = AtPlace {
+            place: *place,
+            closed: Vec::new(),
+            none: None,
+            placement: cloud.placement,
+            com: cloud.com,
+            stages: Vec::new(),
+            dropped,
+            removed: Vec::new(),
+            learned,
+        };
+        if d.kept.is_empty() {
+            at.none = Some(NoGrasp::NoneDetected);
+            at.stages = stages;
+            return Ok(at);
         }
-    };
-    let learned = matches!(p.classifier, Classifier::Learned(_));
-    let (closed, open): (Vec<(Hypothesis, f64)>, Vec<_>) =
-        d.kept.into_iter().zip(verdicts).partition(|(_, e)| *e > 0.0);
-    removed.extend(open.iter().map(|(h, _)| (to_stone * h.pose, Removed::NotForceClosed)));
-    lap("force-closed", closed.len(), &mut stages);
-    if closed.is_empty() {
-        return Ok(done(Some(NoGrasp::NoneForceClosed), Vec::new(), stages, removed));
-    }
-    // Carried to the pick pose and swept in along the approach there.
-    let carry = pick.pose * place.inverse();
-    let pick_index = PointIndex::new(pick.obstacles);
-    // Each free one with the opening it approaches with.
-    let mut free: Vec<(Hypothesis, f64, f64)> = Vec::new();
-    for (h, e) in closed {
-        match pick.approach_opening(&pick_index, g, h.aperture, &(carry * h.pose), p) {
-            Some(opening) => free.push((h, e, opening)),
-            None => removed.push((to_stone * h.pose, Removed::CollidesAtPick)),
-        }
-    }
-    lap("free at pick", free.len(), &mut stages);
-    if free.is_empty() {
-        return Ok(done(Some(NoGrasp::AllCollideAtPick), Vec::new(), stages, removed));
-    }
-    let free = match &p.reach {
-        None => free,
-        Some(ik) => {
-            let (ok, out): (Vec<(Hypothesis, f64, f64)>, Vec<_>) = free.into_iter().partition(|(h, _, _)| {
-                let t_stone_grasp = to_stone * h.pose;
-                ik.reachable(&(pick.pose * t_stone_grasp)) && ik.reachable(&(place * t_stone_grasp))
-            });
-            removed.extend(out.iter().map(|(h, _, _)| (to_stone * h.pose, Removed::Unreachable)));
-            lap("reachable", ok.len(), &mut stages);
-            if ok.is_empty() {
-                return Ok(done(Some(NoGrasp::NoneReachable), Vec::new(), stages, removed));
+        let models = Models::for_hypotheses(&d.kept, g, p.detect.jaws);
+        // Each hypothesis' score: positive when force-closed.
+        let verdicts = match &p.classifier {
+            Classifier::Analytic => analytic_verdicts(stone, place, &d.kept, &models, g, p)?,
+            Classifier::Learned(net) => learned_probabilities(net, stone, &cloud, &d.kept, &models, g)?
+                .into_iter()
+                .map(|q| if q >= net.threshold { f64::from(q) } else { 0.0 })
+                .collect(),
+            Classifier::Cascade { net, sieve } => {
+                let q = learned_probabilities(net, stone, &cloud, &d.kept, &models, g)?;
+                let pass: Vec<Hypothesis> =
+                    d.kept.iter().zip(&q).filter(|(_, q)| **q >= *sieve).map(|(h, _)| h.clone()).collect();
+                let mut analytic = analytic_verdicts(stone, place, &pass, &models, g, p)?.into_iter();
+                q.iter().map(|q| if *q >= *sieve { analytic.next().unwrap_or(0.0) } else { 0.0 }).collect()
             }
-            ok
+        };
+        let (closed, open): (Vec<(Hypothesis, f64)>, Vec<_>) =
+            d.kept.into_iter().zip(verdicts).partition(|(_, e)| *e > 0.0);
+        at.removed.extend(open.iter().map(|(h, _)| (to_stone * h.pose, Removed::NotForceClosed)));
+        lap("force-closed", closed.len(), &mut stages);
+        if closed.is_empty() {
+            at.none = Some(NoGrasp::NoneForceClosed);
         }
-    };
-    let with_costs: Vec<((Hypothesis, f64, f64), Costs)> = free
-        .into_iter()
-        .map(|(h, e, opening)| {
-            let c = costs(&h, &cloud.placement, &cloud.com);
-            ((h, e, opening), c)
+        at.closed = closed;
+        at.stages = stages;
+        Ok(at)
+    }
+
+    /// The plan for the stone lying at `pick`: the force-closed hypotheses carried there and
+    /// swept in along their approach, those the arm reaches (with `p.reach`) at both ends,
+    /// ranked. The stages of [`AtPlace::plan`] lead its stage list with the times they took
+    /// when they ran.
+    pub fn from_pick(&self, pick: &PickSite<'_>, g: &GripperDesc, p: &PlanParams) -> GraspPlan {
+        let mut stages = self.stages.clone();
+        let mut clock = Instant::now();
+        let mut lap = |name: &'static str, count: usize, stages: &mut Vec<StageReport>| {
+            stages.push(StageReport { name, count, time: clock.elapsed() });
+            clock = Instant::now();
+        };
+        let place = &self.place;
+        let to_stone = place.inverse();
+        let mut removed = self.removed.clone();
+        let done = |none, grasps, stages, removed| GraspPlan {
+            grasps,
+            none,
+            placement: self.placement,
+            stages,
+            dropped: self.dropped,
+            removed,
+        };
+        if self.none.is_some() {
+            return done(self.none, Vec::new(), stages, removed);
+        }
+        // Carried to the pick pose and swept in along the approach there; each free one
+        // with the opening it approaches with.
+        let carry = pick.pose * place.inverse();
+        let pick_index = PointIndex::new(pick.obstacles);
+        let openings: Vec<Option<f64>> = par_chunks(self.closed.len(), 16, |r| {
+            self.closed[r]
+                .iter()
+                .map(|(h, _)| pick.approach_opening(&pick_index, g, h.aperture, &(carry * h.pose), p))
+                .collect::<Vec<_>>()
         })
+        .into_iter()
+        .flatten()
         .collect();
-    let ranked = rank(with_costs, &p.rank);
-    let grasps = ranked
-        .into_iter()
-        .map(|((h, score, opening), costs, tier)| PlannedGrasp {
-            t_stone_grasp: to_stone * h.pose,
-            aperture: h.aperture,
-            approach_aperture: opening,
-            angle: h.angle,
-            costs,
-            tier,
-            epsilon: (!learned).then_some(score),
-            probability: learned.then_some(score),
-        })
-        .collect::<Vec<_>>();
-    lap("ranked", grasps.len(), &mut stages);
-    Ok(done(None, grasps, stages, removed))
+        let mut free: Vec<(&Hypothesis, f64, f64)> = Vec::new();
+        for ((h, e), opening) in self.closed.iter().zip(openings) {
+            match opening {
+                Some(opening) => free.push((h, *e, opening)),
+                None => removed.push((to_stone * h.pose, Removed::CollidesAtPick)),
+            }
+        }
+        lap("free at pick", free.len(), &mut stages);
+        if free.is_empty() {
+            return done(Some(NoGrasp::AllCollideAtPick), Vec::new(), stages, removed);
+        }
+        let free = match &p.reach {
+            None => free,
+            Some(ik) => {
+                let (ok, out): (Vec<(&Hypothesis, f64, f64)>, Vec<_>) = free.into_iter().partition(|(h, _, _)| {
+                    let t_stone_grasp = to_stone * h.pose;
+                    ik.reachable(&(pick.pose * t_stone_grasp)) && ik.reachable(&(place * t_stone_grasp))
+                });
+                removed.extend(out.iter().map(|(h, _, _)| (to_stone * h.pose, Removed::Unreachable)));
+                lap("reachable", ok.len(), &mut stages);
+                if ok.is_empty() {
+                    return done(Some(NoGrasp::NoneReachable), Vec::new(), stages, removed);
+                }
+                ok
+            }
+        };
+        let with_costs: Vec<((&Hypothesis, f64, f64), Costs)> = free
+            .into_iter()
+            .map(|(h, e, opening)| {
+                let c = costs(h, &self.placement, &self.com);
+                ((h, e, opening), c)
+            })
+            .collect();
+        let ranked = rank(with_costs, &p.rank);
+        let learned = self.learned;
+        let grasps = ranked
+            .into_iter()
+            .map(|((h, score, opening), costs, tier)| PlannedGrasp {
+                t_stone_grasp: to_stone * h.pose,
+                aperture: h.aperture,
+                approach_aperture: opening,
+                angle: h.angle,
+                costs,
+                tier,
+                epsilon: (!learned).then_some(score),
+                probability: learned.then_some(score),
+            })
+            .collect::<Vec<_>>();
+        lap("ranked", grasps.len(), &mut stages);
+        done(None, grasps, stages, removed)
+    }
 }
 
 /// The gripper models of a set of hypotheses, one per opening.

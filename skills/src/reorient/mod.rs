@@ -36,7 +36,7 @@ use crate::grasp::case::{GraspCase, ground_grid, resting};
 use crate::grasp::closure::{force_closure, ray_mesh};
 use crate::grasp::detect::{DetectParams, detect};
 use crate::grasp::gripper::GripperModel;
-use crate::grasp::plan::{GraspError, GraspPlan, NoGrasp, PickSite, PlanParams, PlannedGrasp, plan_grasps};
+use crate::grasp::plan::{AtPlace, GraspError, GraspPlan, NoGrasp, PickSite, PlanParams, PlannedGrasp, plan_grasps};
 use crate::grasp::scene::surface_cloud;
 use crate::kinematics::ArmIk;
 use crate::physics::{SettleError, SettleParams, settle};
@@ -174,16 +174,18 @@ pub fn plan_stone(case: &GraspCase, machine: &MachineDescription, p: &ReorientPa
     let ik = std::sync::Arc::new(ArmIk::new(machine).map_err(|e| NoPlan::Machine(e.to_string()))?);
     let gp = PlanParams { reach: Some(ik.clone()), ..p.grasp.clone() };
     let g = &machine.gripper;
-    let direct = case.plan(g, &gp)?;
+    // Detection and force closure at the desired pose, once: the direct plan, the nominal
+    // grasps and every intermediate pose's placement grasps differ only in the pick site.
+    let placing = AtPlace::plan(&case.stone, &case.place, &case.map, &case.neighbour_refs(), case.placement, g, &gp)?;
+    let direct = placing.from_pick(&case.pick_site(), g, &gp);
     if direct.none.is_none() {
         return Ok(StonePlan::Direct(direct));
     }
-    let refs = case.neighbour_refs();
     // IV-A: the nominal grasps, collisions at the pick allowed (reachable at the desired pose):
     // the best few by cost that approach from directions 30° apart or more (the best grasps
     // are often one grasp shifted a little), the one that turns the stone least first.
     let at_place = PickSite { pose: case.place, obstacles: &[], ground: None };
-    let nominal_plan = plan_grasps(&case.stone, &case.place, &case.map, &refs, case.placement, &at_place, g, &gp)?;
+    let nominal_plan = placing.from_pick(&at_place, g, &gp);
     if nominal_plan.grasps.is_empty() {
         return Err(NoPlan::NoNominal(nominal_plan.none.unwrap_or(NoGrasp::NoneDetected)));
     }
@@ -215,7 +217,7 @@ pub fn plan_stone(case: &GraspCase, machine: &MachineDescription, p: &ReorientPa
         let d = Vector::new(centre.x - base.translation.vector.x, centre.y - base.translation.vector.y, 0.0);
         d.try_normalize(1e-6).unwrap_or_else(Vector::x)
     };
-    let found = intermediate_pose(case, &nominals, &zone, zone_pose.rotation, radial, &ik, machine, &gp, p)?;
+    let found = intermediate_pose(case, &placing, &nominals, &zone, zone_pose.rotation, radial, &ik, machine, &gp, p)?;
     Ok(StonePlan::Reorient(Box::new(ReorientPlan {
         to_zone: found.to_zone,
         zone: found.zone,
@@ -268,6 +270,7 @@ fn turn_between(from: &Vector, to: &Vector) -> Rotation {
 #[allow(clippy::too_many_arguments)] // the plan's parts, each once
 fn intermediate_pose(
     case: &GraspCase,
+    placing: &AtPlace,
     nominals: &[PlannedGrasp],
     zone: &Zone,
     zone_rotation: Rotation,
@@ -281,7 +284,6 @@ fn intermediate_pose(
     let index = crate::perception::index::PointIndex::new(&zone.cloud);
     let terrain = Terrain::Flat { height: zone.ground_z };
     let n0 = zone_rotation.inverse() * Vector::z();
-    let refs = case.neighbour_refs();
     let mut last = String::from("no attempt");
     // The carries to the zone planned so far, by zone pose: attempts without a flip, or with
     // the same flip axis, set the stone down in the zone the same way.
@@ -391,8 +393,7 @@ fn intermediate_pose(
         let nominal_ok =
             !crate::grasp::plan::collides(&index, &zone.cloud, &model, &grasp, back) && ik.reachable(&grasp);
         let site = PickSite { pose, obstacles: &zone.cloud, ground: Some(zone.ground_z) };
-        let placement =
-            plan_grasps(&case.stone, &case.place, &case.map, &refs, case.placement, &site, &machine.gripper, gp)?;
+        let placement = placing.from_pick(&site, &machine.gripper, gp);
         if let Some(why) = placement.none {
             last = if nominal_ok {
                 format!("no placement grasp: {why}")
@@ -565,43 +566,55 @@ fn flip_grasp(
     }
     // (T_stone_grasp, gripper, approach below horizontal) of each candidate that encloses
     // the stone at the zone pose without touching the ground.
-    let mut found: Vec<(Pose, GripperModel, f64)> = Vec::new();
-    for (r, tilt) in &rotations {
-        let rot = Rotation::from_rotation_matrix(&Rotation3::from_matrix_unchecked(*r));
-        let (a, y, z) = (r.column(0).into_owned(), r.column(1).into_owned(), r.column(2).into_owned());
-        // The stone's points in the rotated frame, once per rotation.
-        let turned: Vec<Point> = stone_pts.iter().map(|q| Point::from(r.transpose() * q.coords)).collect();
-        for higher in [0.0, 0.15, 0.3] {
-            for across in [0.0, 0.15, -0.15] {
-                // Start well outside; sweep in.
-                let origin: Vector = y * higher + z * across - a * (radius + reach);
-                let shift = r.transpose() * origin;
-                let local: Vec<Point> = turned.iter().map(|q| q - shift).collect();
-                let start = Pose::from_parts(origin.into(), rot);
-                let world = zone_pose * start;
-                let down = -(world.rotation * Vector::x()).z;
-                for model in &models {
-                    let clearance = model.lowest(&world) - ground_z;
-                    if clearance < 0.0 {
-                        *reasons.entry("starts in the ground").or_default() += 1;
-                        continue;
+    // (On both cores: a few hundred sweeps over the stone's points.)
+    let lines = crate::parallel::par_chunks(rotations.len(), 4, |range| {
+        let mut found: Vec<(Pose, GripperModel, f64)> = Vec::new();
+        let mut reasons: std::collections::BTreeMap<&'static str, usize> = Default::default();
+        for (r, tilt) in &rotations[range] {
+            let rot = Rotation::from_rotation_matrix(&Rotation3::from_matrix_unchecked(*r));
+            let (a, y, z) = (r.column(0).into_owned(), r.column(1).into_owned(), r.column(2).into_owned());
+            // The stone's points in the rotated frame, once per rotation.
+            let turned: Vec<Point> = stone_pts.iter().map(|q| Point::from(r.transpose() * q.coords)).collect();
+            for higher in [0.0, 0.15, 0.3] {
+                for across in [0.0, 0.15, -0.15] {
+                    // Start well outside; sweep in.
+                    let origin: Vector = y * higher + z * across - a * (radius + reach);
+                    let shift = r.transpose() * origin;
+                    let local: Vec<Point> = turned.iter().map(|q| q - shift).collect();
+                    let start = Pose::from_parts(origin.into(), rot);
+                    let world = zone_pose * start;
+                    let down = -(world.rotation * Vector::x()).z;
+                    for model in &models {
+                        let clearance = model.lowest(&world) - ground_z;
+                        if clearance < 0.0 {
+                            *reasons.entry("starts in the ground").or_default() += 1;
+                            continue;
+                        }
+                        let to_ground = if down > 1e-9 { clearance / down } else { f64::INFINITY };
+                        let Some(d) = model.free_advance(&local).map(|d| d.min(to_ground)) else {
+                            *reasons.entry("starts in the stone").or_default() += 1;
+                            continue;
+                        };
+                        if !d.is_finite() {
+                            continue;
+                        }
+                        let t_stone_grasp = start * Pose::translation(d, 0.0, 0.0);
+                        if let Err(why) = enclosure(&t_stone_grasp, model) {
+                            *reasons.entry(why).or_default() += 1;
+                            continue;
+                        }
+                        found.push((t_stone_grasp, model.clone(), *tilt));
                     }
-                    let to_ground = if down > 1e-9 { clearance / down } else { f64::INFINITY };
-                    let Some(d) = model.free_advance(&local).map(|d| d.min(to_ground)) else {
-                        *reasons.entry("starts in the stone").or_default() += 1;
-                        continue;
-                    };
-                    if !d.is_finite() {
-                        continue;
-                    }
-                    let t_stone_grasp = start * Pose::translation(d, 0.0, 0.0);
-                    if let Err(why) = enclosure(&t_stone_grasp, model) {
-                        *reasons.entry(why).or_default() += 1;
-                        continue;
-                    }
-                    found.push((t_stone_grasp, model.clone(), *tilt));
                 }
             }
+        }
+        (found, reasons)
+    });
+    let mut found: Vec<(Pose, GripperModel, f64)> = Vec::new();
+    for (f, r) in lines {
+        found.extend(f);
+        for (why, n) in r {
+            *reasons.entry(why).or_default() += n;
         }
     }
     // Then detection's own hypotheses at the zone pose (ground as the obstacle) whose
