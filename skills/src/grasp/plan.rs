@@ -129,10 +129,14 @@ impl PickSite<'_> {
         back: f64,
         clearance: f64,
     ) -> bool {
+        self.too_low(m, t_world_grasp, back, clearance) || collides(index, self.obstacles, m, t_world_grasp, back)
+    }
+
+    /// Whether the gripper `m` reaches within `clearance` of the ground at either end of its
+    /// sweep (the lowest point of a straight sweep is at one of its ends).
+    fn too_low(&self, m: &GripperModel, t_world_grasp: &Pose, back: f64, clearance: f64) -> bool {
         let low = |pose: &Pose| self.ground.is_some_and(|z| m.lowest(pose) < z + clearance);
-        low(t_world_grasp)
-            || low(&(t_world_grasp * Pose::translation(-back, 0.0, 0.0)))
-            || collides(index, self.obstacles, m, t_world_grasp, back)
+        low(t_world_grasp) || low(&(t_world_grasp * Pose::translation(-back, 0.0, 0.0)))
     }
 
     /// The widest opening, from `aperture` plus the approach margin down to `aperture` itself
@@ -149,12 +153,38 @@ impl PickSite<'_> {
         p: &PlanParams,
     ) -> Option<f64> {
         let margin = p.approach_margin.max(0.0);
-        (0..=3).rev().find_map(|k| {
-            let opening = (aperture + margin * k as f64 / 3.0).min(g.max_aperture.value);
-            let m = GripperModel::with_jaws(g, opening, p.detect.jaws).ok()?;
-            let back = m.closing.x.1 + p.detect.stand_off;
-            (!self.blocks(index, &m, t_world_grasp, back, p.ground_clearance)).then_some(opening)
-        })
+        let openings: Vec<(f64, GripperModel, f64)> = (0..=3)
+            .rev()
+            .filter_map(|k| {
+                let opening = (aperture + margin * k as f64 / 3.0).min(g.max_aperture.value);
+                let m = GripperModel::with_jaws(g, opening, p.detect.jaws).ok()?;
+                let back = m.closing.x.1 + p.detect.stand_off;
+                Some((opening, m, back))
+            })
+            .collect();
+        // One neighbourhood query for every opening, made when the first one clear of the
+        // ground needs it: a ball holding each one's sweep.
+        let ball = || {
+            let balls: Vec<(Point, f64)> =
+                openings.iter().map(|(_, m, back)| sweep_ball(m, t_world_grasp, *back)).collect();
+            let centre = balls.first().map_or(t_world_grasp * Point::origin(), |b| b.0);
+            (centre, balls.iter().map(|(c, r)| (c - centre).norm() + r).fold(0.0, f64::max))
+        };
+        let mut near: Option<Vec<usize>> = None;
+        for (opening, m, back) in &openings {
+            if self.too_low(m, t_world_grasp, *back, p.ground_clearance) {
+                continue;
+            }
+            let Some(index) = index else { return Some(*opening) };
+            let near = near.get_or_insert_with(|| {
+                let (centre, radius) = ball();
+                index.within(&centre, radius)
+            });
+            if !collides_among(self.obstacles, near, m, t_world_grasp, *back) {
+                return Some(*opening);
+            }
+        }
+        None
     }
 }
 
@@ -525,9 +555,19 @@ pub fn analytic_verdicts(
 /// `points` before it gets there.
 pub fn collides(index: &Option<PointIndex>, points: &[Point], m: &GripperModel, pose: &Pose, back: f64) -> bool {
     let Some(index) = index else { return false };
+    let (centre, radius) = sweep_ball(m, pose, back);
+    collides_among(points, &index.within(&centre, radius), m, pose, back)
+}
+
+/// A ball (centre, radius) holding every part of gripper `m` on its way in along its approach
+/// from `back` before `pose`.
+fn sweep_ball(m: &GripperModel, pose: &Pose, back: f64) -> (Point, f64) {
+    (pose * Point::new(-back / 2.0, 0.0, 0.0), m.reach() + back / 2.0)
+}
+
+/// [`collides`] over the points `near` (indices into `points`) of a ball holding the sweep.
+fn collides_among(points: &[Point], near: &[usize], m: &GripperModel, pose: &Pose, back: f64) -> bool {
     let start = pose * Pose::translation(-back, 0.0, 0.0);
-    let centre = pose * Point::new(-back / 2.0, 0.0, 0.0);
-    let near = index.within(&centre, m.reach() + back / 2.0);
     let local: Vec<Point> = near.iter().map(|&i| start.inverse_transform_point(&points[i])).collect();
     match m.free_advance(&local) {
         None => true,
@@ -544,6 +584,50 @@ mod tests {
 
     fn params() -> PlanParams {
         PlanParams { detect: DetectParams { samples: 150, ..DetectParams::default() }, ..PlanParams::default() }
+    }
+
+    #[test]
+    fn the_approach_opening_is_the_widest_one_that_nothing_blocks() {
+        use rand::{Rng, SeedableRng};
+        let g = MachineDescription::heap().unwrap().gripper;
+        let p = PlanParams::default();
+        let mut rng = rand_chacha::ChaCha8Rng::seed_from_u64(11);
+        // Ground with boulder-sized lumps of points on it.
+        let mut points = ground(0.0);
+        for _ in 0..6 {
+            let c = Point::new(rng.random_range(-1.5..1.5), rng.random_range(-1.5..1.5), 0.3);
+            points.extend((0..200).map(|_| {
+                c + Vector::new(rng.random_range(-0.3..0.3), rng.random_range(-0.3..0.3), rng.random_range(-0.3..0.3))
+            }));
+        }
+        let index = PointIndex::new(&points);
+        let site = PickSite { pose: Pose::identity(), obstacles: &points, ground: Some(0.0) };
+        let mut seen = [0usize; 5];
+        for case in 0..300 {
+            let aperture = rng.random_range(0.3..1.6);
+            let pose = Pose::from_parts(
+                nalgebra::Translation3::new(
+                    rng.random_range(-1.5..1.5),
+                    rng.random_range(-1.5..1.5),
+                    rng.random_range(0.2..1.5),
+                ),
+                nalgebra::UnitQuaternion::from_euler_angles(
+                    rng.random_range(-3.0..3.0),
+                    rng.random_range(-3.0..3.0),
+                    rng.random_range(-3.0..3.0),
+                ),
+            );
+            // Each opening on its own, widest first.
+            let want = (0..=3).rev().find_map(|k| {
+                let opening = (aperture + p.approach_margin * k as f64 / 3.0).min(g.max_aperture.value);
+                let m = GripperModel::with_jaws(&g, opening, p.detect.jaws).ok()?;
+                let back = m.closing.x.1 + p.detect.stand_off;
+                (!site.blocks(&index, &m, &pose, back, p.ground_clearance)).then_some((k, opening))
+            });
+            assert_eq!(site.approach_opening(&index, &g, aperture, &pose, &p), want.map(|w| w.1), "case {case}");
+            seen[want.map_or(4, |w| w.0)] += 1;
+        }
+        assert!(seen.iter().filter(|n| **n > 0).count() >= 3, "too few kinds of case: {seen:?}");
     }
 
     #[test]
