@@ -267,6 +267,9 @@ fn turn_between(from: &Vector, to: &Vector) -> Rotation {
 /// the settled pose (turned about the vertical so that the flip axis points along `radial`)
 /// keeps the nominal grasp clear of the ground and reachable — or, failing that, until a
 /// placement grasp from it exists — and a reorientation grasp reaches it from the zone pose.
+/// Each attempt tries the flip axis either way round, the first with a flip grasp, a
+/// placement grasp from where it settles and a grasp that carries the stone to the zone
+/// winning.
 #[allow(clippy::too_many_arguments)] // the plan's parts, each once
 fn intermediate_pose(
     case: &GraspCase,
@@ -327,7 +330,6 @@ fn intermediate_pose(
             Some(a) => vec![Some(a), Some(-a)],
             None => vec![None],
         };
-        let mut chosen = None;
         for axis in axes {
             let (zone_pose, mut release) = match axis {
                 Some(a) => (align(&at_zone(zone_rotation), &a, &radial), align(&at_zone(r), &a, &radial)),
@@ -349,6 +351,34 @@ fn intermediate_pose(
                     }
                 },
             };
+            // The intermediate pose and a placement grasp from it before the carry to the
+            // zone: settling and the placement check take milliseconds, the carry a whole
+            // grasp plan, made only for a release the stone can be placed from (planned
+            // first, it was most of the time of plans that found no intermediate pose).
+            let pose = match settle(&case.stone, &release, &terrain, &[], &p.settle) {
+                Ok(s) => s.pose,
+                Err(e @ (SettleError::Ground(_) | SettleError::Invalid(_))) => {
+                    return Err(NoPlan::NoIntermediate { attempts: attempt + 1, last: e.to_string() });
+                }
+                Err(e) => {
+                    last = e.to_string();
+                    continue;
+                }
+            };
+            let grasp = pose * nominal.t_stone_grasp;
+            let back = model.closing.x.1 + p.grasp.detect.stand_off;
+            let nominal_ok =
+                !crate::grasp::plan::collides(&index, &zone.cloud, &model, &grasp, back) && ik.reachable(&grasp);
+            let site = PickSite { pose, obstacles: &zone.cloud, ground: Some(zone.ground_z) };
+            let placement = placing.from_pick(&site, &machine.gripper, gp);
+            if let Some(why) = placement.none {
+                last = if nominal_ok {
+                    format!("no placement grasp: {why}")
+                } else {
+                    format!("the nominal grasp is blocked and {why}")
+                };
+                continue;
+            }
             let same = |a: &Pose| {
                 (a.translation.vector - zone_pose.translation.vector).norm() < 1e-6
                     && a.rotation.angle_to(&zone_pose.rotation) < 1e-6
@@ -374,44 +404,17 @@ fn intermediate_pose(
                 last = format!("no grasp moves the stone to the flipping zone: {why}");
                 continue;
             }
-            chosen = Some((zone_pose, release, flip, to_zone));
-            break;
+            return Ok(Intermediate {
+                pose,
+                nominal: nominal.clone(),
+                zone: zone_pose,
+                to_zone,
+                release,
+                attempts: attempt + 1,
+                flip,
+                placement,
+            });
         }
-        let Some((zone_pose, release, flip, to_zone)) = chosen else { continue };
-        let pose = match settle(&case.stone, &release, &terrain, &[], &p.settle) {
-            Ok(s) => s.pose,
-            Err(e @ (SettleError::Ground(_) | SettleError::Invalid(_))) => {
-                return Err(NoPlan::NoIntermediate { attempts: attempt + 1, last: e.to_string() });
-            }
-            Err(e) => {
-                last = e.to_string();
-                continue;
-            }
-        };
-        let grasp = pose * nominal.t_stone_grasp;
-        let back = model.closing.x.1 + p.grasp.detect.stand_off;
-        let nominal_ok =
-            !crate::grasp::plan::collides(&index, &zone.cloud, &model, &grasp, back) && ik.reachable(&grasp);
-        let site = PickSite { pose, obstacles: &zone.cloud, ground: Some(zone.ground_z) };
-        let placement = placing.from_pick(&site, &machine.gripper, gp);
-        if let Some(why) = placement.none {
-            last = if nominal_ok {
-                format!("no placement grasp: {why}")
-            } else {
-                format!("the nominal grasp is blocked and {why}")
-            };
-            continue;
-        }
-        return Ok(Intermediate {
-            pose,
-            nominal: nominal.clone(),
-            zone: zone_pose,
-            to_zone,
-            release,
-            attempts: attempt + 1,
-            flip,
-            placement,
-        });
     }
     Err(NoPlan::NoIntermediate { attempts, last })
 }
