@@ -24,6 +24,8 @@ pub struct GripperBox {
 impl GripperBox {
     /// Advances `d` along the grasp frame's +x (the approach) at which this box contains
     /// `p` (grasp frame): `[lo, hi]`, or `None` if it never does.
+    /// (Inlined: detection's hot loop calls it per point; the turned case stays out of line.)
+    #[inline]
     pub fn sweep_interval(&self, p: &Point) -> Option<(f64, f64)> {
         if self.axis_aligned() {
             // Axis-aligned (the palm, parallel jaws): the same slabs without rotating anything,
@@ -34,6 +36,12 @@ impl GripperBox {
             }
             return Some((q.x - self.half.x, q.x + self.half.x));
         }
+        self.turned_sweep_interval(p)
+    }
+
+    /// [`GripperBox::sweep_interval`] for a box turned in the grasp frame.
+    #[inline(never)]
+    fn turned_sweep_interval(&self, p: &Point) -> Option<(f64, f64)> {
         // In the box frame the gripper moves by d·a; the point moves by −d·a relative to it.
         let q = self.pose.inverse_transform_point(p);
         let a = self.pose.inverse_transform_vector(&Vector::x());
@@ -60,6 +68,7 @@ impl GripperBox {
 
     /// Whether its axes are the grasp frame's (the palm, parallel jaws): sweeps need no
     /// rotation then.
+    #[inline]
     pub fn axis_aligned(&self) -> bool {
         let r = &self.pose.rotation;
         r.i == 0.0 && r.j == 0.0 && r.k == 0.0
@@ -143,7 +152,9 @@ impl ClosingRegion {
     }
 
     /// Whether `p` (grasp frame) lies between the jaws. The tips' plane is not inside: a point
-    /// there is touched end-on by a jaw (the jaw stands on it), not enclosed.
+    /// there is touched end-on by a jaw (the jaw stands on it), not enclosed. (Inlined:
+    /// detection counts millions of points here.)
+    #[inline]
     pub fn contains(&self, p: &Point) -> bool {
         if p.x < self.x.0 || p.x >= self.x.1 - 1e-9 || p.z.abs() > self.half_z {
             return false;
