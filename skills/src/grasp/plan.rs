@@ -319,6 +319,8 @@ pub struct AtPlace {
     place: Pose,
     /// The force-closed hypotheses (world frame, the stone at `place`) with their scores.
     closed: Vec<(Hypothesis, f64)>,
+    /// The hypotheses the classifier did not pass (world frame).
+    open: Vec<Hypothesis>,
     /// Why there are none, when there are none.
     none: Option<NoGrasp>,
     placement: Vector,
@@ -357,6 +359,7 @@ impl AtPlace {
         let mut at = AtPlace {
             place: *place,
             closed: Vec::new(),
+            open: Vec::new(),
             none: None,
             placement: cloud.placement,
             com: cloud.com,
@@ -389,6 +392,7 @@ impl AtPlace {
         let (closed, open): (Vec<(Hypothesis, f64)>, Vec<_>) =
             d.kept.into_iter().zip(verdicts).partition(|(_, e)| *e > 0.0);
         at.removed.extend(open.iter().map(|(h, _)| (to_stone * h.pose, Removed::NotForceClosed)));
+        at.open = open.into_iter().map(|(h, _)| h).collect();
         lap("force-closed", closed.len(), &mut stages);
         if closed.is_empty() {
             at.none = Some(NoGrasp::NoneForceClosed);
@@ -396,6 +400,39 @@ impl AtPlace {
         at.closed = closed;
         at.stages = stages;
         Ok(at)
+    }
+
+    /// The same plan with the stone at `to` instead: every hypothesis and the placement
+    /// direction carried with it. Sound only where the scene is the same in the stone's frame
+    /// at both poses — a stone on open flat ground turned about the vertical, as in the
+    /// flipping zone, where the constraint plane crops the ground from the planning cloud and
+    /// detection sees the stone alone.
+    pub fn moved(&self, to: &Pose) -> AtPlace {
+        let carry = to * self.place.inverse();
+        AtPlace {
+            place: *to,
+            closed: self.closed.iter().map(|(h, e)| (Hypothesis { pose: carry * h.pose, ..h.clone() }, *e)).collect(),
+            open: self.open.iter().map(|h| Hypothesis { pose: carry * h.pose, ..h.clone() }).collect(),
+            placement: carry.rotation * self.placement,
+            com: carry * self.com,
+            none: self.none,
+            stages: self.stages.clone(),
+            dropped: self.dropped,
+            removed: self.removed.clone(),
+            learned: self.learned,
+        }
+    }
+
+    /// The desired pose.
+    pub fn place(&self) -> &Pose {
+        &self.place
+    }
+
+    /// Every detected hypothesis, force-closed or not, in the stone's frame: `T_stone_grasp`
+    /// and the opening.
+    pub fn detected_in_stone(&self) -> Vec<(Pose, f64)> {
+        let to_stone = self.place.inverse();
+        self.closed.iter().map(|(h, _)| h).chain(&self.open).map(|h| (to_stone * h.pose, h.aperture)).collect()
     }
 
     /// The plan for the stone lying at `pick`: the force-closed hypotheses carried there and

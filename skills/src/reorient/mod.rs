@@ -34,7 +34,6 @@
 
 use crate::grasp::case::{GraspCase, ground_grid, resting};
 use crate::grasp::closure::{force_closure, ray_mesh};
-use crate::grasp::detect::{DetectParams, detect};
 use crate::grasp::gripper::GripperModel;
 use crate::grasp::plan::{AtPlace, GraspError, GraspPlan, NoGrasp, PickSite, PlanParams, PlannedGrasp, plan_grasps};
 use crate::grasp::scene::surface_cloud;
@@ -217,7 +216,12 @@ pub fn plan_stone(case: &GraspCase, machine: &MachineDescription, p: &ReorientPa
         let d = Vector::new(centre.x - base.translation.vector.x, centre.y - base.translation.vector.y, 0.0);
         d.try_normalize(1e-6).unwrap_or_else(Vector::x)
     };
-    let found = intermediate_pose(case, &placing, &nominals, &zone, zone_pose.rotation, radial, &ik, machine, &gp, p)?;
+    // Detection and force closure in the zone, once: the zone is open flat ground (the
+    // constraint plane at the stone's foot crops it), so every zone pose the attempts try,
+    // the stone turned about the vertical, has the same hypotheses in the stone's frame. The
+    // carries to the zone and the flip grasp's candidates come from it.
+    let in_zone = AtPlace::plan(&case.stone, &zone_pose, &zone.cloud, &[], Some(-Vector::z()), g, &gp)?;
+    let found = intermediate_pose(case, &placing, &in_zone, &nominals, &zone, radial, &ik, machine, &gp, p)?;
     Ok(StonePlan::Reorient(Box::new(ReorientPlan {
         to_zone: found.to_zone,
         zone: found.zone,
@@ -274,9 +278,9 @@ fn turn_between(from: &Vector, to: &Vector) -> Rotation {
 fn intermediate_pose(
     case: &GraspCase,
     placing: &AtPlace,
+    in_zone: &AtPlace,
     nominals: &[PlannedGrasp],
     zone: &Zone,
-    zone_rotation: Rotation,
     radial: Vector,
     ik: &ArmIk,
     machine: &MachineDescription,
@@ -286,7 +290,9 @@ fn intermediate_pose(
     let mut rng = rand_chacha::ChaCha8Rng::seed_from_u64(p.seed);
     let index = crate::perception::index::PointIndex::new(&zone.cloud);
     let terrain = Terrain::Flat { height: zone.ground_z };
+    let zone_rotation = in_zone.place().rotation;
     let n0 = zone_rotation.inverse() * Vector::z();
+    let detected = in_zone.detected_in_stone();
     let mut last = String::from("no attempt");
     // The carries to the zone planned so far, by zone pose: attempts without a flip, or with
     // the same flip axis, set the stone down in the zone the same way.
@@ -340,7 +346,7 @@ fn intermediate_pose(
             // the jaws to clear the ground.
             let flip = match axis {
                 None => None,
-                Some(a) => match flip_grasp(&case.stone, &zone_pose, &release, &a, zone, ik, machine, p) {
+                Some(a) => match flip_grasp(&case.stone, &zone_pose, &release, &a, zone, &detected, ik, machine, p) {
                     Ok((f, raise)) => {
                         release.translation.vector.z += raise;
                         Some((f, a))
@@ -386,16 +392,22 @@ fn intermediate_pose(
             let to_zone = match carries.iter().find(|(z, _)| same(z)) {
                 Some((_, plan)) => plan.clone(),
                 None => {
-                    let plan = plan_grasps(
-                        &case.stone,
-                        &zone_pose,
-                        &zone.cloud,
-                        &[],
-                        Some(-Vector::z()),
-                        &case.pick_site(),
-                        &machine.gripper,
-                        gp,
-                    )?;
+                    // The zone's plan carried to this zone pose; it is one draw of detection's
+                    // samples, so where it finds no carry, a plan made afresh here (the stone
+                    // sampled anew) has a second.
+                    let mut plan = in_zone.moved(&zone_pose).from_pick(&case.pick_site(), &machine.gripper, gp);
+                    if plan.none.is_some() {
+                        plan = plan_grasps(
+                            &case.stone,
+                            &zone_pose,
+                            &zone.cloud,
+                            &[],
+                            Some(-Vector::z()),
+                            &case.pick_site(),
+                            &machine.gripper,
+                            gp,
+                        )?;
+                    }
                     carries.push((zone_pose, plan.clone()));
                     plan
                 }
@@ -438,9 +450,12 @@ pub fn replan_flip(
     let n0 = zone_pose.rotation.inverse() * Vector::z();
     let n1 = plan.release.rotation.inverse() * Vector::z();
     let axis = flip_axis(stone, &n0, &n1).ok_or("the stone already lies as the flip would leave it")?;
+    let detected = AtPlace::plan(stone, zone_pose, &zone.cloud, &[], Some(-Vector::z()), &machine.gripper, &p.grasp)
+        .map_err(|e| e.to_string())?
+        .detected_in_stone();
     let mut last = String::new();
     for a in [axis, -axis] {
-        match flip_grasp(stone, zone_pose, &plan.release, &a, &zone, &ik, machine, p) {
+        match flip_grasp(stone, zone_pose, &plan.release, &a, &zone, &detected, &ik, machine, p) {
             Ok((f, raise)) => return Ok((f, Pose::translation(0.0, 0.0, raise) * plan.release)),
             Err(e) => last = e,
         }
@@ -491,6 +506,7 @@ fn flip_grasp(
     release: &Pose,
     axis: &Vector,
     zone: &Zone,
+    detected: &[(Pose, f64)],
     ik: &ArmIk,
     machine: &MachineDescription,
     p: &ReorientParams,
@@ -620,26 +636,21 @@ fn flip_grasp(
             *reasons.entry(why).or_default() += n;
         }
     }
-    // Then detection's own hypotheses at the zone pose (ground as the obstacle) whose
+    // Then detection's hypotheses in the zone (`detected`, stone frame) whose
     // approach lies within 20° of the middle plane and within π/4 below horizontal, any
     // closing direction: the lines are few, detection finds the places where the jaws fit.
-    if let Ok(target) = surface_cloud(stone, zone_pose, p.grasp.cloud.voxel, 5) {
-        let dp = DetectParams { samples: 400, ..p.grasp.detect.clone() };
-        if let Ok(d) = detect(&target, &zone.cloud, None, g, &dp) {
-            let m_world = zone_pose.rotation * m;
-            let mut near: Vec<(f64, &crate::grasp::detect::Hypothesis)> = d
-                .kept
-                .iter()
-                .filter(|h| h.approach().z <= 0.0 && h.approach().z >= -FRAC_PI_4.sin())
-                .map(|h| (h.approach().dot(&m_world).abs(), h))
-                .filter(|(c, _)| *c <= 20f64.to_radians().sin())
-                .collect();
-            near.sort_by(|a, b| a.0.total_cmp(&b.0));
-            for (_, h) in near.into_iter().take(200) {
-                if let Ok(hm) = GripperModel::with_jaws(g, h.aperture, p.grasp.detect.jaws) {
-                    found.push((zone_pose.inverse() * h.pose, hm, (-h.approach().z).asin()));
-                }
-            }
+    // (In the stone's frame the ground's normal is `n0` and the middle plane's `m`.)
+    let mut near: Vec<(f64, f64, &(Pose, f64))> = detected
+        .iter()
+        .map(|d| (d, d.0.rotation * Vector::x()))
+        .filter(|(_, a)| a.dot(&n0) <= 0.0 && a.dot(&n0) >= -FRAC_PI_4.sin())
+        .map(|(d, a)| (a.dot(&m).abs(), (-a.dot(&n0)).asin(), d))
+        .filter(|(c, _, _)| *c <= 20f64.to_radians().sin())
+        .collect();
+    near.sort_by(|a, b| a.0.total_cmp(&b.0));
+    for (_, tilt, (t_stone_grasp, aperture)) in near.into_iter().take(400) {
+        if let Ok(hm) = GripperModel::with_jaws(g, *aperture, p.grasp.detect.jaws) {
+            found.push((*t_stone_grasp, hm, tilt));
         }
     }
     for (t_stone_grasp, model, tilt) in found {
