@@ -546,9 +546,12 @@ fn flip_grasp(
         if model.closing.corners().iter().any(|c| (world * c).z < ground_z) {
             return Err("encloses ground");
         }
+        // Counted only as far as enough.
+        let to_grasp = t_stone_grasp.inverse().to_homogeneous();
+        let need = p.grasp.detect.min_points;
         let inside =
-            stone_pts.iter().filter(|q| model.closing.contains(&t_stone_grasp.inverse_transform_point(q))).count();
-        if inside < p.grasp.detect.min_points { Err("encloses too little of the stone") } else { Ok(()) }
+            stone_pts.iter().filter(|q| model.closing.contains(&to_grasp.transform_point(q))).take(need).count();
+        if inside < need { Err("encloses too little of the stone") } else { Ok(()) }
     };
     // Candidates, nearest the paper's first: the approach along the flip axis (either way),
     // tilted down by up to π/4 in the middle plane. The jaws close in the middle plane (the
@@ -586,6 +589,18 @@ fn flip_grasp(
     // (T_stone_grasp, gripper, approach below horizontal) of each candidate that encloses
     // the stone at the zone pose without touching the ground.
     // (On both cores: a few hundred sweeps over the stone's points.)
+    // What any part of any opening covers across the approach (grasp frame, y and z): a
+    // stone point outside it is never touched by the sweep, so the sweeps skip it.
+    let across_bounds = models
+        .iter()
+        .flat_map(|m| m.parts.iter().flat_map(|b| b.corners()))
+        .fold([f64::INFINITY, f64::NEG_INFINITY, f64::INFINITY, f64::NEG_INFINITY], |b, c| {
+            [b[0].min(c.y), b[1].max(c.y), b[2].min(c.z), b[3].max(c.z)]
+        });
+    let in_path = |q: &Point| {
+        let b = &across_bounds;
+        q.y >= b[0] && q.y <= b[1] && q.z >= b[2] && q.z <= b[3]
+    };
     let lines = crate::parallel::par_chunks(rotations.len(), 4, |range| {
         let mut found: Vec<(Pose, GripperModel, f64)> = Vec::new();
         let mut reasons: std::collections::BTreeMap<&'static str, usize> = Default::default();
@@ -599,7 +614,7 @@ fn flip_grasp(
                     // Start well outside; sweep in.
                     let origin: Vector = y * higher + z * across - a * (radius + reach);
                     let shift = r.transpose() * origin;
-                    let local: Vec<Point> = turned.iter().map(|q| q - shift).collect();
+                    let local: Vec<Point> = turned.iter().map(|q| q - shift).filter(in_path).collect();
                     let start = Pose::from_parts(origin.into(), rot);
                     let world = zone_pose * start;
                     let down = -(world.rotation * Vector::x()).z;
