@@ -1,28 +1,52 @@
 //! Data parallelism over both cores without a thread pool: the planners' hot loops (grasp
 //! detection, images, classification, normals, ICP, the wall planner's settling) split their
-//! work into one contiguous chunk per core on scoped threads.
+//! work into blocks that scoped threads take in turn.
 
-/// Splits `0..n` into one contiguous chunk per core and maps each with `f` on its own
-/// scoped thread (on one core, or for small `n`, inline). Results come back in chunk order.
+use std::sync::atomic::{AtomicUsize, Ordering};
+
+/// How many blocks the work is split into (fewer when `min_chunk` says so): enough that the
+/// cores finish within a block of each other when items cost unevenly (a detection sample on
+/// the stone's edge costs several times one on a face; one chunk per core left a core idle
+/// for a sixth of the reorientation planner's time).
+const BLOCKS: usize = 16;
+
+/// Splits `0..n` into contiguous blocks of at least `min_chunk` items and maps each with `f`,
+/// the cores taking the next block as they finish one (on one core, or for small `n`,
+/// inline). Results come back in block order, and the blocks depend on `n` and `min_chunk`
+/// alone, so neither a merge nor a sum of the results depends on the core count.
 pub(crate) fn par_chunks<T: Send>(
     n: usize,
     min_chunk: usize,
     f: impl Fn(std::ops::Range<usize>) -> T + Sync,
 ) -> Vec<T> {
-    let threads = std::thread::available_parallelism().map_or(1, |t| t.get()).min(n / min_chunk.max(1)).max(1);
+    let block = n.div_ceil(BLOCKS).max(min_chunk.max(1));
+    let blocks = n.div_ceil(block).max(1);
+    let range = |b: usize| b * block..((b + 1) * block).min(n);
+    let threads = std::thread::available_parallelism().map_or(1, |t| t.get()).min(blocks);
     if threads == 1 {
-        return vec![f(0..n)];
+        return (0..blocks).map(|b| f(range(b))).collect();
     }
-    let step = n.div_ceil(threads);
-    std::thread::scope(|s| {
+    let next = AtomicUsize::new(0);
+    let mut done: Vec<(usize, T)> = std::thread::scope(|s| {
         let handles: Vec<_> = (0..threads)
-            .map(|k| {
-                let f = &f;
-                s.spawn(move || f(k * step..((k + 1) * step).min(n)))
+            .map(|_| {
+                let (f, next, range) = (&f, &next, &range);
+                s.spawn(move || {
+                    let mut mine = Vec::new();
+                    loop {
+                        let b = next.fetch_add(1, Ordering::Relaxed);
+                        if b >= blocks {
+                            return mine;
+                        }
+                        mine.push((b, f(range(b))));
+                    }
+                })
             })
             .collect();
-        handles.into_iter().map(|h| h.join().unwrap_or_else(|e| std::panic::resume_unwind(e))).collect()
-    })
+        handles.into_iter().flat_map(|h| h.join().unwrap_or_else(|e| std::panic::resume_unwind(e))).collect()
+    });
+    done.sort_by_key(|(b, _)| *b);
+    done.into_iter().map(|(_, t)| t).collect()
 }
 
 #[cfg(test)]
@@ -34,5 +58,11 @@ mod tests {
         let parts = par_chunks(10_001, 100, |r| r.len());
         assert_eq!(parts.iter().sum::<usize>(), 10_001);
         assert_eq!(par_chunks(5, 100, |r| r), vec![0..5]);
+        assert_eq!(par_chunks(0, 8, |r| r), vec![0..0]);
+        // Blocks in order, contiguous, none smaller than asked but the last.
+        let blocks = par_chunks(1000, 10, |r| r);
+        assert_eq!(blocks.len(), 16);
+        assert!(blocks.windows(2).all(|w| w[0].end == w[1].start && w[0].len() >= 10));
+        assert_eq!((blocks[0].start, blocks[15].end), (0, 1000));
     }
 }

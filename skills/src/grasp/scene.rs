@@ -96,24 +96,31 @@ pub fn placement_direction(
     p: &CloudParams,
 ) -> Result<Vector, CloudError> {
     let step = p.ray_radius;
-    let mut sum = Vector::zeros();
-    let mut free = 0;
-    for d in sphere_directions(p.rays) {
+    let blocked = |d: &Vector| {
         let mut t = 0.0;
-        let mut blocked = false;
         while t <= reach + p.ray_length {
             let q = centre + d * t;
             // Only what lies ahead of the centre counts (the ray, not the ball behind it).
-            if obstacles.within(&q, step).iter().any(|&i| (obstacle_points[i] - centre).dot(&d) > 0.0) {
-                blocked = true;
-                break;
+            if obstacles.within(&q, step).iter().any(|&i| (obstacle_points[i] - centre).dot(d) > 0.0) {
+                return true;
             }
             t += step;
         }
-        if !blocked {
-            sum += d;
-            free += 1;
-        }
+        false
+    };
+    // The rays on both cores (thousands of neighbourhood queries), summed in order.
+    let directions = sphere_directions(p.rays);
+    let free_rays: Vec<bool> = crate::parallel::par_chunks(directions.len(), 16, |r| {
+        directions[r].iter().map(|d| !blocked(d)).collect::<Vec<_>>()
+    })
+    .into_iter()
+    .flatten()
+    .collect();
+    let mut sum = Vector::zeros();
+    let mut free = 0;
+    for (d, _) in directions.iter().zip(&free_rays).filter(|(_, f)| **f) {
+        sum += d;
+        free += 1;
     }
     if free == 0 {
         return Err(CloudError::Enclosed(p.rays));
