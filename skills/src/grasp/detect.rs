@@ -256,6 +256,7 @@ pub fn detect(
         sweep: Sweep::new(&models, p.stand_off),
         corners: models.iter().map(|m| m.parts.iter().flat_map(|b| b.corners()).collect()).collect(),
         major,
+        centres_box: box_bounds(&cells.centres),
     };
     // Samples in parallel, merged in order (the result does not depend on the core count).
     let parts = par_chunks(samples.len(), 8, |r| {
@@ -675,6 +676,8 @@ struct Context<'a> {
     corners: Vec<Vec<Point>>,
     /// The target's longest principal axis (frames on flat faces follow it).
     major: Vector,
+    /// The bounds of the cells' centres.
+    centres_box: [f64; 6],
 }
 
 impl Context<'_> {
@@ -692,7 +695,19 @@ impl Context<'_> {
         let cells = self.cells;
         let rc = cells.radius;
         // The cells that can hold a point of the union at any orientation, relative to the sample.
-        let near = Near::new(cells, cells.index.within(&frame.origin, self.sweep.radius + rc), &frame.origin);
+        // (Every cell, without a query, when the ball holds their bounds: a stone alone, as
+        // in the flipping zone.)
+        let reach = self.sweep.radius + rc;
+        let b = &self.centres_box;
+        let o = frame.origin;
+        let far = Vector::new(
+            (o.x - b[0]).abs().max((b[1] - o.x).abs()),
+            (o.y - b[2]).abs().max((b[3] - o.y).abs()),
+            (o.z - b[4]).abs().max((b[5] - o.z).abs()),
+        );
+        let within =
+            if far.norm() <= reach { (0..cells.centres.len()).collect() } else { cells.index.within(&o, reach) };
+        let near = Near::new(cells, within, &frame.origin);
         let mut inside: Vec<u32> = Vec::with_capacity(near.cell.len());
         // The union and the parts at the start, grown by a cell's radius: what a cell's centre
         // must lie in for the cell to matter.
