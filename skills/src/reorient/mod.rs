@@ -19,8 +19,9 @@
 //!   at the zone, at each opening detection tries: for a flip under about 60° the middle plane
 //!   stands nearly upright, and closing in it puts a jaw under the stone. The open gripper
 //!   moves along the approach until it touches the ground or the stone, then closes.
-//!   Those lines are few; detection's own hypotheses at the zone pose whose approach lies
-//!   within 20° of the middle plane are tried after them. The grasp must hold the stone
+//!   Those lines are few; the hypotheses that detection found in the zone (for the carry
+//!   there, below) whose approach lies within 20° of the middle plane are tried after them.
+//!   The grasp must hold the stone
 //!   (closing region on the stone only, analytic force closure) and be reachable at the zone
 //!   pose, lifted by `lift`, and at the release, which is raised as far as the jaws need to
 //!   clear the ground. The flip is computed between the zone pose and the release orientation;
@@ -28,6 +29,10 @@
 //!   ground).
 //! - The whole ([`plan_stone`]): a direct plan when one exists; else pick → flipping zone →
 //!   reorientation grasp → intermediate pose → grasp for the final placement; or the reason.
+//!   Detection and force closure run once at the desired pose and once in the zone: the
+//!   zone is open flat ground, so every zone pose an attempt tries (the stone turned about
+//!   the vertical) has the zone's hypotheses in the stone's frame, and each attempt only
+//!   checks them at the pick and for reach.
 //!
 //! Joint-space motion between these poses is not planned here (see the issue notes): every
 //! pose a plan names is checked by inverse kinematics, not the paths between them.
