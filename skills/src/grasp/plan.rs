@@ -319,7 +319,7 @@ pub struct AtPlace {
     place: Pose,
     /// The force-closed hypotheses (world frame, the stone at `place`) with their scores.
     closed: Vec<(Hypothesis, f64)>,
-    /// The hypotheses the classifier did not pass (world frame).
+    /// The hypotheses the classifier did not pass or did not see (world frame).
     open: Vec<Hypothesis>,
     /// Why there are none, when there are none.
     none: Option<NoGrasp>,
@@ -342,6 +342,26 @@ impl AtPlace {
         placement: Option<Vector>,
         g: &GripperDesc,
         p: &PlanParams,
+    ) -> Result<AtPlace, GraspError> {
+        Self::plan_held_at(stone, place, map, neighbours, placement, g, p, place)
+    }
+
+    /// [`AtPlace::plan`], where every plan made from this one (and from it [`AtPlace::moved`])
+    /// needs its grasps reachable with the stone at `held`: the desired pose itself, or the
+    /// pick for a plan that is moved from place to place. With `p.reach`, the classifier
+    /// then runs only on the hypotheses the arm reaches there (a few microseconds each
+    /// against the force-closure test's ray casts and hull): the ranked grasps are the same,
+    /// only the stages that drop the others differ.
+    #[allow(clippy::too_many_arguments)] // `plan`'s, and where the stone is held
+    pub fn plan_held_at(
+        stone: &Stone,
+        place: &Pose,
+        map: &[Point],
+        neighbours: &[(&Stone, Pose)],
+        placement: Option<Vector>,
+        g: &GripperDesc,
+        p: &PlanParams,
+        held: &Pose,
     ) -> Result<AtPlace, GraspError> {
         let mut stages = Vec::new();
         let mut clock = Instant::now();
@@ -373,26 +393,50 @@ impl AtPlace {
             at.stages = stages;
             return Ok(at);
         }
-        let models = Models::for_hypotheses(&d.kept, g, p.detect.jaws);
+        // Those the arm reaches with the stone held at `held`, first.
+        let (kept, unreached): (Vec<Hypothesis>, Vec<Hypothesis>) = match &p.reach {
+            None => (d.kept, Vec::new()),
+            Some(ik) => {
+                let to_held = held * to_stone;
+                let reached: Vec<bool> = par_chunks(d.kept.len(), 64, |r| {
+                    d.kept[r].iter().map(|h| ik.reachable(&(to_held * h.pose))).collect::<Vec<_>>()
+                })
+                .into_iter()
+                .flatten()
+                .collect();
+                let (a, b): (Vec<_>, Vec<_>) = d.kept.into_iter().zip(reached).partition(|(_, ok)| *ok);
+                let name = if held == place { "reachable at place" } else { "reachable at pick" };
+                lap(name, a.len(), &mut stages);
+                (a.into_iter().map(|(h, _)| h).collect(), b.into_iter().map(|(h, _)| h).collect())
+            }
+        };
+        at.removed.extend(unreached.iter().map(|h| (to_stone * h.pose, Removed::Unreachable)));
+        at.open = unreached;
+        if kept.is_empty() {
+            at.none = Some(NoGrasp::NoneReachable);
+            at.stages = stages;
+            return Ok(at);
+        }
+        let models = Models::for_hypotheses(&kept, g, p.detect.jaws);
         // Each hypothesis' score: positive when force-closed.
         let verdicts = match &p.classifier {
-            Classifier::Analytic => analytic_verdicts(stone, place, &d.kept, &models, g, p)?,
-            Classifier::Learned(net) => learned_probabilities(net, stone, &cloud, &d.kept, &models, g)?
+            Classifier::Analytic => analytic_verdicts(stone, place, &kept, &models, g, p)?,
+            Classifier::Learned(net) => learned_probabilities(net, stone, &cloud, &kept, &models, g)?
                 .into_iter()
                 .map(|q| if q >= net.threshold { f64::from(q) } else { 0.0 })
                 .collect(),
             Classifier::Cascade { net, sieve } => {
-                let q = learned_probabilities(net, stone, &cloud, &d.kept, &models, g)?;
+                let q = learned_probabilities(net, stone, &cloud, &kept, &models, g)?;
                 let pass: Vec<Hypothesis> =
-                    d.kept.iter().zip(&q).filter(|(_, q)| **q >= *sieve).map(|(h, _)| h.clone()).collect();
+                    kept.iter().zip(&q).filter(|(_, q)| **q >= *sieve).map(|(h, _)| h.clone()).collect();
                 let mut analytic = analytic_verdicts(stone, place, &pass, &models, g, p)?.into_iter();
                 q.iter().map(|q| if *q >= *sieve { analytic.next().unwrap_or(0.0) } else { 0.0 }).collect()
             }
         };
         let (closed, open): (Vec<(Hypothesis, f64)>, Vec<_>) =
-            d.kept.into_iter().zip(verdicts).partition(|(_, e)| *e > 0.0);
+            kept.into_iter().zip(verdicts).partition(|(_, e)| *e > 0.0);
         at.removed.extend(open.iter().map(|(h, _)| (to_stone * h.pose, Removed::NotForceClosed)));
-        at.open = open.into_iter().map(|(h, _)| h).collect();
+        at.open.extend(open.into_iter().map(|(h, _)| h));
         lap("force-closed", closed.len(), &mut stages);
         if closed.is_empty() {
             at.none = Some(NoGrasp::NoneForceClosed);

@@ -224,8 +224,10 @@ pub fn plan_stone(case: &GraspCase, machine: &MachineDescription, p: &ReorientPa
     // Detection and force closure in the zone, once: the zone is open flat ground (the
     // constraint plane at the stone's foot crops it), so every zone pose the attempts try,
     // the stone turned about the vertical, has the same hypotheses in the stone's frame. The
-    // carries to the zone and the flip grasp's candidates come from it.
-    let in_zone = AtPlace::plan(&case.stone, &zone_pose, &zone.cloud, &[], Some(-Vector::z()), g, &gp)?;
+    // carries to the zone and the flip grasp's candidates come from it. (Every carry lifts
+    // the stone at the pick: only the grasps the arm reaches there are classified.)
+    let in_zone =
+        AtPlace::plan_held_at(&case.stone, &zone_pose, &zone.cloud, &[], Some(-Vector::z()), g, &gp, &case.pick)?;
     let found = intermediate_pose(case, &placing, &in_zone, &nominals, &zone, radial, &ik, machine, &gp, p)?;
     Ok(StonePlan::Reorient(Box::new(ReorientPlan {
         to_zone: found.to_zone,
