@@ -3,15 +3,20 @@
 //! produce a reorientation whose intermediate pose is stable in rapier (released again as the
 //! simulator holds it, it stays) and from which a collision-free, reachable placement grasp exists.
 //!
-//! The target is 90 % of the cases that need one. On seeds 2–13 (release, this
-//! test's 400 samples) the planner reaches 10 of 11 (seed 4 fails: from every intermediate
-//! pose tried, each force-closed placement grasp collides with the zone's ground; seed 13
-//! needs none). Taking turns with three distinct nominal grasps, the smallest flip first,
-//! lifted it from 3 of 8 (the best nominal grasp alone: its flip is often a half turn, which
-//! puts a jaw against the ground); flip grasps that also close across the middle plane and
-//! level at the zone, at every opening, from 9 of 11 (seed 10's flips of 40–50°). The floor
-//! asserted below (80 %) guards against regression; every plan produced must pass the checks.
-//! Seeds: `CAIRN_SEEDS=A-B` (default 2–7).
+//! The target is 90 % of the cases that need one. On seeds 2–100 (release, the
+//! planner's default 2000 samples) it reaches 71 of 78 (21 need none): four find no
+//! reorientation grasp the arm reaches (seeds 14, 31, 62, 68), two no force-closed grasp at
+//! the desired pose at all (34, 88), and from every intermediate pose seed 4 tries, each
+//! force-closed placement grasp collides with the zone's ground. With 400 samples, 47 of 62
+//! on seeds 26–100: the nominal and flip grasps need the denser sampling. Taking turns with
+//! three distinct nominal grasps, the smallest flip first, lifted seeds 2–13 from 3 of 8 (the
+//! best nominal grasp alone: its flip is often a half turn, which puts a jaw against the
+//! ground); flip grasps that also close across the middle plane and level at the zone, at
+//! every opening, from 9 of 11 (seed 10's flips of 40–50°). The floor asserted below (80 %)
+//! guards against regression; every plan produced must pass the checks (seed 52's first
+//! intermediate pose rolled on by 15 mm and 2° when released again, before settling
+//! confirmed its rest by a release that stays).
+//! Seeds: `CAIRN_SEEDS=A-B` (default 2–13); samples: `CAIRN_SAMPLES=N` (default 2000).
 
 use cairn_drivers::format::scenario::Terrain;
 use cairn_drivers::machine::MachineDescription;
@@ -23,7 +28,7 @@ use cairn_skills::physics::{SettleParams, settle};
 use cairn_skills::reorient::{ReorientParams, StonePlan, plan_stone};
 
 fn seeds() -> std::ops::RangeInclusive<u64> {
-    let s = std::env::var("CAIRN_SEEDS").unwrap_or_else(|_| "2-7".into());
+    let s = std::env::var("CAIRN_SEEDS").unwrap_or_else(|_| "2-13".into());
     let (a, b) = s.split_once('-').unwrap_or((&s, &s));
     a.parse().unwrap()..=b.parse().unwrap()
 }
@@ -31,11 +36,12 @@ fn seeds() -> std::ops::RangeInclusive<u64> {
 #[test]
 fn stones_that_cannot_be_placed_directly_are_reoriented_into_stable_poses() {
     let m = MachineDescription::heap().unwrap();
+    let samples = std::env::var("CAIRN_SAMPLES").map_or(DetectParams::default().samples, |s| s.parse().unwrap());
     let p = ReorientParams {
-        grasp: PlanParams { detect: DetectParams { samples: 400, ..DetectParams::default() }, ..PlanParams::default() },
+        grasp: PlanParams { detect: DetectParams { samples, ..DetectParams::default() }, ..PlanParams::default() },
         ..ReorientParams::default()
     };
-    let (mut direct, mut reoriented, mut failed) = (0, 0, Vec::new());
+    let (mut direct, mut reoriented, mut failed, mut unstable) = (0, 0, Vec::new(), Vec::new());
     for seed in seeds() {
         let scene = generate(&SceneParams { seed, ..SceneParams::default() }).unwrap();
         let case = case_from_scene(&scene, None).unwrap();
@@ -66,8 +72,15 @@ fn stones_that_cannot_be_placed_directly_are_reoriented_into_stable_poses() {
                 // Stable: released again as the simulator holds it, it settles within 1 cm and
                 // 2° (a stone let go rocks onto its rest by a few millimetres and about a
                 // degree: seed 7 measured 4.8 mm, 1.1°; a toppling pose moves decimetres).
-                assert!(moved < 0.01 && turned < 2f64.to_radians(), "seed {seed}: moved {moved} m, {turned} rad");
                 assert!(!r.placement.grasps.is_empty() && !r.to_zone.grasps.is_empty());
+                if !(moved < 0.01 && turned < 2f64.to_radians()) {
+                    eprintln!(
+                        "seed {seed}: unstable: moved {moved:.4} m, {:.2}° when released again",
+                        turned.to_degrees()
+                    );
+                    unstable.push(seed);
+                    continue;
+                }
                 reoriented += 1;
                 eprintln!(
                     "seed {seed}: reoriented (settled in {} attempts, flip {:?}; {} placement grasps) in {:?}",
@@ -83,8 +96,9 @@ fn stones_that_cannot_be_placed_directly_are_reoriented_into_stable_poses() {
             }
         }
     }
-    let needing = reoriented + failed.len();
-    eprintln!("{direct} direct, {reoriented} reoriented, {} failed ({failed:?})", failed.len());
+    let needing = reoriented + failed.len() + unstable.len();
+    eprintln!("{direct} direct, {reoriented} reoriented, {} failed ({failed:?}), unstable {unstable:?}", failed.len());
+    assert!(unstable.is_empty(), "intermediate poses that do not stay: seeds {unstable:?}");
     assert!(needing > 0, "no case needed reorientation");
     assert!(reoriented as f64 >= 0.8 * needing as f64, "{reoriented} of {needing} reoriented");
 }

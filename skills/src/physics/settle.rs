@@ -36,6 +36,16 @@ pub struct SettleParams {
     /// it. Heavy damping slows a stone that is toppling off a seat enough to pass for still:
     /// two placements of the build tipped over in the simulator from seats found so.
     pub confirm: Option<(f64, f64)>,
+    /// With `confirm`, how many releases at most to find a rest that stays (0: the rest after
+    /// one). With N > 0, the rest returned is one from which the confirming release moves the
+    /// stone by less than a still window allows (`still_speed` × `still_for`, at its farthest
+    /// point); a release that moves it more is followed by another from where it stopped, and
+    /// a stone still moving after N has not settled. A stone alone balanced near a tipping
+    /// point may roll on by a centimetre or two when let go once more (seed 52 of
+    /// `tests/reorient.rs`: 15 mm and 2°); a stone among others jolts by a few millimetres at
+    /// every release, so the wall planner, which tests its seats by releases of its own,
+    /// keeps 0.
+    pub quiet_releases: usize,
 }
 
 impl Default for SettleParams {
@@ -49,6 +59,7 @@ impl Default for SettleParams {
             friction: f64::from(physics::STONE_FRICTION),
             damping: (5.0, 1.0),
             confirm: Some((1.0, 0.0)),
+            quiet_releases: 0,
         }
     }
 }
@@ -93,12 +104,35 @@ pub fn settle(
 ) -> Result<Settled, SettleError> {
     let first = settle_once(stone, release, terrain, fixed, p)?;
     let Some(damping) = p.confirm else { return Ok(first) };
-    let again = settle_once(stone, &first.pose, terrain, fixed, &SettleParams { damping, confirm: None, ..p.clone() })?;
-    Ok(Settled {
-        pose: again.pose,
-        time: first.time + again.time,
-        travel: (again.pose.translation.vector - release.translation.vector).norm(),
-    })
+    let confirm = SettleParams { damping, confirm: None, ..p.clone() };
+    if p.quiet_releases == 0 {
+        let again = settle_once(stone, &first.pose, terrain, fixed, &confirm)?;
+        return Ok(Settled {
+            pose: again.pose,
+            time: first.time + again.time,
+            travel: (again.pose.translation.vector - release.translation.vector).norm(),
+        });
+    }
+    let reach = farthest(stone);
+    let (mut pose, mut time) = (first.pose, first.time);
+    for _ in 0..p.quiet_releases {
+        let again = settle_once(stone, &pose, terrain, fixed, &confirm)?;
+        let moved = (again.pose.translation.vector - pose.translation.vector).norm()
+            + again.pose.rotation.angle_to(&pose.rotation) * reach;
+        time += again.time;
+        if moved < p.still_speed * p.still_for.max(p.dt) {
+            // The pose the quiet release started from: released from it (the same world, the
+            // same steps), the stone stays.
+            return Ok(Settled { pose, time, travel: (pose.translation.vector - release.translation.vector).norm() });
+        }
+        pose = again.pose;
+    }
+    Err(SettleError::NotSettled(time))
+}
+
+/// The distance from the stone's origin (its centre of mass) to its farthest vertex, m.
+fn farthest(stone: &Stone) -> f64 {
+    stone.mesh().vertices().iter().map(|v| v.coords.norm()).fold(0.0, f64::max)
 }
 
 /// Where each of `moving`, released where it is, free, lies after `seconds` among `fixed`
@@ -178,7 +212,7 @@ fn settle_once(
     a.normalized_linear_threshold = p.still_speed as f32;
     w.insert_collider(physics::stone_collider(stone).friction(friction), Some(body));
     let floor = release.translation.vector.z - 10.0 * stone.extents().max().max(0.1);
-    let reach = stone.mesh().vertices().iter().map(|v| v.coords.norm()).fold(0.0, f64::max);
+    let reach = farthest(stone);
     let steps = (p.max_time / p.dt).ceil() as usize;
     let window = ((p.still_for / p.dt).ceil() as usize).max(1);
     let mut window_start = *release;
@@ -240,6 +274,32 @@ mod tests {
             assert!(moved < 0.01 && turned < 1f64.to_radians(), "seed {seed}: {moved} m, {turned} rad");
             eprintln!("seed {seed}: asleep after {:.2} s, travelled {:.2} m", s.time, s.travel);
         }
+    }
+
+    #[test]
+    fn with_quiet_releases_the_rest_stays_when_let_go_once_more() {
+        let flat = Terrain::Flat { height: 0.0 };
+        let p = SettleParams { quiet_releases: 3, ..SettleParams::default() };
+        let again = SettleParams { damping: p.confirm.unwrap(), confirm: None, ..p.clone() };
+        let mut settled = 0;
+        for seed in 1..=8u64 {
+            let stone = boulder(format!("q{seed}").parse().unwrap(), seed, &BoulderParams::default()).unwrap();
+            let r = UnitQuaternion::from_euler_angles(1.3 * seed as f64, 0.7 * seed as f64, 0.2);
+            let mut release = Pose::from_parts(Default::default(), r);
+            release.translation.vector.z += 0.05 - lowest(&stone, &release);
+            let rest = match settle(&stone, &release, &flat, &[], &p) {
+                Ok(s) => s.pose,
+                Err(SettleError::NotSettled(_)) => continue,
+                Err(e) => panic!("seed {seed}: {e}"),
+            };
+            let after = settle(&stone, &rest, &flat, &[], &again).unwrap().pose;
+            let reach = farthest(&stone);
+            let moved = (after.translation.vector - rest.translation.vector).norm()
+                + after.rotation.angle_to(&rest.rotation) * reach;
+            assert!(moved < p.still_speed * p.still_for, "seed {seed}: moved {moved:.4} m at its farthest point");
+            settled += 1;
+        }
+        assert!(settled >= 7, "{settled} of 8 settled");
     }
 
     #[test]

@@ -57,7 +57,7 @@ use std::f64::consts::{FRAC_PI_4, FRAC_PI_8, PI};
 pub struct ReorientParams {
     /// Every grasp plan's settings (its `reach` is set from the machine).
     pub grasp: PlanParams,
-    /// Settling.
+    /// Settling (up to 3 quiet releases: the intermediate pose must stay when let go again).
     pub settle: SettleParams,
     /// The stone is released this far above the zone's ground, m (0.05).
     pub drop_height: f64,
@@ -80,7 +80,8 @@ impl Default for ReorientParams {
     fn default() -> Self {
         ReorientParams {
             grasp: PlanParams::default(),
-            settle: SettleParams::default(),
+            // The intermediate pose must stay when let go again.
+            settle: SettleParams { quiet_releases: 3, ..SettleParams::default() },
             drop_height: 0.05,
             attempts: 12,
             nominals: 3,
