@@ -466,6 +466,10 @@ impl Site {
             let pose = scene.loose_pose(id).ok_or_else(|| format!("stone `{}` is not localized", id.as_str()))?;
             (pose, scene.stone(id).ok_or("stone not in the catalog")?.clone())
         };
+        // Planned elsewhere, it may lie against the wall now (fallen off its seat, found again
+        // after a slip): seed 2's b005 rolled off its seat, and its next grasp there knocked
+        // three placed stones off theirs.
+        self.against_the_wall(id, &pose)?;
         let (hm, obstacles, ground) = {
             let scene = self.scene();
             let c = Point::from(pose.translation.vector);
