@@ -192,7 +192,7 @@ pub struct Forbidden {
 
 impl Forbidden {
     /// Whether any corner of the gripper at `pose` (grasp frame → cloud) is beyond the plane.
-    fn crossed_by(&self, m: &GripperModel, pose: &Pose) -> bool {
+    pub(crate) fn crossed_by(&self, m: &GripperModel, pose: &Pose) -> bool {
         m.parts.iter().flat_map(|b| b.corners()).any(|c| (pose * c - self.point).dot(&self.normal) > self.margin + 1e-9)
     }
 

@@ -1,12 +1,13 @@
 //! Grasp planning (the paper's Section III), as pure functions over clouds, meshes and the
 //! machine's gripper: the gripper model and its sweep ([`gripper`]), local reference frames at
-//! surface samples ([`frames`]), hypothesis detection ([`detect`]), analytic force closure on
+//! surface samples ([`frames`]), hypothesis detection ([`detect`]) and centring between the jaws ([`centre`]), analytic force closure on
 //! the mesh ([`closure`]) over 6-D wrench hulls ([`hull`]), the planning cloud and placement
 //! direction ([`scene`]), ranking ([`rank`]), and the whole pipeline with collision at the
 //! pick pose ([`plan`]); the learned force-closure classifier: grasp images ([`image`]), its
 //! ONNX Runtime inference ([`learned`]) and its training data ([`dataset`]).
 
 pub mod case;
+pub mod centre;
 pub mod closure;
 pub mod dataset;
 pub mod detect;

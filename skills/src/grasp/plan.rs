@@ -4,6 +4,7 @@
 //! re-localized pose), with the counts and times per stage; or the reason nothing survived
 //! (the trigger for reorientation).
 
+use super::centre::{Surroundings, centred};
 use super::closure::{ClosureParams, force_closure, ray_mesh};
 use super::detect::{DetectError, DetectParams, Hypothesis, detect};
 use super::gripper::{GripperModel, Jaws};
@@ -36,6 +37,12 @@ pub struct PlanParams {
     /// The arm's inverse kinematics: with it, grasps the arm cannot reach at the pick or at
     /// the desired pose are dropped (the tilt limit of ±0.70 rad rules out many).
     pub reach: Option<Arc<ArmIk>>,
+    /// With `reach`, the pose this far back along the approach from a grasp at the pick must
+    /// be reachable too, m: the arm comes down to it before it moves in (the motion's
+    /// pre-distance). Far out, a tilted grasp the arm reaches can have its pre-pose out of
+    /// reach: 30 of 43 grasps skipped at execution over five builds were such, and a stone
+    /// whose every grasp was so was given up where a reorientation could have taken it.
+    pub pre_pose: f64,
     /// Least Ferrari–Canny epsilon a grasp must have (0.05): force closure with a margin. A
     /// grasp barely closed (epsilon near 0) holds in theory and drops in the simulator: on
     /// generated scenes, best grasps with epsilon 0.02–0.04 dropped their stones and those
@@ -63,6 +70,7 @@ impl Default for PlanParams {
             rank: RankParams::default(),
             classifier: Classifier::Analytic,
             reach: None,
+            pre_pose: crate::motion::MotionParams::default().pre_distance,
             min_epsilon: 0.05,
             approach_margin: APPROACH_MARGIN,
             ground_clearance: 0.01,
@@ -438,6 +446,9 @@ impl AtPlace {
         at.removed.extend(open.iter().map(|(h, _)| (to_stone * h.pose, Removed::NotForceClosed)));
         at.open.extend(open.into_iter().map(|(h, _)| h));
         lap("force-closed", closed.len(), &mut stages);
+        // Centred between the jaws, as they will close on the stone (the verdict stands).
+        let closed = centre_all(closed, &cloud, &models, p.detect.clearance);
+        lap("centred", closed.len(), &mut stages);
         if closed.is_empty() {
             at.none = Some(NoGrasp::NoneForceClosed);
         }
@@ -533,7 +544,10 @@ impl AtPlace {
             Some(ik) => {
                 let (ok, out): (Vec<(&Hypothesis, f64, f64)>, Vec<_>) = free.into_iter().partition(|(h, _, _)| {
                     let t_stone_grasp = to_stone * h.pose;
-                    ik.reachable(&(pick.pose * t_stone_grasp)) && ik.reachable(&(place * t_stone_grasp))
+                    let pre = Pose::translation(-p.pre_pose, 0.0, 0.0);
+                    ik.reachable(&(pick.pose * t_stone_grasp))
+                        && ik.reachable(&(place * t_stone_grasp))
+                        && ik.reachable(&(pick.pose * t_stone_grasp * pre))
                 });
                 removed.extend(out.iter().map(|(h, _, _)| (to_stone * h.pose, Removed::Unreachable)));
                 lap("reachable", ok.len(), &mut stages);
@@ -568,6 +582,33 @@ impl AtPlace {
         lap("ranked", grasps.len(), &mut stages);
         done(None, grasps, stages, removed)
     }
+}
+
+/// Each of `closed` moved to the centre between its jaws as far as the planning cloud lets it
+/// ([`super::centre`]). In parallel.
+fn centre_all(
+    closed: Vec<(Hypothesis, f64)>,
+    cloud: &PlanningCloud,
+    models: &Models,
+    clearance: f64,
+) -> Vec<(Hypothesis, f64)> {
+    let Some(target_index) = PointIndex::new(&cloud.target.points) else { return closed };
+    let obstacle_index = PointIndex::new(&cloud.obstacles);
+    let s = Surroundings {
+        target: (&cloud.target.points, &target_index),
+        obstacles: (&cloud.obstacles, obstacle_index.as_ref()),
+        forbidden: Some(&cloud.forbidden),
+        clearance,
+    };
+    par_chunks(closed.len(), 16, |r| {
+        closed[r]
+            .iter()
+            .map(|(h, e)| (models.of(h).map_or_else(|| h.clone(), |m| centred(h, m, &s)), *e))
+            .collect::<Vec<_>>()
+    })
+    .into_iter()
+    .flatten()
+    .collect()
 }
 
 /// The gripper models of a set of hypotheses, one per opening.

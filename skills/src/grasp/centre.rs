@@ -1,0 +1,154 @@
+//! Centring a grasp between the jaws. The simulator's jaws (like a parallel gripper's) close
+//! symmetrically about the tool centre point, so a stone gripped off-centre is pushed across
+//! by half the difference of the two jaws' gaps before both touch it: a grasp detected with
+//! one jaw beside the stone and the other far from it moved its stone 0.2–0.4 m in the jaws
+//! and turned it by up to 50° (seed 1's `b008`, which then dropped out on the swing). Centred,
+//! the jaws meet the stone where the plan says. The force-closure verdict does not change: the
+//! contacts of jaws sliding along the closing axis are the same wherever along it they start.
+//!
+//! The grasp is moved along its closing axis so that both jaws' gaps to the target's points in
+//! the closing region are equal, and kept there when the moved gripper clears every other
+//! point by the detection's clearance, keeps only target points between its jaws, and stays
+//! out of the forbidden half-space; else the largest fraction of the move (¾, ½, ¼) that does;
+//! else as detected.
+
+use super::detect::{Forbidden, Hypothesis};
+use super::gripper::{GripperBox, GripperModel};
+use crate::perception::index::PointIndex;
+use cairn_drivers::geometry::{Point, Pose};
+
+/// The points a centring move is checked against: the target's and everything else's.
+pub struct Surroundings<'a> {
+    /// The target's points, and their index.
+    pub target: (&'a [Point], &'a PointIndex),
+    /// Every other point, and their index (none: nothing else).
+    pub obstacles: (&'a [Point], Option<&'a PointIndex>),
+    /// The half-space the gripper must stay out of.
+    pub forbidden: Option<&'a Forbidden>,
+    /// How far the gripper's parts keep from every point not the target's, m.
+    pub clearance: f64,
+}
+
+/// How far along its closing axis (grasp y) `h` must move for both jaws to touch the target at
+/// once: the middle of the target's points in its closing region; None when it holds none.
+pub fn off_centre(h: &Hypothesis, m: &GripperModel, s: &Surroundings<'_>) -> Option<f64> {
+    let (points, index) = s.target;
+    let (lo, hi) = index
+        .within(&(h.pose * Point::origin()), m.reach())
+        .into_iter()
+        .map(|i| h.pose.inverse_transform_point(&points[i]))
+        .filter(|q| m.closing.contains(q))
+        .fold((f64::INFINITY, f64::NEG_INFINITY), |(lo, hi), q| (lo.min(q.y), hi.max(q.y)));
+    (lo <= hi).then_some((lo + hi) / 2.0)
+}
+
+/// `h` moved to the centre between its jaws, or as far towards it as the surroundings allow
+/// (unchanged when it already is within 1 cm of it, or no move is free).
+pub fn centred(h: &Hypothesis, m: &GripperModel, s: &Surroundings<'_>) -> Hypothesis {
+    let Some(shift) = off_centre(h, m, s) else { return h.clone() };
+    if shift.abs() < 0.01 {
+        return h.clone();
+    }
+    [1.0, 0.75, 0.5, 0.25]
+        .into_iter()
+        .find_map(|f| {
+            let pose = h.pose * Pose::translation(0.0, shift * f, 0.0);
+            free(&pose, m, s).map(|enclosed| Hypothesis { pose, enclosed, ..h.clone() })
+        })
+        .unwrap_or_else(|| h.clone())
+}
+
+/// Whether gripper `m` at `pose` is free: no target point inside a part, no other point inside
+/// a part grown by the clearance or between the jaws, not beyond the forbidden plane. When it
+/// is, the number of target points between its jaws.
+fn free(pose: &Pose, m: &GripperModel, s: &Surroundings<'_>) -> Option<usize> {
+    if s.forbidden.is_some_and(|f| f.crossed_by(m, pose)) {
+        return None;
+    }
+    let centre = pose * Point::origin();
+    let reach = m.reach() + s.clearance;
+    let grown: Vec<GripperBox> =
+        m.parts.iter().map(|b| GripperBox { half: b.half.add_scalar(s.clearance), ..*b }).collect();
+    let (points, index) = s.target;
+    let mut enclosed = 0;
+    for i in index.within(&centre, reach) {
+        let q = pose.inverse_transform_point(&points[i]);
+        if m.parts.iter().any(|b| b.contains(&q)) {
+            return None;
+        }
+        enclosed += usize::from(m.closing.contains(&q));
+    }
+    if let (others, Some(index)) = s.obstacles {
+        for i in index.within(&centre, reach) {
+            let q = pose.inverse_transform_point(&others[i]);
+            if m.closing.contains(&q) || grown.iter().any(|b| b.contains(&q)) {
+                return None;
+            }
+        }
+    }
+    Some(enclosed)
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+    use crate::grasp::detect::tests::box_on_ground;
+    use cairn_drivers::geometry::{Rotation, Vector};
+    use cairn_drivers::machine::MachineDescription;
+
+    /// A 0.4 m cube on the ground, its centre at (0, 0, 0.2), gripped from above closing
+    /// along world y, opened 1.2 m.
+    fn scene(tcp_y: f64) -> (Vec<Point>, Vec<Point>, GripperModel, Hypothesis) {
+        let g = MachineDescription::heap().unwrap().gripper;
+        let (target, ground) = box_on_ground([0.4, 0.4, 0.4], 0.02);
+        let c = target.points.iter().fold(Vector::zeros(), |a, p| a + p.coords) / target.len() as f64;
+        // Approach straight down (grasp x = −z), closing along world y.
+        let r = Rotation::from_basis_unchecked(&[-Vector::z(), Vector::y(), Vector::x()]);
+        let m = GripperModel::new(&g, 1.2).unwrap();
+        let pose = Pose::from_parts((c + Vector::new(0.0, tcp_y, 0.1)).into(), r);
+        let h = Hypothesis { sample: 0, pose, aperture: 1.2, angle: m.angle, enclosed: 0 };
+        let others: Vec<Point> = ground.into_iter().filter(|p| p.z < c.z - 0.3).collect();
+        (target.points, others, m, h)
+    }
+
+    fn centre_of(target: &[Point], others: &[Point], m: &GripperModel, h: &Hypothesis) -> (Option<f64>, Hypothesis) {
+        let ti = PointIndex::new(target).unwrap();
+        let oi = PointIndex::new(others);
+        let s =
+            Surroundings { target: (target, &ti), obstacles: (others, oi.as_ref()), forbidden: None, clearance: 0.015 };
+        (off_centre(h, m, &s), centred(h, m, &s))
+    }
+
+    #[test]
+    fn a_grasp_beside_the_stone_moves_to_where_both_jaws_touch_at_once() {
+        let (target, others, m, h) = scene(0.35);
+        let (off, c) = centre_of(&target, &others, &m, &h);
+        assert!((off.unwrap() + 0.35).abs() < 0.03, "{off:?}");
+        // Centred: the target's points in the region lie symmetrically about the TCP.
+        let (again, _) = centre_of(&target, &others, &m, &c);
+        assert!(again.unwrap().abs() < 0.01, "{again:?}");
+        assert!(c.enclosed > 0);
+    }
+
+    #[test]
+    fn a_centred_grasp_is_left_as_it_is() {
+        let (target, others, m, h) = scene(0.005);
+        assert_eq!(centre_of(&target, &others, &m, &h).1, h);
+    }
+
+    #[test]
+    fn a_move_that_would_put_a_jaw_into_a_neighbour_goes_only_as_far_as_is_free() {
+        let (target, mut others, m, h) = scene(0.35);
+        // A wall of points at y = −0.75: the jaw at −y (0.3 m thick) stands at −0.25 to −0.55
+        // as detected, at −0.6 to −0.9 centred, inside the wall; moved half way, it clears it.
+        let c = target.iter().fold(Vector::zeros(), |a, p| a + p.coords) / target.len() as f64;
+        for i in 0..20 {
+            for k in 0..20 {
+                others.push(Point::new(c.x - 0.5 + i as f64 * 0.05, c.y - 0.75, c.z - 0.2 + k as f64 * 0.05));
+            }
+        }
+        let (_, moved) = centre_of(&target, &others, &m, &h);
+        let shift = (h.pose.inverse() * moved.pose).translation.y;
+        assert!((shift + 0.175).abs() < 0.02, "{shift}");
+    }
+}
