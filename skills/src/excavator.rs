@@ -60,8 +60,22 @@ pub struct Held {
     /// The jaw opening right after closing, m.
     pub closed_opening: f64,
     /// The opening the grasp was planned at, m: at the desired pose the jaws are clear of the
-    /// neighbours that wide, so the stone is released by opening to it (not wider).
+    /// neighbours that wide, so the stone is released by opening no wider.
     pub planned_opening: f64,
+}
+
+/// How much a release opens the jaws beyond where they hold the stone, at most, m: each jaw
+/// backs 7.5 cm off its face, enough to back out along the approach past a stone that lay
+/// between them. Opening to the planned opening (up to the full 1.8 m) swung the jaws into
+/// the neighbours wherever the stone sat in the jaws away from its plan: seed 5's `b009`, set
+/// 0.29 m along the jaws from where it was planned and opened from 1.0 m to 1.8 m, pushed two
+/// placed stones 10 and 12 cm off their seats.
+pub const RELEASE_GAP: f64 = 0.15;
+
+/// The opening a release of `held`, holding at `opening`, opens to: [`RELEASE_GAP`] wider,
+/// no wider than planned, and at least 5 cm wider.
+fn release_opening(held: &Held, opening: f64) -> f64 {
+    (opening + RELEASE_GAP).min(held.planned_opening).max(opening + 0.05)
 }
 
 impl Held {
@@ -506,7 +520,7 @@ impl Excavator {
             "set-down ended (the stone as believed held, against its place)"
         );
         let opening = self.client.gripper().map_or(0.0, |g| g.opening);
-        time += self.release_and_retreat(held.planned_opening.max(opening + 0.05), cancelled)?;
+        time += self.release_and_retreat(release_opening(held, opening), cancelled)?;
         Ok(time)
     }
 
@@ -597,5 +611,23 @@ impl Excavator {
         let t = self.now();
         self.client.acknowledge(t + 0.2);
         self.client.wait_until(t + 0.01, timeout).is_ok()
+    }
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    #[test]
+    fn a_release_opens_a_little_and_never_wider_than_planned() {
+        let held = |planned| Held {
+            t_tcp_stone: Pose::identity(),
+            expected_load: 1.0,
+            closed_opening: 1.0,
+            planned_opening: planned,
+        };
+        assert!((release_opening(&held(1.8), 1.0) - 1.15).abs() < 1e-12, "not to the planned 1.8 m");
+        assert!((release_opening(&held(1.1), 1.0) - 1.1).abs() < 1e-12, "no wider than planned");
+        assert!((release_opening(&held(0.9), 1.0) - 1.05).abs() < 1e-12, "always a little");
     }
 }
