@@ -4,8 +4,8 @@
 # first when no grasp is free at both ends; grasp, refine the grasp in hand on the swing,
 # place, and check the placement. On a slip or a failed placement the stone is lowered,
 # released and localized again, and the next-ranked grasp is taken (three tries); then the
-# whole is planned again once; then the stone is given up with the reason (a stone that was
-# not found is first put behind the others once).
+# whole is scanned, localized and planned again once; then the stone is given up with the
+# reason (a stone that was not found is first put behind the others once).
 main: PlaceStone
 include: [reorient.yaml]
 trees:
@@ -17,13 +17,15 @@ trees:
             name: place
             children:
               - SetBlackboard: {value: none, output_key: $why}
-              - Scan: {error: $why}
-              - Localize: {stone: $stone, error: $why}
+              # Each plan from a fresh scan: after a failed attempt the stone and what lies
+              # around it may have moved (a grasp that closed on nothing drops the belief).
               - RetryUntilSuccessful:
                   name: replan
                   num_attempts: 2
                   child:
                     Sequence:
+                      - Scan: {error: $why}
+                      - Localize: {stone: $stone, error: $why}
                       - Fallback:
                           name: direct_or_reorient
                           children:
@@ -62,7 +64,7 @@ trees:
                   - ReactiveSequence:
                       name: carry
                       children:
-                        - Inverter: {child: DetectSlip}
+                        - Inverter: {child: {DetectSlip: {error: $error}}}
                         - Sequence:
                             - InHandRefine: {error: $error}
                             - Carry: {error: $error}

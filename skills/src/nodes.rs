@@ -333,11 +333,21 @@ pub fn register(r: &mut Registry) {
     r.register(
         condition(
             "DetectSlip",
-            "Succeeds when the held stone slipped (load under half the expected, or the jaws moved 3 cm); records the slip.",
-        ),
+            "Succeeds when the held stone slipped (load under half the expected, or the jaws moved 3 cm); records the slip and writes what was seen to `error`.",
+        )
+        .port(PortSpec::output::<Arc<str>>("error", "What the slip was (written when one is detected).")),
         |b| {
             let s = site(b)?;
-            Ok(Leaf::sync(move |_: &mut Ctx<'_>| Ok(if s.detect_slip() { Status::Success } else { Status::Failure })))
+            let error = b.output::<Arc<str>>("error")?;
+            Ok(Leaf::sync(move |ctx: &mut Ctx<'_>| {
+                Ok(match s.detect_slip() {
+                    Some(why) => {
+                        error.set(ctx, Arc::from(why.as_str()));
+                        Status::Success
+                    }
+                    None => Status::Failure,
+                })
+            }))
         },
     );
     machine_skill(

@@ -538,16 +538,25 @@ impl Site {
     }
 
     /// Whether the held stone slipped (load below half the expected, or the stone moved by
-    /// more than the slip distance relative to the jaws); a slip is recorded once.
-    pub fn detect_slip(&self) -> bool {
-        let slipped = lock(&self.held).is_some() && !self.holding();
-        if slipped {
-            let g = self.excavator.client.gripper();
-            let h = lock(&self.held).as_ref().map(|h| (h.1.expected_load, h.1.closed_opening));
-            tracing::info!(?g, ?h, "slip detected");
-            lock(&self.tally).mark_slip();
+    /// more than the slip distance relative to the jaws): what was seen, when it did. A slip
+    /// is recorded once.
+    pub fn detect_slip(&self) -> Option<String> {
+        let h = lock(&self.held).as_ref().map(|h| (h.1.expected_load, h.1.closed_opening))?;
+        if self.holding() {
+            return None;
         }
-        slipped
+        let g = self.excavator.client.gripper();
+        tracing::info!(?g, ?h, "slip detected");
+        lock(&self.tally).mark_slip();
+        let seen = g.map_or_else(String::new, |g| {
+            format!(
+                ": the load {:.1} kN of the {:.1} kN expected, the jaws {:+.0} mm from where they closed",
+                g.load / 1e3,
+                h.0 / 1e3,
+                (g.opening - h.1) * 1e3
+            )
+        });
+        Some(format!("the stone slipped in the jaws{seen}"))
     }
 
     /// Refines how the held stone sits in the jaws: holds it before the cabin LiDARs and
