@@ -259,6 +259,8 @@ struct Disturbances {
     traced_at: f64,
     /// The stone last held or worked on.
     current: Option<cairn_drivers::stone::StoneId>,
+    /// The stone whose grasp planning was last traced.
+    planned_on: Option<cairn_drivers::stone::StoneId>,
 }
 
 impl Disturbances {
@@ -274,6 +276,26 @@ impl Disturbances {
                 skill = site.activity().skill.as_str(),
                 "held stone against the truth"
             );
+        }
+        // The stone about to be grasped where it lies, as believed against the truth (a grasp
+        // planned on a wrong belief closes on the stone elsewhere).
+        let a = site.activity();
+        if a.skill == "PlanGrasp"
+            && let Some(id) = &a.stone
+            && let Some(believed) = site.scene().loose_pose(id)
+            && let Some((t, _)) = truth.pose(id.as_str())
+            && self.planned_on.as_ref() != Some(id)
+        {
+            self.planned_on = Some(id.clone());
+            tracing::debug!(
+                stone = id.as_str(),
+                off = (t.translation.vector - believed.translation.vector).norm(),
+                turned = t.rotation.angle_to(&believed.rotation).to_degrees(),
+                "loose stone to grasp, believed against the truth"
+            );
+        }
+        if a.skill != "PlanGrasp" {
+            self.planned_on = None;
         }
         self.trace_placement(site, truth);
         for id in placed(site) {
