@@ -244,9 +244,10 @@ impl Report {
         let _ = writeln!(s, "\n## Definitions\n");
         let _ = writeln!(
             s,
-            "- A **slip** is the stone moving more than 3 cm relative to the tool centre point (seen as the jaw \
-             opening changing by more than 6 cm: each jaw face follows the stone by half the change) or the measured load falling below half the expected, between \
-             closing and release.\n- An **out-of-wall placement** is a successful lift whose placement is not \
+            "- A **slip** is the measured load falling below half the expected between closing and release, or \
+             the stone moving more than 3 cm relative to the tool centre point (seen as the jaw opening changing \
+             by more than 6 cm: each jaw face follows the stone by half the change) between the in-hand \
+             refinement and release (before it, the refinement measures where a stone that moved sits).\n- An **out-of-wall placement** is a successful lift whose placement is not \
              executed (no safe motion to the desired pose), so the stone is set down and replanned.\n- A \
              **normalized cost** is the cost divided by the mean of that cost over the ranked grasps of the same \
              planning call.\n- A grasp **succeeded** when the stone was held after closing and a 0.3 m check lift.\n\

@@ -10,7 +10,7 @@ use super::tally::{Attempt, AttemptKind, AttemptOutcome, Tally};
 use crate::excavator::{ActError, Cancelled, Excavator, Held};
 use crate::grasp::case::GraspCase;
 use crate::grasp::plan::{GraspPlan, PickSite, PlanParams, PlannedGrasp};
-use crate::motion::Load;
+use crate::motion::{HeightMap, Load};
 use crate::perception::icp::IcpParams;
 use crate::perception::identify::Model;
 use crate::perception::in_hand::refine_in_hand;
@@ -565,7 +565,8 @@ impl Site {
         let Some((id, held, _)) = lock(&self.held).clone() else { return Err("nothing is held".into()) };
         let stone = self.scene().stone(&id).cloned().ok_or("stone not in the catalog")?;
         let hm = self.scene().height_map();
-        let time = self.excavator.move_joints(&self.config.refine_view, &hm, held.carry(&stone), c).map_err(act)?;
+        let view = self.refine_view(&held, &stone, &hm);
+        let time = self.excavator.move_joints(&view, &hm, held.carry(&stone), c).map_err(act)?;
         lock(&self.tally).machine_time.refine += time;
         let ex = &self.excavator;
         let mut scan = cairn_drivers::cloud::PointCloud::default();
@@ -599,6 +600,7 @@ impl Site {
         };
         let mut rng = <rand_chacha::ChaCha8Rng as rand::SeedableRng>::seed_from_u64(3);
         let Some(model) = Model::new(cairn_drivers::mesh::sample::sample_surface(stone.mesh(), 6000, &mut rng)) else {
+            self.refined_in_hand(None);
             return Ok(());
         };
         let params = IcpParams { max_iterations: 30, ..IcpParams::default() };
@@ -628,7 +630,10 @@ impl Site {
             let r = refined.ok().flatten().filter(|r| r.icp.fitness >= 0.6)?;
             Some(t_world_tcp.inverse() * t_world_gripper * r.t_gripper_stone)
         };
-        let Some(first) = fit(&held.t_tcp_stone) else { return Ok(()) };
+        let Some(first) = fit(&held.t_tcp_stone) else {
+            self.refined_in_hand(None);
+            return Ok(());
+        };
         let moved = (first.translation.vector - held.t_tcp_stone.translation.vector).norm();
         tracing::debug!(stone = id.as_str(), moved, "in-hand refinement");
         // A small correction is taken. A large one (over 0.3 m: the stone was picked where it
@@ -648,12 +653,49 @@ impl Site {
                 d < 0.03 && a < 3f64.to_radians()
             })
         };
-        if let Some(t_tcp_stone) = refined
-            && let Some(h) = lock(&self.held).as_mut()
-        {
-            h.1.t_tcp_stone = t_tcp_stone;
-        }
+        self.refined_in_hand(refined);
         Ok(())
+    }
+
+    /// After the in-hand refinement: how the stone sits in the jaws, when it was measured; from
+    /// here a slip is the stone moving from there (from where it was closed on, when the
+    /// scan said too little).
+    fn refined_in_hand(&self, t_tcp_stone: Option<Pose>) {
+        if let Some(h) = lock(&self.held).as_mut() {
+            if let Some(t) = t_tcp_stone {
+                h.1.t_tcp_stone = t;
+                h.1.closed_opening = self.excavator.client.gripper().map_or(h.1.closed_opening, |g| g.opening);
+            }
+            h.1.refined = true;
+        }
+    }
+
+    /// The view the held stone is refined at: the configured one, or where the stone would
+    /// meet what the map holds there, the same turned by 0.35 or 0.7 rad either way (the cabin
+    /// LiDARs turn with it), or with the boom raised: the first where the stone's lowest point
+    /// clears the map under it by 0.15 m. A stone that slipped at the view is set down right
+    /// there, and every later stone pressed on it (seed 3: the map 0.8 m high where the held
+    /// stones reached down to 0.56 m), its load fell to nothing, and it was set down too.
+    fn refine_view(&self, held: &Held, stone: &Stone, hm: &HeightMap) -> JointState {
+        let base = &self.config.refine_view;
+        let clear = |q: &JointState| {
+            self.excavator.motion.tcp(q).is_ok_and(|t| {
+                let at = t * held.t_tcp_stone;
+                let low = stone.mesh().vertices().iter().map(|v| (at * v).z).fold(f64::INFINITY, f64::min);
+                low > hm.top(at.translation.x, at.translation.y, stone.bounding_radius()) + 0.15
+            })
+        };
+        let turned = [0.0, 0.35, -0.35, 0.7, -0.7].into_iter().map(|d| {
+            let mut q = base.clone();
+            q.0[0] += d;
+            q
+        });
+        let raised = [0.15, 0.3].into_iter().map(|d| {
+            let mut q = base.clone();
+            q.0[1] -= d; // boom up
+            q
+        });
+        turned.chain(raised).find(|q| clear(q)).unwrap_or_else(|| base.clone())
     }
 
     /// Carries the held stone to the pre-place pose of its grasps' target. A placement whose
