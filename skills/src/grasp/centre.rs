@@ -3,12 +3,13 @@
 //! by half the difference of the two jaws' gaps before both touch it: a grasp detected with
 //! one jaw beside the stone and the other far from it moved its stone 0.2–0.4 m in the jaws
 //! and turned it by up to 50° (seed 1's `b008`, which then dropped out on the swing). Centred,
-//! the jaws meet the stone where the plan says. The force-closure verdict does not change: the
-//! contacts of jaws sliding along the closing axis are the same wherever along it they start.
+//! the jaws meet the stone near where the plan says. The force-closure verdict does not
+//! change: the contacts of jaws sliding along the closing axis are the same wherever along it
+//! they start. A small push is left: it turns a stone into the jaws rather than out of them.
 //!
-//! The grasp is moved along its closing axis so that both jaws' gaps to the target's points in
-//! the closing region are equal, and kept there when the moved gripper clears every other
-//! point by the detection's clearance, keeps only target points between its jaws, and stays
+//! The grasp is moved along its closing axis towards where both jaws' gaps to the target's
+//! points in the closing region are equal, to within [`KEEP`] of it, and kept there when the
+//! moved gripper clears every other point by the detection's clearance, keeps only target points between its jaws, and stays
 //! out of the forbidden half-space; else the largest fraction of the move (¾, ½, ¼) that does;
 //! else as detected.
 
@@ -16,6 +17,11 @@ use super::detect::{Forbidden, Hypothesis};
 use super::gripper::{GripperBox, GripperModel};
 use crate::perception::index::PointIndex;
 use cairn_drivers::geometry::{Point, Pose};
+
+/// How far off centre a grasp is left, m: the first jaw's push across that much turns a stone
+/// into the jaws rather than out of them (centred exactly, 9 of 16 real stones held when
+/// lifted, against 11 as detected).
+pub const KEEP: f64 = 0.1;
 
 /// The points a centring move is checked against: the target's and everything else's.
 pub struct Surroundings<'a> {
@@ -42,13 +48,14 @@ pub fn off_centre(h: &Hypothesis, m: &GripperModel, s: &Surroundings<'_>) -> Opt
     (lo <= hi).then_some((lo + hi) / 2.0)
 }
 
-/// `h` moved to the centre between its jaws, or as far towards it as the surroundings allow
-/// (unchanged when it already is within 1 cm of it, or no move is free).
+/// `h` moved to within [`KEEP`] of the centre between its jaws, or as far towards it as the
+/// surroundings allow (unchanged when it already is within that, or no move is free).
 pub fn centred(h: &Hypothesis, m: &GripperModel, s: &Surroundings<'_>) -> Hypothesis {
-    let Some(shift) = off_centre(h, m, s) else { return h.clone() };
-    if shift.abs() < 0.01 {
+    let Some(off) = off_centre(h, m, s) else { return h.clone() };
+    if off.abs() <= KEEP {
         return h.clone();
     }
+    let shift = off - KEEP * off.signum();
     [1.0, 0.75, 0.5, 0.25]
         .into_iter()
         .find_map(|f| {
@@ -124,15 +131,15 @@ mod tests {
         let (target, others, m, h) = scene(0.35);
         let (off, c) = centre_of(&target, &others, &m, &h);
         assert!((off.unwrap() + 0.35).abs() < 0.03, "{off:?}");
-        // Centred: the target's points in the region lie symmetrically about the TCP.
+        // Moved to within KEEP of the centre: the jaws' gaps differ by twice that.
         let (again, _) = centre_of(&target, &others, &m, &c);
-        assert!(again.unwrap().abs() < 0.01, "{again:?}");
+        assert!((again.unwrap() + KEEP).abs() < 0.01, "{again:?}");
         assert!(c.enclosed > 0);
     }
 
     #[test]
-    fn a_centred_grasp_is_left_as_it_is() {
-        let (target, others, m, h) = scene(0.005);
+    fn a_grasp_near_the_centre_is_left_as_it_is() {
+        let (target, others, m, h) = scene(0.08);
         assert_eq!(centre_of(&target, &others, &m, &h).1, h);
     }
 
@@ -140,7 +147,8 @@ mod tests {
     fn a_move_that_would_put_a_jaw_into_a_neighbour_goes_only_as_far_as_is_free() {
         let (target, mut others, m, h) = scene(0.35);
         // A wall of points at y = −0.75: the jaw at −y (0.3 m thick) stands at −0.25 to −0.55
-        // as detected, at −0.6 to −0.9 centred, inside the wall; moved half way, it clears it.
+        // as detected, at −0.5 to −0.8 moved the whole 0.25 m to within KEEP, inside the wall;
+        // moved half of that, it clears it.
         let c = target.iter().fold(Vector::zeros(), |a, p| a + p.coords) / target.len() as f64;
         for i in 0..20 {
             for k in 0..20 {
@@ -149,6 +157,6 @@ mod tests {
         }
         let (_, moved) = centre_of(&target, &others, &m, &h);
         let shift = (h.pose.inverse() * moved.pose).translation.y;
-        assert!((shift + 0.175).abs() < 0.02, "{shift}");
+        assert!((shift + 0.125).abs() < 0.02, "{shift}");
     }
 }
