@@ -425,7 +425,7 @@ impl Excavator {
     /// stone gives way each face follows it by half the change of the opening. Before the
     /// in-hand refinement has measured how the stone sits, the load alone: the refinement
     /// finds where a stone that turned in the jaws on the lift sits now, and a slip there set
-    /// held stones down in front of the cabin (8 of 30 slips over five builds were such, with
+    /// held stones down in front of the cabin (8 of 30 slips over fifteen builds were such, with
     /// the whole load in the jaws).
     pub fn holding(&self, held: &Held, tolerance: f64) -> bool {
         self.client.gripper().is_some_and(|g| {

@@ -40,7 +40,7 @@ pub struct PlanParams {
     /// With `reach`, the pose this far back along the approach from a grasp at the pick must
     /// be reachable too, m: the arm comes down to it before it moves in (the motion's
     /// pre-distance). Far out, a tilted grasp the arm reaches can have its pre-pose out of
-    /// reach: 30 of 43 grasps skipped at execution over five builds were such, and a stone
+    /// reach: 30 of 43 grasps skipped at execution over ten builds were such, and a stone
     /// whose every grasp was so was given up where a reorientation could have taken it.
     pub pre_pose: f64,
     /// Least Ferrari–Canny epsilon a grasp must have (0.05): force closure with a margin. A
