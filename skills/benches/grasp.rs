@@ -2,7 +2,8 @@
 //! between two neighbours on flat ground, 2000 samples × 10 orientations × 3 openings, the
 //! planning cloud at 2 cm voxels; lying at a pick site on open ground. Timed: the planning
 //! cloud, detection, the learned classifier's stage alone (grasp images and one batched ONNX
-//! Runtime call for every detected hypothesis), and the whole plan with each classifier. The
+//! Runtime call for every detected hypothesis), centring every detected grasp between the jaws,
+//! and the whole plan with each classifier. The
 //! paper: 16.08 s on an 8-thread Xeon E3-1505M.
 //!
 //! Run: `. .cairn/env && cargo bench -p cairn-skills --bench grasp` (ONNX Runtime from
@@ -13,6 +14,7 @@ use cairn_drivers::geometry::{Point, Pose, Vector};
 use cairn_drivers::machine::MachineDescription;
 use cairn_drivers::stone::Stone;
 use cairn_drivers::stone::procedural::{BoulderParams, boulder};
+use cairn_skills::grasp::centre::{Surroundings, centred};
 use cairn_skills::grasp::detect::{DetectParams, detect};
 use cairn_skills::grasp::hull::{W6, epsilon, hull};
 use cairn_skills::grasp::image::ImageSource;
@@ -76,6 +78,18 @@ fn bench(c: &mut Criterion) {
     let index = PointIndex::new(&cloud.target.points).unwrap_or_else(|| panic!("no target points"));
     let src = ImageSource::for_plan(&cloud, &index, &target, &g);
     group.bench_function("grasp_images", |b| b.iter(|| black_box(src.batch(&d.kept, |h| models.of(h)))));
+    // Centring between the jaws (a plan centres only its force-closed grasps; here every
+    // detected one, for a steady figure).
+    let obstacle_index = PointIndex::new(&cloud.obstacles);
+    let around = Surroundings {
+        target: (&cloud.target.points, &index),
+        obstacles: (&cloud.obstacles, obstacle_index.as_ref()),
+        forbidden: Some(&cloud.forbidden),
+        clearance: params.detect.clearance,
+    };
+    group.bench_function("centring_every_detected", |b| {
+        b.iter(|| black_box(d.kept.iter().filter_map(|h| Some(centred(h, models.of(h)?, &around))).count()))
+    });
     let batch = src.batch(&d.kept, |h| models.of(h));
     group.bench_function("learned_inference", |b| b.iter(|| black_box(net.probabilities(&batch))));
     group.bench_function("plan_learned", |b| {

@@ -48,6 +48,9 @@ pub fn off_centre(h: &Hypothesis, m: &GripperModel, s: &Surroundings<'_>) -> Opt
     (lo <= hi).then_some((lo + hi) / 2.0)
 }
 
+/// The fractions of the move to the centre tried, the largest first.
+const FRACTIONS: [f64; 4] = [1.0, 0.75, 0.5, 0.25];
+
 /// `h` moved to within [`KEEP`] of the centre between its jaws, or as far towards it as the
 /// surroundings allow (unchanged when it already is within that, or no move is free).
 pub fn centred(h: &Hypothesis, m: &GripperModel, s: &Surroundings<'_>) -> Hypothesis {
@@ -56,44 +59,71 @@ pub fn centred(h: &Hypothesis, m: &GripperModel, s: &Surroundings<'_>) -> Hypoth
         return h.clone();
     }
     let shift = off - KEEP * off.signum();
-    [1.0, 0.75, 0.5, 0.25]
+    let moves = FRACTIONS.map(|f| shift * f);
+    free_moves(h, m, s, &moves)
         .into_iter()
-        .find_map(|f| {
-            let pose = h.pose * Pose::translation(0.0, shift * f, 0.0);
-            free(&pose, m, s).map(|enclosed| Hypothesis { pose, enclosed, ..h.clone() })
+        .zip(moves)
+        .find_map(|(enclosed, dy)| {
+            enclosed.map(|enclosed| Hypothesis {
+                pose: h.pose * Pose::translation(0.0, dy, 0.0),
+                enclosed,
+                ..h.clone()
+            })
         })
         .unwrap_or_else(|| h.clone())
 }
 
-/// Whether gripper `m` at `pose` is free: no target point inside a part, no other point inside
-/// a part grown by the clearance or between the jaws, not beyond the forbidden plane. When it
-/// is, the number of target points between its jaws.
-fn free(pose: &Pose, m: &GripperModel, s: &Surroundings<'_>) -> Option<usize> {
-    if s.forbidden.is_some_and(|f| f.crossed_by(m, pose)) {
-        return None;
-    }
-    let centre = pose * Point::origin();
-    let reach = m.reach() + s.clearance;
+/// For each move `dy` of gripper `m` along the closing axis of `h`, whether it is free: no
+/// target point inside a part, no other point inside a part grown by the clearance or between
+/// the jaws, not beyond the forbidden plane; when it is, the number of target points between
+/// its jaws. The points near every move are found once and turned into the grasp frame once
+/// (a move there is a shift along y).
+fn free_moves<const N: usize>(
+    h: &Hypothesis,
+    m: &GripperModel,
+    s: &Surroundings<'_>,
+    moves: &[f64; N],
+) -> [Option<usize>; N] {
+    let mut out: [Option<usize>; N] = std::array::from_fn(|k| {
+        let crossed = s.forbidden.is_some_and(|f| f.crossed_by(m, &(h.pose * Pose::translation(0.0, moves[k], 0.0))));
+        (!crossed).then_some(0)
+    });
+    let (lo, hi) = moves.iter().fold((0.0f64, 0.0f64), |(lo, hi), &d| (lo.min(d), hi.max(d)));
+    let centre = h.pose * Point::new(0.0, (lo + hi) / 2.0, 0.0);
+    let reach = m.reach() + s.clearance + (hi - lo) / 2.0;
     let grown: Vec<GripperBox> =
         m.parts.iter().map(|b| GripperBox { half: b.half.add_scalar(s.clearance), ..*b }).collect();
     let (points, index) = s.target;
-    let mut enclosed = 0;
     for i in index.within(&centre, reach) {
-        let q = pose.inverse_transform_point(&points[i]);
-        if m.parts.iter().any(|b| b.contains(&q)) {
-            return None;
+        let q = h.pose.inverse_transform_point(&points[i]);
+        for (free, dy) in out.iter_mut().zip(moves) {
+            let Some(enclosed) = free else { continue };
+            let q = Point::new(q.x, q.y - dy, q.z);
+            if m.parts.iter().any(|b| b.contains(&q)) {
+                *free = None;
+            } else {
+                *enclosed += usize::from(m.closing.contains(&q));
+            }
         }
-        enclosed += usize::from(m.closing.contains(&q));
+        if out.iter().all(Option::is_none) {
+            return out;
+        }
     }
     if let (others, Some(index)) = s.obstacles {
         for i in index.within(&centre, reach) {
-            let q = pose.inverse_transform_point(&others[i]);
-            if m.closing.contains(&q) || grown.iter().any(|b| b.contains(&q)) {
-                return None;
+            let q = h.pose.inverse_transform_point(&others[i]);
+            for (free, dy) in out.iter_mut().zip(moves) {
+                let q = Point::new(q.x, q.y - dy, q.z);
+                if free.is_some() && (m.closing.contains(&q) || grown.iter().any(|b| b.contains(&q))) {
+                    *free = None;
+                }
+            }
+            if out.iter().all(Option::is_none) {
+                break;
             }
         }
     }
-    Some(enclosed)
+    out
 }
 
 #[cfg(test)]

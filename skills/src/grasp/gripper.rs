@@ -83,7 +83,12 @@ impl GripperBox {
     }
 
     /// Whether the box contains `p` (grasp frame).
+    #[inline]
     pub fn contains(&self, p: &Point) -> bool {
+        if self.axis_aligned() {
+            let q = p - self.pose.translation.vector;
+            return (0..3).all(|k| q[k].abs() <= self.half[k]);
+        }
         let q = self.pose.inverse_transform_point(p);
         (0..3).all(|k| q[k].abs() <= self.half[k])
     }
