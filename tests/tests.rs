@@ -10,6 +10,7 @@ mod grasp_planning;
 mod hardware;
 mod kinematics;
 mod never_panics;
+mod place;
 mod reorient;
 mod schemas;
 mod sim;

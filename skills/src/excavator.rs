@@ -7,6 +7,7 @@
 //! while a command runs and waits while the skills think, so that machine time measures the
 //! machine's work and planning costs none of it.
 
+use crate::kinematics::ArmIk;
 use crate::motion::{HeightMap, Load, MotionError, MotionPlanner, Trajectory};
 use crate::perception::accumulate::{Capture, SelfFilter, accumulate};
 use cairn_drivers::client::{ClientError, MachineClient};
@@ -14,6 +15,7 @@ use cairn_drivers::cloud::{PointCloud, SourceLabel};
 use cairn_drivers::geometry::{Point, Pose, Vector, xyz_rpy_degrees};
 use cairn_drivers::machine::{JointState, MachineDescription};
 use cairn_drivers::wire::messages::Action;
+use std::sync::Arc;
 use std::time::{Duration, Instant};
 
 /// Why a skill did not complete.
@@ -37,6 +39,9 @@ pub enum ActError {
     /// Perception failed.
     #[error("perception: {0}")]
     Perception(String),
+    /// The set-down met nothing that bears the stone; it is still held.
+    #[error("{0}")]
+    NoSeat(String),
 }
 
 impl ActError {
@@ -74,6 +79,9 @@ pub struct Held {
 /// 0.29 m along the jaws from where it was planned and opened from 1.0 m to 1.8 m, pushed two
 /// placed stones 10 and 12 cm off their seats.
 pub const RELEASE_GAP: f64 = 0.15;
+
+/// How many gripper states in a row must read the stone borne before the press stops.
+const STEADY_READINGS: usize = 3;
 
 /// The opening a release of `held`, holding at `opening`, opens to: [`RELEASE_GAP`] wider,
 /// no wider than planned, and at least 5 cm wider.
@@ -121,6 +129,19 @@ pub struct ActParams {
     /// How far past the touch the press may go, m (a straight 3 cm stroke takes 2.7 s at the
     /// machine's acceleration limits: slow enough to stop on the load).
     pub press_depth: f64,
+    /// How much further down than `overshoot` a stone that has not met its seat is lowered,
+    /// guarded, before it is given up as seatless, m: the stone under it lies lower than
+    /// believed. A stone still borne by the jaws is never let go there (released so, 5 of
+    /// 283 set-downs over the stop-32 builds dropped their stone from up to a metre, and
+    /// it rolled off the wall).
+    pub seek_depth: f64,
+    /// Before the jaws open on a stone, the clamp is eased to this force, N (5 kN, a twelfth
+    /// of the clamp): the stone takes its seat under its own weight, the jaws still on it,
+    /// instead of at once as they let go. Opened straight from the clamp, seeds 1–12 placed
+    /// 52 of 103 stones and left 16 in the wall off their seats; eased first, 58 and 10. On
+    /// seeds 13–24, not looked at before, 49 and 50 of 97 placed, 14 left in the wall each:
+    /// over the 24, 101 and 108 of 200, a small gain at most.
+    pub release_clamp: f64,
     /// Wall-time limit on one command beyond its own duration, s.
     pub command_slack: f64,
 }
@@ -136,6 +157,8 @@ impl Default for ActParams {
             seated_load_share: 0.85,
             pressed_load_share: 0.3,
             press_depth: 0.03,
+            seek_depth: 0.05,
+            release_clamp: 5_000.0,
             command_slack: 120.0,
         }
     }
@@ -156,6 +179,19 @@ pub struct Excavator {
 }
 
 impl Excavator {
+    /// The skills for `machine` over `client`, with the default motion, self-filter and act
+    /// settings; `ik` is shared with the planners that need reach.
+    pub fn new(client: MachineClient, machine: MachineDescription, ik: Arc<ArmIk>) -> Result<Self, String> {
+        Ok(Excavator {
+            client,
+            motion: MotionPlanner::new(&machine, ik, crate::motion::MotionParams::default())
+                .map_err(|e| e.to_string())?,
+            filter: SelfFilter::new(&machine, 0.1).map_err(|e| e.to_string())?,
+            machine,
+            params: ActParams::default(),
+        })
+    }
+
     /// The latest joint state.
     pub fn joints(&self) -> Result<JointState, ActError> {
         let js = self.client.joints().ok_or(ActError::NoState)?;
@@ -476,6 +512,8 @@ impl Excavator {
     /// seat or a neighbour early was pushed on by the arm and turned 40° in the jaws); then
     /// presses it on, at most `press_depth`, until the seat bears all but `pressed_load_share`
     /// of it (a stone that slid off what it met goes on down). Then releases it and backs out.
+    /// A stone that has met no seat by then is lowered `seek_depth` further; one the seat
+    /// still does not bear is not released: [`ActError::NoSeat`], the stone still held.
     pub fn set_in_place(&self, held: &Held, t_world_place: &Pose, cancelled: Cancelled<'_>) -> Result<f64, ActError> {
         let (hover, end) = self.set_down_path(held, t_world_place);
         let seated =
@@ -515,6 +553,27 @@ impl Excavator {
             tracing::debug!("the stone slid off what it met: on down");
             met = false;
         }
+        if !seated() {
+            // Nothing bore it down to `overshoot` past its place: lower, guarded, a little
+            // further, and give it up there if still nothing does.
+            let deeper = Pose::translation(0.0, 0.0, -self.params.seek_depth) * end;
+            let (t, stopped) = guarded(&deeper, "the seek for the seat")?;
+            time += t;
+            if stopped {
+                time += self.press_on_seat(held, cancelled)?;
+            }
+            touched = seated();
+            if !touched {
+                let load = self.client.gripper().map_or(0.0, |g| g.load);
+                return Err(ActError::NoSeat(format!(
+                    "the stone met no seat down to {:.0} mm below its place (the jaws still bear {:.1} kN of \
+                     {:.1} kN); it was not let go",
+                    (self.params.overshoot + self.params.seek_depth) * 1e3,
+                    load / 1e3,
+                    held.expected_load / 1e3
+                )));
+            }
+        }
         // (A log only: a failed joint read must not keep the stone from being released.)
         let believed = self.joints().ok().and_then(|q| self.motion.tcp(&q).ok()).map(|t| t * held.t_tcp_stone);
         let off = believed.map(|b| b.translation.vector - t_world_place.translation.vector);
@@ -533,22 +592,55 @@ impl Excavator {
     }
 
     /// The press after the touch: straight down until the seat bears all but
-    /// `pressed_load_share` of the stone or `press_depth` is gone.
+    /// `pressed_load_share` of the stone over [`STEADY_READINGS`] gripper states in a row, or
+    /// `press_depth` is gone. The load is read from contact forces, which flicker as the
+    /// stone meets its seat: stopped by the first low reading, 38 of 264 set-downs over 40
+    /// builds ended with 30 % or more of the stone still in the jaws (so stopped, 2 of 80
+    /// over ten builds).
     fn press_on_seat(&self, held: &Held, cancelled: Cancelled<'_>) -> Result<f64, ActError> {
         let p = &self.params;
-        let borne = || self.client.gripper().is_some_and(|g| g.load < p.pressed_load_share * held.expected_load);
-        if borne() {
-            return Ok(0.0);
-        }
         let q = self.joints()?;
         let tcp = self.motion.tcp(&q)?;
         let down = Pose::from_parts((tcp.translation.vector - Vector::z() * p.press_depth).into(), tcp.rotation);
         let Ok(stroke) = self.motion.straight(&q, &down, "the press on the seat") else {
+            tracing::debug!("no press: the arm cannot go straight down");
             return Ok(0.0);
+        };
+        let below = std::cell::Cell::new((None, 0usize));
+        let borne = || {
+            let Some(g) = self.client.gripper() else { return false };
+            let (last, n) = below.get();
+            let stamp = Some((g.stamp.sec, g.stamp.nanosec));
+            if last != stamp {
+                let n = if g.load < p.pressed_load_share * held.expected_load { n + 1 } else { 0 };
+                below.set((stamp, n));
+            }
+            below.get().1 >= STEADY_READINGS
         };
         let ros = stroke.to_ros(self.motion.ik().joint_names());
         let (t, _) = self.execute_until(Action::Trajectory(ros), stroke.duration(), 0.03, &borne, cancelled)?;
+        if tracing::enabled!(tracing::Level::DEBUG) {
+            let depth =
+                self.joints().ok().and_then(|q| self.motion.tcp(&q).ok()).map(|t| tcp.translation.z - t.translation.z);
+            let load = self.client.gripper().map(|g| g.load);
+            tracing::debug!(?depth, ?load, expected = held.expected_load, "pressed on the seat");
+        }
         Ok(t)
+    }
+
+    /// Eases a clamp above [`ActParams::release_clamp`] down to it, the jaws still on the
+    /// stone: the stone settles into its seat under its own weight before the jaws let go.
+    /// Nothing is done when the jaws clamp nothing (closing them then could take hold of
+    /// whatever is between them).
+    fn ease_clamp(&self, cancelled: Cancelled<'_>) -> Result<f64, ActError> {
+        let ease = self.params.release_clamp;
+        match self.client.gripper() {
+            Some(g) if g.clamp_force > 1.5 * ease => {
+                tracing::debug!(from = g.clamp_force, to = ease, "clamp eased before the jaws open");
+                self.execute(Action::Close { force: ease }, 5.0, cancelled)
+            }
+            _ => Ok(0.0),
+        }
     }
 
     /// Opens the jaws 0.3 m wider than they are now (where nothing is known about what is
@@ -558,10 +650,11 @@ impl Excavator {
         self.release_and_retreat(opening + 0.3, cancelled)
     }
 
-    /// Opens the jaws to `opening` and backs out along the approach by the pre-distance, then
-    /// up.
+    /// Eases the clamp, opens the jaws to `opening` and backs out along the approach by the
+    /// pre-distance, then up.
     pub fn release_and_retreat(&self, opening: f64, cancelled: Cancelled<'_>) -> Result<f64, ActError> {
-        let mut time = self.open(opening, cancelled)?;
+        let mut time = self.ease_clamp(cancelled)?;
+        time += self.open(opening, cancelled)?;
         let reached = || self.client.gripper().map_or(0.0, |g| g.opening);
         tracing::debug!(asked = opening, reached = reached(), "opened");
         if reached() < opening.min(self.machine.gripper.max_aperture.value) - 0.03 {

@@ -9,10 +9,8 @@ use cairn_drivers::link::{LinkConfig, free_loopback_endpoint};
 use cairn_drivers::machine::MachineDescription;
 use cairn_drivers::sim::{SimDriver, SimOptions, world_stones};
 use cairn_drivers::stone::catalog::Catalog;
-use cairn_skills::excavator::{ActParams, Excavator};
+use cairn_skills::excavator::Excavator;
 use cairn_skills::kinematics::ArmIk;
-use cairn_skills::motion::{MotionParams, MotionPlanner};
-use cairn_skills::perception::accumulate::SelfFilter;
 use cairn_skills::wall::model::{PerceptionParams, SceneModel, Update};
 use cairn_skills::wall::scenario::{BuildParams, generate};
 use cairn_skills::wall::site::SiteConfig;
@@ -53,13 +51,7 @@ fn rig(b: &cairn_skills::wall::scenario::Build, name: &str) -> Rig {
     let truth = cairn_skills::wall::truth::TruthWatch::new(&cs, name).unwrap();
     let client = MachineClient::connect(&cs, name, Pacing::Acknowledged, Duration::from_secs(20)).unwrap();
     let ik = Arc::new(ArmIk::new(&machine).unwrap());
-    let ex = Excavator {
-        client,
-        motion: MotionPlanner::new(&machine, ik, MotionParams::default()).unwrap(),
-        filter: SelfFilter::new(&machine, 0.1).unwrap(),
-        machine,
-        params: ActParams::default(),
-    };
+    let ex = Excavator::new(client, machine, ik).unwrap();
     Rig { ex, truth, _driver: driver, _sessions: [ds, cs] }
 }
 

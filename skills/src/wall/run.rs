@@ -9,10 +9,8 @@ use super::scenario::{BuildParams, generate};
 use super::site::{Activity, Site, SiteConfig};
 use super::tally::AttemptOutcome;
 use super::truth::TruthWatch;
-use crate::excavator::{ActParams, Excavator};
+use crate::excavator::Excavator;
 use crate::kinematics::ArmIk;
-use crate::motion::{MotionParams, MotionPlanner};
-use crate::perception::accumulate::SelfFilter;
 use cairn_bt::{ManualClock, Registry, Status, TreeFile};
 use cairn_drivers::client::{MachineClient, Pacing};
 use cairn_drivers::format::scenario::{Scenario, Source};
@@ -137,13 +135,7 @@ pub fn run(opts: &RunOptions, progress: &mut dyn FnMut(&Progress)) -> Result<(Re
     let client = MachineClient::connect(&session, &opts.machine_name, pacing, Duration::from_secs(30))
         .map_err(|e| e.to_string())?;
     let ik = Arc::new(ArmIk::new(&machine).map_err(|e| e.to_string())?);
-    let excavator = Excavator {
-        client,
-        motion: MotionPlanner::new(&machine, ik.clone(), MotionParams::default()).map_err(|e| e.to_string())?,
-        filter: SelfFilter::new(&machine, 0.1).map_err(|e| e.to_string())?,
-        machine: machine.clone(),
-        params: ActParams::default(),
-    };
+    let excavator = Excavator::new(client, machine.clone(), ik.clone())?;
     let mut config = opts.site.clone();
     config.grasp.reach = Some(ik);
     if opts.scenario.is_none() && config.replan.is_none() {
@@ -338,6 +330,7 @@ impl Disturbances {
                 stone = id.as_str(),
                 in_jaws,
                 off = (t.translation.vector - want.translation.vector).norm(),
+                above = t.translation.z - want.translation.z,
                 turned = t.rotation.angle_to(&want.rotation).to_degrees(),
                 load = g.as_ref().map_or(-1.0, |g| g.load),
                 opening = g.as_ref().map_or(-1.0, |g| g.opening),

@@ -1,0 +1,84 @@
+//! The set-down against the simulator behind zenoh: a stone is let go where something bears
+//! it, and never where nothing does (there it stays in the jaws, and the skill says why).
+
+use cairn_drivers::client::{MachineClient, Pacing};
+use cairn_drivers::geometry::{Point, Pose, Rotation, Vector};
+use cairn_drivers::link::{LinkConfig, free_loopback_endpoint};
+use cairn_drivers::machine::MachineDescription;
+use cairn_drivers::sim::{SimDriver, SimOptions};
+use cairn_drivers::stone::Stone;
+use cairn_skills::excavator::{ActError, Excavator};
+use cairn_skills::kinematics::ArmIk;
+use cairn_skills::motion::HeightMap;
+use cairn_skills::wall::truth::TruthWatch;
+use std::sync::Arc;
+use std::time::Duration;
+
+/// A 0.8 × 0.6 × 0.6 m granite block (0.78 t) on flat ground at (5.5, 0.5), its long side
+/// along x.
+fn block() -> (Stone, Pose) {
+    let mesh = cairn_drivers::mesh::box_mesh([0.8, 0.6, 0.6]);
+    let (stone, _) = Stone::from_mesh("blk".parse().unwrap(), mesh, 2700.0).unwrap();
+    (stone, Pose::translation(5.5, 0.5, 0.3))
+}
+
+/// The simulator with the block, and the machine's skills over a loopback zenoh session.
+fn site(name: &str) -> (SimDriver, cairn_drivers::link::Session, Excavator, TruthWatch) {
+    let machine = MachineDescription::heap().unwrap();
+    let ep = free_loopback_endpoint().unwrap();
+    let ds = LinkConfig::listening(&ep).open().unwrap();
+    let opts = SimOptions { machine_name: name.into(), ..SimOptions::default() };
+    let driver = SimDriver::spawn(&ds, machine.clone(), &[block()], opts).unwrap();
+    let cs = LinkConfig::connecting(&ep).open().unwrap();
+    let truth = TruthWatch::new(&cs, name).unwrap();
+    let client = MachineClient::connect(&cs, name, Pacing::Acknowledged, Duration::from_secs(30)).unwrap();
+    let ik = Arc::new(ArmIk::new(&machine).unwrap());
+    let excavator = Excavator::new(client, machine, ik).unwrap();
+    (driver, ds, excavator, truth)
+}
+
+/// Grips the block from above across its 0.6 m width, its TCP 10 cm above the centre (the
+/// jaw tips reach 0.27 m past the TCP: 13 cm above the ground).
+fn pick(ex: &Excavator) -> cairn_skills::excavator::Held {
+    let (stone, pose) = block();
+    // Approach (x) straight down, closing (y) along world y.
+    let r = Rotation::from_basis_unchecked(&[-Vector::z(), Vector::y(), Vector::x()]);
+    let t_stone_grasp = Pose::from_parts(nalgebra::Translation3::new(0.0, 0.0, 0.1), r);
+    let ground: Vec<Point> = (0..60)
+        .flat_map(|i| (0..60).map(move |k| Point::new(3.0 + i as f64 * 0.1, -2.5 + k as f64 * 0.1, 0.0)))
+        .collect();
+    let map = HeightMap::new(&ground, 0.1);
+    let never = || false;
+    match ex.pick(&pose, &t_stone_grasp, 0.9, 1.0, stone.mass(), &map, &never) {
+        Ok((held, _)) => held,
+        Err(e) => panic!("{e}: gripper {:?}, tcp {:?}", ex.client.gripper(), ex.motion.tcp(&ex.joints().unwrap())),
+    }
+}
+
+#[test]
+fn a_stone_is_not_let_go_where_nothing_bears_it_and_is_where_the_ground_does() {
+    let (_driver, _ds, ex, truth) = site("place-a");
+    let held = pick(&ex);
+    let never = || false;
+    let weight = held.expected_load;
+    // Its "place" 0.8 m above the ground: nothing there to bear it.
+    let (_, on_ground) = block();
+    let aloft = Pose::translation(0.0, 0.0, 0.8) * on_ground;
+    match ex.set_in_place(&held, &aloft, &never) {
+        Err(ActError::NoSeat(why)) => assert!(why.contains("not let go"), "{why}"),
+        other => panic!("{other:?}"),
+    }
+    let g = ex.client.gripper().unwrap();
+    assert!(g.load > 0.8 * weight, "still in the jaws: load {:.0} N of {weight:.0} N", g.load);
+    assert!(ex.holding(&held, 0.03));
+    assert!(truth.pose("blk").is_some_and(|(_, in_jaws)| in_jaws));
+    // Where it lay, the ground bears it: let go there, it stays.
+    ex.set_in_place(&held, &on_ground, &never).unwrap();
+    let g = ex.client.gripper().unwrap();
+    assert!(g.load < 0.05 * weight, "released: load {:.0} N", g.load);
+    std::thread::sleep(Duration::from_millis(300));
+    let (now, in_jaws) = truth.pose("blk").unwrap();
+    assert!(!in_jaws);
+    let d = (now.translation.vector - on_ground.translation.vector).norm();
+    assert!(d < 0.05 && now.rotation.angle_to(&on_ground.rotation) < 3f64.to_radians(), "{d:.3} m off");
+}
