@@ -21,6 +21,8 @@ use cairn_drivers::stone::{Stone, StoneId};
 use std::sync::{Arc, Mutex, MutexGuard};
 use std::time::Instant;
 
+/// How [`Site::execute_grasp`] says that every grasp left was skipped before the arm moved.
+const NO_GRASP_LEFT: &str = "no grasp left the arm can move to";
 /// Settings of the site's skills.
 #[derive(Debug, Clone)]
 pub struct SiteConfig {
@@ -529,7 +531,7 @@ impl Site {
                 }
             }
         }
-        Err(format!("no grasp left the arm can move to ({})", motion_error.unwrap_or_else(|| "none planned".into())))
+        Err(format!("{NO_GRASP_LEFT} ({})", motion_error.unwrap_or_else(|| "none planned".into())))
     }
 
     /// Whether a stone is in the jaws and still held as it was closed on.
@@ -930,24 +932,35 @@ impl Site {
                     let scene = self.scene();
                     (scene.loose_pose(&r.stone), scene.stone(&r.stone).cloned())
                 };
-                if let (Some(pose), Some(stone)) = (pose, stone) {
-                    let off = (pose.translation.vector - r.plan.zone.translation.vector).norm() > 0.02
-                        || pose.rotation.angle_to(&r.plan.zone.rotation) > 3f64.to_radians();
-                    if off {
-                        let m = &self.excavator.machine;
-                        match replan_flip(&stone, &pose, &r.plan, m, &self.config.reorient) {
-                            Ok((f, release)) => {
-                                tracing::info!(
-                                    stone = r.stone.as_str(),
-                                    "flip grasp planned again where the stone lies"
-                                );
-                                g = flip_grasps_of(r, &f, release);
-                            }
-                            Err(e) => tracing::info!(stone = r.stone.as_str(), "flip grasp not planned again: {e}"),
+                let replan = |g: &mut Grasps| {
+                    let (Some(pose), Some(stone)) = (pose, stone.as_ref()) else { return false };
+                    let m = &self.excavator.machine;
+                    match replan_flip(stone, &pose, &r.plan, m, &self.config.reorient) {
+                        Ok((f, release)) => {
+                            tracing::info!(stone = r.stone.as_str(), "flip grasp planned again where the stone lies");
+                            *g = flip_grasps_of(r, &f, release);
+                            true
+                        }
+                        Err(e) => {
+                            tracing::info!(stone = r.stone.as_str(), "flip grasp not planned again: {e}");
+                            false
                         }
                     }
+                };
+                let off = pose.is_some_and(|pose| {
+                    (pose.translation.vector - r.plan.zone.translation.vector).norm() > 0.02
+                        || pose.rotation.angle_to(&r.plan.zone.rotation) > 3f64.to_radians()
+                });
+                let replanned = off && replan(&mut g);
+                // Within a few centimetres of the zone pose the planned flip grasp is kept,
+                // unless the map there now blocks it (seed 3: its one grasp collided, and the
+                // stone was given up in the zone).
+                if let Err(e) = self.execute_grasp(&g, c) {
+                    if replanned || !e.starts_with(NO_GRASP_LEFT) || !replan(&mut g) {
+                        return Err(e);
+                    }
+                    self.execute_grasp(&g, c)?;
                 }
-                self.execute_grasp(&g, c)?;
                 self.carry(c)?;
                 self.place(c)
             }
