@@ -454,6 +454,13 @@ pub struct AsBuiltParams {
     pub max_angle: f64,
     /// The release errors its seat must forgive ([`ReleaseErrors::STANDS`]).
     pub release: ReleaseErrors,
+    /// The errors a seat found so is then asked to forgive, and how far it may be moved to one
+    /// that does (`None`: not asked). The set-down leaves a stone a centimetre or two off
+    /// its seat, and on the wall as built a seat that stands only where it is tipped its
+    /// stone when let go that far off: seed 1's `b004`, let go 18 mm off a seat that
+    /// stood, turned 9° and was left in the wall. Where no seat nearby forgives them, the seat
+    /// found stands.
+    pub forgive: Option<(ReleaseErrors, f64)>,
     /// Settling.
     pub settle: SettleParams,
 }
@@ -466,6 +473,7 @@ impl Default for AsBuiltParams {
             max_distance: 0.25,
             max_angle: 20f64.to_radians(),
             release: ReleaseErrors::STANDS,
+            forgive: Some((ReleaseErrors::SET_DOWN, 0.04)),
             settle: SettleParams::default(),
         }
     }
@@ -546,15 +554,34 @@ pub fn as_built(
     // under it lie lower or aside: it follows them); settling's own rest: the first whose rest
     // with its neighbours free is a seat near the plan.
     let shifted = Pose::from_parts(settled.pose.translation, planned.rotation);
-    for from in [*planned, shifted, settled.pose] {
-        let Some(rest) = rest_on_wall(stone, &from, on(&from), ground, &p.release, &p.settle) else { continue };
+    let near_plan = |rest: &Pose| {
         let (d, a) = ((rest.translation.vector - c).norm(), rest.rotation.angle_to(&planned.rotation));
         if d <= p.keep_distance && a <= p.keep_angle {
-            return Ok(AsBuilt::Planned);
+            Some(AsBuilt::Planned)
+        } else {
+            (d <= p.max_distance && a <= p.max_angle).then_some(AsBuilt::Moved(*rest))
         }
-        if d <= p.max_distance && a <= p.max_angle {
-            return Ok(AsBuilt::Moved(rest));
+    };
+    for from in [*planned, shifted, settled.pose] {
+        let Some(rest) = rest_on_wall(stone, &from, on(&from), ground, &p.release, &p.settle) else { continue };
+        let Some(found) = near_plan(&rest) else { continue };
+        let Some((errors, reach)) = p.forgive else { return Ok(found) };
+        let seat = match found {
+            AsBuilt::Planned => *planned,
+            AsBuilt::Moved(pose) => pose,
+        };
+        // The seat, then the seat shifted each of four ways across the floor, for a rest that
+        // forgives the set-down's errors; the seat found where none does.
+        let ways = [Vector::zeros(), Vector::x(), -Vector::x(), Vector::y(), -Vector::y()];
+        let forgiven = ways.iter().find_map(|w| {
+            let from = Pose::translation(w.x * reach, w.y * reach, 0.0) * seat;
+            let rest = rest_on_wall(stone, &from, on(&from), ground, &errors, &p.settle)?;
+            near_plan(&rest)
+        });
+        if forgiven.is_none() {
+            tracing::debug!(stone = stone.id().as_str(), "no seat near it on the wall as built forgives the set-down");
         }
+        return Ok(forgiven.unwrap_or(found));
     }
     Err(ROCKS.to_string())
 }
@@ -924,6 +951,33 @@ mod tests {
             let planned = w.plan.stones[upper].t_world_stone();
             assert_holds(as_built(stone_of(upper), &planned, &built, 0.0, &p), &planned);
         }
+    }
+
+    #[test]
+    fn a_seat_on_the_wall_as_built_that_stands_only_where_it_is_moves_to_one_that_forgives_the_set_down() {
+        let slab = |name: &str, size: [f64; 3]| {
+            Stone::from_mesh(name.parse().unwrap(), cairn_drivers::mesh::box_mesh(size), 2700.0).unwrap().0
+        };
+        // A block on the ground, its edge at x = 0.5; a 0.4 m cube on it, its centre of mass
+        // 5 cm inside that edge: it stands (6 mm nearer the edge it does not), but not let go
+        // 2 cm further out or tilted 3°.
+        let (block, cube) = (slab("l", [1.0, 1.0, 0.3]), slab("u", [0.4, 0.4, 0.4]));
+        let built = [(&block, Pose::translation(0.0, 0.0, 0.15))];
+        let planned = Pose::translation(0.45, 0.0, 0.5);
+        let stands_only = AsBuiltParams { forgive: None, ..AsBuiltParams::default() };
+        assert_eq!(as_built(&cube, &planned, &built, 0.0, &stands_only), Ok(AsBuilt::Planned));
+        let p = AsBuiltParams::default();
+        let reach = p.forgive.unwrap().1;
+        match as_built(&cube, &planned, &built, 0.0, &p) {
+            // Moved inwards, off the edge, by the reach.
+            Ok(AsBuilt::Moved(seat)) => {
+                let d = seat.translation.vector - planned.translation.vector;
+                assert!((d.x + reach).abs() < 0.01 && d.y.abs() < 0.01 && d.z.abs() < 0.01, "{d:?}");
+                assert!(forgiving(&cube, &seat, &built, 0.0, &ReleaseErrors::SET_DOWN, &p.settle));
+            }
+            other => panic!("{other:?}"),
+        }
+        assert!(!forgiving(&cube, &planned, &built, 0.0, &ReleaseErrors::SET_DOWN, &p.settle));
     }
 
     #[test]
