@@ -4,7 +4,7 @@
 # first when no grasp is free at both ends; grasp, refine the grasp in hand on the swing,
 # place, and check the placement. On a slip or a failed placement the stone is lowered,
 # released and localized again, and the next-ranked grasp is taken (three tries); then the
-# whole is scanned, localized and planned again once; then the stone is given up with the
+# whole is scanned, localized and planned again, twice; then the stone is given up with the
 # reason (a stone that was not found is first put behind the others once).
 main: PlaceStone
 include: [reorient.yaml]
@@ -19,9 +19,12 @@ trees:
               - SetBlackboard: {value: none, output_key: $why}
               # Each plan from a fresh scan: after a failed attempt the stone and what lies
               # around it may have moved (a grasp that closed on nothing drops the belief).
+              # Three plans: a stone that slipped out and rolled away after a first plan
+              # failed on the way to the flipping zone was given up with every grasp of the
+              # second blocked where it lay.
               - RetryUntilSuccessful:
                   name: replan
-                  num_attempts: 2
+                  num_attempts: 3
                   child:
                     Sequence:
                       - Scan: {error: $why}
