@@ -5,10 +5,12 @@ trains a small CNN to predict the analytic label, picks the decision threshold o
 validation split of the training cases, reports accuracy, precision and recall on held-out
 sets (other stones than those trained on), and writes the model and its figures.
 
-    python scripts/train_grasp_classifier.py --train DIR --test NAME=DIR ... --out MODEL.onnx
+    python scripts/train_grasp_classifier.py --train DIR... --test NAME=DIR ... --out MODEL.onnx
 
 The network (about 1.5 MFLOP per grasp): conv 3x3 20->12, max-pool, conv 3x3 12->24, max-pool,
-the 24x4x4 features with the 4 scalars -> 64 -> 1, sigmoid. Its input layout is fixed by
+the 24x4x4 features with the 4 scalars and 26 contact features (what each jaw's first touch
+looks like, computed from the jaw views inside the network: `contact_features`) -> 64 -> 1,
+sigmoid. Its input layout is fixed by
 skills/src/grasp/image.rs: 4 views (along z, along x, from the +y jaw, from the -y jaw) x
 (occupancy, depth, normal x, y, z) of 16x16 cells.
 """
@@ -24,17 +26,88 @@ from torch import nn
 SIDE, PER, CH, EXTRAS = 16, 5, 20, 4
 
 
+# The jaw views' geometry (skills/src/grasp/image.rs and the HEAP gripper of
+# drivers/machines/heap.yaml): cells span the closing region, x from the palm's front to the
+# jaw tips (-0.63 to 0.27 m in the grasp frame), z across the jaws' 0.6 m width; depth is the
+# gap to the jaw over the opening, which is extras[3] x the 1.8 m full aperture.
+MAX_APERTURE, X0, X_SPAN, Z_SPAN = 1.8, -0.63, 0.9, 0.6
+# The analytic test's settings (skills/src/grasp/closure.rs): patch depth, friction, and
+# the cells its 8 x 3 ray grid on each jaw face passes through (the middle ray on the line
+# between two cells: both, so that the mirrored images see the same).
+PATCH, MU = 0.02, 0.5
+RAY_ROWS, RAY_COLS = (0, 2, 4, 6, 9, 11, 13, 15), (2, 7, 8, 13)
+CONTACT_FEATURES = 26
+
+
+def contact_grid():
+    """The cells the analytic test's rays pass through (row and column indices) and their
+    centres along x and z (m), as constants of the network."""
+    rows, cols = torch.tensor(RAY_ROWS), torch.tensor(RAY_COLS)
+    xs = (X0 + (rows.float() + 0.5) * (X_SPAN / SIDE)).reshape(1, -1, 1)
+    zs = (-Z_SPAN / 2 + (cols.float() + 0.5) * (Z_SPAN / SIDE)).reshape(1, 1, -1)
+    return rows, cols, xs, zs
+
+
+def contact_features(images, extras, rows, cols, xs, zs):
+    """What the analytic test decides on, as the jaw views show it: per jaw, the patch within
+    PATCH of its first touch among the ray cells (centre, mean pushing normal, size, spread,
+    depth), and how far the line between the patches lies inside each friction cone. Fixed
+    arithmetic inside the network (so the exported model computes it too), not learned, on
+    the ray cells alone (`contact_grid`: 32 of the 256, which keeps it cheap)."""
+    a = (extras[:, 3] * MAX_APERTURE)[:, None, None]
+    out, centres, normals = [], [], []
+    for view, side in ((2, 1.0), (3, -1.0)):
+        v = images[:, view * PER:(view + 1) * PER].index_select(2, rows).index_select(3, cols)
+        occupied = v[:, 0] > 0
+        gap = v[:, 1] * a
+        g = torch.where(occupied, gap, torch.full_like(gap, 10.0))
+        first = g.flatten(1).amin(1)
+        w = (occupied & (g <= first[:, None, None] + PATCH)).to(images.dtype)
+        count = w.sum((1, 2))
+        n = count.clamp(min=1.0)
+        x = (w * xs).sum((1, 2)) / n
+        z = (w * zs).sum((1, 2)) / n
+        y = side * (a[:, 0, 0] / 2 - (w * gap).sum((1, 2)) / n)
+        normal = v[:, 2:5]
+        push = torch.where(normal[:, 1] * -side < 0, -1.0, 1.0)
+        nm = (normal * (push * w)[:, None]).sum((2, 3))
+        nm = nm / (nm.norm(dim=1, keepdim=True) + 1e-6)
+        sx = ((w * (xs - x[:, None, None]) ** 2).sum((1, 2)) / n).sqrt()
+        sz = ((w * (zs - z[:, None, None]) ** 2).sum((1, 2)) / n).sqrt()
+        centres.append(torch.stack([x, y, z], 1))
+        normals.append(nm)
+        out += [x, y, z, nm[:, 0], nm[:, 1], nm[:, 2], count / 8.0, sx * 10, sz * 10,
+                (first < 5.0).to(images.dtype), first.clamp(max=2.0)]
+    line = centres[1] - centres[0]
+    line = line / (line.norm(dim=1, keepdim=True) + 1e-6)
+    c0 = (normals[0] * line).sum(1)
+    c1 = (normals[1] * -line).sum(1)
+    cone = 1.0 / (1.0 + MU * MU) ** 0.5
+    out += [c0, c1, c0 - cone, c1 - cone]
+    return torch.stack(out, 1)
+
+
 class GraspNet(nn.Module):
-    def __init__(self):
+    def __init__(self, mean, std):
         super().__init__()
         self.conv = nn.Sequential(
             nn.Conv2d(CH, 12, 3, padding=1), nn.ReLU(), nn.MaxPool2d(2),
             nn.Conv2d(12, 24, 3, padding=1), nn.ReLU(), nn.MaxPool2d(2),
         )
-        self.fc = nn.Sequential(nn.Linear(24 * 4 * 4 + EXTRAS, 64), nn.ReLU(), nn.Linear(64, 1))
+        rows, cols, xs, zs = contact_grid()
+        self.register_buffer("rows", rows)
+        self.register_buffer("cols", cols)
+        self.register_buffer("xs", xs)
+        self.register_buffer("zs", zs)
+        # The contact features' scale, from the training set, fixed.
+        self.register_buffer("mean", mean)
+        self.register_buffer("std", std)
+        self.fc = nn.Sequential(nn.Linear(24 * 4 * 4 + EXTRAS + CONTACT_FEATURES, 64), nn.ReLU(),
+                                nn.Linear(64, 1))
 
     def logits(self, images, extras):
-        return self.fc(torch.cat([self.conv(images).flatten(1), extras], 1)).squeeze(1)
+        f = (contact_features(images, extras, self.rows, self.cols, self.xs, self.zs) - self.mean) / self.std
+        return self.fc(torch.cat([self.conv(images).flatten(1), extras, f], 1)).squeeze(1)
 
     def forward(self, images, extras):
         return torch.sigmoid(self.logits(images, extras))
@@ -98,7 +171,7 @@ def figures(p, y, threshold):
 
 def main():
     ap = argparse.ArgumentParser()
-    ap.add_argument("--train", required=True)
+    ap.add_argument("--train", action="append", required=True, help="DIR, training cases (repeatable)")
     ap.add_argument("--test", action="append", default=[], help="NAME=DIR, held-out stones")
     ap.add_argument("--out", required=True)
     ap.add_argument("--figures", required=True)
@@ -107,7 +180,9 @@ def main():
     a = ap.parse_args()
     torch.manual_seed(a.seed)
     rng = np.random.default_rng(a.seed)
-    images, extras, labels, cases = load(a.train)
+    sets = [load(d) for d in a.train]
+    images, extras, labels, cases = (np.concatenate(part) for part in zip(*sets))
+    del sets
     # Validation: a tenth of the training cases (whole cases, so whole stones).
     ids = np.unique(cases)
     val_ids = rng.choice(ids, size=max(1, len(ids) // 10), replace=False)
@@ -122,7 +197,11 @@ def main():
     tr_y = np.concatenate([tr_y] * 4)
     del zi, ze, yi, ye, zyi, zye
     print(f"train {len(tr_y)} (with mirrors; {int(tr_y.sum())} force-closed), validation {len(va_y)}", flush=True)
-    model = GraspNet()
+    grid = contact_grid()
+    f = torch.cat([contact_features(torch.from_numpy(tr_i[i:i + 8192]), torch.from_numpy(tr_e[i:i + 8192]), *grid)
+                   for i in range(0, len(tr_i), 8192)])
+    model = GraspNet(f.mean(0), f.std(0) + 1e-3)
+    del f
     pos = max(float(tr_y.mean()), 1e-3)
     loss_fn = nn.BCEWithLogitsLoss(pos_weight=torch.tensor(min((1 - pos) / pos, 10.0) ** 0.5))
     opt = torch.optim.AdamW(model.parameters(), lr=2e-3, weight_decay=1e-4)
