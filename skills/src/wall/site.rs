@@ -190,6 +190,23 @@ fn act(e: ActError) -> String {
 /// is good to about a centimetre.
 const JAW_DEPTH_ALLOWED: f64 = 0.04;
 
+/// The stone's lowest point at `pose`.
+fn bottom_at(stone: &cairn_drivers::stone::Stone, pose: &Pose) -> f64 {
+    stone.mesh().vertices().iter().map(|v| (pose * v).z).fold(f64::INFINITY, f64::min)
+}
+
+/// How far below `floor` the `jaws` reach, past [`JAW_DEPTH_ALLOWED`], with the stone held at
+/// `t_tcp_stone` brought to `target` (the grasp frame is the TCP frame); `None` above that.
+fn jaws_below(
+    jaws: &crate::grasp::gripper::GripperModel,
+    t_tcp_stone: &Pose,
+    target: &Pose,
+    floor: f64,
+) -> Option<f64> {
+    let depth = floor - jaws.lowest(&(target * t_tcp_stone.inverse())) - JAW_DEPTH_ALLOWED;
+    (depth > 0.0).then_some(depth)
+}
+
 /// How far the held stone reaches below the TCP with the tool at orientation `r` (negative:
 /// the stone's lowest point in the TCP-centred world-aligned frame).
 fn lowest(stone: &cairn_drivers::stone::Stone, held: &Held, r: &nalgebra::UnitQuaternion<f64>) -> f64 {
@@ -711,12 +728,16 @@ impl Site {
             self.set_down(&id, &held, &stone, c)?;
             Err(format!("placement not executed ({why}); the stone was set down"))
         };
-        if let Some(depth) = self.jaws_under_seat(&held, &grasps.target, &stone) {
-            return out_of_wall(format!(
-                "as the stone sits in the jaws, they would reach {:.0} mm below it at its seat and meet what it \
-                 rests on first",
-                depth * 1e3
-            ));
+        // A flip drops the stone from where the jaws clear the zone's ground, and its grasp
+        // may hold the stone with a jaw below it there: the floor is the ground. Elsewhere it
+        // is the stone's own bottom at the seat (all 9 flips set down over seeds 1–12 failed
+        // on the seat's rule before, their jaws as planned in the air at the release).
+        let (floor, at) = match grasps.kind {
+            AttemptKind::Flip => (Some(self.scene().ground), "into the ground at the release"),
+            _ => (None, "below it at its seat and meet what it rests on first"),
+        };
+        if let Some(depth) = self.jaws_under_seat(&held, &grasps.target, &stone, floor) {
+            return out_of_wall(format!("as the stone sits in the jaws, they would reach {:.0} mm {at}", depth * 1e3));
         }
         let hm = self.scene().height_map();
         match self.excavator.carry_to_pre_place(&held, &grasps.target, grasps.placement, &hm, held.carry(&stone), c) {
@@ -729,21 +750,25 @@ impl Site {
         }
     }
 
-    /// How far below the stone's bottom at `target` the jaws would reach, as the stone sits
-    /// in them now, past [`JAW_DEPTH_ALLOWED`] (m); `None` when they stay above that. The
+    /// How far below `floor` (the stone's bottom at `target` when `None`) the jaws would
+    /// reach, as the stone sits in them now, past [`JAW_DEPTH_ALLOWED`] (m); `None` when they
+    /// stay above that. The
     /// grasp was checked as planned; an in-hand refinement that finds the stone elsewhere in
     /// the jaws moves the jaws at the seat with it (seed 2: found 22 cm from its plan in the
     /// jaws, a stone set down with a jaw on the ground beside it hung off its seat, and
     /// toppled when let go).
-    fn jaws_under_seat(&self, held: &Held, target: &Pose, stone: &cairn_drivers::stone::Stone) -> Option<f64> {
+    fn jaws_under_seat(
+        &self,
+        held: &Held,
+        target: &Pose,
+        stone: &cairn_drivers::stone::Stone,
+        floor: Option<f64>,
+    ) -> Option<f64> {
         let g = &self.excavator.machine.gripper;
         let opening = self.excavator.client.gripper().map_or(held.closed_opening, |s| s.opening);
         let jaws = crate::grasp::gripper::GripperModel::new(g, opening.clamp(0.0, g.max_aperture.value)).ok()?;
-        // The grasp frame is the TCP frame.
-        let lowest_jaw = jaws.lowest(&(target * held.t_tcp_stone.inverse()));
-        let bottom = stone.mesh().vertices().iter().map(|v| (target * v).z).fold(f64::INFINITY, f64::min);
-        let depth = bottom - lowest_jaw - JAW_DEPTH_ALLOWED;
-        (depth > 0.0).then_some(depth)
+        let floor = floor.unwrap_or_else(|| bottom_at(stone, target));
+        jaws_below(&jaws, &held.t_tcp_stone, target, floor)
     }
 
     /// From the pre-place pose: sets the held stone into its target and releases it.
@@ -1086,5 +1111,45 @@ fn flip_grasps_of(r: &Reorientation, f: &FlipGrasp, release: Pose) -> Grasps {
         target: release,
         placement: default_placement(),
         kind: AttemptKind::Flip,
+    }
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+    use crate::grasp::gripper::GripperModel;
+    use cairn_drivers::geometry::Rotation;
+    use cairn_drivers::machine::MachineDescription;
+
+    /// A 0.6 m cube held from the side, the approach horizontal, the TCP 0.15 m below its
+    /// centre: the jaws (0.6 m wide) reach below its bottom.
+    fn side_grasp() -> (GripperModel, Pose, cairn_drivers::stone::Stone) {
+        let g = MachineDescription::heap().unwrap().gripper;
+        let jaws = GripperModel::new(&g, 0.7).unwrap();
+        let (stone, _) = cairn_drivers::stone::Stone::from_mesh(
+            "c".parse().unwrap(),
+            cairn_drivers::mesh::box_mesh([0.6; 3]),
+            2700.0,
+        )
+        .unwrap();
+        // Grasp frame: approach x along world x, closing y along world y.
+        let t_stone_tcp = Pose::from_parts(nalgebra::Translation3::new(-0.2, 0.0, -0.15), Rotation::identity());
+        (jaws, t_stone_tcp.inverse(), stone)
+    }
+
+    #[test]
+    fn jaws_below_the_stone_are_refused_at_a_seat_and_allowed_at_a_raised_release() {
+        let (jaws, t_tcp_stone, stone) = side_grasp();
+        let on_ground = Pose::translation(0.0, 0.0, 0.3);
+        let reach = bottom_at(&stone, &on_ground) - jaws.lowest(&(on_ground * t_tcp_stone.inverse()));
+        assert!(reach > JAW_DEPTH_ALLOWED, "the jaws reach {reach} m below the cube");
+        // Set on the ground (a seat, or the floor of the zone at once): the jaws meet it.
+        let depth = jaws_below(&jaws, &t_tcp_stone, &on_ground, bottom_at(&stone, &on_ground)).unwrap();
+        assert!((depth - (reach - JAW_DEPTH_ALLOWED)).abs() < 1e-9);
+        // Dropped from high enough that the jaws clear the ground: a flip's release.
+        let raised = Pose::translation(0.0, 0.0, reach) * on_ground;
+        assert_eq!(jaws_below(&jaws, &t_tcp_stone, &raised, 0.0), None);
+        // The seat's rule at that height would still refuse it (9 flips of seeds 1–12).
+        assert!(jaws_below(&jaws, &t_tcp_stone, &raised, bottom_at(&stone, &raised)).is_some());
     }
 }
