@@ -515,6 +515,31 @@ impl Excavator {
     /// A stone that has met no seat by then is lowered `seek_depth` further; one the seat
     /// still does not bear is not released: [`ActError::NoSeat`], the stone still held.
     pub fn set_in_place(&self, held: &Held, t_world_place: &Pose, cancelled: Cancelled<'_>) -> Result<f64, ActError> {
+        self.lower_and_release(held, t_world_place, true, cancelled)
+    }
+
+    /// A flip's release: lowered as [`Excavator::set_in_place`] lowers, but let go where the
+    /// descent ends whether or not anything bears the stone. The flip's release is raised
+    /// until the jaws clear the ground, and the stone drops the rest of the way into its
+    /// intermediate pose; held for want of a seat there, every flip of seeds 1–12 that came
+    /// to its release was set down elsewhere.
+    pub fn release_in_air(
+        &self,
+        held: &Held,
+        t_world_release: &Pose,
+        cancelled: Cancelled<'_>,
+    ) -> Result<f64, ActError> {
+        self.lower_and_release(held, t_world_release, false, cancelled)
+    }
+
+    /// The set-down of [`Excavator::set_in_place`]; with `seat` false, without the seek.
+    fn lower_and_release(
+        &self,
+        held: &Held,
+        t_world_place: &Pose,
+        seat: bool,
+        cancelled: Cancelled<'_>,
+    ) -> Result<f64, ActError> {
         let (hover, end) = self.set_down_path(held, t_world_place);
         let seated =
             || self.client.gripper().is_some_and(|g| g.load < self.params.seated_load_share * held.expected_load);
@@ -553,7 +578,7 @@ impl Excavator {
             tracing::debug!("the stone slid off what it met: on down");
             met = false;
         }
-        if !seated() {
+        if seat && !seated() {
             // Nothing bore it down to `overshoot` past its place: lower, guarded, a little
             // further, and give it up there if still nothing does.
             let deeper = Pose::translation(0.0, 0.0, -self.params.seek_depth) * end;

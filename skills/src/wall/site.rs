@@ -774,7 +774,11 @@ impl Site {
     /// From the pre-place pose: sets the held stone into its target and releases it.
     pub fn place(&self, c: Cancelled<'_>) -> Result<(), String> {
         let Some((id, held, grasps)) = lock(&self.held).clone() else { return Err("nothing is held".into()) };
-        match self.excavator.set_in_place(&held, &grasps.target, c) {
+        let set = match grasps.kind {
+            AttemptKind::Flip => self.excavator.release_in_air(&held, &grasps.target, c),
+            _ => self.excavator.set_in_place(&held, &grasps.target, c),
+        };
+        match set {
             Ok(time) => {
                 lock(&self.tally).machine_time.place += time;
                 *lock(&self.held) = None;
