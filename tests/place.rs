@@ -82,3 +82,23 @@ fn a_stone_is_not_let_go_where_nothing_bears_it_and_is_where_the_ground_does() {
     let d = (now.translation.vector - on_ground.translation.vector).norm();
     assert!(d < 0.05 && now.rotation.angle_to(&on_ground.rotation) < 3f64.to_radians(), "{d:.3} m off");
 }
+
+#[test]
+fn a_flip_lets_its_stone_go_above_the_ground_and_it_drops_there() {
+    let (_driver, _ds, ex, truth) = site("place-b");
+    let held = pick(&ex);
+    let never = || false;
+    let weight = held.expected_load;
+    // A flip's release, raised 0.15 m: nothing bears the stone, and it is let go all the same.
+    let (_, on_ground) = block();
+    let raised = Pose::translation(0.0, 0.0, 0.15) * on_ground;
+    ex.release_in_air(&held, &raised, &never).unwrap();
+    let g = ex.client.gripper().unwrap();
+    assert!(g.load < 0.05 * weight, "released: load {:.0} N", g.load);
+    std::thread::sleep(Duration::from_millis(500));
+    let (now, in_jaws) = truth.pose("blk").unwrap();
+    assert!(!in_jaws);
+    // Dropped flat onto the ground under its release.
+    let d = (now.translation.vector - on_ground.translation.vector).norm();
+    assert!(d < 0.08 && now.rotation.angle_to(&on_ground.rotation) < 5f64.to_radians(), "{d:.3} m off");
+}
