@@ -19,13 +19,14 @@
 //! Seeds: `CAIRN_SEEDS=A-B` (default 2–13); samples: `CAIRN_SAMPLES=N` (default 2000).
 
 use cairn_drivers::format::scenario::Terrain;
+use cairn_drivers::geometry::Pose;
 use cairn_drivers::machine::MachineDescription;
 use cairn_drivers::scene::{SceneParams, generate};
 use cairn_skills::grasp::case::case_from_scene;
 use cairn_skills::grasp::detect::DetectParams;
 use cairn_skills::grasp::plan::PlanParams;
 use cairn_skills::physics::{SettleParams, settle};
-use cairn_skills::reorient::{ReorientParams, StonePlan, plan_stone};
+use cairn_skills::reorient::{ReorientParams, StonePlan, plan_stone, replan_flip};
 
 fn seeds() -> std::ops::RangeInclusive<u64> {
     let s = std::env::var("CAIRN_SEEDS").unwrap_or_else(|_| "2-13".into());
@@ -80,6 +81,21 @@ fn stones_that_cannot_be_placed_directly_are_reoriented_into_stable_poses() {
                     );
                     unstable.push(seed);
                     continue;
+                }
+                // Planned again where the stone lies in the zone (here: just where the plan
+                // set it down), the flip's release is raised only as far as the new grasp
+                // needs, not on top of the plan's own raise.
+                if r.flip.is_some() {
+                    let bottom = |pose: &Pose| {
+                        case.stone.mesh().vertices().iter().map(|v| (pose * v).z).fold(f64::INFINITY, f64::min)
+                    };
+                    if let Ok((_, release)) = replan_flip(&case.stone, &r.zone, &r, &m, &p) {
+                        let over = bottom(&release) - bottom(&r.zone) - p.drop_height;
+                        assert!(
+                            (-1e-6..=0.5 + 1e-6).contains(&over),
+                            "seed {seed}: the replanned release is {over} m up"
+                        );
+                    }
                 }
                 reoriented += 1;
                 eprintln!(

@@ -461,10 +461,14 @@ pub fn replan_flip(
     let detected = AtPlace::plan(stone, zone_pose, &zone.cloud, &[], Some(-Vector::z()), &machine.gripper, &p.grasp)
         .map_err(|e| e.to_string())?
         .detected_in_stone();
+    // The plan's release was raised for the plan's flip grasp: lowered again to `drop_height`
+    // over the ground, then raised for the grasp planned here.
+    let bottom = stone.mesh().vertices().iter().map(|v| (plan.release * v).z).fold(f64::INFINITY, f64::min);
+    let release = Pose::translation(0.0, 0.0, ground_z + p.drop_height - bottom) * plan.release;
     let mut last = String::new();
     for a in [axis, -axis] {
-        match flip_grasp(stone, zone_pose, &plan.release, &a, &zone, &detected, &ik, machine, p) {
-            Ok((f, raise)) => return Ok((f, Pose::translation(0.0, 0.0, raise) * plan.release)),
+        match flip_grasp(stone, zone_pose, &release, &a, &zone, &detected, &ik, machine, p) {
+            Ok((f, raise)) => return Ok((f, Pose::translation(0.0, 0.0, raise) * release)),
             Err(e) => last = e,
         }
     }
