@@ -392,10 +392,21 @@ impl MotionPlanner {
         let p = &self.params;
         let start = self.tcp(q0)?;
         let approach = along.and_then(|a| a.try_normalize(1e-9)).unwrap_or(target.rotation * Vector::x());
-        let pre = Pose::from_parts((target.translation.vector - approach * p.pre_distance).into(), target.rotation);
         let q_target = self.solve_near(target, q0, symmetric, "the target")?;
         let t_target = self.tcp(&q_target)?; // the orientation chosen (maybe turned half a turn)
-        let pre = Pose::from_parts(pre.translation, t_target.rotation);
+        // The full pre-distance back along the arrival where the arm holds the tool there,
+        // else half or a quarter of it: close in to the machine a pre-pose high over the
+        // target is out of reach (a carry to the flipping zone, 3.5 m out, arrives at a
+        // pre-place pose of its own; 0.6 m over that the dipper would have to fold past its
+        // limit: 12 carries to the zone over seeds 1–12 failed so).
+        let pre_at = |f: f64| {
+            Pose::from_parts((target.translation.vector - approach * p.pre_distance * f).into(), t_target.rotation)
+        };
+        let pre = [1.0, 0.5, 0.25]
+            .into_iter()
+            .map(pre_at)
+            .find(|pre| self.solve_near(pre, &q_target, false, "the pre-pose").is_ok())
+            .unwrap_or_else(|| pre_at(1.0));
         let top = |a: &Pose| map.top(a.translation.x, a.translation.y, carry.radius);
         let floor = [start, pre].iter().map(top).fold(f64::NEG_INFINITY, f64::max).max(transit_floor(
             map,
@@ -404,6 +415,8 @@ impl MotionPlanner {
             carry.radius,
         )) + carry.below;
         let least = pre.translation.z.max(floor + p.clearance / 2.0);
+        // Over the pre-pose itself only what lies there need be cleared.
+        let near_pre = pre.translation.z.max(top(&pre) + carry.below + p.clearance / 2.0);
         // The full clearance when the arm reaches that high there, else lower, down to half;
         // then higher (a joint-space transit sags between its ends: over a wall, more
         // clearance clears it).
@@ -416,7 +429,7 @@ impl MotionPlanner {
             // the map, the same transit that much higher.
             let mut z = transit_z;
             for _ in 0..3 {
-                match self.via_at(q0, &start, &pre, &t_target, z, map, carry) {
+                match self.via_at(q0, &start, &pre, &t_target, z, near_pre, map, carry) {
                     Ok(t) => return Ok(t),
                     Err(e) => {
                         let deeper = match e {
@@ -444,6 +457,12 @@ impl MotionPlanner {
         Err(first_err.unwrap_or(MotionError::Kinematics("no transit height".into())))
     }
 
+    /// [`MotionPlanner::via`] at one transit height: up to `transit_z`, across to above the
+    /// pre-pose, down to it and in. Where the arm cannot hold the tool above the pre-pose that
+    /// high (far out, or close in), the transit ends lower over it, in 0.25 m steps down to
+    /// `near_pre`, and sinks on its way there (the samples are checked against the map): a
+    /// stone carried to the flipping zone over the wall failed its transit on the dipper's
+    /// limit 11 times over seeds 1–12.
     #[allow(clippy::too_many_arguments)]
     fn via_at(
         &self,
@@ -452,6 +471,7 @@ impl MotionPlanner {
         pre: &Pose,
         t_target: &Pose,
         transit_z: f64,
+        near_pre: f64,
         map: &HeightMap,
         carry: Load,
     ) -> Result<Trajectory, MotionError> {
@@ -462,21 +482,35 @@ impl MotionPlanner {
             q = seg.end().cloned().unwrap_or(q);
             traj = traj.then(seg);
         }
-        let above = Pose::from_parts(
-            nalgebra::Translation3::new(pre.translation.x, pre.translation.y, transit_z.max(pre.translation.z)),
-            t_target.rotation,
-        );
+        let high = transit_z.max(pre.translation.z);
+        let heights = std::iter::successors(Some(high - 0.25), |z| Some(z - 0.25))
+            .take_while(|z| *z > near_pre)
+            .chain((near_pre < high).then_some(near_pre));
+        let heights = std::iter::once(high).chain(heights);
         // Above the pre-pose with the approach's orientation, or, where the arm cannot hold
         // that so high, pointing straight down (the descent turns it).
-        let q_above = match self.solve_near(&above, &q, false, "the transit") {
-            Ok(q) => q,
-            Err(e) => {
-                let closing = t_target.rotation * Vector::y();
-                let down = crate::kinematics::tool_pose(Point::from(above.translation.vector), -Vector::z(), closing)
-                    .ok_or(e.clone())?;
-                self.solve_near(&down, &q, true, "the transit").map_err(|_| e)?
-            }
+        let over = |z: f64| {
+            let above = Pose::from_parts(
+                nalgebra::Translation3::new(pre.translation.x, pre.translation.y, z),
+                t_target.rotation,
+            );
+            let q_above = match self.solve_near(&above, &q, false, "the transit") {
+                Ok(q) => q,
+                Err(e) => {
+                    let closing = t_target.rotation * Vector::y();
+                    let down =
+                        crate::kinematics::tool_pose(Point::from(above.translation.vector), -Vector::z(), closing)
+                            .ok_or(e.clone())?;
+                    self.solve_near(&down, &q, true, "the transit").map_err(|_| e)?
+                }
+            };
+            Ok::<_, MotionError>((above, q_above))
         };
+        let mut first = None;
+        let (above, q_above) = heights
+            .map(over)
+            .find_map(|r| r.map_err(|e| first.get_or_insert(e).clone()).ok())
+            .ok_or_else(|| first.unwrap_or_else(|| MotionError::Kinematics("no transit height".into())))?;
         let transit = self.time(&[q.clone(), q_above.clone()]);
         self.check(&transit, map, carry, "the transit")?;
         traj = traj.then(transit);
@@ -728,6 +762,57 @@ mod tests {
             p.tcp_samples(&traj).unwrap().into_iter().filter(|t| (t.xy() - mid.xy()).norm() < 0.5).collect();
         assert!(!over.is_empty(), "the transit passes over the stone");
         assert!(over.iter().all(|t| t.z > top + Load::EMPTY.below), "{over:?}");
+    }
+
+    #[test]
+    fn a_transit_too_high_to_hold_over_a_far_target_ends_lower_over_it() {
+        let (_, p) = planner();
+        let at = |r: f64, z: f64| down_at(r, 0.0, z);
+        let q0 = p.solve_near(&at(4.0, 2.6), &cairn_drivers::sim::carry_pose(), true, "t").unwrap();
+        // A column 2.1 m high just past the start, under the straight line out to the target.
+        let mut pts: Vec<Point> = (-40..=40)
+            .flat_map(|i| (-40..=40).map(move |j| Point::new(i as f64 * 0.25, j as f64 * 0.25, 0.0)))
+            .collect();
+        pts.extend((-2..=2).flat_map(|i| (-2..=2).map(move |j| Point::new(4.6 + i as f64 * 0.1, j as f64 * 0.1, 2.1))));
+        let map = HeightMap::new(&pts, 0.25);
+        // The transit over it runs at least 2.35 m high; the farthest target out whose
+        // pre-pose (0.6 m up) the arm cannot hold that high.
+        let held = |pose: &Pose| p.solve_near(pose, &q0, true, "t").is_ok();
+        let r = (0..60)
+            .map(|k| 4.5 + k as f64 * 0.1)
+            .filter(|r| held(&at(*r, 1.1)) && !held(&at(*r, 2.35)) && held(&at(*r, 0.5)))
+            .last()
+            .expect("a target beyond the high transit's reach");
+        let target = at(r, 0.5);
+        let traj = p.via(&q0, &target, None, &map, Load::EMPTY, true).unwrap();
+        let end = p.tcp(traj.end().unwrap()).unwrap();
+        assert!((end.translation.vector - target.translation.vector).norm() < 1e-3);
+        // Over the column it stays clear of it.
+        let over: Vec<Vector> = p
+            .tcp_samples(&traj)
+            .unwrap()
+            .into_iter()
+            .filter(|t| (t.xy() - Vector::new(4.2, 0.0, 0.0).xy()).norm() < 0.3)
+            .collect();
+        assert!(!over.is_empty() && over.iter().all(|t| t.z > 2.1), "{over:?}");
+    }
+
+    #[test]
+    fn close_in_the_arrival_is_shortened_to_a_pre_pose_the_arm_can_hold() {
+        let (_, p) = planner();
+        let q0 = cairn_drivers::sim::carry_pose();
+        let ground: Vec<Point> =
+            (-30..=30).flat_map(|i| (-30..=30).map(move |j| Point::new(i as f64 * 0.3, j as f64 * 0.3, 0.0))).collect();
+        let map = HeightMap::new(&ground, 0.25);
+        // 3.5 m out, pointing down: 0.4 m below the highest the arm holds the tool there, so
+        // the full pre-distance (0.6 m) over it is out of reach and half of it is not.
+        let held = |z: f64| p.solve_near(&down_at(3.5, 0.0, z), &q0, true, "t").is_ok();
+        let top = (0..80).map(|k| 0.5 + k as f64 * 0.025).take_while(|z| held(*z)).last().unwrap();
+        let target = down_at(3.5, 0.0, top - 0.4);
+        assert!(held(top - 0.1) && !held(top - 0.4 + p.params.pre_distance));
+        let traj = p.via(&q0, &target, None, &map, Load::EMPTY, true).unwrap();
+        let end = p.tcp(traj.end().unwrap()).unwrap();
+        assert!((end.translation.vector - target.translation.vector).norm() < 1e-3);
     }
 
     #[test]
