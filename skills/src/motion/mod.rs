@@ -780,8 +780,7 @@ mod tests {
         let held = |pose: &Pose| p.solve_near(pose, &q0, true, "t").is_ok();
         let r = (0..60)
             .map(|k| 4.5 + k as f64 * 0.1)
-            .filter(|r| held(&at(*r, 1.1)) && !held(&at(*r, 2.35)) && held(&at(*r, 0.5)))
-            .last()
+            .rfind(|r| held(&at(*r, 1.1)) && !held(&at(*r, 2.35)) && held(&at(*r, 0.5)))
             .expect("a target beyond the high transit's reach");
         let target = at(r, 0.5);
         let traj = p.via(&q0, &target, None, &map, Load::EMPTY, true).unwrap();
