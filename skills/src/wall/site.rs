@@ -752,11 +752,10 @@ impl Site {
 
     /// How far below `floor` (the stone's bottom at `target` when `None`) the jaws would
     /// reach, as the stone sits in them now, past [`JAW_DEPTH_ALLOWED`] (m); `None` when they
-    /// stay above that. The
-    /// grasp was checked as planned; an in-hand refinement that finds the stone elsewhere in
-    /// the jaws moves the jaws at the seat with it (seed 2: found 22 cm from its plan in the
-    /// jaws, a stone set down with a jaw on the ground beside it hung off its seat, and
-    /// toppled when let go).
+    /// stay above that. The grasp was checked as planned; an in-hand refinement that finds the
+    /// stone elsewhere in the jaws moves the jaws at the seat with it (seed 2: found 22 cm from
+    /// its plan in the jaws, a stone set down with a jaw on the ground beside it hung off its
+    /// seat, and toppled when let go).
     fn jaws_under_seat(
         &self,
         held: &Held,
