@@ -460,9 +460,8 @@ impl MotionPlanner {
     /// [`MotionPlanner::via`] at one transit height: up to `transit_z`, across to above the
     /// pre-pose, down to it and in. Where the arm cannot hold the tool above the pre-pose that
     /// high (far out, or close in), the transit ends lower over it, in 0.25 m steps down to
-    /// `near_pre`, and sinks on its way there (the samples are checked against the map): a
-    /// stone carried to the flipping zone over the wall failed its transit on the dipper's
-    /// limit 11 times over seeds 1–12.
+    /// `near_pre`, and sinks on its way there (the samples are checked against the map; test
+    /// `a_transit_too_high_to_hold_over_a_far_target_ends_lower_over_it`).
     #[allow(clippy::too_many_arguments)]
     fn via_at(
         &self,
