@@ -602,8 +602,9 @@ fn at_rest<'a>(built: &[(&'a Stone, Pose)], ground: f64, p: &SettleParams) -> Ve
 
 /// A new desired pose for a stone whose planned place the wall as built no longer offers (a
 /// stone under it was never placed, or lies elsewhere): the stone, in its planned orientation
-/// and in the one it lies in now (`current`, when known: a rest on flat ground, so a seat
-/// where a ground stone is missing, and one it needs no turning over for), each also turned by
+/// in the one it lies in now (`current`, when known: a rest on flat ground, so a seat
+/// where a ground stone is missing, and one it needs no turning over for) and lying flat (its
+/// shortest axis up: the steadiest on the ground), each also turned by
 /// eighths of a turn about the vertical, dropped over spots every `step` metres along
 /// the footprint onto the ground and the `built` stones; of the spots where it comes to rest on
 /// the centre line without sliding far, the lowest (the wall fills up course by course), then
@@ -625,43 +626,76 @@ pub fn replan_on(
     let step = 0.25;
     let n = (fp.length / step).floor() as usize;
     let planned_u = (planned.translation.vector - origin).dot(&along);
-    let mut tries: Vec<(Rotation, f64)> = Vec::new();
-    let bases = std::iter::once(planned.rotation).chain(current.map(|c| c.rotation));
-    for (base, turn) in bases.flat_map(|b| [0.0, 1.0, 2.0, 3.0].map(|k| (b, k * std::f64::consts::FRAC_PI_4))) {
+    // Each try: the orientation's index, the orientation, the spot along the wall.
+    let mut tries: Vec<(usize, Rotation, f64)> = Vec::new();
+    let bases = [Some(planned.rotation), current.map(|c| c.rotation), Some(lying_flat(stone, fp.heading))];
+    let bases: Vec<Rotation> = bases.into_iter().flatten().collect();
+    let last_resort = bases.len() - 1;
+    let turned = bases.into_iter().flat_map(|b| [0.0, 1.0, 2.0, 3.0].map(|k| (b, k * std::f64::consts::FRAC_PI_4)));
+    for (i, (base, turn)) in turned.enumerate() {
         let r = Rotation::from_axis_angle(&Vector::z_axis(), turn) * base;
         let (lo, hi) = range_along(stone, &r, &along);
-        tries.extend((0..=n).map(|k| k as f64 * step).filter(|u| u + lo >= 0.0 && u + hi <= fp.length).map(|u| (r, u)));
+        tries.extend(
+            (0..=n).map(|k| k as f64 * step).filter(|u| u + lo >= 0.0 && u + hi <= fp.length).map(|u| (i, r, u)),
+        );
     }
     // The drops are independent: one core each.
     let dropped = crate::parallel::par_chunks(tries.len(), 1, |range| {
         range
             .filter_map(|i| {
-                let (r, u) = &tries[i];
+                let (o, r, u) = &tries[i];
                 let settled = drop_onto(stone, r, &(origin + along * *u), built, ground, &p.settle).ok()?;
                 let line = on_line(stone, &settled.pose, &origin, &along);
                 let inside = line.span.0 >= -0.05 && line.span.1 <= fp.length + 0.05;
-                (line.offset <= p.max_offset && settled.travel <= 0.5 && inside).then_some((
-                    settled.pose.translation.z,
-                    (line.u - planned_u).abs(),
-                    settled.pose,
-                ))
+                (line.offset <= p.max_offset && settled.travel <= 0.5 && inside).then_some(Spot {
+                    height: settled.pose.translation.z,
+                    from_plan: (line.u - planned_u).abs(),
+                    orientation: *o,
+                    last_resort: *o / 4 == last_resort,
+                    pose: settled.pose,
+                })
             })
             .collect::<Vec<_>>()
     });
-    let mut spots: Vec<(f64, f64, Pose)> = dropped.into_iter().flatten().collect();
-    // The lowest (within 5 cm), then the nearest its plan; of the first few, one that stands
-    // with its neighbours free (see `as_built`).
-    let better = |a: &(f64, f64, Pose), b: &(f64, f64, Pose)| a.0 < b.0 - 0.05 || (a.0 < b.0 + 0.05 && a.1 < b.1);
+    let mut spots: Vec<Spot> = dropped.into_iter().flatten().collect();
+    // Lying flat only where no other orientation stands (it is the lowest, but mostly one the
+    // stone must be turned over for, and a flip costs more than any spot: lying flat first,
+    // seeds 1–12 moved 42 stones to the flipping zone, not 25, and placed 56, not 61). Then
+    // the lowest (within 5 cm), then the nearest its plan; of the first few, one that stands
+    // with its neighbours free (see `as_built`). An orientation whose rests rock fails at
+    // every spot alike (seed 4's `b006` rolled on the ground at all twelve spots tried, in one
+    // orientation): after two failures its other spots are passed over.
+    let better = |a: &Spot, b: &Spot| {
+        (!a.last_resort && b.last_resort)
+            || (a.last_resort == b.last_resort
+                && (a.height < b.height - 0.05 || (a.height < b.height + 0.05 && a.from_plan < b.from_plan)))
+    };
+    let mut failures = vec![0usize; tries.iter().map(|t| t.0 + 1).max().unwrap_or(0)];
     for _ in 0..12 {
+        spots.retain(|s| failures[s.orientation] < 2);
         let Some(k) = (0..spots.len()).reduce(|b, k| if better(&spots[k], &spots[b]) { k } else { b }) else { break };
-        let (_, _, pose) = spots.swap_remove(k);
-        let rest = rest_on_wall(stone, &pose, built, ground, &p.release, &p.settle);
-        tracing::debug!(stone = stone.id().as_str(), at = ?pose.translation.vector, ok = rest.is_some(), "re-planned spot stands?");
-        if let Some(rest) = rest {
-            return Ok(rest);
+        let spot = spots.swap_remove(k);
+        let rest = rest_on_wall(stone, &spot.pose, built, ground, &p.release, &p.settle);
+        tracing::debug!(stone = stone.id().as_str(), at = ?spot.pose.translation.vector, orientation = spot.orientation, ok = rest.is_some(), "re-planned spot stands?");
+        match rest {
+            Some(rest) => return Ok(rest),
+            None => failures[spot.orientation] += 1,
         }
     }
     Err("no spot in the footprint where it rests and stands on the wall as built".into())
+}
+
+/// A rest of a stone dropped over the footprint, found by [`replan_on`].
+struct Spot {
+    /// Height of its centre, m.
+    height: f64,
+    /// Distance along the wall from its planned place, m.
+    from_plan: f64,
+    /// Which orientation it was dropped in …
+    orientation: usize,
+    /// … and whether that is lying flat, tried where no other stands.
+    last_resort: bool,
+    pose: Pose,
 }
 
 /// The stone's orientation in the wall.
@@ -846,6 +880,25 @@ mod tests {
     }
 
     /// A 3 m footprint of two courses.
+    #[test]
+    fn a_replanned_seat_keeps_the_planned_up_direction_where_it_stands() {
+        // A slab planned on its long edge (0.5 m up): lying flat (0.3 m up) it would rest
+        // lower, but that is a stone turned over; on an empty footprint its own edge stands.
+        let slab = Stone::from_mesh("e".parse().unwrap(), cairn_drivers::mesh::box_mesh([1.0, 0.3, 0.5]), 2700.0)
+            .unwrap()
+            .0;
+        let fp = short_footprint();
+        let planned = Pose::from_parts(
+            nalgebra::Translation3::new(6.0, -1.0, 1.0),
+            Rotation::from_axis_angle(&Vector::z_axis(), fp.heading),
+        );
+        let wp = WallParams { release: ReleaseErrors::STANDS, ..WallParams::default() };
+        let new = replan_on(&slab, &planned, &[], &fp, None, 0.0, &wp).unwrap();
+        let up = new.rotation.inverse() * Vector::z();
+        assert!(up.z.abs() > 0.99, "the slab's own up-direction is kept: {up:?}");
+        assert!((new.translation.z - 0.25).abs() < 0.02, "{new:?}");
+    }
+
     fn short_footprint() -> Footprint {
         Footprint { start: [6.0, -2.0], heading: std::f64::consts::FRAC_PI_2, length: 3.0, courses: 2, ground: 0.0 }
     }
