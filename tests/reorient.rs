@@ -86,9 +86,7 @@ fn stones_that_cannot_be_placed_directly_are_reoriented_into_stable_poses() {
                 // set it down), the flip's release is raised only as far as the new grasp
                 // needs, not on top of the plan's own raise.
                 if r.flip.is_some() {
-                    let bottom = |pose: &Pose| {
-                        case.stone.mesh().vertices().iter().map(|v| (pose * v).z).fold(f64::INFINITY, f64::min)
-                    };
+                    let bottom = |pose: &Pose| case.stone.lowest_at(pose);
                     if let Ok((_, release)) = replan_flip(&case.stone, &r.zone, &r, &m, &p) {
                         let over = bottom(&release) - bottom(&r.zone) - p.drop_height;
                         assert!(

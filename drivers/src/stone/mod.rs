@@ -141,6 +141,11 @@ impl Stone {
     pub fn bounding_radius(&self) -> f64 {
         self.mesh.vertices().iter().map(|p| p.coords.norm()).fold(0.0, f64::max)
     }
+
+    /// The height of its lowest vertex with the stone at `pose` (`T_world_stone`), m.
+    pub fn lowest_at(&self, pose: &crate::geometry::Pose) -> f64 {
+        self.mesh.vertices().iter().map(|v| (pose * v).z).fold(f64::INFINITY, f64::min)
+    }
 }
 
 #[cfg(test)]

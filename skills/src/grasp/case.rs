@@ -47,7 +47,7 @@ impl GraspCase {
 
     /// The ground height at the desired pose (the lowest point of the stone there).
     pub fn place_ground(&self) -> f64 {
-        self.stone.mesh().vertices().iter().map(|v| (self.place * v).z).fold(f64::INFINITY, f64::min)
+        self.stone.lowest_at(&self.place)
     }
 
     /// Plans grasps for this case with gripper `g`.
@@ -179,7 +179,7 @@ mod tests {
             let (n0, n1) = y_range(s, p);
             assert!(n0 >= t1 + 0.05 - 1e-9 || n1 <= t0 - 0.05 + 1e-9, "{n0}..{n1} vs {t0}..{t1}");
         }
-        let low = c2.stone.mesh().vertices().iter().map(|v| (c2.pick * v).z).fold(f64::INFINITY, f64::min);
+        let low = c2.stone.lowest_at(&c2.pick);
         assert!(low.abs() < 1e-9);
     }
 }

@@ -252,7 +252,7 @@ mod tests {
     use nalgebra::UnitQuaternion;
 
     fn lowest(stone: &Stone, pose: &Pose) -> f64 {
-        stone.mesh().vertices().iter().map(|v| (pose * v).z).fold(f64::INFINITY, f64::min)
+        stone.lowest_at(pose)
     }
 
     #[test]

@@ -208,7 +208,7 @@ pub fn plan_stone(case: &GraspCase, machine: &MachineDescription, p: &ReorientPa
     }
     nominals.sort_by(|a, b| flip_of(a).total_cmp(&flip_of(b)));
     // The zone: the stone set down there as it lies at the pick.
-    let ground_z = case.stone.mesh().vertices().iter().map(|v| (case.pick * v).z).fold(f64::INFINITY, f64::min);
+    let ground_z = case.stone.lowest_at(&case.pick);
     let fz = &machine.flipping_zone;
     let centre = Point::new(fz.center[0], fz.center[1], ground_z);
     let zone = Zone { centre, ground_z, cloud: ground_grid(centre.x, centre.y, ground_z, 2.2, 0.02) };
@@ -451,7 +451,7 @@ pub fn replan_flip(
     p: &ReorientParams,
 ) -> Result<(FlipGrasp, Pose), String> {
     let ik = ArmIk::new(machine).map_err(|e| e.to_string())?;
-    let ground_z = stone.mesh().vertices().iter().map(|v| (zone_pose * v).z).fold(f64::INFINITY, f64::min);
+    let ground_z = stone.lowest_at(zone_pose);
     let fz = &machine.flipping_zone;
     let centre = Point::new(fz.center[0], fz.center[1], ground_z);
     let zone = Zone { centre, ground_z, cloud: ground_grid(centre.x, centre.y, ground_z, 2.2, 0.02) };
@@ -463,7 +463,7 @@ pub fn replan_flip(
         .detected_in_stone();
     // The plan's release was raised for the plan's flip grasp: lowered again to `drop_height`
     // over the ground, then raised for the grasp planned here.
-    let bottom = stone.mesh().vertices().iter().map(|v| (plan.release * v).z).fold(f64::INFINITY, f64::min);
+    let bottom = stone.lowest_at(&plan.release);
     let release = Pose::translation(0.0, 0.0, ground_z + p.drop_height - bottom) * plan.release;
     let mut last = String::new();
     for a in [axis, -axis] {

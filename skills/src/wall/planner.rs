@@ -280,7 +280,7 @@ impl Courses<'_> {
         let c = origin + along * s;
         let settled = drop_onto(stone, r, &c, &self.placed, fp.ground, &p.settle).map_err(|_| 1usize)?;
         let line = on_line(stone, &settled.pose, &origin, &along);
-        let lowest = stone.mesh().vertices().iter().map(|v| (settled.pose * v).z).fold(f64::INFINITY, f64::min);
+        let lowest = stone.lowest_at(&settled.pose);
         // An upper-course stone must rest on the course below, not slide off it.
         if line.offset > p.max_offset || (course > 0 && lowest < fp.ground + 0.15) {
             return Err(2);
@@ -536,7 +536,7 @@ pub fn as_built(
     }
     // A stone on the ground stands alone (see `plan_wall`); the first on an empty site as
     // the plan checked it.
-    let lowest = |pose: &Pose| stone.mesh().vertices().iter().map(|v| (pose * v).z).fold(f64::INFINITY, f64::min);
+    let lowest = |pose: &Pose| stone.lowest_at(pose);
     let on = |pose: &Pose| if lowest(pose) < ground + 0.05 { &[][..] } else { built };
     // Where no stone as built comes within 2 cm of it, the wall as built changes nothing the
     // plan's test of the seat saw: that test stands. (Seed 1's second ground stone, which the
@@ -770,7 +770,7 @@ mod tests {
                 let Ok(seat) = drop_onto(&top, &Rotation::identity(), &c, &[(&base, base_pose)], 0.0, &p) else {
                     continue;
                 };
-                if top.mesh().vertices().iter().map(|v| (seat.pose * v).z).fold(f64::INFINITY, f64::min) < 0.15 {
+                if top.lowest_at(&seat.pose) < 0.15 {
                     continue; // slid off onto the ground
                 }
                 seats += 1;
@@ -884,9 +884,8 @@ mod tests {
     fn a_replanned_seat_keeps_the_planned_up_direction_where_it_stands() {
         // A slab planned on its long edge (0.5 m up): lying flat (0.3 m up) it would rest
         // lower, but that is a stone turned over; on an empty footprint its own edge stands.
-        let slab = Stone::from_mesh("e".parse().unwrap(), cairn_drivers::mesh::box_mesh([1.0, 0.3, 0.5]), 2700.0)
-            .unwrap()
-            .0;
+        let slab =
+            Stone::from_mesh("e".parse().unwrap(), cairn_drivers::mesh::box_mesh([1.0, 0.3, 0.5]), 2700.0).unwrap().0;
         let fp = short_footprint();
         let planned = Pose::from_parts(
             nalgebra::Translation3::new(6.0, -1.0, 1.0),
