@@ -379,10 +379,24 @@ impl SceneModel {
                     .map(|icp| (icp.t_target_source.inverse(), icp.fitness)),
                 None => None,
             };
+            // Else a global alignment. A stone known only to lie loose near the hint (set down,
+            // or dropped by a flip) has its pose chosen as the survey chooses (`plausible`: on
+            // the ground, its top the segment's): one dropped by a flip and identified afresh
+            // was found turned over, 168° off, by the best fit alone.
             let found = found.or_else(|| {
-                localize(&cloud, &model.cloud, &model.index, &LocalizeParams::default())
-                    .ok()
-                    .map(|l| (l.icp.t_target_source.inverse(), l.icp.fitness))
+                let lp = LocalizeParams { refine: if prior.is_none() { 6 } else { 3 }, ..LocalizeParams::default() };
+                let l = localize(&cloud, &model.cloud, &model.index, &lp).ok()?;
+                let score = |pose: &Pose, fit: f64| {
+                    if prior.is_none() { self.plausible(model, pose, &cloud, fit) } else { fit }
+                };
+                std::iter::once(&l.icp)
+                    .chain(l.runner_up.as_ref())
+                    .map(|icp| {
+                        let pose = icp.t_target_source.inverse();
+                        (score(&pose, icp.fitness), pose, icp.fitness)
+                    })
+                    .max_by(|a, b| a.0.total_cmp(&b.0))
+                    .map(|(_, pose, fitness)| (pose, fitness))
             });
             // From a belief, only a pose near it: a neighbour's segment fits a partial view too.
             let near_prior = |pose: &Pose| {
@@ -659,6 +673,50 @@ mod tests {
     }
 
     /// The arm moves over a stone placed since the last scan: the height map holds it.
+    /// A map of `stone` lying at `truth` on flat ground at z = 0, as vertical rays every 2 cm
+    /// see it from above: its top and the ground around it.
+    fn seen_from_above(stone: &Stone, truth: &Pose) -> PointCloud {
+        use cairn_drivers::geometry::convert::{to_glam_point, to_glam_pose, to_glam_vector};
+        use parry3d::query::{Ray, RayCast};
+        let mesh = crate::grasp::closure::ray_mesh(stone.mesh()).unwrap();
+        let (pose, c) = (to_glam_pose(truth), truth.translation.vector);
+        let mut points = Vec::new();
+        for i in -60..=60 {
+            for j in -60..=60 {
+                let (x, y) = (c.x + i as f64 * 0.02, c.y + j as f64 * 0.02);
+                let ray = Ray::new(to_glam_point(&Point::new(x, y, 5.0)), to_glam_vector(&-Vector::z()));
+                let z = mesh.cast_ray(&pose, &ray, 10.0, true).map_or(0.0, |t| 5.0 - t as f64);
+                points.push(Point::new(x, y, z));
+            }
+        }
+        PointCloud { points, ..Default::default() }
+    }
+
+    #[test]
+    fn a_stone_known_only_to_lie_near_a_point_is_found_the_right_way_up() {
+        let b = generate(&BuildParams { stones: 3, ..BuildParams::default() }).unwrap();
+        for k in 0..b.wall.plan.stones.len() {
+            let mut m = SceneModel::new(b.catalog.clone(), b.wall.plan.clone(), PerceptionParams::default());
+            let id = m.plan.stones[k].id.value.clone();
+            let stone = m.stone(&id).unwrap().clone();
+            // Lying flat, and the same turned over (what a flip's drop leaves).
+            for over in [0.0, std::f64::consts::PI] {
+                let r = cairn_drivers::geometry::Rotation::from_axis_angle(&Vector::x_axis(), over)
+                    * cairn_drivers::scene::lying_flat(&stone, 0.4);
+                let lowest = stone.mesh().vertices().iter().map(|v| (r * v).z).fold(f64::INFINITY, f64::min);
+                let truth = Pose::from_parts(nalgebra::Translation3::new(2.0, 3.0, -lowest), r);
+                m.apply(Update::Scanned(seen_from_above(&stone, &truth)));
+                m.apply(Update::SetDown(id.clone(), Some(Point::new(2.1, 3.1, 0.5))));
+                let (found, _) = m.locate(&id, None).unwrap();
+                let (d, a) = (
+                    (found.translation.vector - truth.translation.vector).norm(),
+                    found.rotation.angle_to(&truth.rotation).to_degrees(),
+                );
+                assert!(d < 0.05 && a < 10.0, "stone {k}, turned over by {over}: found {d:.3} m, {a:.0}° off");
+            }
+        }
+    }
+
     #[test]
     fn the_height_map_holds_a_stone_placed_since_the_last_scan() {
         let b = generate(&BuildParams { stones: 2, ..BuildParams::default() }).unwrap();

@@ -190,11 +190,6 @@ fn act(e: ActError) -> String {
 /// is good to about a centimetre.
 const JAW_DEPTH_ALLOWED: f64 = 0.04;
 
-/// The stone's lowest point at `pose`.
-fn bottom_at(stone: &cairn_drivers::stone::Stone, pose: &Pose) -> f64 {
-    stone.mesh().vertices().iter().map(|v| (pose * v).z).fold(f64::INFINITY, f64::min)
-}
-
 /// How far below `floor` the `jaws` reach, past [`JAW_DEPTH_ALLOWED`], with the stone held at
 /// `t_tcp_stone` brought to `target` (the grasp frame is the TCP frame); `None` above that.
 fn jaws_below(
@@ -700,7 +695,7 @@ impl Site {
         let clear = |q: &JointState| {
             self.excavator.motion.tcp(q).is_ok_and(|t| {
                 let at = t * held.t_tcp_stone;
-                let low = stone.mesh().vertices().iter().map(|v| (at * v).z).fold(f64::INFINITY, f64::min);
+                let low = stone.lowest_at(&at);
                 low > hm.top(at.translation.x, at.translation.y, stone.bounding_radius()) + 0.15
             })
         };
@@ -766,7 +761,7 @@ impl Site {
         let g = &self.excavator.machine.gripper;
         let opening = self.excavator.client.gripper().map_or(held.closed_opening, |s| s.opening);
         let jaws = crate::grasp::gripper::GripperModel::new(g, opening.clamp(0.0, g.max_aperture.value)).ok()?;
-        let floor = floor.unwrap_or_else(|| bottom_at(stone, target));
+        let floor = floor.unwrap_or_else(|| stone.lowest_at(target));
         jaws_below(&jaws, &held.t_tcp_stone, target, floor)
     }
 
@@ -785,6 +780,14 @@ impl Site {
                 if grasps.kind == AttemptKind::Placement {
                     lock(&self.tally).close(AttemptOutcome::Released);
                     scene.apply(Update::Placed(id.clone(), grasps.target));
+                } else if grasps.kind == AttemptKind::Flip {
+                    // Let go in the air, it falls and turns its own way: only where it went
+                    // down is known, and the scan that follows identifies it there afresh.
+                    // Believed at its release pose instead, it was localized from there 0.14 to
+                    // 0.8 m or 165° to 175° off in 6 of the 8 flips of two 12-seed runs, and
+                    // none of those stones was placed.
+                    lock(&self.tally).close(AttemptOutcome::Moved);
+                    scene.apply(Update::SetDown(id.clone(), Some(Point::from(grasps.target.translation.vector))));
                 } else {
                     lock(&self.tally).close(AttemptOutcome::Moved);
                     scene.apply(Update::Localized(id.clone(), grasps.target, 0.0));
@@ -1144,15 +1147,15 @@ mod tests {
     fn jaws_below_the_stone_are_refused_at_a_seat_and_allowed_at_a_raised_release() {
         let (jaws, t_tcp_stone, stone) = side_grasp();
         let on_ground = Pose::translation(0.0, 0.0, 0.3);
-        let reach = bottom_at(&stone, &on_ground) - jaws.lowest(&(on_ground * t_tcp_stone.inverse()));
+        let reach = stone.lowest_at(&on_ground) - jaws.lowest(&(on_ground * t_tcp_stone.inverse()));
         assert!(reach > JAW_DEPTH_ALLOWED, "the jaws reach {reach} m below the cube");
         // Set on the ground (a seat, or the floor of the zone at once): the jaws meet it.
-        let depth = jaws_below(&jaws, &t_tcp_stone, &on_ground, bottom_at(&stone, &on_ground)).unwrap();
+        let depth = jaws_below(&jaws, &t_tcp_stone, &on_ground, stone.lowest_at(&on_ground)).unwrap();
         assert!((depth - (reach - JAW_DEPTH_ALLOWED)).abs() < 1e-9);
         // Dropped from high enough that the jaws clear the ground: a flip's release.
         let raised = Pose::translation(0.0, 0.0, reach) * on_ground;
         assert_eq!(jaws_below(&jaws, &t_tcp_stone, &raised, 0.0), None);
         // The seat's rule at that height would still refuse it (9 flips of seeds 1–12).
-        assert!(jaws_below(&jaws, &t_tcp_stone, &raised, bottom_at(&stone, &raised)).is_some());
+        assert!(jaws_below(&jaws, &t_tcp_stone, &raised, stone.lowest_at(&raised)).is_some());
     }
 }
