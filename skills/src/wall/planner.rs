@@ -623,7 +623,7 @@ pub fn replan_on(
     let origin = Vector::new(fp.start[0], fp.start[1], 0.0);
     let rested = at_rest(built, ground, &p.settle);
     let built = &rested[..];
-    let step = 0.25;
+    let step = 0.15;
     let n = (fp.length / step).floor() as usize;
     let planned_u = (planned.translation.vector - origin).dot(&along);
     // Each try: the orientation's index, the orientation, the spot along the wall.
@@ -661,18 +661,18 @@ pub fn replan_on(
     // Lying flat only where no other orientation stands (it is the lowest, but mostly one the
     // stone must be turned over for, and a flip costs more than any spot: lying flat first,
     // seeds 1–12 moved 42 stones to the flipping zone, not 25, and placed 56, not 61). Then
-    // the lowest (within 5 cm), then the nearest its plan; of the first few, one that stands
+    // the lowest (within 5 cm), then the nearest its plan; of the first 36, one that stands
     // with its neighbours free (see `as_built`). An orientation whose rests rock fails at
     // every spot alike (seed 4's `b006` rolled on the ground at all twelve spots tried, in one
-    // orientation): after two failures its other spots are passed over.
+    // orientation): after three failures its other spots are passed over.
     let better = |a: &Spot, b: &Spot| {
         (!a.last_resort && b.last_resort)
             || (a.last_resort == b.last_resort
                 && (a.height < b.height - 0.05 || (a.height < b.height + 0.05 && a.from_plan < b.from_plan)))
     };
     let mut failures = vec![0usize; tries.iter().map(|t| t.0 + 1).max().unwrap_or(0)];
-    for _ in 0..12 {
-        spots.retain(|s| failures[s.orientation] < 2);
+    for _ in 0..36 {
+        spots.retain(|s| failures[s.orientation] < 3);
         let Some(k) = (0..spots.len()).reduce(|b, k| if better(&spots[k], &spots[b]) { k } else { b }) else { break };
         let spot = spots.swap_remove(k);
         let rest = rest_on_wall(stone, &spot.pose, built, ground, &p.release, &p.settle);
