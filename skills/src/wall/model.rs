@@ -672,7 +672,6 @@ mod tests {
         assert_eq!(m.placed_beside(&id, &desired), None, "not beside itself");
     }
 
-    /// The arm moves over a stone placed since the last scan: the height map holds it.
     /// A map of `stone` lying at `truth` on flat ground at z = 0, as vertical rays every 2 cm
     /// see it from above: its top and the ground around it.
     fn seen_from_above(stone: &Stone, truth: &Pose) -> PointCloud {
@@ -717,6 +716,7 @@ mod tests {
         }
     }
 
+    /// The arm moves over a stone placed since the last scan: the height map holds it.
     #[test]
     fn the_height_map_holds_a_stone_placed_since_the_last_scan() {
         let b = generate(&BuildParams { stones: 2, ..BuildParams::default() }).unwrap();

@@ -630,7 +630,7 @@ pub fn replan_on(
     let mut tries: Vec<(usize, Rotation, f64)> = Vec::new();
     let bases = [Some(planned.rotation), current.map(|c| c.rotation), Some(lying_flat(stone, fp.heading))];
     let bases: Vec<Rotation> = bases.into_iter().flatten().collect();
-    let last_resort = bases.len() - 1;
+    let (last_resort, orientations) = (bases.len() - 1, bases.len() * 4);
     let turned = bases.into_iter().flat_map(|b| [0.0, 1.0, 2.0, 3.0].map(|k| (b, k * std::f64::consts::FRAC_PI_4)));
     for (i, (base, turn)) in turned.enumerate() {
         let r = Rotation::from_axis_angle(&Vector::z_axis(), turn) * base;
@@ -670,7 +670,7 @@ pub fn replan_on(
             || (a.last_resort == b.last_resort
                 && (a.height < b.height - 0.05 || (a.height < b.height + 0.05 && a.from_plan < b.from_plan)))
     };
-    let mut failures = vec![0usize; tries.iter().map(|t| t.0 + 1).max().unwrap_or(0)];
+    let mut failures = vec![0usize; orientations];
     for _ in 0..36 {
         spots.retain(|s| failures[s.orientation] < 3);
         let Some(k) = (0..spots.len()).reduce(|b, k| if better(&spots[k], &spots[b]) { k } else { b }) else { break };
@@ -879,7 +879,6 @@ mod tests {
         assert!(kept >= 1, "no stone's current rest forgives a set-down");
     }
 
-    /// A 3 m footprint of two courses.
     #[test]
     fn a_replanned_seat_keeps_the_planned_up_direction_where_it_stands() {
         // A slab planned on its long edge (0.5 m up): lying flat (0.3 m up) it would rest
@@ -898,6 +897,7 @@ mod tests {
         assert!((new.translation.z - 0.25).abs() < 0.02, "{new:?}");
     }
 
+    /// A 3 m footprint of two courses.
     fn short_footprint() -> Footprint {
         Footprint { start: [6.0, -2.0], heading: std::f64::consts::FRAC_PI_2, length: 3.0, courses: 2, ground: 0.0 }
     }

@@ -777,21 +777,21 @@ impl Site {
                 lock(&self.tally).machine_time.place += time;
                 *lock(&self.held) = None;
                 let mut scene = self.scene();
-                if grasps.kind == AttemptKind::Placement {
-                    lock(&self.tally).close(AttemptOutcome::Released);
-                    scene.apply(Update::Placed(id.clone(), grasps.target));
-                } else if grasps.kind == AttemptKind::Flip {
+                let (outcome, update) = match grasps.kind {
+                    AttemptKind::Placement => (AttemptOutcome::Released, Update::Placed(id.clone(), grasps.target)),
                     // Let go in the air, it falls and turns its own way: only where it went
                     // down is known, and the scan that follows identifies it there afresh.
                     // Believed at its release pose instead, it was localized from there 0.14 to
                     // 0.8 m or 165° to 175° off in 6 of the 8 flips of two 12-seed runs, and
                     // none of those stones was placed.
-                    lock(&self.tally).close(AttemptOutcome::Moved);
-                    scene.apply(Update::SetDown(id.clone(), Some(Point::from(grasps.target.translation.vector))));
-                } else {
-                    lock(&self.tally).close(AttemptOutcome::Moved);
-                    scene.apply(Update::Localized(id.clone(), grasps.target, 0.0));
-                }
+                    AttemptKind::Flip => (
+                        AttemptOutcome::Moved,
+                        Update::SetDown(id.clone(), Some(Point::from(grasps.target.translation.vector))),
+                    ),
+                    _ => (AttemptOutcome::Moved, Update::Localized(id.clone(), grasps.target, 0.0)),
+                };
+                lock(&self.tally).close(outcome);
+                scene.apply(update);
                 Ok(())
             }
             Err(e) if e.interrupted() => Err(e.to_string()),
