@@ -17,7 +17,7 @@ use cairn_drivers::stone::procedural::{BoulderParams, boulder};
 use cairn_skills::grasp::centre::{Surroundings, centred};
 use cairn_skills::grasp::detect::{DetectParams, detect};
 use cairn_skills::grasp::hull::{W6, epsilon, hull};
-use cairn_skills::grasp::image::ImageSource;
+use cairn_skills::grasp::image::{ImageSource, TargetCells};
 use cairn_skills::grasp::learned::GraspNet;
 use cairn_skills::grasp::plan::{Classifier, Models, PickSite, PlanParams, plan_grasps};
 use cairn_skills::grasp::scene::{CloudParams, planning_cloud};
@@ -76,7 +76,8 @@ fn bench(c: &mut Criterion) {
         .unwrap_or_else(|e| panic!("{e}"));
     let models = Models::for_hypotheses(&d.kept, &g, params.detect.jaws);
     let index = PointIndex::new(&cloud.target.points).unwrap_or_else(|| panic!("no target points"));
-    let src = ImageSource::for_plan(&cloud, &index, &target, &g);
+    let cells = TargetCells::new(&cloud.target.points).unwrap_or_else(|| panic!("no target points"));
+    let src = ImageSource::for_plan(&cloud, &cells, &target, &g);
     group.bench_function("grasp_images", |b| b.iter(|| black_box(src.batch(&d.kept, |h| models.of(h)))));
     // Centring between the jaws (a plan centres only its force-closed grasps; here every
     // detected one, for a steady figure).

@@ -5,10 +5,9 @@
 
 use super::case::GraspCase;
 use super::detect::detect;
-use super::image::{CHANNELS, EXTRAS, ImageSource, SIDE};
+use super::image::{CHANNELS, EXTRAS, ImageSource, SIDE, TargetCells};
 use super::plan::{GraspError, Models, PlanParams, analytic_verdicts};
 use super::scene::planning_cloud;
-use crate::perception::index::PointIndex;
 use cairn_drivers::machine::GripperDesc;
 use std::io::Write;
 use std::path::Path;
@@ -59,8 +58,8 @@ impl Dataset {
         }
         let models = Models::for_hypotheses(&kept, g, p.detect.jaws);
         let verdicts = analytic_verdicts(&case.stone, &case.place, &kept, &models, g, p)?;
-        let Some(index) = PointIndex::new(&cloud.target.points) else { return Ok(0) };
-        let src = ImageSource::for_plan(&cloud, &index, &case.stone, g);
+        let Some(cells) = TargetCells::new(&cloud.target.points) else { return Ok(0) };
+        let src = ImageSource::for_plan(&cloud, &cells, &case.stone, g);
         let b = src.batch(&kept, |h| models.of(h));
         self.images.extend(b.images);
         self.extras.extend(b.extras);

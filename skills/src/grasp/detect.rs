@@ -722,8 +722,23 @@ impl Context<'_> {
             by_x: Vec::new(),
             turned: Vec::new(),
         };
+        let parts = &self.sweep.parts;
+        let mut beyond = vec![false; self.models.len()];
         for turn in self.turns {
             let rotation = grasp_rotation(&frame, turn);
+            let start_at = |back: f64| {
+                Pose::from_parts(Translation3::from(frame.origin.coords - rotation * Vector::x() * back), rotation)
+            };
+            // Beyond the plane wherever they stop: decided before the cells are turned, and
+            // where every opening is (most orientations on a flat placement), they are not.
+            for ((b, back), (corners, travel)) in beyond.iter_mut().zip(backs).zip(self.corners.iter().zip(travels)) {
+                *b = self.forbidden.is_some_and(|f| f.crossed_throughout(corners, &start_at(*back), *travel));
+            }
+            out.tried += beyond.len();
+            if beyond.iter().all(|b| *b) {
+                out.beyond_plane += beyond.len();
+                continue;
+            }
             o.inv = rotation.inverse().to_rotation_matrix().into_inner();
             // Each cell turned once per orientation; the points of those reaching into the
             // union only when a sweep needs them: the same points as turning every point, a
@@ -741,18 +756,15 @@ impl Context<'_> {
                 o.active.push(Active { cell: near.cell[k], centre: q, points: None });
             }
             let mut sorted = false;
-            let parts = &self.sweep.parts;
-            for ((((m, boxes), back), travel), corners) in
-                self.models.iter().zip(parts).zip(backs).zip(travels).zip(&self.corners)
+            for ((((m, boxes), back), travel), beyond) in
+                self.models.iter().zip(parts).zip(backs).zip(travels).zip(&beyond)
             {
                 let (back, travel) = (*back, *travel);
-                out.tried += 1;
-                let start =
-                    Pose::from_parts(Translation3::from(frame.origin.coords - rotation * Vector::x() * back), rotation);
-                if self.forbidden.is_some_and(|f| f.crossed_throughout(corners, &start, travel)) {
+                if *beyond {
                     out.beyond_plane += 1;
                     continue;
                 }
+                let start = start_at(back);
                 // In the start frame the sample is at x = back. A collision at the start
                 // (most hypotheses end there), or the first contact ahead.
                 if collides_at_start(m, boxes, back, rc, &mut o) {

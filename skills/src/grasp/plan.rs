@@ -8,7 +8,7 @@ use super::centre::{Surroundings, centred};
 use super::closure::{ClosureParams, force_closure, ray_mesh};
 use super::detect::{DetectError, DetectParams, Hypothesis, detect};
 use super::gripper::{GripperModel, Jaws};
-use super::image::ImageSource;
+use super::image::{ImageSource, TargetCells};
 use super::learned::{GraspNet, LearnedError};
 use super::rank::{Costs, RankParams, Tier, costs, rank};
 use super::scene::{CloudError, CloudParams, PlanningCloud, planning_cloud};
@@ -640,8 +640,8 @@ fn learned_probabilities(
     models: &Models,
     g: &GripperDesc,
 ) -> Result<Vec<f32>, GraspError> {
-    let index = PointIndex::new(&cloud.target.points).ok_or(GraspError::Detect(DetectError::NoTarget))?;
-    let src = ImageSource::for_plan(cloud, &index, stone, g);
+    let cells = TargetCells::new(&cloud.target.points).ok_or(GraspError::Detect(DetectError::NoTarget))?;
+    let src = ImageSource::for_plan(cloud, &cells, stone, g);
     Ok(net.probabilities(&src.batch(hypotheses, |h| models.of(h)))?)
 }
 
