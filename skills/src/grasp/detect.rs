@@ -544,13 +544,15 @@ impl Cells {
     /// `all` bucketed by cells of edge `edge`; its first `nt` points are the target's.
     fn new(all: &[Point], nt: usize, edge: f64) -> Option<Self> {
         let key = |p: &Point| [(p.x / edge).floor() as i64, (p.y / edge).floor() as i64, (p.z / edge).floor() as i64];
-        let mut order: Vec<usize> = (0..all.len()).collect();
-        order.sort_by_key(|&i| key(&all[i]));
+        // Keyed once each (keyed in every comparison, the sort was a tenth of detection).
+        let mut keyed: Vec<([i64; 3], usize)> = all.iter().enumerate().map(|(i, p)| (key(p), i)).collect();
+        keyed.sort_unstable();
+        let order: Vec<usize> = keyed.iter().map(|k| k.1).collect();
         let (mut centres, mut ranges) = (Vec::new(), Vec::new());
         let mut start = 0;
         for k in 1..=order.len() {
-            if k == order.len() || key(&all[order[k]]) != key(&all[order[start]]) {
-                let c = key(&all[order[start]]);
+            if k == order.len() || keyed[k].0 != keyed[start].0 {
+                let c = keyed[start].0;
                 centres.push(Point::new(
                     (c[0] as f64 + 0.5) * edge,
                     (c[1] as f64 + 0.5) * edge,
@@ -625,30 +627,40 @@ impl Sweep {
 /// orientation is a straight loop over arrays, the one step of detection that sees every cell.
 struct Near {
     cell: Vec<usize>,
-    x: Vec<f64>,
-    y: Vec<f64>,
-    z: Vec<f64>,
+    /// The centres exactly, …
+    centre: Vec<Vector>,
+    /// … and in single precision, in columns, for the filter (twice the lanes).
+    x: Vec<f32>,
+    y: Vec<f32>,
+    z: Vec<f32>,
 }
+
+/// How much wider the single-precision filter of [`Near::within`] takes its bounds, m: far
+/// more than its rounding (a few metres in `f32` are good to a micrometre), so that it keeps
+/// every cell the exact test keeps.
+const F32_SLACK: f64 = 1e-4;
 
 impl Near {
     fn new(cells: &Cells, near: Vec<usize>, origin: &Point) -> Self {
-        let d: Vec<Vector> = near.iter().map(|&c| cells.centres[c] - origin).collect();
+        let centre: Vec<Vector> = near.iter().map(|&c| cells.centres[c] - origin).collect();
         Near {
-            x: d.iter().map(|v| v.x).collect(),
-            y: d.iter().map(|v| v.y).collect(),
-            z: d.iter().map(|v| v.z).collect(),
+            x: centre.iter().map(|v| v.x as f32).collect(),
+            y: centre.iter().map(|v| v.y as f32).collect(),
+            z: centre.iter().map(|v| v.z as f32).collect(),
+            centre,
             cell: near,
         }
     }
 
-    /// Into `out`, the indices of the cells whose centre, turned by `inv`, lies within `b`.
-    /// (Only indices: writing the turned centre of every cell, kept or not, cost more than
-    /// turning the kept ones again.)
+    /// Into `out`, the indices of the cells whose centre, turned by `inv`, lies within `b`
+    /// (and a few within [`F32_SLACK`] of it). (Only indices: writing the turned centre of
+    /// every cell, kept or not, cost more than turning the kept ones again.)
     fn within(&self, inv: &Matrix3<f64>, b: &[f64; 6], out: &mut Vec<u32>) {
         out.clear();
         out.resize(self.cell.len(), 0);
         let mut n = 0;
-        let r = |k: usize| (inv[(k, 0)], inv[(k, 1)], inv[(k, 2)]);
+        let b: [f32; 6] = std::array::from_fn(|k| (b[k] + if k % 2 == 0 { -F32_SLACK } else { F32_SLACK }) as f32);
+        let r = |k: usize| (inv[(k, 0)] as f32, inv[(k, 1)] as f32, inv[(k, 2)] as f32);
         let ((a0, a1, a2), (b0, b1, b2), (c0, c1, c2)) = (r(0), r(1), r(2));
         for (i, ((x, y), z)) in self.x.iter().zip(&self.y).zip(&self.z).enumerate() {
             let (qx, qy, qz) = (a0 * x + a1 * y + a2 * z, b0 * x + b1 * y + b2 * z, c0 * x + c1 * y + c2 * z);
@@ -749,7 +761,7 @@ impl Context<'_> {
             near.within(&o.inv, &u, &mut inside);
             for &k in &inside {
                 let k = k as usize;
-                let q = o.inv * Vector::new(near.x[k], near.y[k], near.z[k]);
+                let q = o.inv * near.centre[k];
                 if q.x >= st[0] && q.x <= st[1] && q.y >= st[2] && q.y <= st[3] && q.z >= st[4] && q.z <= st[5] {
                     o.at_start.push(o.active.len() as u32);
                 }

@@ -73,13 +73,14 @@ impl TargetCells {
     /// The cells of `points`; `None` when there are none.
     pub fn new(points: &[Point]) -> Option<Self> {
         let key = |p: &Point| [(p.x / CELL).floor() as i64, (p.y / CELL).floor() as i64, (p.z / CELL).floor() as i64];
-        let mut order: Vec<u32> = (0..points.len() as u32).collect();
-        order.sort_by_key(|&i| key(&points[i as usize]));
+        let mut keyed: Vec<([i64; 3], u32)> = points.iter().zip(0..).map(|(p, i)| (key(p), i)).collect();
+        keyed.sort_unstable();
+        let order: Vec<u32> = keyed.iter().map(|k| k.1).collect();
         let (mut centres, mut ranges) = (Vec::new(), Vec::new());
         let mut start = 0;
         for k in 1..=order.len() {
-            if k == order.len() || key(&points[order[k] as usize]) != key(&points[order[start] as usize]) {
-                let c = key(&points[order[start] as usize]).map(|c| (c as f64 + 0.5) * CELL);
+            if k == order.len() || keyed[k].0 != keyed[start].0 {
+                let c = keyed[start].0.map(|c| (c as f64 + 0.5) * CELL);
                 centres.push(Point::new(c[0], c[1], c[2]));
                 ranges.push((start as u32, k as u32));
                 start = k;
