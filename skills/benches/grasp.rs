@@ -14,14 +14,14 @@ use cairn_drivers::geometry::{Point, Pose, Vector};
 use cairn_drivers::machine::MachineDescription;
 use cairn_drivers::stone::Stone;
 use cairn_drivers::stone::procedural::{BoulderParams, boulder};
+use cairn_skills::grasp::cells::PointCells;
 use cairn_skills::grasp::centre::{Surroundings, centred};
 use cairn_skills::grasp::detect::{DetectParams, detect};
 use cairn_skills::grasp::hull::{W6, epsilon, hull};
-use cairn_skills::grasp::image::{ImageSource, TargetCells};
+use cairn_skills::grasp::image::ImageSource;
 use cairn_skills::grasp::learned::GraspNet;
 use cairn_skills::grasp::plan::{Classifier, Models, PickSite, PlanParams, plan_grasps};
 use cairn_skills::grasp::scene::{CloudParams, planning_cloud};
-use cairn_skills::perception::index::PointIndex;
 use criterion::{Criterion, criterion_group, criterion_main};
 use std::hint::black_box;
 use std::sync::Arc;
@@ -75,16 +75,15 @@ fn bench(c: &mut Criterion) {
     let d = detect(&cloud.target, &cloud.obstacles, Some(&cloud.forbidden), &g, &params.detect)
         .unwrap_or_else(|e| panic!("{e}"));
     let models = Models::for_hypotheses(&d.kept, &g, params.detect.jaws);
-    let index = PointIndex::new(&cloud.target.points).unwrap_or_else(|| panic!("no target points"));
-    let cells = TargetCells::new(&cloud.target.points).unwrap_or_else(|| panic!("no target points"));
+    let cells = PointCells::new(&cloud.target.points).unwrap_or_else(|| panic!("no target points"));
     let src = ImageSource::for_plan(&cloud, &cells, &target, &g);
     group.bench_function("grasp_images", |b| b.iter(|| black_box(src.batch(&d.kept, |h| models.of(h)))));
     // Centring between the jaws (a plan centres only its force-closed grasps; here every
     // detected one, for a steady figure).
-    let obstacle_index = PointIndex::new(&cloud.obstacles);
+    let obstacle_cells = PointCells::new(&cloud.obstacles);
     let around = Surroundings {
-        target: (&cloud.target.points, &index),
-        obstacles: (&cloud.obstacles, obstacle_index.as_ref()),
+        target: (&cloud.target.points, &cells),
+        obstacles: (&cloud.obstacles, obstacle_cells.as_ref()),
         forbidden: Some(&cloud.forbidden),
         clearance: params.detect.clearance,
     };

@@ -13,9 +13,9 @@
 //! out of the forbidden half-space; else the largest fraction of the move (¾, ½, ¼) that does;
 //! else as detected.
 
+use super::cells::PointCells;
 use super::detect::{Forbidden, Hypothesis};
 use super::gripper::{GripperBox, GripperModel};
-use crate::perception::index::PointIndex;
 use cairn_drivers::geometry::{Point, Pose};
 
 /// How far off centre a grasp is left, m: the first jaw's push across that much turns a stone
@@ -25,10 +25,10 @@ pub const KEEP: f64 = 0.1;
 
 /// The points a centring move is checked against: the target's and everything else's.
 pub struct Surroundings<'a> {
-    /// The target's points, and their index.
-    pub target: (&'a [Point], &'a PointIndex),
-    /// Every other point, and their index (none: nothing else).
-    pub obstacles: (&'a [Point], Option<&'a PointIndex>),
+    /// The target's points, and their cells.
+    pub target: (&'a [Point], &'a PointCells),
+    /// Every other point, and their cells (none: nothing else).
+    pub obstacles: (&'a [Point], Option<&'a PointCells>),
     /// The half-space the gripper must stay out of.
     pub forbidden: Option<&'a Forbidden>,
     /// How far the gripper's parts keep from every point not the target's, m.
@@ -38,14 +38,23 @@ pub struct Surroundings<'a> {
 /// How far along its closing axis (grasp y) `h` must move for both jaws to touch the target at
 /// once: the middle of the target's points in its closing region; None when it holds none.
 pub fn off_centre(h: &Hypothesis, m: &GripperModel, s: &Surroundings<'_>) -> Option<f64> {
-    let (points, index) = s.target;
-    let (lo, hi) = index
-        .within(&(h.pose * Point::origin()), m.reach())
-        .into_iter()
-        .map(|i| h.pose.inverse_transform_point(&points[i]))
-        .filter(|q| m.closing.contains(q))
-        .fold((f64::INFINITY, f64::NEG_INFINITY), |(lo, hi), q| (lo.min(q.y), hi.max(q.y)));
-    (lo <= hi).then_some((lo + hi) / 2.0)
+    let (points, cells) = s.target;
+    let (lo, hi) = bounds(&m.closing.corners());
+    let (mut low, mut high) = (f64::INFINITY, f64::NEG_INFINITY);
+    cells.near_box(&h.pose, &lo, &hi, |i| {
+        let q = h.pose.inverse_transform_point(&points[i]);
+        if m.closing.contains(&q) {
+            (low, high) = (low.min(q.y), high.max(q.y));
+        }
+        true
+    });
+    (low <= high).then_some((low + high) / 2.0)
+}
+
+/// The bounds of `points`.
+fn bounds(points: &[Point]) -> (Point, Point) {
+    let first = points.first().copied().unwrap_or_else(Point::origin);
+    points.iter().fold((first, first), |(lo, hi), p| (lo.inf(p), hi.sup(p)))
 }
 
 /// The fractions of the move to the centre tried, the largest first.
@@ -89,12 +98,15 @@ fn free_moves<const N: usize>(
         (!crossed).then_some(0)
     });
     let (lo, hi) = moves.iter().fold((0.0f64, 0.0f64), |(lo, hi), &d| (lo.min(d), hi.max(d)));
-    let centre = h.pose * Point::new(0.0, (lo + hi) / 2.0, 0.0);
-    let reach = m.reach() + s.clearance + (hi - lo) / 2.0;
     let grown: Vec<GripperBox> =
         m.parts.iter().map(|b| GripperBox { half: b.half.add_scalar(s.clearance), ..*b }).collect();
-    let (points, index) = s.target;
-    for i in index.within(&centre, reach) {
+    // What a point must lie in to matter to some move: the grown parts and the closing region,
+    // stretched across the moves along y.
+    let corners: Vec<Point> = grown.iter().flat_map(|b| b.corners()).chain(m.closing.corners()).collect();
+    let (mut near_lo, mut near_hi) = bounds(&corners);
+    (near_lo.y, near_hi.y) = (near_lo.y + lo, near_hi.y + hi);
+    let (points, cells) = s.target;
+    cells.near_box(&h.pose, &near_lo, &near_hi, |i| {
         let q = h.pose.inverse_transform_point(&points[i]);
         for (free, dy) in out.iter_mut().zip(moves) {
             let Some(enclosed) = free else { continue };
@@ -105,12 +117,12 @@ fn free_moves<const N: usize>(
                 *enclosed += usize::from(m.closing.contains(&q));
             }
         }
-        if out.iter().all(Option::is_none) {
-            return out;
-        }
-    }
-    if let (others, Some(index)) = s.obstacles {
-        for i in index.within(&centre, reach) {
+        out.iter().any(Option::is_some)
+    });
+    if let (others, Some(cells)) = s.obstacles
+        && out.iter().any(Option::is_some)
+    {
+        cells.near_box(&h.pose, &near_lo, &near_hi, |i| {
             let q = h.pose.inverse_transform_point(&others[i]);
             for (free, dy) in out.iter_mut().zip(moves) {
                 let q = Point::new(q.x, q.y - dy, q.z);
@@ -118,10 +130,8 @@ fn free_moves<const N: usize>(
                     *free = None;
                 }
             }
-            if out.iter().all(Option::is_none) {
-                break;
-            }
-        }
+            out.iter().any(Option::is_some)
+        });
     }
     out
 }
@@ -149,8 +159,8 @@ mod tests {
     }
 
     fn centre_of(target: &[Point], others: &[Point], m: &GripperModel, h: &Hypothesis) -> (Option<f64>, Hypothesis) {
-        let ti = PointIndex::new(target).unwrap();
-        let oi = PointIndex::new(others);
+        let ti = PointCells::new(target).unwrap();
+        let oi = PointCells::new(others);
         let s =
             Surroundings { target: (target, &ti), obstacles: (others, oi.as_ref()), forbidden: None, clearance: 0.015 };
         (off_centre(h, m, &s), centred(h, m, &s))

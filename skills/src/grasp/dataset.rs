@@ -4,8 +4,9 @@
 //! NumPy `.npy` arrays (the trainer reads them with `numpy.load`), one set per directory.
 
 use super::case::GraspCase;
+use super::cells::PointCells;
 use super::detect::detect;
-use super::image::{CHANNELS, EXTRAS, ImageSource, SIDE, TargetCells};
+use super::image::{CHANNELS, EXTRAS, ImageSource, SIDE};
 use super::plan::{GraspError, Models, PlanParams, analytic_verdicts};
 use super::scene::planning_cloud;
 use cairn_drivers::machine::GripperDesc;
@@ -58,7 +59,7 @@ impl Dataset {
         }
         let models = Models::for_hypotheses(&kept, g, p.detect.jaws);
         let verdicts = analytic_verdicts(&case.stone, &case.place, &kept, &models, g, p)?;
-        let Some(cells) = TargetCells::new(&cloud.target.points) else { return Ok(0) };
+        let Some(cells) = PointCells::new(&cloud.target.points) else { return Ok(0) };
         let src = ImageSource::for_plan(&cloud, &cells, &case.stone, g);
         let b = src.batch(&kept, |h| models.of(h));
         self.images.extend(b.images);

@@ -256,7 +256,6 @@ pub fn detect(
         sweep: Sweep::new(&models, p.stand_off),
         corners: models.iter().map(|m| m.parts.iter().flat_map(|b| b.corners()).collect()).collect(),
         major,
-        centres_box: box_bounds(&cells.centres),
     };
     // Samples in parallel, merged in order (the result does not depend on the core count).
     let parts = par_chunks(samples.len(), 8, |r| {
@@ -525,8 +524,7 @@ fn enclosed(m: &GripperModel, at: f64, rc: f64, o: &mut Oriented<'_>) -> (usize,
 /// Edge of the cells detection buckets the cloud in, m: about 25 points of a 2 cm surface.
 const CELL: f64 = 0.1;
 
-/// The planning cloud bucketed in cubic cells, each cell's points contiguous, with an index
-/// over the cells' centres.
+/// The planning cloud bucketed in cubic cells, each cell's points contiguous.
 struct Cells {
     centres: Vec<Point>,
     /// Each cell's points: `start..end` in `points`.
@@ -535,7 +533,6 @@ struct Cells {
     on_target: Vec<bool>,
     /// Each cell's count of target points.
     targets: Vec<usize>,
-    index: PointIndex,
     /// Every point of a cell lies within this of its centre.
     radius: f64,
 }
@@ -563,8 +560,10 @@ impl Cells {
             }
         }
         let on_target: Vec<bool> = order.iter().map(|&i| i < nt).collect();
+        if centres.is_empty() {
+            return None;
+        }
         Some(Cells {
-            index: PointIndex::new(&centres)?,
             centres,
             targets: ranges.iter().map(|&(a, b)| on_target[a..b].iter().filter(|t| **t).count()).collect(),
             ranges,
@@ -688,8 +687,6 @@ struct Context<'a> {
     corners: Vec<Vec<Point>>,
     /// The target's longest principal axis (frames on flat faces follow it).
     major: Vector,
-    /// The bounds of the cells' centres.
-    centres_box: [f64; 6],
 }
 
 impl Context<'_> {
@@ -707,18 +704,13 @@ impl Context<'_> {
         let cells = self.cells;
         let rc = cells.radius;
         // The cells that can hold a point of the union at any orientation, relative to the sample.
-        // (Every cell, without a query, when the ball holds their bounds: a stone alone, as
-        // in the flipping zone.)
         let reach = self.sweep.radius + rc;
-        let b = &self.centres_box;
+        // A scan over the centres, not a kd-tree query: the ball holds most of the planning
+        // cloud's cells, and testing each costs no more than the tree's walk to them.
         let o = frame.origin;
-        let far = Vector::new(
-            (o.x - b[0]).abs().max((b[1] - o.x).abs()),
-            (o.y - b[2]).abs().max((b[3] - o.y).abs()),
-            (o.z - b[4]).abs().max((b[5] - o.z).abs()),
-        );
-        let within =
-            if far.norm() <= reach { (0..cells.centres.len()).collect() } else { cells.index.within(&o, reach) };
+        let r2 = reach * reach;
+        let within: Vec<usize> =
+            cells.centres.iter().enumerate().filter(|(_, c)| (*c - o).norm_squared() <= r2).map(|(i, _)| i).collect();
         let near = Near::new(cells, within, &frame.origin);
         let mut inside: Vec<u32> = Vec::with_capacity(near.cell.len());
         // The union and the parts at the start, grown by a cell's radius: what a cell's centre

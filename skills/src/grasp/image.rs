@@ -13,16 +13,15 @@
 //! over the radius of gyration (the analytic test's torques depend on it) and the opening over
 //! the full aperture.
 
+use super::cells::PointCells;
 use super::detect::Hypothesis;
 use super::gripper::GripperModel;
 use super::scene::PlanningCloud;
 use crate::parallel::par_chunks;
-use crate::perception::index::PointIndex;
 use cairn_drivers::cloud::PointCloud;
 use cairn_drivers::geometry::{Point, Vector};
 use cairn_drivers::machine::GripperDesc;
 use cairn_drivers::stone::Stone;
-use nalgebra::Matrix3;
 
 /// Cells along each side of a projection.
 pub const SIDE: usize = 16;
@@ -51,67 +50,6 @@ pub struct Batch {
     pub extras: Vec<f32>,
 }
 
-/// Edge of the cells [`TargetCells`] buckets the target in, m.
-const CELL: f64 = 0.1;
-
-/// The target's points bucketed in cubic cells, with an index over the cells' centres: an
-/// image needs the points in its closing region, a box up to 1.8 m long but a few decimetres
-/// across, and the cells whose centres lie near that box hold them. (A ball around the box
-/// held five to ten times the points, each turned into the grasp frame only to be dropped:
-/// half the learned classifier's time.)
-pub struct TargetCells {
-    /// Each cell's centre.
-    centres: Vec<Point>,
-    /// Each cell's points: `start..end` in `order`.
-    ranges: Vec<(u32, u32)>,
-    /// Indices into the target's points, cell by cell.
-    order: Vec<u32>,
-    index: PointIndex,
-}
-
-impl TargetCells {
-    /// The cells of `points`; `None` when there are none.
-    pub fn new(points: &[Point]) -> Option<Self> {
-        let key = |p: &Point| [(p.x / CELL).floor() as i64, (p.y / CELL).floor() as i64, (p.z / CELL).floor() as i64];
-        let mut keyed: Vec<([i64; 3], u32)> = points.iter().zip(0..).map(|(p, i)| (key(p), i)).collect();
-        keyed.sort_unstable();
-        let order: Vec<u32> = keyed.iter().map(|k| k.1).collect();
-        let (mut centres, mut ranges) = (Vec::new(), Vec::new());
-        let mut start = 0;
-        for k in 1..=order.len() {
-            if k == order.len() || keyed[k].0 != keyed[start].0 {
-                let c = keyed[start].0.map(|c| (c as f64 + 0.5) * CELL);
-                centres.push(Point::new(c[0], c[1], c[2]));
-                ranges.push((start as u32, k as u32));
-                start = k;
-            }
-        }
-        Some(TargetCells { index: PointIndex::new(&centres)?, centres, ranges, order })
-    }
-
-    /// Calls `f` with every point index of the cells that may reach into the box `lo..hi`
-    /// (grasp frame; `turn`, `shift` take the cloud frame to it) centred at `centre` (cloud
-    /// frame): a superset of the points in the box.
-    fn near_box(
-        &self,
-        centre: &Point,
-        turn: &Matrix3<f64>,
-        shift: &Vector,
-        lo: &Point,
-        hi: &Point,
-        mut f: impl FnMut(usize),
-    ) {
-        let rc = CELL * 3f64.sqrt() / 2.0 + 1e-9;
-        for c in self.index.within(centre, (hi - lo).norm() / 2.0 + rc) {
-            let q = turn * self.centres[c].coords + shift;
-            if (0..3).all(|k| q[k] >= lo[k] - rc && q[k] <= hi[k] + rc) {
-                let (a, b) = self.ranges[c];
-                self.order[a as usize..b as usize].iter().for_each(|&i| f(i as usize));
-            }
-        }
-    }
-}
-
 /// What the images are computed from: the target cloud (with normals) and its cells, the
 /// centre of mass and radius of gyration (cloud frame), the gripper's full aperture.
 #[derive(Clone, Copy)]
@@ -119,7 +57,7 @@ pub struct ImageSource<'a> {
     /// Target points with outward normals.
     pub target: &'a PointCloud,
     /// The cells of `target.points`.
-    pub cells: &'a TargetCells,
+    pub cells: &'a PointCells,
     /// Centre of mass, cloud frame.
     pub com: Point,
     /// Radius of gyration, m.
@@ -131,7 +69,7 @@ pub struct ImageSource<'a> {
 impl<'a> ImageSource<'a> {
     /// The source for a plan: its planning cloud's target (bucketed in `cells`), the stone's
     /// mass properties, gripper `g`'s aperture.
-    pub fn for_plan(cloud: &'a PlanningCloud, cells: &'a TargetCells, stone: &Stone, g: &GripperDesc) -> Self {
+    pub fn for_plan(cloud: &'a PlanningCloud, cells: &'a PointCells, stone: &Stone, g: &GripperDesc) -> Self {
         ImageSource {
             target: &cloud.target,
             cells,
@@ -152,7 +90,6 @@ impl<'a> ImageSource<'a> {
         let (x0, x1) = (c.x.0, c.x.1.max(c.x.0 + 1e-6));
         let lo = Point::new(x0, -half_y, -c.half_z);
         let span = Vector::new(x1 - x0, 2.0 * half_y, 2.0 * c.half_z.max(1e-6));
-        let centre = h.pose * (lo + span / 2.0);
         let normals = self.target.normals.as_deref().unwrap_or(&[]);
         let inv = h.pose.inverse();
         // As a matrix: each point is turned with 9 products, not a quaternion's 30.
@@ -168,10 +105,10 @@ impl<'a> ImageSource<'a> {
             blo = blo.inf(&k);
             bhi = bhi.sup(&k);
         }
-        self.cells.near_box(&centre, &turn, &shift, &blo, &bhi, |i| {
+        self.cells.near_box(&h.pose, &blo, &bhi, |i| {
             let q = Point::from(turn * self.target.points[i].coords + shift);
             if !c.contains(&q) {
-                return;
+                return true;
             }
             let u = (q - lo).component_div(&span);
             let n = normals.get(i).map_or(Vector::zeros(), |n| turn * n);
@@ -191,6 +128,7 @@ impl<'a> ImageSource<'a> {
                     nearest[k][at] = (gap, n);
                 }
             }
+            true
         });
         for (k, counts) in count.iter().enumerate() {
             let base = k * PER_VIEW * plane;
@@ -259,45 +197,6 @@ mod tests {
     use crate::grasp::detect::{DetectParams, detect};
     use cairn_drivers::machine::MachineDescription;
 
-    proptest::proptest! {
-        /// The cells near a box hold every point in it, wherever the box lies and however it
-        /// is turned.
-        #[test]
-        fn the_cells_near_a_box_hold_every_point_in_it(
-            seed in 0u64..1000,
-            axis in proptest::array::uniform3(-1.0f64..1.0),
-            angle in 0.0f64..std::f64::consts::PI,
-            at in proptest::array::uniform3(-0.6f64..0.6),
-            half in proptest::array::uniform3(0.01f64..0.9),
-        ) {
-            use rand::{Rng, SeedableRng};
-            let mut rng = rand_chacha::ChaCha8Rng::seed_from_u64(seed);
-            let points: Vec<Point> = (0..3000)
-                .map(|_| Point::new(rng.random_range(-1.0..1.0), rng.random_range(-1.0..1.0), rng.random_range(-1.0..1.0)))
-                .collect();
-            let cells = TargetCells::new(&points).unwrap();
-            let axis = nalgebra::Unit::try_new(Vector::from(axis), 1e-3).unwrap_or(Vector::z_axis());
-            let pose = cairn_drivers::geometry::Pose::from_parts(
-                nalgebra::Translation3::new(at[0], at[1], at[2]),
-                nalgebra::UnitQuaternion::from_axis_angle(&axis, angle),
-            );
-            let inv = pose.inverse();
-            let (turn, shift) = (inv.rotation.to_rotation_matrix().into_inner(), inv.translation.vector);
-            let (lo, hi) = (Point::new(-half[0], -half[1], -half[2]), Point::new(half[0], half[1], half[2]));
-            let inside = |i: usize| {
-                let q = turn * points[i].coords + shift;
-                (0..3).all(|k| q[k] >= lo[k] && q[k] <= hi[k])
-            };
-            let mut found = Vec::new();
-            cells.near_box(&(pose * Point::origin()), &turn, &shift, &lo, &hi, |i| found.push(i));
-            found.sort_unstable();
-            proptest::prop_assert!(found.windows(2).all(|w| w[0] < w[1]), "a point given twice");
-            let want: Vec<usize> = (0..points.len()).filter(|&i| inside(i)).collect();
-            let got: Vec<usize> = found.into_iter().filter(|&i| inside(i)).collect();
-            proptest::prop_assert_eq!(got, want);
-        }
-    }
-
     #[test]
     fn images_hold_the_enclosed_points_only_and_normals_in_the_grasp_frame() {
         let g = MachineDescription::heap().unwrap().gripper;
@@ -305,7 +204,7 @@ mod tests {
         let p = DetectParams { samples: 60, ..DetectParams::default() };
         let d = detect(&target, &ground, None, &g, &p).unwrap();
         assert!(!d.kept.is_empty());
-        let cells = TargetCells::new(&target.points).unwrap();
+        let cells = PointCells::new(&target.points).unwrap();
         let src = ImageSource {
             target: &target,
             cells: &cells,

@@ -7,6 +7,7 @@
 //! ONNX Runtime inference ([`learned`]) and its training data ([`dataset`]).
 
 pub mod case;
+pub mod cells;
 pub mod centre;
 pub mod closure;
 pub mod dataset;

@@ -4,11 +4,12 @@
 //! re-localized pose), with the counts and times per stage; or the reason nothing survived
 //! (the trigger for reorientation).
 
+use super::cells::PointCells;
 use super::centre::{Surroundings, centred};
 use super::closure::{ClosureParams, force_closure, ray_mesh};
 use super::detect::{DetectError, DetectParams, Hypothesis, detect};
 use super::gripper::{GripperModel, Jaws};
-use super::image::{ImageSource, TargetCells};
+use super::image::ImageSource;
 use super::learned::{GraspNet, LearnedError};
 use super::rank::{Costs, RankParams, Tier, costs, rank};
 use super::scene::{CloudError, CloudParams, PlanningCloud, planning_cloud};
@@ -592,11 +593,11 @@ fn centre_all(
     models: &Models,
     clearance: f64,
 ) -> Vec<(Hypothesis, f64)> {
-    let Some(target_index) = PointIndex::new(&cloud.target.points) else { return closed };
-    let obstacle_index = PointIndex::new(&cloud.obstacles);
+    let Some(target_cells) = PointCells::new(&cloud.target.points) else { return closed };
+    let obstacle_cells = PointCells::new(&cloud.obstacles);
     let s = Surroundings {
-        target: (&cloud.target.points, &target_index),
-        obstacles: (&cloud.obstacles, obstacle_index.as_ref()),
+        target: (&cloud.target.points, &target_cells),
+        obstacles: (&cloud.obstacles, obstacle_cells.as_ref()),
         forbidden: Some(&cloud.forbidden),
         clearance,
     };
@@ -640,7 +641,7 @@ fn learned_probabilities(
     models: &Models,
     g: &GripperDesc,
 ) -> Result<Vec<f32>, GraspError> {
-    let cells = TargetCells::new(&cloud.target.points).ok_or(GraspError::Detect(DetectError::NoTarget))?;
+    let cells = PointCells::new(&cloud.target.points).ok_or(GraspError::Detect(DetectError::NoTarget))?;
     let src = ImageSource::for_plan(cloud, &cells, stone, g);
     Ok(net.probabilities(&src.batch(hypotheses, |h| models.of(h)))?)
 }
