@@ -91,6 +91,15 @@ impl ReleaseErrors {
     /// a stone over: `b003`, let go 23 mm and 2.6° off, rolled to 63 mm and 9.7°.
     pub const SET_DOWN: ReleaseErrors =
         ReleaseErrors { tilt: 0.052_359_877_559_829_89, shift: 0.02, as_simulated: true };
+    /// What a seat re-planned on the wall as built ([`replan_on`]) must forgive: 4° and 3 cm,
+    /// damped as simulated. Its stone is set down up to 3.5 cm off (the in-hand estimate's
+    /// error), on stones placed a centimetre or two off their plan: asked to forgive only
+    /// [`ReleaseErrors::SET_DOWN`], 8 of the 19 stones so re-planned on seeds 1–12 rolled off
+    /// their seats as the jaws let go and were left in the wall, against 6 of the 55 on
+    /// planned seats. Over seeds 1–24, left in the wall 24 → 15, given up for want of a seat
+    /// 14 → 29, placed 115 → 116 of 200.
+    pub const AS_BUILT: ReleaseErrors =
+        ReleaseErrors { tilt: 0.069_813_170_079_773_18, shift: 0.03, as_simulated: true };
     /// What a seat on the wall as built must forgive for its stone to be fetched at all: 2°,
     /// heavily damped. Asking the planner's test there gave up a ground stone of seed 1 that
     /// the plan had passed, and with it every stone planned over it.

@@ -4,6 +4,7 @@
 //! reported as it goes, and the report written at the end.
 
 use super::model::{Outcome, PerceptionParams, SceneModel, Whereabouts};
+use super::planner::{ReleaseErrors, WallParams};
 use super::report::{Report, StoneResult, picture, tables};
 use super::scenario::{BuildParams, generate};
 use super::site::{Activity, Site, SiteConfig};
@@ -139,7 +140,9 @@ pub fn run(opts: &RunOptions, progress: &mut dyn FnMut(&Progress)) -> Result<(Re
     let mut config = opts.site.clone();
     config.grasp.reach = Some(ik);
     if opts.scenario.is_none() && config.replan.is_none() {
-        config.replan = Some((opts.build.footprint, opts.build.wall.clone()));
+        // Re-planned seats forgive the set-down's errors on the wall as built.
+        let replan = WallParams { release: ReleaseErrors::AS_BUILT, ..opts.build.wall.clone() };
+        config.replan = Some((opts.build.footprint, replan));
     }
     let scene = SceneModel::new(catalog.clone(), plan.clone(), PerceptionParams::default());
     let site = Arc::new(Site::new(excavator, scene, config));
