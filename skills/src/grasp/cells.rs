@@ -24,20 +24,8 @@ pub struct PointCells {
 impl PointCells {
     /// The cells of `points`; `None` when there are none.
     pub fn new(points: &[Point]) -> Option<Self> {
-        let key = |p: &Point| [(p.x / CELL).floor() as i64, (p.y / CELL).floor() as i64, (p.z / CELL).floor() as i64];
-        let mut keyed: Vec<([i64; 3], u32)> = points.iter().zip(0..).map(|(p, i)| (key(p), i)).collect();
-        keyed.sort_unstable();
-        let order: Vec<u32> = keyed.iter().map(|k| k.1).collect();
-        let (mut centres, mut ranges) = (Vec::new(), Vec::new());
-        let mut start = 0;
-        for k in 1..=order.len() {
-            if k == order.len() || keyed[k].0 != keyed[start].0 {
-                let c = keyed[start].0.map(|c| (c as f64 + 0.5) * CELL);
-                centres.push(Point::new(c[0], c[1], c[2]));
-                ranges.push((start as u32, k as u32));
-                start = k;
-            }
-        }
+        let (order, cells) = bucket(points, CELL);
+        let (centres, ranges): (Vec<Point>, Vec<(u32, u32)>) = cells.into_iter().unzip();
         Some(PointCells { index: PointIndex::new(&centres)?, centres, ranges, order })
     }
 
@@ -62,6 +50,28 @@ impl PointCells {
             }
         }
     }
+}
+
+/// A cell of [`bucket`]: its centre, and `start..end` of its points in the order.
+pub(crate) type Cell = (Point, (u32, u32));
+
+/// `points` bucketed in cubic cells of edge `edge`: the points' indices cell by cell, and each
+/// cell's centre and `start..end` in them. (Each point keyed once before the sort: keyed in
+/// every comparison, the sort was a tenth of grasp detection.)
+pub(crate) fn bucket(points: &[Point], edge: f64) -> (Vec<u32>, Vec<Cell>) {
+    let key = |p: &Point| [(p.x / edge).floor() as i64, (p.y / edge).floor() as i64, (p.z / edge).floor() as i64];
+    let mut keyed: Vec<([i64; 3], u32)> = points.iter().zip(0..).map(|(p, i)| (key(p), i)).collect();
+    keyed.sort_unstable();
+    let mut cells = Vec::new();
+    let mut start = 0;
+    for k in 1..=keyed.len() {
+        if k == keyed.len() || keyed[k].0 != keyed[start].0 {
+            let c = keyed[start].0.map(|c| (c as f64 + 0.5) * edge);
+            cells.push((Point::new(c[0], c[1], c[2]), (start as u32, k as u32)));
+            start = k;
+        }
+    }
+    (keyed.into_iter().map(|k| k.1).collect(), cells)
 }
 
 #[cfg(test)]

@@ -540,34 +540,17 @@ struct Cells {
 impl Cells {
     /// `all` bucketed by cells of edge `edge`; its first `nt` points are the target's.
     fn new(all: &[Point], nt: usize, edge: f64) -> Option<Self> {
-        let key = |p: &Point| [(p.x / edge).floor() as i64, (p.y / edge).floor() as i64, (p.z / edge).floor() as i64];
-        // Keyed once each (keyed in every comparison, the sort was a tenth of detection).
-        let mut keyed: Vec<([i64; 3], usize)> = all.iter().enumerate().map(|(i, p)| (key(p), i)).collect();
-        keyed.sort_unstable();
-        let order: Vec<usize> = keyed.iter().map(|k| k.1).collect();
-        let (mut centres, mut ranges) = (Vec::new(), Vec::new());
-        let mut start = 0;
-        for k in 1..=order.len() {
-            if k == order.len() || keyed[k].0 != keyed[start].0 {
-                let c = keyed[start].0;
-                centres.push(Point::new(
-                    (c[0] as f64 + 0.5) * edge,
-                    (c[1] as f64 + 0.5) * edge,
-                    (c[2] as f64 + 0.5) * edge,
-                ));
-                ranges.push((start, k));
-                start = k;
-            }
-        }
-        let on_target: Vec<bool> = order.iter().map(|&i| i < nt).collect();
-        if centres.is_empty() {
+        let (order, cells) = super::cells::bucket(all, edge);
+        if cells.is_empty() {
             return None;
         }
+        let on_target: Vec<bool> = order.iter().map(|&i| (i as usize) < nt).collect();
+        let ranges: Vec<(usize, usize)> = cells.iter().map(|&(_, (a, b))| (a as usize, b as usize)).collect();
         Some(Cells {
-            centres,
+            centres: cells.iter().map(|c| c.0).collect(),
             targets: ranges.iter().map(|&(a, b)| on_target[a..b].iter().filter(|t| **t).count()).collect(),
             ranges,
-            points: order.iter().map(|&i| all[i]).collect(),
+            points: order.iter().map(|&i| all[i as usize]).collect(),
             on_target,
             radius: edge * 3f64.sqrt() / 2.0 + 1e-9,
         })
