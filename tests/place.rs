@@ -24,11 +24,16 @@ fn block() -> (Stone, Pose) {
 
 /// The simulator with the block, and the machine's skills over a loopback zenoh session.
 fn site(name: &str) -> (SimDriver, cairn_drivers::link::Session, Excavator, TruthWatch) {
+    site_with(name, block())
+}
+
+/// [`site`] with another stone.
+fn site_with(name: &str, stone: (Stone, Pose)) -> (SimDriver, cairn_drivers::link::Session, Excavator, TruthWatch) {
     let machine = MachineDescription::heap().unwrap();
     let ep = free_loopback_endpoint().unwrap();
     let ds = LinkConfig::listening(&ep).open().unwrap();
     let opts = SimOptions { machine_name: name.into(), ..SimOptions::default() };
-    let driver = SimDriver::spawn(&ds, machine.clone(), &[block()], opts).unwrap();
+    let driver = SimDriver::spawn(&ds, machine.clone(), &[stone], opts).unwrap();
     let cs = LinkConfig::connecting(&ep).open().unwrap();
     let truth = TruthWatch::new(&cs, name).unwrap();
     let client = MachineClient::connect(&cs, name, Pacing::Acknowledged, Duration::from_secs(30)).unwrap();
@@ -40,7 +45,12 @@ fn site(name: &str) -> (SimDriver, cairn_drivers::link::Session, Excavator, Trut
 /// Grips the block from above across its 0.6 m width, its TCP 10 cm above the centre (the
 /// jaw tips reach 0.27 m past the TCP: 13 cm above the ground).
 fn pick(ex: &Excavator) -> cairn_skills::excavator::Held {
-    let (stone, pose) = block();
+    pick_of(ex, block(), 0.9)
+}
+
+/// [`pick`] of another stone lying as the block does, its width across the jaws `aperture`
+/// minus 0.3 m.
+fn pick_of(ex: &Excavator, (stone, pose): (Stone, Pose), aperture: f64) -> cairn_skills::excavator::Held {
     // Approach (x) straight down, closing (y) along world y.
     let r = Rotation::from_basis_unchecked(&[-Vector::z(), Vector::y(), Vector::x()]);
     let t_stone_grasp = Pose::from_parts(nalgebra::Translation3::new(0.0, 0.0, 0.1), r);
@@ -49,7 +59,7 @@ fn pick(ex: &Excavator) -> cairn_skills::excavator::Held {
         .collect();
     let map = HeightMap::new(&ground, 0.1);
     let never = || false;
-    match ex.pick(&pose, &t_stone_grasp, 0.9, 1.0, stone.mass(), &map, &never) {
+    match ex.pick(&pose, &t_stone_grasp, aperture, aperture + 0.1, stone.mass(), &map, &never) {
         Ok((held, _)) => held,
         Err(e) => panic!("{e}: gripper {:?}, tcp {:?}", ex.client.gripper(), ex.motion.tcp(&ex.joints().unwrap())),
     }
@@ -101,4 +111,30 @@ fn a_flip_lets_its_stone_go_above_the_ground_and_it_drops_there() {
     // Dropped flat onto the ground under its release.
     let d = (now.translation.vector - on_ground.translation.vector).norm();
     assert!(d < 0.08 && now.rotation.angle_to(&on_ground.rotation) < 5f64.to_radians(), "{d:.3} m off");
+}
+
+#[test]
+fn a_load_the_driver_will_not_move_is_let_go_where_it_is_not_held_for_good() {
+    // A 1.2 × 1.0 × 1.0 m block of 3.2 t, over the machine's 3 t payload: lifted 0.3 m for the
+    // hold check (the driver checks the payload when a command starts, and at the start it
+    // lay on the ground), it then hangs in the jaws, and the driver refuses to move the arm.
+    let mesh = cairn_drivers::mesh::box_mesh([1.2, 1.0, 1.0]);
+    let (heavy, _) = Stone::from_mesh("big".parse().unwrap(), mesh, 2700.0).unwrap();
+    assert!(heavy.mass() > 3000.0);
+    let lying = Pose::translation(5.5, 0.5, 0.5);
+    let (_driver, _ds, ex, truth) = site_with("place-c", (heavy.clone(), lying));
+    let held = pick_of(&ex, (heavy, lying), 1.3);
+    assert!(ex.overloaded(), "load {:?}", ex.client.gripper());
+    let never = || false;
+    // The set-down after a slip or a failed placement: its lowering is refused, so the stone
+    // is let go where it hangs and the jaws back off.
+    let below_tcp = 0.1 + 0.5;
+    ex.set_down(below_tcp, 0.0, &never).unwrap();
+    let g = ex.client.gripper().unwrap();
+    assert!(g.load < 0.05 * held.expected_load, "released: load {:.0} N", g.load);
+    assert!(!ex.overloaded());
+    std::thread::sleep(Duration::from_millis(500));
+    let (now, in_jaws) = truth.pose("big").unwrap();
+    assert!(!in_jaws);
+    assert!((now.translation.z - 0.5).abs() < 0.05, "on the ground again: z {:.3} m", now.translation.z);
 }

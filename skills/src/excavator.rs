@@ -42,6 +42,14 @@ pub enum ActError {
     /// The set-down met nothing that bears the stone; it is still held.
     #[error("{0}")]
     NoSeat(String),
+    /// The stone caught on its way into its slot (the jaws bore far more than its weight:
+    /// something pressed down on it) and the arm backed out with it; it is still held.
+    #[error("{0}")]
+    Caught(String),
+    /// The stone caught and could not be backed out (the driver moves no arm under more than
+    /// the machine's payload): it was let go where it caught, and the jaws backed off.
+    #[error("{0}")]
+    LetGo(String),
 }
 
 impl ActError {
@@ -79,6 +87,12 @@ pub struct Held {
 /// 0.29 m along the jaws from where it was planned and opened from 1.0 m to 1.8 m, pushed two
 /// placed stones 10 and 12 cm off their seats.
 pub const RELEASE_GAP: f64 = 0.15;
+
+/// The set-down stops when the jaws bear more than this many times the stone's weight: the
+/// stone caught on its way in (seed 8's `b010`, moved into its slot under a neighbour's edge,
+/// read 1.5 MN, and with the driver refusing every motion under more than the machine's
+/// payload, the machine stood there for the rest of the build).
+const CAUGHT_LOAD: f64 = 2.0;
 
 /// How many gripper states in a row must read the stone borne before the press stops.
 const STEADY_READINGS: usize = 3;
@@ -546,10 +560,22 @@ impl Excavator {
         if seated() {
             return Err(ActError::NotHeld("the stone is not in the jaws before the set-down".into()));
         }
+        let caught = || self.client.gripper().is_some_and(|g| g.load > CAUGHT_LOAD * held.expected_load);
         let guarded = |to: &Pose, what: &'static str| -> Result<(f64, bool), ActError> {
-            let stroke = self.motion.straight(&self.joints()?, to, what)?;
+            let q = self.joints()?;
+            let stroke = self.motion.straight(&q, to, what)?;
             let ros = stroke.to_ros(self.motion.ik().joint_names());
-            self.execute_until(Action::Trajectory(ros), stroke.duration(), 0.03, &seated, cancelled)
+            let (t, stopped) = self.execute_until(
+                Action::Trajectory(ros),
+                stroke.duration(),
+                0.03,
+                &|| seated() || caught(),
+                cancelled,
+            )?;
+            if caught() {
+                return Err(self.free_caught(held, &self.motion.tcp(&q)?, what, cancelled));
+            }
+            Ok((t, stopped))
         };
         if tracing::enabled!(tracing::Level::DEBUG) {
             let believed = self.joints().ok().and_then(|q| self.motion.tcp(&q).ok()).map(|t| t * held.t_tcp_stone);
@@ -614,6 +640,39 @@ impl Excavator {
         let opening = self.client.gripper().map_or(0.0, |g| g.opening);
         time += self.release_and_retreat(release_opening(held, opening), cancelled)?;
         Ok(time)
+    }
+
+    /// The answer to a stone caught on `what`, a stroke from `start`: back out to `start`
+    /// with it ([`ActError::Caught`]); where that cannot be done (the driver refuses to move
+    /// the arm under the load, or it is still caught there), let it go where it is and back
+    /// the jaws off ([`ActError::LetGo`]). Errors of the recovery itself are returned as they
+    /// are (a halt stays a halt).
+    fn free_caught(&self, held: &Held, start: &Pose, what: &str, cancelled: Cancelled<'_>) -> ActError {
+        let load = || self.client.gripper().map_or(0.0, |g| g.load);
+        let why = format!(
+            "the stone caught on {what} (the jaws bore {:.0} kN, its weight {:.1} kN)",
+            load() / 1e3,
+            held.expected_load / 1e3
+        );
+        tracing::warn!("{why}");
+        let back = self.joints().and_then(|q| Ok(self.motion.straight(&q, start, "the way back out")?));
+        let backed = match back {
+            Ok(stroke) => self.follow(&stroke, cancelled),
+            Err(e) => Err(e),
+        };
+        match backed {
+            Err(e) if e.interrupted() => return e,
+            Ok(_) if load() <= CAUGHT_LOAD * held.expected_load => {
+                return ActError::Caught(format!("{why}; backed out, still held"));
+            }
+            Ok(_) => tracing::debug!(load = load(), "still caught after backing out: let go"),
+            Err(e) => tracing::debug!("no backing out ({e}): let go"),
+        }
+        let opening = self.client.gripper().map_or(0.0, |g| g.opening);
+        match self.release_and_retreat(release_opening(held, opening), cancelled) {
+            Ok(_) => ActError::LetGo(format!("{why}; it was let go there")),
+            Err(e) => e,
+        }
     }
 
     /// The press after the touch: straight down until the seat bears all but
@@ -718,11 +777,26 @@ impl Excavator {
             let down =
                 Pose::from_parts(nalgebra::Translation3::new(tcp.translation.x, tcp.translation.y, z), tcp.rotation);
             if let Ok(traj) = self.motion.straight(&self.joints()?, &down, "the set-down") {
-                time += self.follow(&traj, cancelled)?;
+                match self.follow(&traj, cancelled) {
+                    Ok(t) => time += t,
+                    // Under more than the machine's payload (the stone caught on something)
+                    // the driver moves no arm: let it go where it is rather than hold it
+                    // there for good.
+                    Err(ActError::Machine(ClientError::Rejected { reason, .. })) if self.overloaded() => {
+                        tracing::warn!("the set-down was refused ({reason}): let go where it is");
+                    }
+                    Err(e) => return Err(e),
+                }
             }
         }
         time += self.release_wide_and_retreat(cancelled)?;
         Ok(time)
+    }
+
+    /// Whether the jaws bear more than the machine's payload (its driver then refuses every
+    /// arm motion).
+    pub fn overloaded(&self) -> bool {
+        self.client.gripper().is_some_and(|g| g.load > self.machine.payload_max.value * 9.81)
     }
 
     /// Stops the machine now (a halted skill).

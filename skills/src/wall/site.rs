@@ -15,6 +15,7 @@ use crate::perception::icp::IcpParams;
 use crate::perception::identify::Model;
 use crate::perception::in_hand::refine_in_hand;
 use crate::reorient::{FlipGrasp, ReorientParams, ReorientPlan, StonePlan, plan_stone, replan_flip};
+use cairn_drivers::client::ClientError;
 use cairn_drivers::geometry::{Point, Pose, Vector, xyz_rpy_degrees};
 use cairn_drivers::machine::JointState;
 use cairn_drivers::stone::{Stone, StoneId};
@@ -795,6 +796,13 @@ impl Site {
                 Ok(())
             }
             Err(e) if e.interrupted() => Err(e.to_string()),
+            Err(ActError::LetGo(why)) => {
+                // Let go where it caught, beside its place: found afresh by the next scan.
+                lock(&self.tally).close(AttemptOutcome::OutOfWall);
+                *lock(&self.held) = None;
+                self.scene().apply(Update::SetDown(id, Some(Point::from(grasps.target.translation.vector))));
+                Err(format!("set-down not executed ({why})"))
+            }
             Err(e) => {
                 let stone = self.scene().stone(&id).cloned().ok_or("stone not in the catalog")?;
                 lock(&self.tally).close(AttemptOutcome::OutOfWall);
@@ -830,7 +838,12 @@ impl Site {
                 Pose::from_parts(nalgebra::Translation3::new(x, y, ground - lowest + 0.05), t_world_tcp.rotation);
             let q0 = ex.joints().map_err(act)?;
             if let Ok(traj) = ex.motion.via(&q0, &target, Some(-Vector::z()), &hm, held.carry(stone), false) {
-                time += ex.follow(&traj, c).map_err(act)?;
+                match ex.follow(&traj, c) {
+                    Ok(t) => time += t,
+                    // Refused under an overload: `set_down` lets it go where it is.
+                    Err(ActError::Machine(ClientError::Rejected { .. })) if ex.overloaded() => {}
+                    Err(e) => return Err(act(e)),
+                }
             }
         }
         let tcp = ex.motion.tcp(&ex.joints().map_err(act)?).map_err(|e| e.to_string())?;
