@@ -53,6 +53,9 @@ pub struct WallParams {
     pub max_offset: f64,
     /// The release errors a seat must forgive ([`ReleaseErrors::SET_DOWN`]).
     pub release: ReleaseErrors,
+    /// A seat re-planned on the wall as built ([`replan_on`]) where none forgives `release`:
+    /// the first that forgives these (`None`: none).
+    pub fallback: Option<ReleaseErrors>,
     /// Settling.
     pub settle: SettleParams,
 }
@@ -65,6 +68,7 @@ impl Default for WallParams {
             seed: 1,
             max_offset: 0.4,
             release: ReleaseErrors::SET_DOWN,
+            fallback: None,
             settle: SettleParams::default(),
         }
     }
@@ -353,13 +357,31 @@ fn rest_on_wall(
     e: &ReleaseErrors,
     p: &SettleParams,
 ) -> Option<Pose> {
+    let (rest, wall) = settled_on_wall(stone, seat, placed, ground, p)?;
+    forgiving(stone, &rest, &wall, ground, e, p).then_some(rest)
+}
+
+/// [`rest_on_wall`] before the test that the rest is [`forgiving`]: the rest, and the wall
+/// (the `placed` stones where they rest with it) that test is made on.
+fn settled_on_wall<'a>(
+    stone: &Stone,
+    seat: &Pose,
+    placed: &[(&'a Stone, Pose)],
+    ground: f64,
+    p: &SettleParams,
+) -> Option<(Pose, Vec<(&'a Stone, Pose)>)> {
     let near = |o: &Stone, pose: &Pose| {
         (pose.translation.vector - seat.translation.vector).norm() < o.bounding_radius() + stone.bounding_radius()
     };
     let mut moving = vec![(stone, *seat)];
-    let mut fixed = Vec::new();
+    let (mut freed, mut fixed): (Vec<&'a Stone>, Vec<(&'a Stone, Pose)>) = (Vec::new(), Vec::new());
     for (o, pose) in placed {
-        if near(o, pose) { moving.push((*o, *pose)) } else { fixed.push((*o, *pose)) }
+        if near(o, pose) {
+            moving.push((*o, *pose));
+            freed.push(*o);
+        } else {
+            fixed.push((*o, *pose))
+        }
     }
     let terrain = Terrain::Flat { height: ground };
     let off =
@@ -381,8 +403,8 @@ fn rest_on_wall(
             let (d, turn) = off(a, b);
             d < 0.005 && turn < 1f64.to_radians()
         }) {
-            let wall: Vec<(&Stone, Pose)> = fixed.into_iter().chain(rest[1..].iter().copied()).collect();
-            return forgiving(stone, &rest[0].1, &wall, ground, e, p).then_some(rest[0].1);
+            let wall = fixed.into_iter().chain(freed.into_iter().zip(rest[1..].iter().map(|(_, pose)| *pose)));
+            return Some((rest[0].1, wall.collect()));
         }
         now = next;
     }
@@ -680,18 +702,26 @@ pub fn replan_on(
                 && (a.height < b.height - 0.05 || (a.height < b.height + 0.05 && a.from_plan < b.from_plan)))
     };
     let mut failures = vec![0usize; orientations];
+    let mut fallback = None;
     for _ in 0..36 {
         spots.retain(|s| failures[s.orientation] < 3);
         let Some(k) = (0..spots.len()).reduce(|b, k| if better(&spots[k], &spots[b]) { k } else { b }) else { break };
         let spot = spots.swap_remove(k);
-        let rest = rest_on_wall(stone, &spot.pose, built, ground, &p.release, &p.settle);
-        tracing::debug!(stone = stone.id().as_str(), at = ?spot.pose.translation.vector, orientation = spot.orientation, ok = rest.is_some(), "re-planned spot stands?");
-        match rest {
-            Some(rest) => return Ok(rest),
-            None => failures[spot.orientation] += 1,
+        let settled = settled_on_wall(stone, &spot.pose, built, ground, &p.settle);
+        let forgives = |e: &ReleaseErrors| {
+            settled.as_ref().is_some_and(|(rest, wall)| forgiving(stone, rest, wall, ground, e, &p.settle))
+        };
+        let ok = forgives(&p.release);
+        tracing::debug!(stone = stone.id().as_str(), at = ?spot.pose.translation.vector, orientation = spot.orientation, settled = settled.is_some(), ok, "re-planned spot stands?");
+        if ok {
+            return Ok(settled.map_or(spot.pose, |(rest, _)| rest));
         }
+        if fallback.is_none() && p.fallback.as_ref().is_some_and(forgives) {
+            fallback = settled.map(|(rest, _)| rest);
+        }
+        failures[spot.orientation] += 1;
     }
-    Err("no spot in the footprint where it rests and stands on the wall as built".into())
+    fallback.ok_or_else(|| "no spot in the footprint where it rests and stands on the wall as built".into())
 }
 
 /// A rest of a stone dropped over the footprint, found by [`replan_on`].
@@ -904,6 +934,26 @@ mod tests {
         let up = new.rotation.inverse() * Vector::z();
         assert!(up.z.abs() > 0.99, "the slab's own up-direction is kept: {up:?}");
         assert!((new.translation.z - 0.25).abs() < 0.02, "{new:?}");
+    }
+
+    #[test]
+    fn where_no_seat_forgives_the_release_errors_the_replan_takes_one_that_forgives_the_fallback() {
+        // No seat forgives a release turned a quarter turn (the box then lies on another
+        // side); a box on the empty footprint forgives the plan's test of a seat.
+        let block =
+            Stone::from_mesh("f".parse().unwrap(), cairn_drivers::mesh::box_mesh([0.8, 0.5, 0.4]), 2700.0).unwrap().0;
+        let fp = short_footprint();
+        let planned = Pose::from_parts(
+            nalgebra::Translation3::new(6.0, -1.0, 0.2),
+            Rotation::from_axis_angle(&Vector::z_axis(), fp.heading),
+        );
+        let never = ReleaseErrors { tilt: std::f64::consts::FRAC_PI_2, shift: 0.0, as_simulated: false };
+        let strict = WallParams { release: never, ..WallParams::default() };
+        assert!(replan_on(&block, &planned, &[], &fp, None, 0.0, &strict).is_err());
+        let with_fallback = WallParams { fallback: Some(ReleaseErrors::STANDS), ..strict.clone() };
+        let seat = replan_on(&block, &planned, &[], &fp, None, 0.0, &with_fallback).unwrap();
+        assert!(forgiving(&block, &seat, &[], 0.0, &ReleaseErrors::STANDS, &strict.settle));
+        assert!((seat.translation.z - 0.2).abs() < 0.02, "on the ground, lying flat as planned: {seat:?}");
     }
 
     /// A 3 m footprint of two courses.

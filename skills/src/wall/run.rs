@@ -140,8 +140,13 @@ pub fn run(opts: &RunOptions, progress: &mut dyn FnMut(&Progress)) -> Result<(Re
     let mut config = opts.site.clone();
     config.grasp.reach = Some(ik);
     if opts.scenario.is_none() && config.replan.is_none() {
-        // Re-planned seats forgive the set-down's errors on the wall as built.
-        let replan = WallParams { release: ReleaseErrors::AS_BUILT, ..opts.build.wall.clone() };
+        // Re-planned seats forgive the set-down's errors on the wall as built; where none
+        // does, one that forgives the planner's own.
+        let replan = WallParams {
+            release: ReleaseErrors::AS_BUILT,
+            fallback: Some(ReleaseErrors::SET_DOWN),
+            ..opts.build.wall.clone()
+        };
         config.replan = Some((opts.build.footprint, replan));
     }
     let scene = SceneModel::new(catalog.clone(), plan.clone(), PerceptionParams::default());
