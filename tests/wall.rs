@@ -40,6 +40,12 @@ fn a_four_stone_wall_builds_and_its_report_adds_up() {
         .filter(|s| s.outcome == "placed" && s.error.is_some_and(|(d, a)| d > 0.05 || a > 5.0))
         .count();
     assert_eq!(disturbed, report.disturbed);
+    let fallen = report
+        .stones
+        .iter()
+        .filter(|s| s.outcome == "placed" && s.error.is_some_and(|(d, _)| d > cairn_skills::wall::report::FALLEN))
+        .count();
+    assert_eq!(fallen, report.fallen);
     assert!(report.standing, "drift {:.3} m", report.final_drift);
     // The tables add up: successful grasps split into what they became; placements by kind
     // are the placed stones; every placement took at least one grasp.

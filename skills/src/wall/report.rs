@@ -74,7 +74,11 @@ pub struct Report {
     /// The same with the planners' wall time on this machine added to the machine time
     /// (the machine waits while they think), m².
     pub area_per_day_with_planning: Option<f64>,
-    /// Whether every placed stone stayed put over the final settling check.
+    /// Placed stones knocked off the wall by the end: by the simulator's truth more than
+    /// [`FALLEN`] from their desired pose.
+    pub fallen: usize,
+    /// Whether the wall stands: every placed stone stayed put over the final settling check,
+    /// and none has fallen.
     pub standing: bool,
     /// Largest motion of a placed stone over that check, m.
     pub final_drift: f64,
@@ -88,6 +92,11 @@ pub struct Report {
     /// The tally behind the tables.
     pub tally: Tally,
 }
+
+/// A placed stone this far from its desired pose at the end has fallen off the wall, m (five
+/// times the placement tolerance: pushed aside in the wall, stones end 6–15 cm off; one
+/// knocked off, 1.2 m).
+pub const FALLEN: f64 = 0.25;
 
 fn mean(v: impl Iterator<Item = f64>) -> Option<f64> {
     let (s, n) = v.fold((0.0, 0usize), |(s, n), x| (s + x, n + 1));
@@ -124,12 +133,13 @@ impl Report {
         let _ = writeln!(
             s,
             "Seed {}: {} of {} plan stones placed within 5 cm and 5° ({} of them pushed out of tolerance later \
-             by the simulator's truth at the end); the wall is {} at the end (largest drift of a placed stone \
-             over the final check: {:.1} mm). Run took {:.0} s of wall time.\n",
+             by the simulator's truth at the end, {} of those knocked off the wall); the wall is {} at the end \
+             (largest drift of a placed stone over the final check: {:.1} mm). Run took {:.0} s of wall time.\n",
             self.seed,
             self.placed,
             self.planned,
             self.disturbed,
+            self.fallen,
             if self.standing { "standing" } else { "NOT standing" },
             self.final_drift * 1e3,
             self.wall_seconds
@@ -255,7 +265,11 @@ impl Report {
              the true error above is the simulator's ground truth at the end, against the desired pose.\n\
              - Before each stone is fetched, its desired pose is **re-planned** on the wall as built: dropped \
              in rapier over its planned spot onto the stones where they were measured; a move under 2 cm and 2° \
-             keeps the plan's pose, one over 25 cm or 20° gives the stone up."
+             keeps the plan's pose, one over 25 cm or 20° gives the stone up.\n\
+             - The wall is **standing** when no placed stone moved 1 cm or more over the final check (3 s of \
+             machine time, the arm parked) and none is knocked off: more than {:.0} cm from its desired pose \
+             by the truth at the end.",
+            FALLEN * 100.0
         );
         s
     }

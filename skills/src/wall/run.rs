@@ -5,7 +5,7 @@
 
 use super::model::{Outcome, PerceptionParams, SceneModel, Whereabouts};
 use super::planner::{ReleaseErrors, WallParams};
-use super::report::{Report, StoneResult, picture, tables};
+use super::report::{FALLEN, Report, StoneResult, picture, tables};
 use super::scenario::{BuildParams, generate};
 use super::site::{Activity, Site, SiteConfig};
 use super::tally::AttemptOutcome;
@@ -422,6 +422,7 @@ fn make_report(
         });
     }
     let placed = placements.iter().sum::<usize>();
+    let fallen = stones.iter().filter(|s| s.outcome == "placed" && s.error.is_none_or(|(d, _)| d > FALLEN)).count();
     let mt = tally.machine_time.clone();
     let per = (placed > 0).then(|| mt.total() / placed as f64);
     let planner = (!tally.planner_seconds.is_empty())
@@ -434,6 +435,7 @@ fn make_report(
             .iter()
             .filter(|s| s.outcome == "placed" && s.error.is_some_and(|(d, a)| d > 0.05 || a > 5.0))
             .count(),
+        fallen,
         grasps,
         successful,
         placements,
@@ -446,7 +448,7 @@ fn make_report(
         area_per_day_with_planning: (placed > 0)
             .then(|| face / (mt.total() + tally.planner_seconds.iter().sum::<f64>()) * 8.0 * 3600.0),
         machine_time: mt,
-        standing: drift < 0.01,
+        standing: drift < 0.01 && fallen == 0,
         final_drift: if drift.is_finite() { drift } else { -1.0 },
         stones,
         left_out: Vec::new(),
