@@ -358,7 +358,27 @@ fn rest_on_wall(
     p: &SettleParams,
 ) -> Option<Pose> {
     let (rest, wall) = settled_on_wall(stone, seat, placed, ground, p)?;
-    forgiving(stone, &rest, &wall, ground, e, p).then_some(rest)
+    wall.forgives(stone, &rest, ground, e, p).then_some(rest)
+}
+
+/// The wall a rest on it was found on: the stones near it, free, where they rest with it, and
+/// the rest, held.
+struct RestingWall<'a> {
+    free: Vec<(&'a Stone, Pose)>,
+    fixed: Vec<(&'a Stone, Pose)>,
+}
+
+impl RestingWall<'_> {
+    /// Whether `seat` on this wall is [`forgiving`]: with the stones near it free where the
+    /// errors are the machine's (`e.as_simulated`), as they are in the simulator, else held.
+    fn forgives(&self, stone: &Stone, seat: &Pose, ground: f64, e: &ReleaseErrors, p: &SettleParams) -> bool {
+        if e.as_simulated {
+            forgiving_among(stone, seat, &self.free, &self.fixed, ground, e, p)
+        } else {
+            let all: Vec<(&Stone, Pose)> = self.fixed.iter().chain(&self.free).copied().collect();
+            forgiving(stone, seat, &all, ground, e, p)
+        }
+    }
 }
 
 /// [`rest_on_wall`] before the test that the rest is [`forgiving`]: the rest, and the wall
@@ -369,7 +389,7 @@ fn settled_on_wall<'a>(
     placed: &[(&'a Stone, Pose)],
     ground: f64,
     p: &SettleParams,
-) -> Option<(Pose, Vec<(&'a Stone, Pose)>)> {
+) -> Option<(Pose, RestingWall<'a>)> {
     let near = |o: &Stone, pose: &Pose| {
         (pose.translation.vector - seat.translation.vector).norm() < o.bounding_radius() + stone.bounding_radius()
     };
@@ -403,8 +423,8 @@ fn settled_on_wall<'a>(
             let (d, turn) = off(a, b);
             d < 0.005 && turn < 1f64.to_radians()
         }) {
-            let wall = fixed.into_iter().chain(freed.into_iter().zip(rest[1..].iter().map(|(_, pose)| *pose)));
-            return Some((rest[0].1, wall.collect()));
+            let free = freed.into_iter().zip(rest[1..].iter().map(|(_, pose)| *pose)).collect();
+            return Some((rest[0].1, RestingWall { free, fixed }));
         }
         now = next;
     }
@@ -423,14 +443,26 @@ fn forgiving(
     e: &ReleaseErrors,
     p: &SettleParams,
 ) -> bool {
-    let c = seat.translation.vector;
     let damped =
         SettleParams { damping: if e.as_simulated { p.confirm.unwrap_or(p.damping) } else { p.damping }, ..p.clone() };
+    every_release(seat, e, |release, at| {
+        settle(stone, release, &Terrain::Flat { height: ground }, placed, &damped).is_ok_and(|s| {
+            (s.pose.translation.vector - at).norm() < 0.03
+                && s.pose.rotation.angle_to(&seat.rotation) < 4f64.to_radians()
+        })
+    })
+}
+
+/// Whether `passes` holds for every release of a stone at `seat` with the errors `e`: 2 cm
+/// above it, tilted each of four ways and shifted each of four ways (`passes` is given the
+/// release and the seat's centre shifted so). The releases run on both cores; the first that
+/// fails stops the rest.
+fn every_release(seat: &Pose, e: &ReleaseErrors, passes: impl Fn(&Pose, &Vector) -> bool + Sync) -> bool {
+    let c = seat.translation.vector;
     let ways = [Vector::x_axis(), -Vector::x_axis(), Vector::y_axis(), -Vector::y_axis()];
     let tilts = ways.iter().map(|axis| (Vector::zeros(), Rotation::from_axis_angle(axis, e.tilt)));
     let shifts = ways.iter().filter(|_| e.shift > 0.0).map(|way| (way.into_inner() * e.shift, Rotation::identity()));
     let releases: Vec<(Vector, Rotation)> = tilts.chain(shifts).collect();
-    // The releases settle on both cores; the first that fails stops the rest.
     let failed = std::sync::atomic::AtomicBool::new(false);
     let passed = crate::parallel::par_chunks(releases.len(), 1, |range| {
         releases[range].iter().all(|(shift, tilt)| {
@@ -438,10 +470,7 @@ fn forgiving(
                 return false;
             }
             let release = Pose::from_parts((c + shift + Vector::z() * 0.02).into(), tilt * seat.rotation);
-            let ok = settle(stone, &release, &Terrain::Flat { height: ground }, placed, &damped).is_ok_and(|s| {
-                (s.pose.translation.vector - (c + shift)).norm() < 0.03
-                    && s.pose.rotation.angle_to(&seat.rotation) < 4f64.to_radians()
-            });
+            let ok = passes(&release, &(c + shift));
             if !ok {
                 failed.store(true, std::sync::atomic::Ordering::Relaxed);
             }
@@ -449,6 +478,38 @@ fn forgiving(
         })
     });
     passed.into_iter().all(|ok| ok)
+}
+
+/// [`forgiving`] with the `free` stones (those near the seat, where they rest with it) free
+/// to rock, as they are in the simulator, and the `fixed` ones held: released so, each way,
+/// after 3 s the stone lies within 3 cm and 4° of the seat (shifted) and the free stones
+/// within 1.5 cm and 2° of where they rested. With its neighbours held, a seat forgave errors
+/// that, in the simulator, rocked them and rolled the stone off (seed 1's `b008`, let go 1 cm
+/// and 3° off its seat, rolled off over two seconds and fell 0.75 m). Damped as simulated.
+fn forgiving_among(
+    stone: &Stone,
+    seat: &Pose,
+    free: &[(&Stone, Pose)],
+    fixed: &[(&Stone, Pose)],
+    ground: f64,
+    e: &ReleaseErrors,
+    p: &SettleParams,
+) -> bool {
+    if free.is_empty() {
+        return forgiving(stone, seat, fixed, ground, e, p);
+    }
+    let terrain = Terrain::Flat { height: ground };
+    every_release(seat, e, |release, at| {
+        let moving: Vec<(&Stone, Pose)> = std::iter::once((stone, *release)).chain(free.iter().copied()).collect();
+        released(&moving, fixed, &terrain, 3.0, p).is_ok_and(|now| {
+            (now[0].translation.vector - at).norm() < 0.03
+                && now[0].rotation.angle_to(&seat.rotation) < 4f64.to_radians()
+                && free.iter().zip(&now[1..]).all(|((_, was), is)| {
+                    (is.translation.vector - was.translation.vector).norm() < 0.015
+                        && is.rotation.angle_to(&was.rotation) < 2f64.to_radians()
+                })
+        })
+    })
 }
 
 /// Drops `stone`, turned by `r`, over world (x, y) of `c` from 3 cm above whatever lies under
@@ -709,7 +770,7 @@ pub fn replan_on(
         let spot = spots.swap_remove(k);
         let settled = settled_on_wall(stone, &spot.pose, built, ground, &p.settle);
         let forgives = |e: &ReleaseErrors| {
-            settled.as_ref().is_some_and(|(rest, wall)| forgiving(stone, rest, wall, ground, e, &p.settle))
+            settled.as_ref().is_some_and(|(rest, wall)| wall.forgives(stone, rest, ground, e, &p.settle))
         };
         let ok = forgives(&p.release);
         tracing::debug!(stone = stone.id().as_str(), at = ?spot.pose.translation.vector, orientation = spot.orientation, settled = settled.is_some(), ok, "re-planned spot stands?");
@@ -819,6 +880,42 @@ mod tests {
         }
         eprintln!("{rocking} of {seats} seats rock their boulder");
         assert!(seats >= 2 && rocking >= 1, "{rocking} of {seats} seats rock their boulder");
+    }
+
+    #[test]
+    fn a_seat_forgives_the_set_down_only_where_it_does_with_the_boulders_under_it_free() {
+        let top =
+            Stone::from_mesh("t".parse().unwrap(), cairn_drivers::mesh::box_mesh([1.0, 0.8, 0.3]), 2700.0).unwrap().0;
+        let p = SettleParams::default();
+        // Seats off the top of rounded boulders that rest with the boulder free: some forgive
+        // the set-down's errors with the boulder held and not with it free to rock.
+        let (mut seats, mut held_only) = (0, 0);
+        for seed in 1..=12u64 {
+            let base = boulder(format!("r{seed}").parse().unwrap(), seed, &BoulderParams::default()).unwrap();
+            let low = base.mesh().vertices().iter().map(|v| v.z).fold(f64::INFINITY, f64::min);
+            let flat = Terrain::Flat { height: 0.0 };
+            let base_pose = settle(&base, &Pose::translation(0.0, 0.0, 0.02 - low), &flat, &[], &p).unwrap().pose;
+            for off in [Vector::zeros(), Vector::x() * 0.15, Vector::y() * 0.15, Vector::x() * 0.3] {
+                let c = base_pose.translation.vector + off;
+                let Ok(seat) = drop_onto(&top, &Rotation::identity(), &c, &[(&base, base_pose)], 0.0, &p) else {
+                    continue;
+                };
+                let Some((rest, wall)) = settled_on_wall(&top, &seat.pose, &[(&base, base_pose)], 0.0, &p) else {
+                    continue;
+                };
+                if top.lowest_at(&rest) < 0.15 || wall.free.is_empty() {
+                    continue; // slid off onto the ground
+                }
+                seats += 1;
+                let held: Vec<_> = wall.free.iter().chain(&wall.fixed).copied().collect();
+                let e = ReleaseErrors::SET_DOWN;
+                if forgiving(&top, &rest, &held, 0.0, &e, &p) && !wall.forgives(&top, &rest, 0.0, &e, &p) {
+                    held_only += 1;
+                }
+            }
+        }
+        eprintln!("{held_only} of {seats} seats forgive only with their boulder held");
+        assert!(seats >= 2 && held_only >= 1, "{held_only} of {seats} seats forgive only with their boulder held");
     }
 
     #[test]
@@ -961,8 +1058,12 @@ mod tests {
         Footprint { start: [6.0, -2.0], heading: std::f64::consts::FRAC_PI_2, length: 3.0, courses: 2, ground: 0.0 }
     }
 
-    /// The plan holds on the wall as built, or moves by less than the placement tolerance (5
-    /// cm, 5°: a seat can have two rests a few degrees apart; one measured 1.8 cm, 2.9°).
+    /// The plan holds on the wall as built, or moves to a seat near it: within the reach of
+    /// the move to a seat that forgives the set-down (4 cm) and the 3 cm a rest on the wall
+    /// may lie from where it was let go, and 5° (a seat can have two rests a few degrees
+    /// apart; one measured 1.8 cm, 2.9°). Whether a seat forgives the set-down with the stones
+    /// under it free to rock turns on millimetres: on the wall as planned, released once more,
+    /// the planned seat of one test stone did not, and it moved 5.5 cm to one that did.
     fn assert_holds(found: Result<AsBuilt, String>, planned: &Pose) {
         match found {
             Ok(AsBuilt::Planned) => {}
@@ -971,7 +1072,7 @@ mod tests {
                     (m.translation.vector - planned.translation.vector).norm(),
                     m.rotation.angle_to(&planned.rotation),
                 );
-                assert!(d < 0.05 && a < 5f64.to_radians(), "moved {d:.3} m, {:.1}°", a.to_degrees());
+                assert!(d < 0.07 && a < 5f64.to_radians(), "moved {d:.3} m, {:.1}°", a.to_degrees());
             }
             Err(e) => panic!("{e}"),
         }
