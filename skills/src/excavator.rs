@@ -655,11 +655,10 @@ impl Excavator {
             held.expected_load / 1e3
         );
         tracing::warn!("{why}");
-        let back = self.joints().and_then(|q| Ok(self.motion.straight(&q, start, "the way back out")?));
-        let backed = match back {
-            Ok(stroke) => self.follow(&stroke, cancelled),
-            Err(e) => Err(e),
-        };
+        let backed = self
+            .joints()
+            .and_then(|q| Ok(self.motion.straight(&q, start, "the way back out")?))
+            .and_then(|stroke| self.follow(&stroke, cancelled));
         match backed {
             Err(e) if e.interrupted() => return e,
             Ok(_) if load() <= CAUGHT_LOAD * held.expected_load => {
@@ -782,8 +781,8 @@ impl Excavator {
                     // Under more than the machine's payload (the stone caught on something)
                     // the driver moves no arm: let it go where it is rather than hold it
                     // there for good.
-                    Err(ActError::Machine(ClientError::Rejected { reason, .. })) if self.overloaded() => {
-                        tracing::warn!("the set-down was refused ({reason}): let go where it is");
+                    Err(e) if self.refused_for_overload(&e) => {
+                        tracing::warn!("the set-down was refused ({e}): let go where it is");
                     }
                     Err(e) => return Err(e),
                 }
@@ -797,6 +796,12 @@ impl Excavator {
     /// arm motion).
     pub fn overloaded(&self) -> bool {
         self.client.gripper().is_some_and(|g| g.load > self.machine.payload_max.value * 9.81)
+    }
+
+    /// Whether `e` is the driver refusing a motion while the jaws bear more than the payload:
+    /// no arm motion will be taken until the load is let go.
+    pub fn refused_for_overload(&self, e: &ActError) -> bool {
+        matches!(e, ActError::Machine(ClientError::Rejected { .. })) && self.overloaded()
     }
 
     /// Stops the machine now (a halted skill).

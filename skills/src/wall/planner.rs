@@ -842,9 +842,6 @@ mod tests {
 
     #[test]
     fn a_stone_that_rocks_the_free_boulder_under_it_does_not_stand() {
-        let slab = |name: &str, size: [f64; 3]| {
-            Stone::from_mesh(name.parse().unwrap(), cairn_drivers::mesh::box_mesh(size), 2700.0).unwrap().0
-        };
         let p = SettleParams::default();
         let top = slab("t", [1.0, 0.8, 0.3]);
         // Centred on a broad block: it stands.
@@ -861,10 +858,7 @@ mod tests {
         // are found): some such seats rock the boulder once it is free.
         let (mut seats, mut rocking) = (0, 0);
         for seed in 1..=6u64 {
-            let base = boulder(format!("r{seed}").parse().unwrap(), seed, &BoulderParams::default()).unwrap();
-            let low = base.mesh().vertices().iter().map(|v| v.z).fold(f64::INFINITY, f64::min);
-            let flat = Terrain::Flat { height: 0.0 };
-            let base_pose = settle(&base, &Pose::translation(0.0, 0.0, 0.02 - low), &flat, &[], &p).unwrap().pose;
+            let (base, base_pose) = boulder_at_rest(seed, &p);
             for off in [0.1, 0.25] {
                 let c = base_pose.translation.vector + Vector::x() * off;
                 let Ok(seat) = drop_onto(&top, &Rotation::identity(), &c, &[(&base, base_pose)], 0.0, &p) else {
@@ -884,17 +878,13 @@ mod tests {
 
     #[test]
     fn a_seat_forgives_the_set_down_only_where_it_does_with_the_boulders_under_it_free() {
-        let top =
-            Stone::from_mesh("t".parse().unwrap(), cairn_drivers::mesh::box_mesh([1.0, 0.8, 0.3]), 2700.0).unwrap().0;
+        let top = slab("t", [1.0, 0.8, 0.3]);
         let p = SettleParams::default();
         // Seats off the top of rounded boulders that rest with the boulder free: some forgive
         // the set-down's errors with the boulder held and not with it free to rock.
         let (mut seats, mut held_only) = (0, 0);
         for seed in 1..=12u64 {
-            let base = boulder(format!("r{seed}").parse().unwrap(), seed, &BoulderParams::default()).unwrap();
-            let low = base.mesh().vertices().iter().map(|v| v.z).fold(f64::INFINITY, f64::min);
-            let flat = Terrain::Flat { height: 0.0 };
-            let base_pose = settle(&base, &Pose::translation(0.0, 0.0, 0.02 - low), &flat, &[], &p).unwrap().pose;
+            let (base, base_pose) = boulder_at_rest(seed, &p);
             for off in [Vector::zeros(), Vector::x() * 0.15, Vector::y() * 0.15, Vector::x() * 0.3] {
                 let c = base_pose.translation.vector + off;
                 let Ok(seat) = drop_onto(&top, &Rotation::identity(), &c, &[(&base, base_pose)], 0.0, &p) else {
@@ -920,9 +910,6 @@ mod tests {
 
     #[test]
     fn a_seat_forgives_the_set_down_where_it_is_broad_and_not_where_it_balances() {
-        let slab = |name: &str, size: [f64; 3]| {
-            Stone::from_mesh(name.parse().unwrap(), cairn_drivers::mesh::box_mesh(size), 2700.0).unwrap().0
-        };
         let p = SettleParams::default();
         let top = slab("t", [1.0, 0.8, 0.3]);
         // Flat on the ground.
@@ -1019,8 +1006,7 @@ mod tests {
     fn a_replanned_seat_keeps_the_planned_up_direction_where_it_stands() {
         // A slab planned on its long edge (0.5 m up): lying flat (0.3 m up) it would rest
         // lower, but that is a stone turned over; on an empty footprint its own edge stands.
-        let slab =
-            Stone::from_mesh("e".parse().unwrap(), cairn_drivers::mesh::box_mesh([1.0, 0.3, 0.5]), 2700.0).unwrap().0;
+        let slab = slab("e", [1.0, 0.3, 0.5]);
         let fp = short_footprint();
         let planned = Pose::from_parts(
             nalgebra::Translation3::new(6.0, -1.0, 1.0),
@@ -1037,8 +1023,7 @@ mod tests {
     fn where_no_seat_forgives_the_release_errors_the_replan_takes_one_that_forgives_the_fallback() {
         // No seat forgives a release turned a quarter turn (the box then lies on another
         // side); a box on the empty footprint forgives the plan's test of a seat.
-        let block =
-            Stone::from_mesh("f".parse().unwrap(), cairn_drivers::mesh::box_mesh([0.8, 0.5, 0.4]), 2700.0).unwrap().0;
+        let block = slab("f", [0.8, 0.5, 0.4]);
         let fp = short_footprint();
         let planned = Pose::from_parts(
             nalgebra::Translation3::new(6.0, -1.0, 0.2),
@@ -1051,6 +1036,20 @@ mod tests {
         let seat = replan_on(&block, &planned, &[], &fp, None, 0.0, &with_fallback).unwrap();
         assert!(forgiving(&block, &seat, &[], 0.0, &ReleaseErrors::STANDS, &strict.settle));
         assert!((seat.translation.z - 0.2).abs() < 0.02, "on the ground, lying flat as planned: {seat:?}");
+    }
+
+    /// A granite box of `size` (m).
+    fn slab(name: &str, size: [f64; 3]) -> Stone {
+        Stone::from_mesh(name.parse().unwrap(), cairn_drivers::mesh::box_mesh(size), 2700.0).unwrap().0
+    }
+
+    /// Boulder `seed`, dropped from 2 cm onto flat ground at the origin, where it rests.
+    fn boulder_at_rest(seed: u64, p: &SettleParams) -> (Stone, Pose) {
+        let base = boulder(format!("r{seed}").parse().unwrap(), seed, &BoulderParams::default()).unwrap();
+        let low = base.mesh().vertices().iter().map(|v| v.z).fold(f64::INFINITY, f64::min);
+        let flat = Terrain::Flat { height: 0.0 };
+        let pose = settle(&base, &Pose::translation(0.0, 0.0, 0.02 - low), &flat, &[], p).unwrap().pose;
+        (base, pose)
     }
 
     /// A 3 m footprint of two courses.
@@ -1167,9 +1166,6 @@ mod tests {
 
     #[test]
     fn a_seat_on_the_wall_as_built_that_stands_only_where_it_is_moves_to_one_that_forgives_the_set_down() {
-        let slab = |name: &str, size: [f64; 3]| {
-            Stone::from_mesh(name.parse().unwrap(), cairn_drivers::mesh::box_mesh(size), 2700.0).unwrap().0
-        };
         // A block on the ground, its edge at x = 0.5; a 0.4 m cube on it, its centre of mass
         // 5 cm inside that edge: it stands (6 mm nearer the edge it does not), but not let go
         // 2 cm further out or tilted 3°.

@@ -15,7 +15,6 @@ use crate::perception::icp::IcpParams;
 use crate::perception::identify::Model;
 use crate::perception::in_hand::refine_in_hand;
 use crate::reorient::{FlipGrasp, ReorientParams, ReorientPlan, StonePlan, plan_stone, replan_flip};
-use cairn_drivers::client::ClientError;
 use cairn_drivers::geometry::{Point, Pose, Vector, xyz_rpy_degrees};
 use cairn_drivers::machine::JointState;
 use cairn_drivers::stone::{Stone, StoneId};
@@ -841,7 +840,7 @@ impl Site {
                 match ex.follow(&traj, c) {
                     Ok(t) => time += t,
                     // Refused under an overload: `set_down` lets it go where it is.
-                    Err(ActError::Machine(ClientError::Rejected { .. })) if ex.overloaded() => {}
+                    Err(e) if ex.refused_for_overload(&e) => {}
                     Err(e) => return Err(act(e)),
                 }
             }
