@@ -156,11 +156,11 @@ fn print_text(case: &GraspCase, plan: &GraspPlan, total: std::time::Duration) {
         plan.placement.y,
         plan.placement.z
     );
-    println!("  {:<16} {:>7} {:>10}", "stage", "count", "time");
+    println!("  {:<20} {:>7} {:>10}", "stage", "count", "time");
     for s in &plan.stages {
-        println!("  {:<16} {:>7} {:>8.1} ms", s.name, s.count, s.time.as_secs_f64() * 1e3);
+        println!("  {:<20} {:>7} {:>8.1} ms", s.name, s.count, s.time.as_secs_f64() * 1e3);
     }
-    println!("  {:<16} {:>7} {:>8.1} ms", "total", "", total.as_secs_f64() * 1e3);
+    println!("  {:<20} {:>7} {:>8.1} ms", "total", "", total.as_secs_f64() * 1e3);
     let [a, b, c, d] = plan.dropped;
     println!(
         "  detection dropped: {a} collide where the sweep starts, {b} enclose something else, {c} enclose too little, {d} reach past the constraint plane"
@@ -315,6 +315,7 @@ fn picture(case: &GraspCase, plan: &GraspPlan) -> String {
                     Removed::NotForceClosed => "#d62728",
                     Removed::CollidesAtPick => "#ff7f0e",
                     Removed::Unreachable => "#9467bd",
+                    Removed::BlocksWayIn => "#8c564b",
                 },
                 1.0,
             );
@@ -329,6 +330,7 @@ fn picture(case: &GraspCase, plan: &GraspPlan) -> String {
     let legend = [
         ("#d62728", "not force-closed"),
         ("#ff7f0e", "collides at pick"),
+        ("#8c564b", "blocked on the way in"),
         ("#9467bd", "unreachable"),
         ("#888888", "cut by ranking"),
         ("#2ca02c", "ranked"),

@@ -5,8 +5,10 @@
 //! the scene's: it takes the slot (neighbours moved apart along the course to keep the gap)
 //! and the pick pose's orientation, resting on the ground.
 
-use super::plan::{GraspError, GraspPlan, PickSite, PlanParams, plan_grasps};
-use super::scene::surface_cloud;
+use super::cells::PointCells;
+use super::gripper::GripperModel;
+use super::plan::{GraspError, GraspPlan, PickSite, PlanParams, WayIn, blocked_on_the_way_in, plan_grasps};
+use super::scene::{planning_cloud, surface_cloud};
 use cairn_drivers::format::scenario::Source;
 use cairn_drivers::geometry::{Point, Pose, Vector};
 use cairn_drivers::machine::GripperDesc;
@@ -62,6 +64,24 @@ impl GraspCase {
             g,
             p,
         )
+    }
+
+    /// Whether gripper `m`, holding the stone so that its TCP is at `t_stone_tcp` in the
+    /// stone's frame, meets a neighbour or the map on its way into the desired pose
+    /// ([`WayIn`]): the check the plan made of each grasp, made again where the in-hand
+    /// refinement found the stone in the jaws.
+    pub fn way_in_blocked(
+        &self,
+        m: &GripperModel,
+        t_stone_tcp: &Pose,
+        way: &WayIn,
+        p: &PlanParams,
+    ) -> Result<bool, GraspError> {
+        let cloud =
+            planning_cloud(&self.stone, &self.place, &self.map, &self.neighbour_refs(), self.placement, &p.cloud)?;
+        let Some(cells) = PointCells::new(&cloud.obstacles) else { return Ok(false) };
+        let pose = self.place * t_stone_tcp;
+        Ok(blocked_on_the_way_in(&cloud.obstacles, &cells, m, &pose, &-cloud.placement, way, Some(&cloud.forbidden)))
     }
 }
 

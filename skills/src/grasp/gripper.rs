@@ -42,9 +42,16 @@ impl GripperBox {
     /// [`GripperBox::sweep_interval`] for a box turned in the grasp frame.
     #[inline(never)]
     fn turned_sweep_interval(&self, p: &Point) -> Option<(f64, f64)> {
+        self.interval_along(p, &Vector::x())
+    }
+
+    /// Advances `d` along `dir` (grasp frame) at which this box contains `p` (grasp frame):
+    /// `[lo, hi]`, or `None` if it never does. The slab method, as
+    /// [`GripperBox::sweep_interval`] along the approach.
+    pub fn interval_along(&self, p: &Point, dir: &Vector) -> Option<(f64, f64)> {
         // In the box frame the gripper moves by d·a; the point moves by −d·a relative to it.
         let q = self.pose.inverse_transform_point(p);
-        let a = self.pose.inverse_transform_vector(&Vector::x());
+        let a = self.pose.inverse_transform_vector(dir);
         let (mut lo, mut hi) = (f64::NEG_INFINITY, f64::INFINITY);
         for k in 0..3 {
             // q_k − d·a_k ∈ [−h_k, h_k]

@@ -2,8 +2,8 @@
 //! machine's gripper: the gripper model and its sweep ([`gripper`]), local reference frames at
 //! surface samples ([`frames`]), hypothesis detection ([`detect`]) and centring between the jaws ([`centre`]), analytic force closure on
 //! the mesh ([`closure`]) over 6-D wrench hulls ([`hull`]), the planning cloud and placement
-//! direction ([`scene`]), ranking ([`rank`]), and the whole pipeline with collision at the
-//! pick pose ([`plan`]); the learned force-closure classifier: grasp images ([`image`]), its
+//! direction ([`scene`]), ranking ([`rank`]), and the whole pipeline with the way into the
+//! slot and collision at the pick pose ([`plan`]); the learned force-closure classifier: grasp images ([`image`]), its
 //! ONNX Runtime inference ([`learned`]) and its training data ([`dataset`]).
 
 pub mod case;

@@ -1,5 +1,5 @@
 //! Grasp planning as one function: the planning cloud at the desired pose, detection, force
-//! closure, collision at the pick pose, ranking. The result keeps every surviving grasp,
+//! closure, the way into the slot, collision at the pick pose, ranking. The result keeps every surviving grasp,
 //! ranked, in the stone's frame (so that after a slip the next one can be re-checked at the
 //! re-localized pose), with the counts and times per stage; or the reason nothing survived
 //! (the trigger for reorientation).
@@ -7,8 +7,8 @@
 use super::cells::PointCells;
 use super::centre::{Surroundings, centred};
 use super::closure::{ClosureParams, force_closure, ray_mesh};
-use super::detect::{DetectError, DetectParams, Hypothesis, detect};
-use super::gripper::{GripperModel, Jaws};
+use super::detect::{DetectError, DetectParams, Forbidden, Hypothesis, detect};
+use super::gripper::{GripperBox, GripperModel, Jaws};
 use super::image::ImageSource;
 use super::learned::{GraspNet, LearnedError};
 use super::rank::{Costs, RankParams, Tier, costs, rank};
@@ -56,6 +56,34 @@ pub struct PlanParams {
     /// the ground beside a stone's foot is hidden from the scanners, so the map has no points
     /// there to stop a jaw, and jaw tips pressed into the ground cannot close.
     pub ground_clearance: f64,
+    /// The way into the slot every grasp at the desired pose must be clear along (`None`: the
+    /// desired pose alone is checked, as detection does).
+    pub way_in: Option<WayIn>,
+}
+
+/// The way a held stone goes into its slot, as the set-down moves it: from the pre-place pose
+/// along the placement direction to its place. Detection clears the gripper at the desired
+/// pose itself, with nothing to spare beside the jaws; the stone arrives a centimetre or two
+/// and a degree or two off its plan, and its neighbours are where they were localized, as
+/// well. Over seeds 1–12, a jaw met a placed stone in 21 of 89 set-downs without this check
+/// (12 placed stones were pushed out of place, 6 fell) and in 13 of 97 with it (8 and 4); a
+/// 3 cm margin made it 8 of 83 but left 7 stones with no grasp at all, and placed 48 stones
+/// where 1 cm placed 58.
+#[derive(Debug, Clone, Copy, PartialEq)]
+pub struct WayIn {
+    /// How far back from the desired pose against the placement direction, m: the
+    /// pre-place pose's distance and the hover over the place (0.6 + 0.1).
+    pub length: f64,
+    /// How far every part of the gripper keeps from everything but the stone on the way, m.
+    /// Points at the stone's own foot (within this of the constraint plane) do not count:
+    /// the set-down stops where the stone meets its seat, before the jaws reach lower.
+    pub margin: f64,
+}
+
+impl Default for WayIn {
+    fn default() -> Self {
+        WayIn { length: crate::motion::MotionParams::default().pre_distance + 0.1, margin: 0.01 }
+    }
 }
 
 /// How much wider than a grasp's opening the jaws approach a stone, m: room for the error of
@@ -75,6 +103,7 @@ impl Default for PlanParams {
             min_epsilon: 0.05,
             approach_margin: APPROACH_MARGIN,
             ground_clearance: 0.01,
+            way_in: Some(WayIn::default()),
         }
     }
 }
@@ -230,6 +259,8 @@ pub enum NoGrasp {
     AllCollideAtPick,
     /// The arm reaches none of those free at the pick (at the pick or at the desired pose).
     NoneReachable,
+    /// Every force-closed one meets something on its way into the slot ([`WayIn`]).
+    NoneClearOnTheWayIn,
 }
 
 impl std::fmt::Display for NoGrasp {
@@ -241,6 +272,7 @@ impl std::fmt::Display for NoGrasp {
             NoGrasp::NoneReachable => {
                 "the arm cannot reach any collision-free grasp at both the pick and the desired pose"
             }
+            NoGrasp::NoneClearOnTheWayIn => "every force-closed grasp meets a neighbour on its way into the slot",
         })
     }
 }
@@ -282,6 +314,8 @@ pub enum Removed {
     CollidesAtPick,
     /// The arm cannot reach it at the pick or at the desired pose.
     Unreachable,
+    /// It meets something on its way into the slot.
+    BlocksWayIn,
 }
 
 /// Why planning could not run.
@@ -448,11 +482,47 @@ impl AtPlace {
         at.open.extend(open.into_iter().map(|(h, _)| h));
         lap("force-closed", closed.len(), &mut stages);
         // Centred between the jaws, as they will close on the stone (the verdict stands).
-        let closed = centre_all(closed, &cloud, &models, p.detect.clearance);
+        let obstacle_cells = PointCells::new(&cloud.obstacles);
+        let closed = centre_all(closed, &cloud, obstacle_cells.as_ref(), &models, p.detect.clearance);
         lap("centred", closed.len(), &mut stages);
         if closed.is_empty() {
             at.none = Some(NoGrasp::NoneForceClosed);
         }
+        let closed = match (&p.way_in, &obstacle_cells) {
+            (Some(way), Some(cells)) if !closed.is_empty() => {
+                let out = -cloud.placement;
+                let blocked: Vec<bool> = par_chunks(closed.len(), 16, |r| {
+                    closed[r]
+                        .iter()
+                        .map(|(h, _)| {
+                            models.of(h).is_some_and(|m| {
+                                blocked_on_the_way_in(
+                                    &cloud.obstacles,
+                                    cells,
+                                    m,
+                                    &h.pose,
+                                    &out,
+                                    way,
+                                    Some(&cloud.forbidden),
+                                )
+                            })
+                        })
+                        .collect::<Vec<_>>()
+                })
+                .into_iter()
+                .flatten()
+                .collect();
+                let (clear, blocked): (Vec<_>, Vec<_>) = closed.into_iter().zip(blocked).partition(|(_, b)| !*b);
+                at.removed.extend(blocked.iter().map(|((h, _), _)| (to_stone * h.pose, Removed::BlocksWayIn)));
+                at.open.extend(blocked.into_iter().map(|((h, _), _)| h));
+                lap("clear on the way in", clear.len(), &mut stages);
+                if clear.is_empty() {
+                    at.none = Some(NoGrasp::NoneClearOnTheWayIn);
+                }
+                clear.into_iter().map(|(c, _)| c).collect()
+            }
+            _ => closed,
+        };
         at.closed = closed;
         at.stages = stages;
         Ok(at)
@@ -590,14 +660,14 @@ impl AtPlace {
 fn centre_all(
     closed: Vec<(Hypothesis, f64)>,
     cloud: &PlanningCloud,
+    obstacle_cells: Option<&PointCells>,
     models: &Models,
     clearance: f64,
 ) -> Vec<(Hypothesis, f64)> {
     let Some(target_cells) = PointCells::new(&cloud.target.points) else { return closed };
-    let obstacle_cells = PointCells::new(&cloud.obstacles);
     let s = Surroundings {
         target: (&cloud.target.points, &target_cells),
-        obstacles: (&cloud.obstacles, obstacle_cells.as_ref()),
+        obstacles: (&cloud.obstacles, obstacle_cells),
         forbidden: Some(&cloud.forbidden),
         clearance,
     };
@@ -680,6 +750,43 @@ pub fn collides(index: &Option<PointIndex>, points: &[Point], m: &GripperModel, 
     let Some(index) = index else { return false };
     let (centre, radius) = sweep_ball(m, pose, back);
     collides_among(points, &index.within(&centre, radius), m, pose, back)
+}
+
+/// Whether gripper `m`, its grasp frame at `pose`, meets one of `points` (bucketed in `cells`)
+/// on its way into the slot: moved back from there along `out` (world, unit: against the
+/// placement direction) up to `way.length`, every part grown by `way.margin`. With `floor`
+/// (the constraint plane), points within `way.margin` of it or beyond it are left out: the
+/// ground the stone is set on, which the set-down stops short of.
+pub fn blocked_on_the_way_in(
+    points: &[Point],
+    cells: &PointCells,
+    m: &GripperModel,
+    pose: &Pose,
+    out: &Vector,
+    way: &WayIn,
+    floor: Option<&Forbidden>,
+) -> bool {
+    let v = pose.inverse_transform_vector(out);
+    let length = way.length.max(0.0);
+    m.parts.iter().any(|part| {
+        let b = GripperBox { half: part.half.add_scalar(way.margin.max(0.0)), ..*part };
+        let corners = b.corners();
+        let (mut lo, mut hi) = (corners[0], corners[0]);
+        for c in corners.iter().flat_map(|c| [*c, c + v * length]) {
+            (lo, hi) = (lo.inf(&c), hi.sup(&c));
+        }
+        let mut hit = false;
+        cells.near_box(pose, &lo, &hi, |i| {
+            let w = &points[i];
+            if floor.is_some_and(|f| (w - f.point).dot(&f.normal) > -way.margin) {
+                return true;
+            }
+            let q = pose.inverse_transform_point(w);
+            hit = b.interval_along(&q, &v).is_some_and(|(a, z)| a <= length && z >= 0.0);
+            !hit
+        });
+        hit
+    })
 }
 
 /// A ball (centre, radius) holding every part of gripper `m` on its way in along its approach
@@ -784,6 +891,76 @@ mod tests {
         // Without neighbours, grasps closing along y exist too.
         let free = plan_grasps(&s, &place, &ground(0.0), &[], None, &pick, &g, &params()).unwrap();
         assert!(free.grasps.iter().any(|gr| (gr.t_stone_grasp.rotation * Vector::y()).y.abs() > 0.8));
+    }
+
+    /// The way in, point by point: the gripper pointing down with its TCP at 0.5 m, moved up
+    /// 0.7 m out of the slot.
+    #[test]
+    fn the_way_in_is_blocked_by_what_the_gripper_meets_on_its_way_down_and_beside_its_jaws() {
+        let g = MachineDescription::heap().unwrap().gripper;
+        let m = GripperModel::new(&g, 0.8).unwrap();
+        let pose = crate::kinematics::tool_pose(Point::new(0.0, 0.0, 0.5), -Vector::z(), Vector::y()).unwrap();
+        let up = Vector::z();
+        let way = WayIn { length: 0.7, margin: 0.03 };
+        let floor = Forbidden { point: Point::new(0.0, 0.0, 0.1), normal: -Vector::z(), margin: 0.03 };
+        let blocked = |q: Point, way: WayIn| {
+            let points = [q];
+            let cells = PointCells::new(&points).unwrap();
+            blocked_on_the_way_in(&points, &cells, &m, &pose, &up, &way, Some(&floor))
+        };
+        // Jaw 0's outer face, halfway down its length, in the world.
+        let jaw = m.parts[1];
+        let face = |out: f64| pose * (jaw.pose * Point::new(0.0, jaw.half.y + out, 0.0));
+        let top = m.parts.iter().flat_map(|b| b.corners()).map(|c| (pose * c).z).fold(f64::NEG_INFINITY, f64::max);
+        // Beside the jaw: within the margin, and beyond it.
+        assert!(blocked(face(0.02), way));
+        assert!(!blocked(face(0.05), way));
+        assert!(!blocked(face(0.02), WayIn { margin: 0.01, ..way }));
+        // Above the gripper: in the way of a long way out, not of a short one.
+        let above = Point::new(face(0.0).x, face(0.0).y, top + 0.3);
+        assert!(blocked(above, way));
+        assert!(!blocked(above, WayIn { length: 0.2, ..way }));
+        // Below the jaws and beside them at the stone's foot: the ground, left out.
+        let tip = m.parts.iter().flat_map(|b| b.corners()).map(|c| (pose * c).z).fold(f64::INFINITY, f64::min);
+        assert!(tip > 0.1 - 0.03, "the jaws reach past the floor: {tip}");
+        assert!(!blocked(Point::new(face(0.02).x, face(0.02).y, 0.11), way));
+    }
+
+    /// A neighbour's slab overhanging the slot from one side: a grasp from that side, its
+    /// palm and jaws clear of everything where the stone sits, would meet the slab on the way
+    /// down. Without the way-in check such grasps are ranked; with it, none is.
+    #[test]
+    fn grasps_under_an_overhang_are_dropped_though_clear_at_the_desired_pose() {
+        let g = MachineDescription::heap().unwrap().gripper;
+        let s = block("t", [0.8, 0.6, 0.5]);
+        let place = Pose::translation(0.0, 0.0, 0.25);
+        // A slab 0.4 m over the top of the stone, from 0.5 m beside its +y face outwards.
+        let slab = block("n", [2.0, 1.2, 0.1]);
+        let at = Pose::translation(0.0, 1.4, 0.95);
+        let pick_ground: Vec<Point> = ground(0.0).into_iter().map(|p| p + Vector::new(4.0, 0.0, 0.0)).collect();
+        let pick = PickSite { pose: Pose::translation(4.0, 0.0, 0.25), obstacles: &pick_ground, ground: Some(0.0) };
+        let p =
+            PlanParams { detect: DetectParams { samples: 400, ..DetectParams::default() }, ..PlanParams::default() };
+        let plan = |way_in| {
+            let p = PlanParams { way_in, ..p.clone() };
+            plan_grasps(&s, &place, &ground(0.0), &[(&slab, at)], None, &pick, &g, &p).unwrap()
+        };
+        // Some part of the gripper, at the desired pose, under the slab's footprint.
+        let under = |gr: &PlannedGrasp| {
+            let m = GripperModel::with_jaws(&g, gr.aperture, p.detect.jaws).unwrap();
+            let t = place * gr.t_stone_grasp;
+            m.parts.iter().flat_map(|b| b.corners()).any(|c| {
+                let w = t * c;
+                w.y > 0.8 + 0.03 && w.y < 2.0 && w.x.abs() < 1.0 && w.z < 0.9
+            })
+        };
+        let without = plan(None);
+        let with = plan(Some(WayIn::default()));
+        assert!(without.grasps.iter().any(under), "no grasp reaches under the slab: the test shows nothing");
+        assert!(!with.grasps.is_empty());
+        assert!(!with.grasps.iter().any(under));
+        assert!(with.stages.iter().any(|st| st.name == "clear on the way in"));
+        assert!(with.removed.iter().any(|(_, why)| *why == Removed::BlocksWayIn));
     }
 
     /// The scanners do not see the ground beside a stone's foot: with only the ground farther

@@ -734,6 +734,11 @@ impl Site {
         if let Some(depth) = self.jaws_under_seat(&held, &grasps.target, &stone, floor) {
             return out_of_wall(format!("as the stone sits in the jaws, they would reach {:.0} mm {at}", depth * 1e3));
         }
+        if grasps.kind == AttemptKind::Placement && self.jaws_meet_neighbours(&id, &held, &grasps.target) {
+            return out_of_wall(
+                "as the stone sits in the jaws, a jaw would meet a neighbour on the way into its slot".into(),
+            );
+        }
         let hm = self.scene().height_map();
         match self.excavator.carry_to_pre_place(&held, &grasps.target, grasps.placement, &hm, held.carry(&stone), c) {
             Ok(time) => {
@@ -763,6 +768,32 @@ impl Site {
         let jaws = crate::grasp::gripper::GripperModel::new(g, opening.clamp(0.0, g.max_aperture.value)).ok()?;
         let floor = floor.unwrap_or_else(|| stone.lowest_at(target));
         jaws_below(&jaws, &held.t_tcp_stone, target, floor)
+    }
+
+    /// Whether the gripper, as the stone sits in the jaws now, meets a placed stone or the map
+    /// on its way into the stone's desired pose, with a third of the plan's margin
+    /// ([`crate::grasp::plan::WayIn`]): the plan left the full margin with the stone where it
+    /// planned it; this is what is left of it once the in-hand refinement has found the
+    /// stone, and the error of that fit and of the neighbours' poses is about a centimetre.
+    fn jaws_meet_neighbours(&self, id: &StoneId, held: &Held, target: &Pose) -> bool {
+        let p = &self.config.grasp;
+        let Some(way) = p.way_in else { return false };
+        let way = crate::grasp::plan::WayIn { margin: way.margin / 3.0, ..way };
+        let Ok((_, mut case)) = self.case(id) else { return false };
+        case.place = *target;
+        let g = &self.excavator.machine.gripper;
+        let Ok(m) = crate::grasp::gripper::GripperModel::with_jaws(
+            g,
+            held.planned_opening.clamp(0.0, g.max_aperture.value),
+            p.detect.jaws,
+        ) else {
+            return false;
+        };
+        let blocked = case.way_in_blocked(&m, &held.t_tcp_stone.inverse(), &way, p).unwrap_or(false);
+        if blocked {
+            tracing::debug!(stone = id.as_str(), "the jaws as the stone sits in them meet a neighbour on the way in");
+        }
+        blocked
     }
 
     /// From the pre-place pose: sets the held stone into its target and releases it.
