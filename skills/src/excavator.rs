@@ -315,10 +315,22 @@ impl Excavator {
         cancelled: Cancelled<'_>,
     ) -> Result<f64, ActError> {
         let q0 = self.joints()?;
+        // A fixed pose the site has grown into since it was chosen is taken higher: the scan
+        // view over the wall and the parking pose hold the tool 1.85 m up over it, and once the
+        // wall stood that high, the move there lowered the open jaws into its top course (the
+        // via move's last strokes, straight down to the pose, are not checked against the
+        // map), and the next move dragged them through it: four placed stones flung up to
+        // 4.4 m in a build of seed 3.
+        let asked = q;
+        let q = self.motion.clear_above(asked, map, carry)?;
+        if q != *asked {
+            let up = self.motion.tcp(&q)?.translation.z - self.motion.tcp(asked)?.translation.z;
+            tracing::debug!(up, "the pose asked for meets the map: taken higher");
+        }
         // The same pose the short way round: a view asked for at turn −2.2 from a turn of 2.5
         // is met at 4.08, not by a turn the long way (the via move ends at 4.08 anyway, and
         // its last leg swung the lowered arm a whole revolution through the wall).
-        let q = &self.motion.unwrap_near(q.clone(), &q0);
+        let q = &self.motion.unwrap_near(q, &q0);
         let direct = self.motion.time(&[q0.clone(), q.clone()]);
         if self.motion.check(&direct, map, carry, "the move").is_ok() {
             return self.follow(&direct, cancelled);

@@ -537,6 +537,43 @@ impl MotionPlanner {
         carry: Load,
         what: &'static str,
     ) -> Result<(), MotionError> {
+        self.check_from(traj, map, carry, what, true)
+    }
+
+    /// Whether the arm at `q`, its jaws opened as `carry` has them, is clear of `map`: every
+    /// link and the jaws above the map's top (the tool's own transit floor, a margin for
+    /// moves, is not asked of a pose).
+    pub fn clear_at(&self, q: &JointState, map: &HeightMap, carry: Load) -> Result<(), MotionError> {
+        self.check_from(&Trajectory { knots: vec![(0.0, q.clone())] }, map, carry, "the pose", false)
+    }
+
+    /// `q` where the arm is clear of `map` there ([`MotionPlanner::clear_at`]), else the same
+    /// tool orientation raised in 0.25 m steps, up to 1 m, the first clear one; the pose's own
+    /// collision when none is. The scan views were set over the site when it was bare: the one over the wall
+    /// holds the tool 1.85 m up, and once the wall stands as high, the move there lowered the
+    /// open jaws into its top course.
+    pub fn clear_above(&self, q: &JointState, map: &HeightMap, carry: Load) -> Result<JointState, MotionError> {
+        let Err(e) = self.clear_at(q, map, carry) else { return Ok(q.clone()) };
+        let tcp = self.tcp(q)?;
+        (1..=4)
+            .find_map(|k| {
+                let up = Pose::translation(0.0, 0.0, 0.25 * k as f64) * tcp;
+                let q_up = self.solve_near(&up, q, false, "the raised pose").ok()?;
+                self.clear_at(&q_up, map, carry).is_ok().then_some(q_up)
+            })
+            .ok_or(e)
+    }
+
+    /// [`MotionPlanner::check`] with `as_move`; without, a pose's check: no allowance for the
+    /// links and jaws at the start, and no floor for the tool.
+    fn check_from(
+        &self,
+        traj: &Trajectory,
+        map: &HeightMap,
+        carry: Load,
+        what: &'static str,
+        as_move: bool,
+    ) -> Result<(), MotionError> {
         // Per link, the least depth below the map's top reached so far (0 once clear).
         let mut allowed: Vec<f64> = Vec::new();
         let g = self.kin.gripper_link();
@@ -547,7 +584,7 @@ impl MotionPlanner {
             let poses = self.kin.link_poses(q).map_err(|e| MotionError::Kinematics(e.to_string()))?;
             let tcp = (poses[g] * self.kin.t_gripper_tcp()).translation.vector;
             let floor = map.top(tcp.x, tcp.y, carry.radius) + carry.below + self.params.clearance / 4.0;
-            if tcp.z < floor {
+            if as_move && tcp.z < floor {
                 return Err(MotionError::Collision {
                     what,
                     part: "the tool",
@@ -563,13 +600,13 @@ impl MotionPlanner {
                     .map(|p| poses[l] * p)
                     .map(|p| (map.top(p.x, p.y, 0.0) - p.z, p))
                     .fold((f64::NEG_INFINITY, Point::origin()), |a, b| if b.0 > a.0 { b } else { a });
-                if k == 0 {
+                if k == 0 && as_move {
                     allowed.push(depth.max(0.0));
-                } else if depth > allowed[i] + ARM_SLACK {
+                } else if depth > allowed.get(i).copied().unwrap_or(0.0) + ARM_SLACK {
                     let part = if l == g { "the gripper" } else { "an arm link" };
                     return Err(MotionError::Collision { what, part, x: at.x, y: at.y, depth });
-                } else {
-                    allowed[i] = allowed[i].min(depth.max(0.0));
+                } else if let Some(a) = allowed.get_mut(i) {
+                    *a = a.min(depth.max(0.0));
                 }
             }
         }
@@ -700,6 +737,41 @@ mod tests {
 
     fn down_at(x: f64, y: f64, z: f64) -> Pose {
         crate::kinematics::tool_pose(Point::new(x, y, z), -Vector::z(), Vector::y()).unwrap()
+    }
+
+    /// The scan view over the wall, once a wall 1.9 m high stands under it: the open jaws
+    /// reach into it there, and the pose is taken higher, its tool turned as before, clear of
+    /// it; over the bare site it stays as it is.
+    #[test]
+    fn a_pose_the_wall_has_grown_into_is_taken_higher() {
+        let (_, p) = planner();
+        let view = JointState(vec![0.1, -0.8, 1.2, 0.5, 0.6, 0.0, 0.0]);
+        let mut ground = Vec::new();
+        for i in -80..80 {
+            for j in -80..80 {
+                ground.push(Point::new(i as f64 * 0.1, j as f64 * 0.1, 0.0));
+            }
+        }
+        let bare = HeightMap::new(&ground, 0.25);
+        assert_eq!(p.clear_above(&view, &bare, Load::EMPTY).unwrap(), view);
+        let mut built = ground.clone();
+        for i in 0..=10 {
+            for j in 0..=50 {
+                built.push(Point::new(5.0 + i as f64 * 0.1, -1.0 + j as f64 * 0.1, 1.9));
+            }
+        }
+        let wall = HeightMap::new(&built, 0.25);
+        assert!(p.clear_at(&view, &wall, Load::EMPTY).is_err());
+        let up = p.clear_above(&view, &wall, Load::EMPTY).unwrap();
+        p.clear_at(&up, &wall, Load::EMPTY).unwrap();
+        let (a, b) = (p.tcp(&view).unwrap(), p.tcp(&up).unwrap());
+        let rise = b.translation.vector - a.translation.vector;
+        assert!(rise.z > 0.2 && rise.xy().norm() < 1e-3, "{rise:?}");
+        assert!(a.rotation.angle_to(&b.rotation) < 1e-3);
+        // A wall far higher than the arm lifts the pose: the pose's own collision.
+        let mut tower = ground;
+        tower.extend(built.iter().map(|q| Point::new(q.x, q.y, 4.0)));
+        assert!(p.clear_above(&view, &HeightMap::new(&tower, 0.25), Load::EMPTY).is_err());
     }
 
     #[test]
