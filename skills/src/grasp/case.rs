@@ -202,4 +202,33 @@ mod tests {
         let low = c2.stone.lowest_at(&c2.pick);
         assert!(low.abs() < 1e-9);
     }
+
+    /// The plan's best grasp is clear on the way in as the stone was planned in the jaws;
+    /// held so that the gripper sits in a neighbour's place instead, it is not.
+    #[test]
+    fn the_way_in_is_checked_again_as_the_stone_sits_in_the_jaws() {
+        let scene = generate(&SceneParams { seed: 4, ..SceneParams::default() }).unwrap();
+        let mut case = case_from_scene(&scene, None).unwrap();
+        // Picked from open ground 4 m off, lying as it will in the wall: a direct case.
+        case.pick = Pose::translation(-4.0, 0.0, 0.0) * case.place;
+        let (x, y) = (case.pick.translation.x, case.pick.translation.y);
+        case.pick_obstacles = ground_grid(x, y, case.pick_ground.unwrap_or(0.0), 2.2, 0.02);
+        let g = cairn_drivers::machine::MachineDescription::heap().unwrap().gripper;
+        let p = PlanParams {
+            detect: super::super::detect::DetectParams { samples: 300, ..Default::default() },
+            ..PlanParams::default()
+        };
+        let plan = case.plan(&g, &p).unwrap();
+        let best = plan.grasps.first().expect("a grasp");
+        let m = GripperModel::with_jaws(&g, best.aperture, p.detect.jaws).unwrap();
+        let way = WayIn { margin: 0.0, ..WayIn::default() };
+        assert!(!case.way_in_blocked(&m, &best.t_stone_grasp, &way, &p).unwrap());
+        // The TCP moved, in the world, to a neighbour's centre: the jaws about it meet its
+        // faces, and on the way out its top.
+        let tcp = case.place * best.t_stone_grasp;
+        let (_, n) = case.neighbours.first().unwrap();
+        let shift = n.translation.vector - tcp.translation.vector;
+        let over = Pose::translation(shift.x, shift.y, shift.z) * tcp;
+        assert!(case.way_in_blocked(&m, &(case.place.inverse() * over), &way, &p).unwrap());
+    }
 }
