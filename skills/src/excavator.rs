@@ -317,10 +317,10 @@ impl Excavator {
         let q0 = self.joints()?;
         // A fixed pose the site has grown into since it was chosen is taken higher: the scan
         // view over the wall and the parking pose hold the tool 1.85 m up over it, and once the
-        // wall stood that high, the move there lowered the open jaws into its top course (the
-        // via move's last strokes, straight down to the pose, are not checked against the
-        // map), and the next move dragged them through it: four placed stones flung up to
-        // 4.4 m in a build of seed 3.
+        // wall stands that high, the via move there would lower the open jaws into its top
+        // course (its last strokes, straight down to the pose, are not checked against the
+        // map; the jaws went 0.29 m into a 1.9 m wall in a planner-level trial), and the next
+        // move, allowed the depth it starts at, could drag them along it.
         let asked = q;
         let q = self.motion.clear_above(asked, map, carry)?;
         if q != *asked {
