@@ -98,6 +98,9 @@ pub struct PerceptionParams {
     pub survey_score: f64,
     /// A stone localized from a belief is found within this of it, m (0.5).
     pub prior_gate: f64,
+    /// A placed stone is tracked in each new map when its fit from the belief ends within
+    /// this distance, m, and this angle, rad, of it (0.15 m, 15°); else the belief is kept.
+    pub track_gate: (f64, f64),
 }
 
 impl Default for PerceptionParams {
@@ -111,6 +114,7 @@ impl Default for PerceptionParams {
             survey_points: 100,
             survey_score: 0.45,
             prior_gate: 0.5,
+            track_gate: (0.15, 15f64.to_radians()),
         }
     }
 }
@@ -198,6 +202,7 @@ impl SceneModel {
                 }
                 self.map = map;
                 self.scans += 1;
+                self.track_placed();
             }
             Update::Localized(id, pose, fitness) => {
                 self.unplace(&id);
@@ -344,27 +349,7 @@ impl SceneModel {
             .filter(|(d, _)| *d < r + 1.0)
             .collect();
         order.sort_by(|a, b| a.0.total_cmp(&b.0));
-        let mut best: Option<(Pose, f64)> = None;
-        // From a belief: ICP on the points around it, segments or not (stones in the wall
-        // touch, and their segments merge). The fitness counts points of the neighbours too,
-        // so the share is taken of the points the model explains at its own scale.
-        if let Some(p) = prior {
-            let around =
-                self.map.filtered(|_, q| (q - hint).norm() < r + 0.1 && q.z > self.ground + self.params.clearance);
-            // A point nearer another believed stone's surface than this one's is that stone's:
-            // a placed stone's neighbours touch it, and their faces within 15 cm pulled
-            // IsPlaced's fit off by 5 cm and 9° on a stone lying 2 cm from its pose (run 27).
-            let local = around.filtered(|_, q| {
-                let own = model.index.nearest(&p.inverse_transform_point(q)).1;
-                own < 0.15 * 0.15 && !self.nearer_another(id, q, own)
-            });
-            if local.len() >= self.params.min_points
-                && let Ok(icp) = point_to_plane(&local, &model.cloud, &model.index, &p.inverse(), &IcpParams::default())
-                && icp.fitness >= self.params.min_fitness
-            {
-                best = Some((icp.t_target_source.inverse(), icp.fitness));
-            }
-        }
+        let mut best = prior.and_then(|p| self.fit_from(id, &p));
         let mut from_belief = best.is_some();
         for (_, seg) in order.iter().take(2) {
             let cloud = seg.cloud(&self.map);
@@ -418,6 +403,73 @@ impl SceneModel {
             Some((_, f)) => Err(LocateError::NotFound(id.as_str().into(), format!(" (best fitness {f:.2})"))),
             None => Err(LocateError::NotFound(id.as_str().into(), String::new())),
         }
+    }
+
+    /// Stone `id` fitted to the latest map from `belief` (its pose, believed): ICP on the
+    /// points around it, segments or not (stones in the wall touch, and their segments merge),
+    /// each nearer its surface than any other believed stone's. The pose and the fitness,
+    /// when enough points fit well enough. The fitness counts points of the neighbours too, so
+    /// the share is taken of the points the model explains at its own scale.
+    fn fit_from(&self, id: &StoneId, belief: &Pose) -> Option<(Pose, f64)> {
+        let (model, stone) = (self.model(id)?, self.stone(id)?);
+        let c = Point::from(belief.translation.vector);
+        let r = stone.bounding_radius();
+        let around = self.map.filtered(|_, q| (q - c).norm() < r + 0.1 && q.z > self.ground + self.params.clearance);
+        // A point nearer another believed stone's surface than this one's is that stone's:
+        // a placed stone's neighbours touch it, and their faces within 15 cm pulled
+        // IsPlaced's fit off by 5 cm and 9° on a stone lying 2 cm from its pose (run 27).
+        let local = around.filtered(|_, q| {
+            let own = model.index.nearest(&belief.inverse_transform_point(q)).1;
+            own < 0.15 * 0.15 && !self.nearer_another(id, q, own)
+        });
+        if local.len() < self.params.min_points {
+            return None;
+        }
+        let icp = point_to_plane(&local, &model.cloud, &model.index, &belief.inverse(), &IcpParams::default()).ok()?;
+        (icp.fitness >= self.params.min_fitness).then(|| (icp.t_target_source.inverse(), icp.fitness))
+    }
+
+    /// Each placed stone fitted to the latest map from its belief, lowest first, and believed
+    /// where it fits (within [`PerceptionParams::track_gate`] of the belief; else the belief
+    /// stands). Later placements nudge placed stones, and the stones above are seated on these
+    /// beliefs: never updated after a stone's own placement check, a quarter to a third of
+    /// the placed stones were believed more than 2 cm from where they lay by the end of a
+    /// build (seeds 13–24 and 1–12 at stop 37).
+    fn track_placed(&mut self) {
+        let mut placed: Vec<(StoneId, Pose)> = self
+            .stones
+            .iter()
+            .filter_map(|(id, w)| match w {
+                Whereabouts::Placed { pose } => Some((id.clone(), *pose)),
+                _ => None,
+            })
+            .collect();
+        placed.sort_by(|a, b| a.1.translation.z.total_cmp(&b.1.translation.z));
+        let (gate, turn) = self.params.track_gate;
+        let (clock, n) = (std::time::Instant::now(), placed.len());
+        for (id, belief) in placed {
+            let Some((pose, fitness)) = self.fit_from(&id, &belief) else { continue };
+            let moved = (pose.translation.vector - belief.translation.vector).norm();
+            let turned = pose.rotation.angle_to(&belief.rotation);
+            if moved <= gate && turned <= turn {
+                tracing::debug!(
+                    stone = id.as_str(),
+                    moved,
+                    turned = turned.to_degrees(),
+                    fitness,
+                    "placed stone tracked"
+                );
+                self.stones.insert(id, Whereabouts::Placed { pose });
+            } else {
+                tracing::debug!(
+                    stone = id.as_str(),
+                    moved,
+                    turned = turned.to_degrees(),
+                    "placed stone's fit beyond the gate: belief kept"
+                );
+            }
+        }
+        tracing::debug!(stones = n, seconds = clock.elapsed().as_secs_f64(), "placed stones tracked in the new map");
     }
 
     /// Where stone `id` is believed to lie loose, or else where the catalog's survey saw it
@@ -714,6 +766,41 @@ mod tests {
                 assert!(d < 0.05 && a < 10.0, "stone {k}, turned over by {over}: found {d:.3} m, {a:.0}° off");
             }
         }
+    }
+
+    /// A placed stone nudged since its placement is believed where the next scan sees it; one
+    /// the scan does not show where it was believed keeps its belief.
+    #[test]
+    fn each_scan_tracks_the_placed_stones_it_sees() {
+        let b = generate(&BuildParams { stones: 2, ..BuildParams::default() }).unwrap();
+        let mut m = SceneModel::new(b.catalog.clone(), b.wall.plan.clone(), PerceptionParams::default());
+        let id = m.plan.stones[0].id.value.clone();
+        let stone = m.stone(&id).unwrap().clone();
+        let r = cairn_drivers::scene::lying_flat(&stone, 0.3);
+        let lowest = stone.mesh().vertices().iter().map(|v| (r * v).z).fold(f64::INFINITY, f64::min);
+        let believed = Pose::from_parts(nalgebra::Translation3::new(2.0, 3.0, -lowest), r);
+        m.apply(Update::Picked(id.clone()));
+        m.apply(Update::Placed(id.clone(), believed));
+        // Pushed 4 cm along x and turned 3° about the vertical.
+        let nudge = nalgebra::UnitQuaternion::from_axis_angle(&Vector::z_axis(), 3f64.to_radians());
+        let truth = Pose::from_parts(nalgebra::Translation3::new(2.04, 3.0, -lowest), nudge * r);
+        m.apply(Update::Scanned(seen_from_above(&stone, &truth)));
+        let Some(Whereabouts::Placed { pose }) = m.stones.get(&id) else { panic!("not placed") };
+        let (d, a) = (
+            (pose.translation.vector - truth.translation.vector).norm(),
+            pose.rotation.angle_to(&truth.rotation).to_degrees(),
+        );
+        assert!(d < 0.01 && a < 1.0, "tracked {d:.3} m and {a:.2}° from where it lies");
+        assert_eq!(m.outcomes[0], Outcome::Placed, "still placed");
+        // A map without it (the ground only): the belief stands.
+        let tracked = *pose;
+        m.apply(Update::Scanned(PointCloud {
+            points: (0..400)
+                .map(|i| Point::new(1.0 + (i % 20) as f64 * 0.1, 2.0 + (i / 20) as f64 * 0.1, 0.0))
+                .collect(),
+            ..Default::default()
+        }));
+        assert_eq!(m.stones.get(&id), Some(&Whereabouts::Placed { pose: tracked }));
     }
 
     /// The arm moves over a stone placed since the last scan: the height map holds it.
