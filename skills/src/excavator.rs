@@ -39,7 +39,8 @@ pub enum ActError {
     /// Perception failed.
     #[error("perception: {0}")]
     Perception(String),
-    /// The set-down met nothing that bears the stone; it is still held.
+    /// The set-down met nothing that bears the stone, or what it met bears too little of it
+    /// ([`ActParams::release_load_share`]); it is still held.
     #[error("{0}")]
     NoSeat(String),
     /// The stone caught on its way into its slot (the jaws bore far more than its weight:
@@ -103,6 +104,21 @@ fn release_opening(held: &Held, opening: f64) -> f64 {
     (opening + RELEASE_GAP).min(held.planned_opening).max(opening + 0.05)
 }
 
+/// Why a stone whose jaws still bear `load` of its `expected` weight after the press is not
+/// let go in its seat: more than `share` of it is still in the jaws; `None` when the seat
+/// bears enough of it.
+fn borne_too_little(load: f64, expected: f64, share: f64) -> Option<String> {
+    (load > share * expected).then(|| {
+        format!(
+            "after the press the seat bears only {:.0} % of the stone (the jaws still bear {:.1} kN of {:.1} kN); \
+             it was not let go",
+            (1.0 - load / expected.max(1e-9)).max(0.0) * 100.0,
+            load / 1e3,
+            expected / 1e3
+        )
+    })
+}
+
 impl Held {
     /// What hangs below the tool with this stone in the jaws (conservative: the stone's
     /// centre from the TCP plus its bounding radius, whatever the tool's orientation).
@@ -156,6 +172,13 @@ pub struct ActParams {
     /// seeds 13–24, not looked at before, 49 and 50 of 97 placed, 14 left in the wall each:
     /// over the 24, 101 and 108 of 200, a small gain at most.
     pub release_clamp: f64,
+    /// A stone is let go in its seat only when, after the press, the jaws bear at most this
+    /// share of it (0.5); else it is not let go ([`ActError::NoSeat`]): a seat bearing a
+    /// fifth to a half of the stone is the flank of a neighbour or an edge it hangs on, not
+    /// a seat. Let go at 0.55–0.8 of its weight (13 of about 560 set-downs over 60 builds at
+    /// stop 37), such a stone rolled off and pushed its neighbours: a wall of seven collapsed
+    /// (seed 5), stones were left 6–13 cm and up to 24° off their seats.
+    pub release_load_share: f64,
     /// Wall-time limit on one command beyond its own duration, s.
     pub command_slack: f64,
 }
@@ -173,6 +196,7 @@ impl Default for ActParams {
             press_depth: 0.03,
             seek_depth: 0.05,
             release_clamp: 5_000.0,
+            release_load_share: 0.5,
             command_slack: 120.0,
         }
     }
@@ -537,7 +561,8 @@ impl Excavator {
     /// and stops where the seat takes the stone's weight (set down blind, a stone that met its
     /// seat or a neighbour early was pushed on by the arm and turned 40° in the jaws); then
     /// presses it on, at most `press_depth`, until the seat bears all but `pressed_load_share`
-    /// of it (a stone that slid off what it met goes on down). Then releases it and backs out.
+    /// of it (a stone that slid off what it met goes on down). Then releases it and backs out;
+    /// a stone the seat then bears too little of is not released ([`ActError::NoSeat`]).
     /// A stone that has met no seat by then is lowered `seek_depth` further; one the seat
     /// still does not bear is not released: [`ActError::NoSeat`], the stone still held.
     pub fn set_in_place(&self, held: &Held, t_world_place: &Pose, cancelled: Cancelled<'_>) -> Result<f64, ActError> {
@@ -635,6 +660,12 @@ impl Excavator {
                     load / 1e3,
                     held.expected_load / 1e3
                 )));
+            }
+        }
+        if seat {
+            let load = self.client.gripper().map_or(0.0, |g| g.load);
+            if let Some(why) = borne_too_little(load, held.expected_load, self.params.release_load_share) {
+                return Err(ActError::NoSeat(why));
             }
         }
         // (A log only: a failed joint read must not keep the stone from being released.)
@@ -834,6 +865,20 @@ impl Excavator {
 #[cfg(test)]
 mod tests {
     use super::*;
+
+    #[test]
+    fn a_stone_is_let_go_only_where_the_seat_bears_most_of_it() {
+        let share = ActParams::default().release_load_share;
+        assert_eq!(borne_too_little(0.0, 10_000.0, share), None);
+        assert_eq!(borne_too_little(4_900.0, 10_000.0, share), None);
+        let why = borne_too_little(7_000.0, 10_000.0, share).unwrap();
+        assert!(
+            why.contains("bears only 30 %") && why.contains("7.0 kN of 10.0 kN") && why.contains("not let go"),
+            "{why}"
+        );
+        // A load above the weight (the press read high): nothing borne, not let go.
+        assert!(borne_too_little(12_000.0, 10_000.0, share).unwrap().contains("bears only 0 %"));
+    }
 
     #[test]
     fn a_release_opens_a_little_and_never_wider_than_planned() {
