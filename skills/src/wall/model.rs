@@ -30,7 +30,7 @@ pub enum Whereabouts {
     },
     /// In the jaws.
     Held,
-    /// In the wall, at this pose (as measured after placing).
+    /// In the wall, at this pose (as measured after placing, then tracked in each scan).
     Placed {
         /// `T_world_stone`.
         pose: Pose,

@@ -45,7 +45,8 @@ pub struct Report {
     /// Stones placed within tolerance (as the placement check localized them).
     pub placed: usize,
     /// Placed stones out of tolerance at the end by the simulator's truth (pushed by a later
-    /// placement: the build does not re-check placed stones).
+    /// placement: each scan tracks where placed stones lie, but the build does not pick them
+    /// out again).
     pub disturbed: usize,
     /// Table I: grasps attempted, succeeded (lifted and held), slipped.
     pub grasps: [usize; 3],
