@@ -175,9 +175,9 @@ pub struct ActParams {
     /// A stone is let go in its seat only when, after the press, the jaws bear at most this
     /// share of it (0.5); else it is not let go ([`ActError::NoSeat`]): a seat bearing a
     /// fifth to a half of the stone is the flank of a neighbour or an edge it hangs on, not
-    /// a seat. Let go at 0.55–0.8 of its weight (13 of about 560 set-downs over 60 builds at
-    /// stop 37), such a stone rolled off and pushed its neighbours: a wall of seven collapsed
-    /// (seed 5), stones were left 6–13 cm and up to 24° off their seats.
+    /// a seat. Let go at 0.55–0.8 of its weight (13 of 420 set-downs on a seat over 60
+    /// builds), such a stone rolled off and pushed its neighbours: five placed stones moved,
+    /// one 1.08 m off the wall (seed 5); others were left 6–13 cm and up to 24° off their seats.
     pub release_load_share: f64,
     /// Wall-time limit on one command beyond its own duration, s.
     pub command_slack: f64,
