@@ -77,7 +77,14 @@ fn bench(c: &mut Criterion) {
     let models = Models::for_hypotheses(&d.kept, &g, params.detect.jaws);
     let cells = PointCells::new(&cloud.target.points).unwrap_or_else(|| panic!("no target points"));
     let src = ImageSource::for_plan(&cloud, &cells, &target, &g);
-    group.bench_function("grasp_images", |b| b.iter(|| black_box(src.batch(&d.kept, |h| models.of(h)))));
+    // Into a batch kept from call to call, as the classifier keeps one from plan to plan.
+    let mut kept = src.batch(&d.kept, |h| models.of(h));
+    group.bench_function("grasp_images", |b| {
+        b.iter(|| {
+            src.fill(&mut kept, &d.kept, |h| models.of(h));
+            black_box(kept.images.len())
+        })
+    });
     // Centring between the jaws (a plan centres only its force-closed grasps; here every
     // detected one, for a steady figure).
     let obstacle_cells = PointCells::new(&cloud.obstacles);

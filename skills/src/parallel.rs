@@ -19,7 +19,7 @@ pub(crate) fn par_chunks<T: Send>(
     min_chunk: usize,
     f: impl Fn(std::ops::Range<usize>) -> T + Sync,
 ) -> Vec<T> {
-    let block = n.div_ceil(BLOCKS).max(min_chunk.max(1));
+    let block = block_len(n, min_chunk);
     let blocks = n.div_ceil(block).max(1);
     let range = |b: usize| b * block..((b + 1) * block).min(n);
     let threads = std::thread::available_parallelism().map_or(1, |t| t.get()).min(blocks);
@@ -49,6 +49,33 @@ pub(crate) fn par_chunks<T: Send>(
     done.into_iter().map(|(_, t)| t).collect()
 }
 
+/// The items per block [`par_chunks`] splits `n` items into.
+fn block_len(n: usize, min_chunk: usize) -> usize {
+    n.div_ceil(BLOCKS).max(min_chunk.max(1))
+}
+
+/// [`par_chunks`] writing into `out`, which holds `per_item` values for each of its items:
+/// `f` gets each block's item range and its part of `out`, to fill in place (no block's
+/// results are gathered and copied: a plan's grasp images are 60 MB).
+pub(crate) fn par_fill<T: Send>(
+    out: &mut [T],
+    per_item: usize,
+    min_chunk: usize,
+    f: impl Fn(std::ops::Range<usize>, &mut [T]) + Sync,
+) {
+    let per_item = per_item.max(1);
+    let n = out.len() / per_item;
+    let block = block_len(n, min_chunk);
+    let parts: Vec<std::sync::Mutex<&mut [T]>> =
+        out[..n * per_item].chunks_mut(block * per_item).map(std::sync::Mutex::new).collect();
+    par_chunks(n, min_chunk, |r| {
+        if let Some(part) = parts.get(r.start / block) {
+            let mut part = part.lock().unwrap_or_else(|p| p.into_inner());
+            f(r, &mut part);
+        }
+    });
+}
+
 #[cfg(test)]
 mod tests {
     use super::*;
@@ -64,5 +91,18 @@ mod tests {
         assert_eq!(blocks.len(), 16);
         assert!(blocks.windows(2).all(|w| w[0].end == w[1].start && w[0].len() >= 10));
         assert_eq!((blocks[0].start, blocks[15].end), (0, 1000));
+    }
+
+    #[test]
+    fn par_fill_gives_each_block_its_own_part() {
+        let mut out = vec![0usize; 3 * 1001];
+        par_fill(&mut out, 3, 10, |r, part| {
+            assert_eq!(part.len(), 3 * r.len());
+            for (k, v) in part.iter_mut().enumerate() {
+                *v = r.start * 3 + k;
+            }
+        });
+        assert!(out.iter().enumerate().all(|(k, v)| k == *v));
+        par_fill(&mut [0u8; 0], 4, 1, |r, _| assert!(r.is_empty()));
     }
 }

@@ -34,6 +34,20 @@ impl PointCells {
     /// and some near it; until `f` says to stop (`false`).
     #[inline]
     pub fn near_box(&self, pose: &Pose, lo: &Point, hi: &Point, mut f: impl FnMut(usize) -> bool) {
+        self.ranges_near_box(pose, lo, hi, |r| self.order[r].iter().all(|&i| f(i as usize)));
+    }
+
+    /// [`PointCells::near_box`] a cell at a time: calls `f` with each such cell's range in
+    /// [`PointCells::order`] (and so in anything laid out in that order), until it says to
+    /// stop.
+    #[inline]
+    pub fn ranges_near_box(
+        &self,
+        pose: &Pose,
+        lo: &Point,
+        hi: &Point,
+        mut f: impl FnMut(std::ops::Range<usize>) -> bool,
+    ) {
         let rc = CELL * 3f64.sqrt() / 2.0 + 1e-9;
         let inv = pose.inverse();
         let (turn, shift) = (inv.rotation.to_rotation_matrix().into_inner(), inv.translation.vector);
@@ -42,13 +56,16 @@ impl PointCells {
             let q = turn * self.centres[c].coords + shift;
             if (0..3).all(|k| q[k] >= lo[k] - rc && q[k] <= hi[k] + rc) {
                 let (a, b) = self.ranges[c];
-                for &i in &self.order[a as usize..b as usize] {
-                    if !f(i as usize) {
-                        return;
-                    }
+                if !f(a as usize..b as usize) {
+                    return;
                 }
             }
         }
+    }
+
+    /// The points' indices, cell by cell.
+    pub fn order(&self) -> &[u32] {
+        &self.order
     }
 }
 

@@ -17,11 +17,12 @@ use super::cells::PointCells;
 use super::detect::Hypothesis;
 use super::gripper::GripperModel;
 use super::scene::PlanningCloud;
-use crate::parallel::par_chunks;
+use crate::parallel::par_fill;
 use cairn_drivers::cloud::PointCloud;
 use cairn_drivers::geometry::{Point, Vector};
 use cairn_drivers::machine::GripperDesc;
 use cairn_drivers::stone::Stone;
+use nalgebra::{Matrix3, Vector3};
 
 /// Cells along each side of a projection.
 pub const SIDE: usize = 16;
@@ -52,7 +53,6 @@ pub struct Batch {
 
 /// What the images are computed from: the target cloud (with normals) and its cells, the
 /// centre of mass and radius of gyration (cloud frame), the gripper's full aperture.
-#[derive(Clone, Copy)]
 pub struct ImageSource<'a> {
     /// Target points with outward normals.
     pub target: &'a PointCloud,
@@ -64,98 +64,133 @@ pub struct ImageSource<'a> {
     pub rho: f64,
     /// The gripper's full aperture, m.
     pub max_aperture: f64,
+    /// Each point (from `origin`) and its normal (zero without normals), single precision,
+    /// in the cells' order: an image reads a cell's points in one run instead of one lookup
+    /// each, and turns them with single-precision products (a tenth of a micrometre off
+    /// within metres of `origin`; from the world's origin it was micrometres at 12 m).
+    packed: Vec<[f32; 6]>,
+    /// The first point, which the packed ones are measured from.
+    origin: Vector,
 }
 
 impl<'a> ImageSource<'a> {
+    /// The source of `target`'s images (bucketed in `cells`), for a stone of centre of mass
+    /// `com` and radius of gyration `rho`, gripped by jaws opening to `max_aperture`.
+    pub fn new(target: &'a PointCloud, cells: &'a PointCells, com: Point, rho: f64, max_aperture: f64) -> Self {
+        let normals = target.normals.as_deref().unwrap_or(&[]);
+        let origin = target.points.first().map_or(Vector::zeros(), |p| p.coords);
+        let packed = cells
+            .order()
+            .iter()
+            .map(|&i| {
+                let (p, n) =
+                    (target.points[i as usize], normals.get(i as usize).copied().unwrap_or_else(Vector::zeros));
+                let p = p.coords - origin;
+                [p.x as f32, p.y as f32, p.z as f32, n.x as f32, n.y as f32, n.z as f32]
+            })
+            .collect();
+        ImageSource { target, cells, com, rho, max_aperture, packed, origin }
+    }
+
     /// The source for a plan: its planning cloud's target (bucketed in `cells`), the stone's
     /// mass properties, gripper `g`'s aperture.
     pub fn for_plan(cloud: &'a PlanningCloud, cells: &'a PointCells, stone: &Stone, g: &GripperDesc) -> Self {
-        ImageSource {
-            target: &cloud.target,
-            cells,
-            com: cloud.com,
-            rho: stone.mass_properties().radius_of_gyration(),
-            max_aperture: g.max_aperture.value,
-        }
+        Self::new(&cloud.target, cells, cloud.com, stone.mass_properties().radius_of_gyration(), g.max_aperture.value)
     }
 
-    /// The image and scalars of hypothesis `h` with gripper `m` (at `h`'s opening), appended
-    /// to `image` and `extras`.
-    pub fn write(&self, h: &Hypothesis, m: &GripperModel, image: &mut Vec<f32>, extras: &mut Vec<f32>) {
-        let start = image.len();
-        image.resize(start + IMAGE_LEN, 0.0);
-        let img = &mut image[start..];
+    /// The image and scalars of hypothesis `h` with gripper `m` (at `h`'s opening), written
+    /// over `img` (`IMAGE_LEN` values) and `extras` (`EXTRAS`).
+    pub fn write(&self, h: &Hypothesis, m: &GripperModel, img: &mut [f32], extras: &mut [f32]) {
+        img.fill(0.0);
         let c = &m.closing;
         let half_y = (h.aperture / 2.0).max(1e-6);
         let (x0, x1) = (c.x.0, c.x.1.max(c.x.0 + 1e-6));
         let lo = Point::new(x0, -half_y, -c.half_z);
         let span = Vector::new(x1 - x0, 2.0 * half_y, 2.0 * c.half_z.max(1e-6));
-        let normals = self.target.normals.as_deref().unwrap_or(&[]);
         let inv = h.pose.inverse();
-        // As a matrix: each point is turned with 9 products, not a quaternion's 30.
-        let (turn, shift) = (inv.rotation.to_rotation_matrix().into_inner(), inv.translation.vector);
+        let turn64 = inv.rotation.to_rotation_matrix().into_inner();
+        let (turn, shift): (Matrix3<f32>, Vector3<f32>) =
+            (turn64.cast(), (inv * Point::from(self.origin)).coords.cast());
+        let (lo32, scale) = (lo.coords.cast::<f32>(), span.map(|s| SIDE as f64 / s).cast::<f32>());
         let plane = SIDE * SIDE;
-        let cell = |a: f64| ((a * SIDE as f64) as usize).min(SIDE - 1);
-        // Projections: sums per cell, averaged below. Jaw views: the nearest point per cell.
-        let mut count = [[0.0f32; SIDE * SIDE]; 2];
-        let mut nearest = [[(f64::INFINITY, Vector::zeros()); SIDE * SIDE]; 2];
-        // The region's bounds (turned jaws make a wedge within them).
+        let cell = |a: f32| (a as usize).min(SIDE - 1);
+        // The region's bounds (turned jaws make a wedge within them), which for parallel jaws
+        // are the region: between the jaws' inner faces, from the palm to short of the tips.
+        let corners = c.corners();
         let (mut blo, mut bhi) = (lo, lo + span);
-        for k in c.corners() {
+        for k in corners {
             blo = blo.inf(&k);
             bhi = bhi.sup(&k);
         }
-        self.cells.near_box(&h.pose, &blo, &bhi, |i| {
-            let q = Point::from(turn * self.target.points[i].coords + shift);
-            if !c.contains(&q) {
-                return true;
-            }
-            let u = (q - lo).component_div(&span);
-            let n = normals.get(i).map_or(Vector::zeros(), |n| turn * n);
-            // (row axis, column axis, depth axis) of each projection.
-            for (k, (r, col, d)) in [(0, 1, 2), (1, 2, 0)].into_iter().enumerate() {
-                let at = cell(u[r]) * SIDE + cell(u[col]);
-                count[k][at] += 1.0;
-                let base = k * PER_VIEW * plane;
-                img[base + plane + at] += u[d] as f32;
-                for j in 0..3 {
-                    img[base + (2 + j) * plane + at] += n[j] as f32;
+        let boxed = c.is_box();
+        let y_between = corners.iter().fold((f64::INFINITY, f64::NEG_INFINITY), |(a, b), k| (a.min(k.y), b.max(k.y)));
+        let (y0, y1) = (y_between.0 as f32, y_between.1 as f32);
+        let (x_start, x_end, half_z) = (c.x.0 as f32, (c.x.1 - 1e-9) as f32, c.half_z as f32);
+        // Projections: count, depth and (cloud-frame) normal summed per cell, averaged and
+        // turned below. Jaw views: the gap to the nearest point per cell, and which point.
+        let mut sums = [[[0.0f32; PER_VIEW]; SIDE * SIDE]; 2];
+        let mut nearest = [[(f32::INFINITY, u32::MAX); SIDE * SIDE]; 2];
+        self.cells.ranges_near_box(&h.pose, &blo, &bhi, |range| {
+            for (i, pn) in (range.start as u32..).zip(&self.packed[range]) {
+                let q = turn * Vector3::new(pn[0], pn[1], pn[2]) + shift;
+                let inside = if boxed {
+                    q.x >= x_start && q.x < x_end && q.z.abs() <= half_z && q.y > y0 && q.y < y1
+                } else {
+                    c.contains(&Point::from(q.cast::<f64>()))
+                };
+                if !inside {
+                    continue;
                 }
-            }
-            let at = cell(u.x) * SIDE + cell(u.z);
-            for (k, gap) in [1.0 - u.y, u.y].into_iter().enumerate() {
-                if gap < nearest[k][at].0 {
-                    nearest[k][at] = (gap, n);
+                let u = (q - lo32).component_mul(&scale);
+                // (row axis, column axis, depth axis) of each projection.
+                for (k, (r, col, d)) in [(0, 1, 2), (1, 2, 0)].into_iter().enumerate() {
+                    let s = &mut sums[k][cell(u[r]) * SIDE + cell(u[col])];
+                    s[0] += 1.0;
+                    s[1] += u[d] / SIDE as f32;
+                    s[2] += pn[3];
+                    s[3] += pn[4];
+                    s[4] += pn[5];
+                }
+                let at = cell(u.x) * SIDE + cell(u.z);
+                let gy = u.y / SIDE as f32;
+                for (k, gap) in [1.0 - gy, gy].into_iter().enumerate() {
+                    if gap < nearest[k][at].0 {
+                        nearest[k][at] = (gap, i);
+                    }
                 }
             }
             true
         });
-        for (k, counts) in count.iter().enumerate() {
+        let turned = |n: [f32; 3]| turn * Vector3::from(n);
+        for (k, cells) in sums.iter().enumerate() {
             let base = k * PER_VIEW * plane;
-            for (at, &n) in counts.iter().enumerate() {
-                if n > 0.0 {
-                    img[base + at] = (n / FULL).min(1.0);
-                    for ch in 1..PER_VIEW {
-                        img[base + ch * plane + at] /= n;
+            for (at, s) in cells.iter().enumerate() {
+                if s[0] > 0.0 {
+                    img[base + at] = (s[0] / FULL).min(1.0);
+                    img[base + plane + at] = s[1] / s[0];
+                    let n = turned([s[2], s[3], s[4]]) / s[0];
+                    for j in 0..3 {
+                        img[base + (2 + j) * plane + at] = n[j];
                     }
                 }
             }
         }
         for (k, cells) in nearest.iter().enumerate() {
             let base = (2 + k) * PER_VIEW * plane;
-            for (at, (gap, n)) in cells.iter().enumerate() {
-                if gap.is_finite() {
+            for (at, &(gap, i)) in cells.iter().enumerate() {
+                if let Some(pn) = self.packed.get(i as usize) {
+                    let n = turned([pn[3], pn[4], pn[5]]);
                     img[base + at] = 1.0;
-                    img[base + plane + at] = *gap as f32;
+                    img[base + plane + at] = gap;
                     for j in 0..3 {
-                        img[base + (2 + j) * plane + at] = n[j] as f32;
+                        img[base + (2 + j) * plane + at] = n[j];
                     }
                 }
             }
         }
         let com = inv * self.com;
         let rho = self.rho.max(1e-6);
-        extras.extend([
+        extras.copy_from_slice(&[
             (com.x / rho) as f32,
             (com.y / rho) as f32,
             (com.z / rho) as f32,
@@ -169,25 +204,38 @@ impl<'a> ImageSource<'a> {
         hypotheses: &[Hypothesis],
         model: impl Fn(&Hypothesis) -> Option<&'m GripperModel> + Sync,
     ) -> Batch {
-        let parts = par_chunks(hypotheses.len(), 32, |r| {
-            let (mut images, mut extras) = (Vec::new(), Vec::new());
-            for h in &hypotheses[r] {
+        let mut b = Batch::default();
+        self.fill(&mut b, hypotheses, model);
+        b
+    }
+
+    /// [`ImageSource::batch`] into `b`, in place: a batch kept from plan to plan reuses its
+    /// memory (the pages of 60 MB freshly mapped, zeroed and unmapped again were a third of
+    /// the images' time). A hypothesis without a model gets an empty image.
+    pub fn fill<'m>(
+        &self,
+        b: &mut Batch,
+        hypotheses: &[Hypothesis],
+        model: impl Fn(&Hypothesis) -> Option<&'m GripperModel> + Sync,
+    ) {
+        let n = hypotheses.len();
+        b.n = n;
+        // Each image is written whole below: what the buffers held stays only until then.
+        b.images.resize(n * IMAGE_LEN, 0.0);
+        b.extras.resize(n * EXTRAS, 0.0);
+        let extras = std::sync::Mutex::new(&mut b.extras[..]);
+        par_fill(&mut b.images, IMAGE_LEN, 32, |r, images| {
+            let mut mine = vec![0.0; r.len() * EXTRAS];
+            for ((h, img), e) in
+                hypotheses[r.clone()].iter().zip(images.chunks_mut(IMAGE_LEN)).zip(mine.chunks_mut(EXTRAS))
+            {
                 match model(h) {
-                    Some(m) => self.write(h, m, &mut images, &mut extras),
-                    None => {
-                        images.resize(images.len() + IMAGE_LEN, 0.0);
-                        extras.resize(extras.len() + EXTRAS, 0.0);
-                    }
+                    Some(m) => self.write(h, m, img, e),
+                    None => img.fill(0.0),
                 }
             }
-            (images, extras)
+            extras.lock().unwrap_or_else(|p| p.into_inner())[r.start * EXTRAS..r.end * EXTRAS].copy_from_slice(&mine);
         });
-        let mut b = Batch { n: hypotheses.len(), ..Batch::default() };
-        for (i, e) in parts {
-            b.images.extend(i);
-            b.extras.extend(e);
-        }
-        b
     }
 }
 
@@ -195,6 +243,7 @@ impl<'a> ImageSource<'a> {
 mod tests {
     use super::*;
     use crate::grasp::detect::{DetectParams, detect};
+    use crate::grasp::gripper::Jaws;
     use cairn_drivers::machine::MachineDescription;
 
     #[test]
@@ -205,13 +254,7 @@ mod tests {
         let d = detect(&target, &ground, None, &g, &p).unwrap();
         assert!(!d.kept.is_empty());
         let cells = PointCells::new(&target.points).unwrap();
-        let src = ImageSource {
-            target: &target,
-            cells: &cells,
-            com: Point::new(0.0, 0.0, 0.3),
-            rho: 0.3,
-            max_aperture: g.max_aperture.value,
-        };
+        let src = ImageSource::new(&target, &cells, Point::new(0.0, 0.0, 0.3), 0.3, g.max_aperture.value);
         let models: Vec<GripperModel> = crate::grasp::detect::openings(&g, p.openings)
             .into_iter()
             .map(|a| GripperModel::with_jaws(&g, a, p.jaws).unwrap())
@@ -249,6 +292,107 @@ mod tests {
         // meets the top face first).
         for j in 0..2 {
             assert!(facing[j] * 3 >= seen[j] * 2, "jaw {j}: {} of {} cells face it", facing[j], seen[j]);
+        }
+    }
+
+    /// The image of `h` by the module's definition, the slow way: every target point, each
+    /// tested against the closing region and turned into the grasp frame in double precision.
+    fn by_definition(src: &ImageSource, h: &Hypothesis, m: &GripperModel) -> Vec<f32> {
+        let c = &m.closing;
+        let half_y = h.aperture / 2.0;
+        let lo = Point::new(c.x.0, -half_y, -c.half_z);
+        let span = Vector::new(c.x.1 - c.x.0, 2.0 * half_y, 2.0 * c.half_z);
+        let cell = |a: f64| ((a * SIDE as f64) as usize).min(SIDE - 1);
+        let plane = SIDE * SIDE;
+        let mut img = vec![0.0f32; IMAGE_LEN];
+        let mut sums = vec![[0.0f64; PER_VIEW]; 2 * plane];
+        let mut nearest = vec![(f64::INFINITY, Vector::zeros()); 2 * plane];
+        let normals = src.target.normals.as_ref().unwrap();
+        for (p, n) in src.target.points.iter().zip(normals) {
+            let q = h.pose.inverse_transform_point(p);
+            if !c.contains(&q) {
+                continue;
+            }
+            let u = (q - lo).component_div(&span);
+            let n = h.pose.inverse_transform_vector(n);
+            for (k, (r, col, d)) in [(0, 1, 2), (1, 2, 0)].into_iter().enumerate() {
+                let s = &mut sums[k * plane + cell(u[r]) * SIDE + cell(u[col])];
+                s[0] += 1.0;
+                s[1] += u[d];
+                (0..3).for_each(|j| s[2 + j] += n[j]);
+            }
+            for (k, gap) in [1.0 - u.y, u.y].into_iter().enumerate() {
+                let at = k * plane + cell(u.x) * SIDE + cell(u.z);
+                if gap < nearest[at].0 {
+                    nearest[at] = (gap, n);
+                }
+            }
+        }
+        for k in 0..2 {
+            for at in 0..plane {
+                let s = sums[k * plane + at];
+                if s[0] > 0.0 {
+                    let base = k * PER_VIEW * plane + at;
+                    img[base] = (s[0] / FULL as f64).min(1.0) as f32;
+                    (1..PER_VIEW).for_each(|ch| img[base + ch * plane] = (s[ch] / s[0]) as f32);
+                }
+                let (gap, n) = nearest[k * plane + at];
+                if gap.is_finite() {
+                    let base = (2 + k) * PER_VIEW * plane + at;
+                    img[base] = 1.0;
+                    img[base + plane] = gap as f32;
+                    (0..3).for_each(|j| img[base + (2 + j) * plane] = n[j] as f32);
+                }
+            }
+        }
+        img
+    }
+
+    /// The fast images (points read cell by cell, turned in single precision) are the images
+    /// by definition: on a boulder 12 m from the origin, with parallel and pivoting jaws, all
+    /// but the odd cell a point on a cell's border puts on its other side (one in ten
+    /// thousand) agree to 1e-4.
+    #[test]
+    fn images_are_those_of_every_point_tested_one_by_one() {
+        use cairn_drivers::stone::procedural::{BoulderParams, boulder};
+        let g = MachineDescription::heap().unwrap().gripper;
+        let stone = boulder("b1".parse().unwrap(), 7, &BoulderParams::default()).unwrap();
+        let place = cairn_drivers::geometry::Pose::translation(12.0, -3.0, 0.6);
+        let cloud = crate::grasp::scene::planning_cloud(&stone, &place, &[], &[], None, &Default::default()).unwrap();
+        let cells = PointCells::new(&cloud.target.points).unwrap();
+        let src = ImageSource::for_plan(&cloud, &cells, &stone, &g);
+        for jaws in [Jaws::Parallel, Jaws::Pivoting] {
+            let p = DetectParams { samples: 80, jaws, ..DetectParams::default() };
+            let mut d = detect(&cloud.target, &cloud.obstacles, None, &g, &p).unwrap();
+            assert!(d.kept.len() > 50, "{} hypotheses", d.kept.len());
+            // The sample lies on the grasp frame's y = 0 and z = 0, borders of the middle
+            // cells, where rounding alone picks its side: moved off them.
+            for h in &mut d.kept {
+                h.pose *= nalgebra::Translation3::new(2.3e-4, 3.1e-4, 1.7e-4);
+            }
+            let models: Vec<GripperModel> = crate::grasp::detect::openings(&g, p.openings)
+                .into_iter()
+                .map(|a| GripperModel::with_jaws(&g, a, jaws).unwrap())
+                .collect();
+            let model = |h: &Hypothesis| models.iter().find(|m| m.aperture == h.aperture);
+            let b = src.batch(&d.kept, model);
+            let (mut cells_off, mut occupied) = (0, 0);
+            for (k, h) in d.kept.iter().enumerate() {
+                let want = by_definition(&src, h, model(h).unwrap());
+                let got = &b.images[k * IMAGE_LEN..(k + 1) * IMAGE_LEN];
+                let plane = SIDE * SIDE;
+                for view in 0..VIEWS {
+                    for at in 0..plane {
+                        let ch = |img: &[f32], c: usize| img[(view * PER_VIEW + c) * plane + at];
+                        occupied += usize::from(ch(&want, 0) > 0.0);
+                        if (0..PER_VIEW).any(|c| (ch(got, c) - ch(&want, c)).abs() > 1e-4) {
+                            cells_off += 1;
+                        }
+                    }
+                }
+            }
+            assert!(occupied > 10_000, "{occupied} occupied cells");
+            assert!(cells_off * 10_000 <= occupied, "{jaws:?}: {cells_off} of {occupied} occupied cells differ");
         }
     }
 }

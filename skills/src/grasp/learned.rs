@@ -6,7 +6,9 @@
 //! `scripts/setup` fetches and `scripts/run` / `scripts/test` export. The model ships inside
 //! the crate ([`GraspNet::shipped`]); another can be loaded from a file.
 
-use super::image::{Batch, CHANNELS, EXTRAS, IMAGE_LEN, SIDE};
+use super::detect::Hypothesis;
+use super::gripper::GripperModel;
+use super::image::{Batch, CHANNELS, EXTRAS, IMAGE_LEN, ImageSource, SIDE};
 use std::path::{Path, PathBuf};
 use std::sync::{Mutex, OnceLock};
 
@@ -62,6 +64,8 @@ fn runtime() -> Result<&'static ort::environment::Environment, LearnedError> {
 /// A loaded classifier.
 pub struct GraspNet {
     session: Mutex<ort::session::Session>,
+    /// The images of the last call, their memory kept for the next ([`GraspNet::classify`]).
+    scratch: Mutex<Batch>,
     /// Probability at or above which a grasp counts as force-closed.
     pub threshold: f32,
     source: String,
@@ -128,7 +132,23 @@ impl GraspNet {
             .and_then(|t| t.parse::<f32>().ok())
             .filter(|t| (0.0..=1.0).contains(t))
             .unwrap_or(DEFAULT_THRESHOLD);
-        Ok(GraspNet { session: Mutex::new(session), threshold, source: source.into() })
+        Ok(GraspNet { session: Mutex::new(session), scratch: Mutex::default(), threshold, source: source.into() })
+    }
+
+    /// The probability that each of `hypotheses` (each with its gripper model from `model`)
+    /// is force-closed: their images from `src`, written into memory the net keeps from call
+    /// to call (while another call holds it, into fresh memory), then one call for the batch.
+    pub fn classify<'m>(
+        &self,
+        src: &ImageSource,
+        hypotheses: &[Hypothesis],
+        model: impl Fn(&Hypothesis) -> Option<&'m GripperModel> + Sync,
+    ) -> Result<Vec<f32>, LearnedError> {
+        let mut fresh = Batch::default();
+        let mut kept = self.scratch.try_lock().ok();
+        let b = kept.as_deref_mut().unwrap_or(&mut fresh);
+        src.fill(b, hypotheses, model);
+        self.probabilities(b)
     }
 
     /// The probability that each grasp of `batch` is force-closed: one call for the batch.

@@ -713,7 +713,7 @@ fn learned_probabilities(
 ) -> Result<Vec<f32>, GraspError> {
     let cells = PointCells::new(&cloud.target.points).ok_or(GraspError::Detect(DetectError::NoTarget))?;
     let src = ImageSource::for_plan(cloud, &cells, stone, g);
-    Ok(net.probabilities(&src.batch(hypotheses, |h| models.of(h)))?)
+    Ok(net.classify(&src, hypotheses, |h| models.of(h))?)
 }
 
 /// The analytic verdict on each hypothesis (cloud frame = world, the stone at `place`): its
