@@ -340,18 +340,46 @@ struct Oriented<'a> {
     active: Vec<Active>,
     /// Those that can reach a part at the start of some opening's sweep (indices in `active`).
     at_start: Vec<u32>,
-    /// Every active cell's x and index, in order of x once [`Oriented::order_by_x`] ran.
+    /// Every active cell's index, with a bound its x and every later cell's x are at least,
+    /// in order of x (to within [`SLICE`]) once [`Oriented::order_by_x`] ran.
     by_x: Vec<(f64, u32)>,
+    /// How many active cells fall in each slice along x (the order's scratch).
+    slices: Vec<u32>,
     turned: Vec<(Vector, bool)>,
 }
 
+/// The width of the slices along x the sweep takes cells in, m: cells in one slice come in any
+/// order, and the sweep stops at a slice's lower bound, so it looks at up to a slice more
+/// than an exact sort would have it, for a counting sort in place of a comparison sort (the
+/// sort was an eighth of detection).
+const SLICE: f64 = 0.02;
+
 impl Oriented<'_> {
-    /// Orders the active cells by x (nearest the palm first): what the sweep needs to stop
-    /// early.
+    /// Orders the active cells by x (nearest the palm first), slice by slice: what the sweep
+    /// needs to stop early.
     fn order_by_x(&mut self) {
         self.by_x.clear();
-        self.by_x.extend(self.active.iter().enumerate().map(|(i, a)| (a.centre.x, i as u32)));
-        self.by_x.sort_unstable_by(|a, b| a.0.total_cmp(&b.0));
+        let lo = self.active.iter().map(|a| a.centre.x).fold(f64::INFINITY, f64::min);
+        let hi = self.active.iter().map(|a| a.centre.x).fold(f64::NEG_INFINITY, f64::max);
+        if !(hi >= lo) {
+            return;
+        }
+        let slice = |x: f64| ((x - lo) / SLICE) as usize;
+        self.slices.clear();
+        self.slices.resize(slice(hi) + 2, 0);
+        for a in &self.active {
+            self.slices[slice(a.centre.x) + 1] += 1;
+        }
+        for k in 1..self.slices.len() {
+            self.slices[k] += self.slices[k - 1];
+        }
+        self.by_x.resize(self.active.len(), (0.0, 0));
+        for (i, a) in self.active.iter().enumerate() {
+            let k = slice(a.centre.x);
+            // The slice's lower bound, a hair under (rounding must not put it above its cells).
+            self.by_x[self.slices[k] as usize] = (lo + k as f64 * SLICE - 1e-9, i as u32);
+            self.slices[k] += 1;
+        }
     }
 
     /// The points of active cell `i` relative to the sample (grasp frame), and whether each
@@ -394,21 +422,26 @@ fn sweep(
     let front = b[1];
     let mut advance = f64::INFINITY;
     for k in 0..o.by_x.len() {
-        let i = o.by_x[k].1 as usize;
+        let (at_least, i) = o.by_x[k];
+        let i = i as usize;
+        // Wholly ahead of every part, and no nearer than the contact found so far (or the
+        // travel), or beyond the travel: a cell at x changes nothing. When that holds at the
+        // bound on this and every later cell's x, nothing further does.
+        let changes_nothing = |x: f64, advance: f64| {
+            let ahead = x - rc - front;
+            (ahead > 0.0 && ahead - clearance >= advance.min(travel)) || x > b[1] + travel + rc
+        };
+        if changes_nothing(at_least + back, advance) {
+            break;
+        }
         let centre = o.active[i].centre;
         let c = Point::new(centre.x + back, centre.y, centre.z);
         // Nothing of the cell within the swept bounds.
         if c.y < b[2] - rc || c.y > b[3] + rc || c.z < b[4] - rc || c.z > b[5] + rc || c.x < b[0] - rc {
             continue;
         }
-        // Wholly ahead of every part, and no nearer than the contact found so far (or the
-        // travel): neither it nor any later cell changes the result.
-        let ahead = c.x - rc - front;
-        if ahead > 0.0 && ahead - clearance >= advance.min(travel) {
-            break;
-        }
-        if c.x > b[1] + travel + rc {
-            break;
+        if changes_nothing(c.x, advance) {
+            continue;
         }
         // The parts whose swept cross-section the cell reaches (all, for turned boxes); a cell
         // wholly inside an axis-aligned part at the start collides.
@@ -707,6 +740,7 @@ impl Context<'_> {
             active: Vec::new(),
             at_start: Vec::new(),
             by_x: Vec::new(),
+            slices: Vec::new(),
             turned: Vec::new(),
         };
         let parts = &self.sweep.parts;
@@ -886,6 +920,7 @@ pub(crate) mod tests {
             active: Vec::new(),
             at_start: (0..cells.centres.len() as u32).collect(),
             by_x: Vec::new(),
+            slices: Vec::new(),
             turned: Vec::new(),
         };
         for c in 0..cells.centres.len() {
