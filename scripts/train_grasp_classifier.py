@@ -7,8 +7,8 @@ sets (other stones than those trained on), and writes the model and its figures.
 
     python scripts/train_grasp_classifier.py --train DIR... --test NAME=DIR ... --out MODEL.onnx
 
-The network (about 1.5 MFLOP per grasp): conv 3x3 20->12, max-pool, conv 3x3 12->24, max-pool,
-the 24x4x4 features with the 4 scalars and 26 contact features (what each jaw's first touch
+The network (about 0.7 MFLOP per grasp): conv 3x3 stride 2 20->12 (16x16 -> 8x8), conv 3x3
+12->24, max-pool, the 24x4x4 features with the 4 scalars and 26 contact features (what each jaw's first touch
 looks like, computed from the jaw views inside the network: `contact_features`) -> 64 -> 1,
 sigmoid. Its input layout is fixed by
 skills/src/grasp/image.rs: 4 views (along z, along x, from the +y jaw, from the -y jaw) x
@@ -90,8 +90,10 @@ def contact_features(images, extras, rows, cols, xs, zs):
 class GraspNet(nn.Module):
     def __init__(self, mean, std):
         super().__init__()
+        # Stride 2 first: the 16x16 views at 8x8 (the contact features read the jaw views at
+        # full resolution), a quarter of the multiply-adds of a stride-1 first layer.
         self.conv = nn.Sequential(
-            nn.Conv2d(CH, 12, 3, padding=1), nn.ReLU(), nn.MaxPool2d(2),
+            nn.Conv2d(CH, 12, 3, stride=2, padding=1), nn.ReLU(),
             nn.Conv2d(12, 24, 3, padding=1), nn.ReLU(), nn.MaxPool2d(2),
         )
         rows, cols, xs, zs = contact_grid()
@@ -119,30 +121,40 @@ def load(d):
 
 
 def flip(images, extras, axis):
-    """The gripper's mirror symmetries: z (across the jaws' width) or y (the jaws swapped)."""
-    im = images.copy()
-    ex = extras.copy()
+    """The gripper's mirror symmetries of a batch (torch tensors, copied): z (across the
+    jaws' width) or y (the jaws swapped)."""
+    im = images.clone()
+    ex = extras.clone()
     def view(k):
         return slice(k * PER, (k + 1) * PER)
     if axis == "z":
         # View 0: rows x, cols y, depth z; view 1: rows y, cols z; jaw views: rows x, cols z.
         occ = im[:, 0] > 0
-        im[:, 1] = np.where(occ, 1.0 - im[:, 1], 0.0)
+        im[:, 1] = torch.where(occ, 1.0 - im[:, 1], torch.zeros_like(im[:, 1]))
         for k in (1, 2, 3):
-            im[:, view(k)] = im[:, view(k), :, ::-1]
+            im[:, view(k)] = im[:, view(k)].flip(-1)
         for k in range(4):
             im[:, k * PER + 4] *= -1
         ex[:, 2] *= -1
     else:
-        im[:, view(0)] = im[:, view(0), :, ::-1]
-        im[:, view(1)] = im[:, view(1), ::-1, :]
-        jaw_plus = im[:, view(2)].copy()
+        im[:, view(0)] = im[:, view(0)].flip(-1)
+        im[:, view(1)] = im[:, view(1)].flip(-2)
+        jaw_plus = im[:, view(2)].clone()
         im[:, view(2)] = im[:, view(3)]
         im[:, view(3)] = jaw_plus
         for k in range(4):
             im[:, k * PER + 3] *= -1
         ex[:, 1] *= -1
-    return np.ascontiguousarray(im), ex
+    return im, ex
+
+
+def mirrored(images, extras, k):
+    """Mirror state k of a batch: 0 as it is, 1 across z, 2 the jaws swapped, 3 both."""
+    if k & 1:
+        images, extras = flip(images, extras, "z")
+    if k & 2:
+        images, extras = flip(images, extras, "y")
+    return images, extras
 
 
 def scores(model, images, extras, batch=4096):
@@ -175,7 +187,7 @@ def main():
     ap.add_argument("--test", action="append", default=[], help="NAME=DIR, held-out stones")
     ap.add_argument("--out", required=True)
     ap.add_argument("--figures", required=True)
-    ap.add_argument("--epochs", type=int, default=12)
+    ap.add_argument("--epochs", type=int, default=16)
     ap.add_argument("--seed", type=int, default=1)
     a = ap.parse_args()
     torch.manual_seed(a.seed)
@@ -189,19 +201,18 @@ def main():
     val = np.isin(cases, val_ids)
     tr_i, tr_e, tr_y = images[~val], extras[~val], labels[~val]
     va_i, va_e, va_y = images[val], extras[val], labels[val]
-    # The symmetries, four-fold.
-    zi, ze = flip(tr_i, tr_e, "z")
-    yi, ye = flip(tr_i, tr_e, "y")
-    zyi, zye = flip(zi, ze, "y")
-    tr_i = np.concatenate([tr_i, zi, yi, zyi]); tr_e = np.concatenate([tr_e, ze, ye, zye])
-    tr_y = np.concatenate([tr_y] * 4)
-    del zi, ze, yi, ye, zyi, zye
-    print(f"train {len(tr_y)} (with mirrors; {int(tr_y.sum())} force-closed), validation {len(va_y)}", flush=True)
+    del images
+    # The symmetries: each batch in one of its four mirror states, drawn at random (held in
+    # memory, the mirrors quadrupled it: 400 cases were as many as 24 GiB took).
+    print(f"train {len(tr_y)} ({int(tr_y.sum())} force-closed; each batch mirrored at random), "
+          f"validation {len(va_y)}", flush=True)
     grid = contact_grid()
-    f = torch.cat([contact_features(torch.from_numpy(tr_i[i:i + 8192]), torch.from_numpy(tr_e[i:i + 8192]), *grid)
-                   for i in range(0, len(tr_i), 8192)])
+    # The contact features' scale, over every mirror state of up to 20000 training grasps.
+    some = torch.from_numpy(rng.choice(len(tr_y), size=min(len(tr_y), 20000), replace=False))
+    si, se = torch.from_numpy(tr_i)[some], torch.from_numpy(tr_e)[some]
+    f = torch.cat([contact_features(*mirrored(si, se, k), *grid) for k in range(4)])
     model = GraspNet(f.mean(0), f.std(0) + 1e-3)
-    del f
+    del f, si, se
     pos = max(float(tr_y.mean()), 1e-3)
     loss_fn = nn.BCEWithLogitsLoss(pos_weight=torch.tensor(min((1 - pos) / pos, 10.0) ** 0.5))
     opt = torch.optim.AdamW(model.parameters(), lr=2e-3, weight_decay=1e-4)
@@ -215,7 +226,8 @@ def main():
         for i in range(0, len(ty), 256):
             b = order[i:i + 256]
             opt.zero_grad()
-            loss = loss_fn(model.logits(ti[b], te[b]), ty[b])
+            bi, be = mirrored(ti[b], te[b], int(torch.randint(4, (1,))))
+            loss = loss_fn(model.logits(bi, be), ty[b])
             loss.backward()
             opt.step()
             sched.step()
