@@ -23,7 +23,8 @@ pub fn voxel_downsample(c: &PointCloud, voxel: f64) -> Result<PointCloud, Percep
     if !(voxel > 0.0 && voxel.is_finite()) {
         return Err(PerceptionError::Invalid(format!("voxel size {voxel} must be positive")));
     }
-    let mut cells: HashMap<[i64; 3], usize> = HashMap::with_capacity(c.len() / 4 + 1);
+    let mut cells: HashMap<[i64; 3], usize, foldhash::fast::FixedState> =
+        HashMap::with_capacity_and_hasher(c.len() / 4 + 1, foldhash::fast::FixedState::default());
     let mut sums: Vec<(Vector, Vector, usize, usize)> = Vec::new();
     for (i, p) in c.points.iter().enumerate() {
         let key = [(p.x / voxel).floor() as i64, (p.y / voxel).floor() as i64, (p.z / voxel).floor() as i64];
