@@ -98,9 +98,9 @@ impl<'a> ImageSource<'a> {
         Self::new(&cloud.target, cells, cloud.com, stone.mass_properties().radius_of_gyration(), g.max_aperture.value)
     }
 
-    /// The image and scalars of hypothesis `h` with gripper `m` (at `h`'s opening), written
-    /// over `img` (`IMAGE_LEN` values) and `extras` (`EXTRAS`).
-    pub fn write(&self, h: &Hypothesis, m: &GripperModel, img: &mut [f32], extras: &mut [f32]) {
+    /// The image of hypothesis `h` with gripper `m` (at `h`'s opening), written over `img`
+    /// (`IMAGE_LEN` values).
+    pub fn write(&self, h: &Hypothesis, m: &GripperModel, img: &mut [f32]) {
         img.fill(0.0);
         let c = &m.closing;
         let half_y = (h.aperture / 2.0).max(1e-6);
@@ -188,14 +188,18 @@ impl<'a> ImageSource<'a> {
                 }
             }
         }
-        let com = inv * self.com;
+    }
+
+    /// The scalars beside hypothesis `h`'s image.
+    pub fn scalars(&self, h: &Hypothesis) -> [f32; EXTRAS] {
+        let com = h.pose.inverse() * self.com;
         let rho = self.rho.max(1e-6);
-        extras.copy_from_slice(&[
+        [
             (com.x / rho) as f32,
             (com.y / rho) as f32,
             (com.z / rho) as f32,
             (h.aperture / self.max_aperture.max(1e-6)) as f32,
-        ]);
+        ]
     }
 
     /// The batch of `hypotheses`, each with its gripper model from `model`, in parallel.
@@ -223,19 +227,17 @@ impl<'a> ImageSource<'a> {
         // Each image is written whole below: what the buffers held stays only until then.
         b.images.resize(n * IMAGE_LEN, 0.0);
         b.extras.resize(n * EXTRAS, 0.0);
-        let extras = std::sync::Mutex::new(&mut b.extras[..]);
         par_fill(&mut b.images, IMAGE_LEN, 32, |r, images| {
-            let mut mine = vec![0.0; r.len() * EXTRAS];
-            for ((h, img), e) in
-                hypotheses[r.clone()].iter().zip(images.chunks_mut(IMAGE_LEN)).zip(mine.chunks_mut(EXTRAS))
-            {
+            for (h, img) in hypotheses[r].iter().zip(images.chunks_mut(IMAGE_LEN)) {
                 match model(h) {
-                    Some(m) => self.write(h, m, img, e),
+                    Some(m) => self.write(h, m, img),
                     None => img.fill(0.0),
                 }
             }
-            extras.lock().unwrap_or_else(|p| p.into_inner())[r.start * EXTRAS..r.end * EXTRAS].copy_from_slice(&mine);
         });
+        for (h, e) in hypotheses.iter().zip(b.extras.chunks_mut(EXTRAS)) {
+            e.copy_from_slice(&model(h).map_or([0.0; EXTRAS], |_| self.scalars(h)));
+        }
     }
 }
 
