@@ -7,8 +7,8 @@ sets (other stones than those trained on), and writes the model and its figures.
 
     python scripts/train_grasp_classifier.py --train DIR... --test NAME=DIR ... --out MODEL.onnx
 
-The network (about 0.7 MFLOP per grasp): conv 3x3 stride 2 20->12 (16x16 -> 8x8), conv 3x3
-12->24, max-pool, the 24x4x4 features with the 4 scalars and 26 contact features (what each jaw's first touch
+The network (about 0.38 MFLOP per grasp): conv 2x2 stride 2 20->12 (16x16 -> 8x8), conv 3x3
+12->16, max-pool, the 16x4x4 features with the 4 scalars and 26 contact features (what each jaw's first touch
 looks like, computed from the jaw views inside the network: `contact_features`) -> 64 -> 1,
 sigmoid. Its input layout is fixed by
 skills/src/grasp/image.rs: 4 views (along z, along x, from the +y jaw, from the -y jaw) x
@@ -56,8 +56,12 @@ def contact_features(images, extras, rows, cols, xs, zs):
     the ray cells alone (`contact_grid`: 32 of the 256, which keeps it cheap)."""
     a = (extras[:, 3] * MAX_APERTURE)[:, None, None]
     out, centres, normals = [], [], []
+    # The ray cells of every channel in one gather over the flattened views (slicing the jaw
+    # views out first copied them whole: a fifth of the network's time).
+    cells = (rows[:, None] * SIDE + cols[None, :]).flatten()
+    picked = images.flatten(2).index_select(2, cells).reshape(images.shape[0], CH, len(RAY_ROWS), len(RAY_COLS))
     for view, side in ((2, 1.0), (3, -1.0)):
-        v = images[:, view * PER:(view + 1) * PER].index_select(2, rows).index_select(3, cols)
+        v = picked[:, view * PER:(view + 1) * PER]
         occupied = v[:, 0] > 0
         gap = v[:, 1] * a
         g = torch.where(occupied, gap, torch.full_like(gap, 10.0))
@@ -90,11 +94,12 @@ def contact_features(images, extras, rows, cols, xs, zs):
 class GraspNet(nn.Module):
     def __init__(self, mean, std):
         super().__init__()
-        # Stride 2 first: the 16x16 views at 8x8 (the contact features read the jaw views at
-        # full resolution), a quarter of the multiply-adds of a stride-1 first layer.
+        # The 16x16 views at 8x8 first, 2x2 cells at a time (the contact features read the jaw
+        # views at full resolution), then 16 channels: 0.38 MFLOP, against 0.66 for a 3x3
+        # stride-2 first layer and 24 channels, at the same held-out precision and recall.
         self.conv = nn.Sequential(
-            nn.Conv2d(CH, 12, 3, stride=2, padding=1), nn.ReLU(),
-            nn.Conv2d(12, 24, 3, padding=1), nn.ReLU(), nn.MaxPool2d(2),
+            nn.Conv2d(CH, 12, 2, stride=2), nn.ReLU(),
+            nn.Conv2d(12, 16, 3, padding=1), nn.ReLU(), nn.MaxPool2d(2),
         )
         rows, cols, xs, zs = contact_grid()
         self.register_buffer("rows", rows)
@@ -104,7 +109,7 @@ class GraspNet(nn.Module):
         # The contact features' scale, from the training set, fixed.
         self.register_buffer("mean", mean)
         self.register_buffer("std", std)
-        self.fc = nn.Sequential(nn.Linear(24 * 4 * 4 + EXTRAS + CONTACT_FEATURES, 64), nn.ReLU(),
+        self.fc = nn.Sequential(nn.Linear(16 * 4 * 4 + EXTRAS + CONTACT_FEATURES, 64), nn.ReLU(),
                                 nn.Linear(64, 1))
 
     def logits(self, images, extras):
