@@ -68,6 +68,9 @@ const CLOSING_SPEED: f32 = 0.4;
 /// The jaw servos' stiffness and damping (per unit mass: rapier's acceleration-based motors).
 const SERVO: (f32, f32) = (2.0e4, 2.0e3);
 
+/// Each jaw plate's mass, kg.
+const JAW_MASS: f32 = 150.0;
+
 /// The jaws' command.
 #[derive(Debug, Clone, Copy, PartialEq, serde::Serialize, serde::Deserialize)]
 pub enum JawDrive {
@@ -191,7 +194,6 @@ impl SimWorld {
             Some(palm),
         );
         // The jaws: dynamic plates on prismatic joints along the gripper's y.
-        let jaw_mass = 150.0;
         let j = &g_desc.jaw;
         let anchor = Vector::new(g_desc.pivot_x as f32, 0.0, g_desc.tcp.xyz[2] as f32);
         let half_open = (g_desc.aperture_at(jaw) / 2.0 + j.thickness / 2.0) as f32;
@@ -208,7 +210,7 @@ impl SimWorld {
             let c = w.insert_collider(
                 ColliderBuilder::cuboid(j.length as f32 / 2.0, j.thickness as f32 / 2.0, j.width as f32 / 2.0)
                     .translation(Vector::new(j.length as f32 / 2.0, 0.0, 0.0))
-                    .mass(jaw_mass)
+                    .mass(JAW_MASS)
                     .friction(JAW_FRICTION)
                     .friction_combine_rule(CoefficientCombineRule::Max)
                     .collision_groups(InteractionGroups::new(JAWS, STONES | JAWS | GROUND, Default::default())),
@@ -217,9 +219,13 @@ impl SimWorld {
             // Jaw 0 sits at +y, jaw 1 at −y; the joint position is the plate centre's y.
             let t = j.thickness as f32 / 2.0;
             let limits = if k == 0 { [t, max_half] } else { [-max_half, -t] };
+            // Anchored at the plate's centre of mass: the servo's stiffness is per unit of the
+            // joint's effective mass, which at an anchor off the centre of mass takes in the
+            // plate's turning too (a third of its mass at the pivot: the servo gave 45 mm at
+            // 60 kN, where 3 MN/m gives 20).
             let joint = PrismaticJointBuilder::new(Vector::Y)
-                .local_anchor1(anchor)
-                .local_anchor2(Vector::ZERO)
+                .local_anchor1(anchor + Vector::new(j.length as f32 / 2.0, 0.0, 0.0))
+                .local_anchor2(Vector::new(j.length as f32 / 2.0, 0.0, 0.0))
                 .limits(limits)
                 .build();
             let jh = w.insert_impulse_joint(palm, body, joint);
@@ -327,8 +333,18 @@ impl SimWorld {
 
     /// Advances one step.
     pub fn step(&mut self) {
-        // Jaw 1 follows the mirror of jaw 0.
-        let mirror = -self.jaw_offset(0) as f32;
+        // Jaw 1 follows the mirror of jaw 0, its target set inward by how far the force it
+        // bears deflects its servo (3 MN/m: 20 mm at 60 kN), so that it sits at the mirror
+        // whatever the clamp. Otherwise the pair's centre moves with the clamp force, and a
+        // stone clamped on its seat is shoved along the closing axis as the clamp eases.
+        // Only while clamping, and at most the clamp force: jaw 0 then bears no more. Held at
+        // an angle, jaw 0 is a stiff servo too, and a jaw jammed on two stones read meganewtons,
+        // which set jaw 1 further in, which jammed it harder.
+        let bearing = match self.drive {
+            JawDrive::Clamp(f) => self.clamp_force().min(f),
+            JawDrive::Angle(_) => 0.0,
+        };
+        let mirror = (-self.jaw_offset(0) + bearing / f64::from(SERVO.0 * JAW_MASS)) as f32;
         if let Some(j) = self.physics.impulse_joints.get_mut(self.jaws[1].2, true) {
             j.data.set_motor_position(JointAxis::LinX, mirror, SERVO.0, SERVO.1);
         }

@@ -334,7 +334,17 @@ impl Disturbances {
             && let Some(want) = site.scene().plan.stones.iter().find(|s| s.id.value == *id).map(|s| s.t_world_stone())
         {
             let g = site.excavator.client.gripper();
+            // The error in the tool's frame (x the approach, y the closing axis), to tell a
+            // slide along the jaws' closing from one across it.
+            let in_tool = site
+                .excavator
+                .joints()
+                .ok()
+                .and_then(|q| site.excavator.motion.tcp(&q).ok())
+                .map(|tcp| tcp.rotation.inverse() * (t.translation.vector - want.translation.vector))
+                .map(|v| [v.x, v.y, v.z].map(|c| (c * 1e3).round()));
             tracing::debug!(
+                ?in_tool,
                 stone = id.as_str(),
                 in_jaws,
                 off = (t.translation.vector - want.translation.vector).norm(),
