@@ -237,7 +237,8 @@ fn planned_grasps_hold_when_lifted_in_the_simulator() {
 /// gave 45 mm at 60 kN, which pushed the block 23 mm across the ground as the jaws closed and
 /// 26 mm back as the clamp eased, and shoved stones set on their seats in the wall 30–40 mm
 /// along the closing axis as they were let go (seed 3's `b002`: 2 mm off its seat when it
-/// touched down, 33 mm after the ease, then rolled off).
+/// touched down, 33 mm after the ease, then rolled off). Opening, the jaws stay centred on the
+/// gripper: that servo, following jaw 0's position alone, lagged 28 mm behind it.
 #[test]
 fn easing_the_clamp_leaves_a_seated_stone_where_it_is() {
     let m = MachineDescription::heap().unwrap();
@@ -247,11 +248,15 @@ fn easing_the_clamp_leaves_a_seated_stone_where_it_is() {
     let grip = gripper_above(&m, Point::new(0.0, 0.0, 0.4));
     let open = m.gripper.angle_for_aperture(0.9).unwrap();
     let mut w = SimWorld::gripper_only(&m, &grip, &[(block, t_world_stone)], open, DT).unwrap();
+    // Runs for `secs`; the farthest the jaws' centre strayed from the gripper's meanwhile.
     let run = |w: &mut SimWorld, secs: f64| {
+        let mut off_centre = 0.0f64;
         for _ in 0..(secs / DT).round() as usize {
             w.set_gripper_pose(&grip);
             w.step();
+            off_centre = off_centre.max(w.jaws_centre().abs());
         }
+        off_centre
     };
     run(&mut w, 0.5);
     w.drive_jaws(JawDrive::Clamp(60_000.0));
@@ -259,16 +264,27 @@ fn easing_the_clamp_leaves_a_seated_stone_where_it_is() {
     let (clamped, force) = (w.stone_pose(0), w.clamp_force());
     w.drive_jaws(JawDrive::Clamp(5_000.0));
     run(&mut w, 1.0);
-    let eased = w.stone_pose(0);
-    let moved = (eased.translation.vector - clamped.translation.vector).norm();
+    let (eased, eased_to) = (w.stone_pose(0), w.clamp_force());
+    w.drive_jaws(JawDrive::Angle(open));
+    let off_centre = run(&mut w, 1.0);
+    let opened_to = w.aperture();
+    let (moved, opened) = (
+        (eased.translation.vector - clamped.translation.vector).norm(),
+        (w.stone_pose(0).translation.vector - eased.translation.vector).norm(),
+    );
     let pushed = (clamped.translation.vector - t_world_stone.translation.vector).norm();
     eprintln!(
-        "clamped at {force:.0} N (pushed {:.1} mm), eased to {:.0} N: moved {:.1} mm",
+        "clamped at {force:.0} N (pushed {:.1} mm), eased to {eased_to:.0} N: moved {:.1} mm; opened to {opened_to:.3} \
+         m: moved {:.2} mm, the jaws' centre at most {:.1} mm off",
         pushed * 1e3,
-        w.clamp_force(),
-        moved * 1e3
+        moved * 1e3,
+        opened * 1e3,
+        off_centre * 1e3
     );
-    assert!((force - 60_000.0).abs() < 3_000.0 && (w.clamp_force() - 5_000.0).abs() < 500.0, "clamp {force:.0} N");
+    assert!((force - 60_000.0).abs() < 3_000.0 && (eased_to - 5_000.0).abs() < 500.0, "clamp {force:.0} N");
     assert!(pushed < 0.005, "the closing pushed it {:.1} mm", pushed * 1e3);
     assert!(moved < 0.003, "the ease moved it {:.1} mm", moved * 1e3);
+    assert!(opened < 0.001, "the opening moved it {:.1} mm", opened * 1e3);
+    assert!((opened_to - 0.9).abs() < 0.01, "opened to {opened_to:.3} m");
+    assert!(off_centre < 0.003, "the jaws' centre strayed {:.1} mm", off_centre * 1e3);
 }

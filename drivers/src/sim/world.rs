@@ -100,6 +100,11 @@ pub struct SimWorld {
     links: Vec<(usize, RigidBodyHandle)>,
     stones: Vec<Body>,
     drive: JawDrive,
+    /// Where jaw 0's plate is driven to now while held at an angle (its centre's y in the
+    /// gripper, m): ramped towards the angle asked at the jaws' speed, as a gripper's valve
+    /// moves them, not stepped there.
+    #[serde(default)]
+    ramp: f32,
     dt: f64,
     /// Solver iterations while nothing is held, and while a stone is in the jaws.
     iterations: (usize, usize),
@@ -256,6 +261,7 @@ impl SimWorld {
             links,
             stones: bodies,
             drive: JawDrive::Angle(jaw),
+            ramp: half_open,
             dt,
             iterations: (base_iterations, 64),
             rolling_damping: p.rolling_damping.max(0.0) as f32,
@@ -286,28 +292,22 @@ impl SimWorld {
     /// Sets the jaws' command.
     pub fn drive_jaws(&mut self, drive: JawDrive) {
         self.drive = drive;
+        // Held at an angle, jaw 0 moves from where it is at the jaws' speed (see `step`).
+        self.ramp = self.jaw_offset(0) as f32;
         let big = (self.gripper.clamp_force.max * 4.0) as f32;
-        let half = |a: f64| (a.max(0.0) / 2.0 + self.gripper.jaw.thickness / 2.0) as f32;
-        let (j0, j1) = (self.jaws[0].2, self.jaws[1].2);
-        let target = match drive {
-            JawDrive::Angle(a) => Some(half(self.gripper.aperture_at(a))),
-            JawDrive::Clamp(_) => None,
-        };
         let joints = &mut self.physics.impulse_joints;
-        if let Some(j) = joints.get_mut(j0, true) {
-            match (drive, target) {
-                (JawDrive::Clamp(f), _) => {
+        if let Some(j) = joints.get_mut(self.jaws[0].2, true) {
+            match drive {
+                JawDrive::Clamp(f) => {
                     j.data.set_motor_velocity(JointAxis::LinX, -CLOSING_SPEED, 1.0e4);
                     j.data.set_motor_max_force(JointAxis::LinX, f as f32);
                 }
-                (_, Some(y)) => {
-                    j.data.set_motor_position(JointAxis::LinX, y, SERVO.0, SERVO.1);
+                JawDrive::Angle(_) => {
                     j.data.set_motor_max_force(JointAxis::LinX, big);
                 }
-                _ => {}
             }
         }
-        if let Some(j) = joints.get_mut(j1, true) {
+        if let Some(j) = joints.get_mut(self.jaws[1].2, true) {
             j.data.set_motor_max_force(JointAxis::LinX, big);
         }
     }
@@ -326,6 +326,12 @@ impl SimWorld {
         self.gripper.angle_for_aperture(self.aperture()).unwrap_or(lo)
     }
 
+    /// Where the jaws' centre lies along the gripper's y, m: 0 when they sit symmetric about
+    /// the gripper, as a real gripper's linked jaws do.
+    pub fn jaws_centre(&self) -> f64 {
+        (self.jaw_offset(0) + self.jaw_offset(1)) / 2.0
+    }
+
     /// Aperture between the jaws' inner faces, m.
     pub fn aperture(&self) -> f64 {
         (self.jaw_offset(0) - self.jaw_offset(1) - self.gripper.jaw.thickness).max(0.0)
@@ -333,20 +339,45 @@ impl SimWorld {
 
     /// Advances one step.
     pub fn step(&mut self) {
-        // Jaw 1 follows the mirror of jaw 0, its target set inward by how far the force it
-        // bears deflects its servo (3 MN/m: 20 mm at 60 kN), so that it sits at the mirror
-        // whatever the clamp. Otherwise the pair's centre moves with the clamp force, and a
-        // stone clamped on its seat is shoved along the closing axis as the clamp eases.
-        // Only while clamping, and at most the clamp force: jaw 0 then bears no more. Held at
-        // an angle, jaw 0 is a stiff servo too, and a jaw jammed on two stones read meganewtons,
-        // which set jaw 1 further in, which jammed it harder.
+        // Held at an angle, jaw 0's servo follows a target moving towards the angle asked at
+        // the jaws' speed, with that speed fed forward. Stepped to the angle at once, the
+        // servo flung the plate open at metres a second.
+        let mut ramp_speed = 0.0;
+        if let JawDrive::Angle(a) = self.drive {
+            let (g, t) = (&self.gripper, self.gripper.jaw.thickness);
+            let goal = (g.aperture_at(a).clamp(0.0, g.max_aperture.value) / 2.0 + t / 2.0) as f32;
+            let most = CLOSING_SPEED * self.dt as f32;
+            let next = self.ramp + (goal - self.ramp).clamp(-most, most);
+            ramp_speed = (next - self.ramp) / self.dt as f32;
+            self.ramp = next;
+            if let Some(j) = self.physics.impulse_joints.get_mut(self.jaws[0].2, true) {
+                j.data.set_motor(JointAxis::LinX, next, ramp_speed, SERVO.0, SERVO.1);
+            }
+        }
+        // Jaw 1 follows the mirror of jaw 0, as a gripper's linked jaws move. Its target is set
+        // inward by how far the force it bears deflects its servo (3 MN/m: 20 mm at 60 kN), so
+        // that it sits at the mirror whatever the clamp; otherwise a stone clamped on its seat
+        // is shoved along the closing axis as the clamp eases. Only while clamping, and at most
+        // the clamp force: jaw 0 then bears no more. Held at an angle, jaw 0 is a stiff servo
+        // too, and a jaw jammed on two stones read meganewtons, which set jaw 1 further in,
+        // which jammed it harder.
         let bearing = match self.drive {
             JawDrive::Clamp(f) => self.clamp_force().min(f),
             JawDrive::Angle(_) => 0.0,
         };
         let mirror = (-self.jaw_offset(0) + bearing / f64::from(SERVO.0 * JAW_MASS)) as f32;
+        // The ramp's speed is fed forward while jaw 0 follows it: a servo following the
+        // position alone lagged 28 mm behind a plate opening at 0.4 m/s, so jaw 1 left a stone
+        // set on its seat last, 60 ms late, and pushed it. Not while clamping: fed
+        // jaw 0's speed as it closed, jaw 1 met a block with it and the clamp read 68 kN at 60
+        // asked (and 9 at 5), a state rapier's contacts then held; so the jaws still close up
+        // to 20 mm off-centre, and centre on what they clamp.
+        let follow = match self.drive {
+            JawDrive::Angle(_) if (self.jaw_offset(0) as f32 - self.ramp).abs() < 0.01 => -ramp_speed,
+            _ => 0.0,
+        };
         if let Some(j) = self.physics.impulse_joints.get_mut(self.jaws[1].2, true) {
-            j.data.set_motor_position(JointAxis::LinX, mirror, SERVO.0, SERVO.1);
+            j.data.set_motor(JointAxis::LinX, mirror, follow, SERVO.0, SERVO.1);
         }
         let held = self.held();
         self.physics.integration_parameters.num_solver_iterations =
