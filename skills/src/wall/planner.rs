@@ -237,11 +237,17 @@ impl Courses<'_> {
             seats.sort_by(|a, b| a.score.total_cmp(&b.score));
             // The best that stands: an upper stone where the stones under it, free, do not rock
             // under it; a stone on the ground where it stands alone (one that settled leaning
-            // on its neighbour rolled 13 cm and 17° when released beside it as built).
+            // on its neighbour rolled 13 cm and 17° when released beside it as built). The
+            // plan's pose is the rest the release errors were tried at, not the seat it came
+            // to from the drop: up to 2° from it, on a rounded underside that rest forgave 3°
+            // tilts each way and the seat did not (seed 1's `b003`, tilted 3° at its seat,
+            // rolled 70 mm and 10° three ways of four, and was left in the wall 72 mm off in
+            // three builds of four).
             let on = if course == 0 { &[][..] } else { &self.placed[..] };
             for seat in seats {
-                if stands(stone, &seat.pose, on, fp.ground, &p.release, &p.settle) {
-                    found = Some(seat);
+                if let Some(rest) = standing_rest(stone, &seat.pose, on, fp.ground, &p.release, &p.settle) {
+                    let span = on_line(stone, &rest, &self.origin(), &along).span;
+                    found = Some(Seat { pose: rest, span, ..seat });
                     break;
                 }
                 failed[3] += 1;
@@ -321,19 +327,19 @@ fn on_line(stone: &Stone, pose: &Pose, origin: &Vector, along: &Vector) -> OnLin
     OnLine { offset: (d - along * u).xy().norm(), u, span: (u + lo, u + hi) }
 }
 
-/// Whether `stone` at `seat` stands as the simulator will have it: its [`rest_on_wall`] lies
-/// within 1 cm and 2° of the seat. The planner settles a stone onto the ones below held fixed;
+/// Where `stone` at `seat` rests when it stands as the simulator will have it: its
+/// [`rest_on_wall`], when that lies within 1 cm and 2° of the seat. The planner settles a stone onto the ones below held fixed;
 /// in the simulator they are free, and a rounded boulder rocks under a stone seated off its
 /// centre: the build lost one such stone four runs out of four.
-fn stands(
+fn standing_rest(
     stone: &Stone,
     seat: &Pose,
     placed: &[(&Stone, Pose)],
     ground: f64,
     e: &ReleaseErrors,
     p: &SettleParams,
-) -> bool {
-    rest_on_wall(stone, seat, placed, ground, e, p).is_some_and(|rest| {
+) -> Option<Pose> {
+    rest_on_wall(stone, seat, placed, ground, e, p).filter(|rest| {
         (rest.translation.vector - seat.translation.vector).norm() < 0.01
             && rest.rotation.angle_to(&seat.rotation) < 2f64.to_radians()
     })
@@ -433,8 +439,11 @@ fn settled_on_wall<'a>(
 
 /// Whether the seat forgives the placement's errors `e`: released 2 cm above it (the
 /// machine's release height), tilted each of four ways and shifted each of four ways, with the
-/// `placed` stones held, the stone settles within 3 cm and 4° of the seat (of the seat shifted
-/// so, for a shifted release).
+/// `placed` stones held, the stone lies within 3 cm and 4° of the seat (of the seat shifted
+/// so, for a shifted release) 3 s later, when the machine looks. Not where it settles in the
+/// end: a boulder on a rounded underside, tilted 3°, rocked out 5–7 cm and 4–7° and back to
+/// its seat over the seconds after (seed 1's `b003`); in the simulator it stayed out, and was
+/// left in the wall 72 mm off.
 fn forgiving(
     stone: &Stone,
     seat: &Pose,
@@ -443,12 +452,12 @@ fn forgiving(
     e: &ReleaseErrors,
     p: &SettleParams,
 ) -> bool {
-    let damped =
-        SettleParams { damping: if e.as_simulated { p.confirm.unwrap_or(p.damping) } else { p.damping }, ..p.clone() };
+    // (`released` damps by `confirm`, else by `damping`.)
+    let damped = if e.as_simulated { p.clone() } else { SettleParams { confirm: None, ..p.clone() } };
     every_release(seat, e, |release, at| {
-        settle(stone, release, &Terrain::Flat { height: ground }, placed, &damped).is_ok_and(|s| {
-            (s.pose.translation.vector - at).norm() < 0.03
-                && s.pose.rotation.angle_to(&seat.rotation) < 4f64.to_radians()
+        released(&[(stone, *release)], placed, &Terrain::Flat { height: ground }, 3.0, &damped).is_ok_and(|now| {
+            (now[0].translation.vector - at).norm() < 0.03
+                && now[0].rotation.angle_to(&seat.rotation) < 4f64.to_radians()
         })
     })
 }
@@ -846,14 +855,17 @@ mod tests {
         let top = slab("t", [1.0, 0.8, 0.3]);
         // Centred on a broad block: it stands.
         let broad = slab("b", [1.2, 1.2, 0.5]);
-        assert!(stands(
-            &top,
-            &Pose::translation(0.0, 0.0, 0.65),
-            &[(&broad, Pose::translation(0.0, 0.0, 0.25))],
-            0.0,
-            &ReleaseErrors::SET_DOWN,
-            &p
-        ));
+        assert!(
+            standing_rest(
+                &top,
+                &Pose::translation(0.0, 0.0, 0.65),
+                &[(&broad, Pose::translation(0.0, 0.0, 0.25))],
+                0.0,
+                &ReleaseErrors::SET_DOWN,
+                &p
+            )
+            .is_some()
+        );
         // Seated off the top of a rounded boulder (a rest with the boulder held, as the seats
         // are found): some such seats rock the boulder once it is free.
         let (mut seats, mut rocking) = (0, 0);
@@ -868,8 +880,9 @@ mod tests {
                     continue; // slid off onto the ground
                 }
                 seats += 1;
-                rocking +=
-                    usize::from(!stands(&top, &seat.pose, &[(&base, base_pose)], 0.0, &ReleaseErrors::SET_DOWN, &p));
+                rocking += usize::from(
+                    standing_rest(&top, &seat.pose, &[(&base, base_pose)], 0.0, &ReleaseErrors::SET_DOWN, &p).is_none(),
+                );
             }
         }
         eprintln!("{rocking} of {seats} seats rock their boulder");
@@ -1053,6 +1066,32 @@ mod tests {
     }
 
     /// A 3 m footprint of two courses.
+    /// The plan's pose of a stone is the rest whose release errors the planner tried, on the
+    /// main job's own wall (seed 1): each stone on the ground, let go 3° and 2 cm off it, lies
+    /// within 3 cm and 4° of it 3 s later. The plan took the seat the drop found instead, up to
+    /// 2° from that rest, and `b003` there rocked out 70 mm and 10° when tilted 3° three ways
+    /// of four.
+    #[test]
+    fn each_ground_stone_of_the_main_job_is_planned_where_its_release_errors_were_tried() {
+        let build = crate::wall::scenario::generate(&crate::wall::scenario::BuildParams::default()).unwrap();
+        let w = &build.wall;
+        let p = SettleParams::default();
+        let mut ground = 0;
+        for (planned, course) in w.plan.stones.iter().zip(&w.course) {
+            let stone = build.catalog.get(&planned.id.value).unwrap();
+            if *course == 0 {
+                ground += 1;
+                let seat = planned.t_world_stone();
+                assert!(
+                    forgiving(stone, &seat, &[], 0.0, &ReleaseErrors::SET_DOWN, &p),
+                    "{} at its plan pose does not forgive the set-down",
+                    planned.id.value.as_str()
+                );
+            }
+        }
+        assert!(ground >= 3, "{ground} stones on the ground");
+    }
+
     fn short_footprint() -> Footprint {
         Footprint { start: [6.0, -2.0], heading: std::f64::consts::FRAC_PI_2, length: 3.0, courses: 2, ground: 0.0 }
     }
@@ -1112,7 +1151,7 @@ mod tests {
             assert!(d.x.abs() <= wp.max_offset && d.y > -0.05 && d.y < fp.length + 0.05, "{new:?}");
             let again = settle(stone_of(upper), new, &Terrain::Flat { height: 0.0 }, on, &SettleParams::default());
             assert!(again.unwrap().travel < 0.03);
-            assert!(stands(stone_of(upper), new, on, 0.0, &ReleaseErrors::STANDS, &wp.settle));
+            assert!(standing_rest(stone_of(upper), new, on, 0.0, &ReleaseErrors::STANDS, &wp.settle).is_some());
         };
         match replan_on(stone_of(upper), &planned, &rest, &fp, None, 0.0, &stands_only) {
             Ok(new) => fits(&new, &rest),

@@ -197,6 +197,23 @@ pub fn run(opts: &RunOptions, progress: &mut dyn FnMut(&Progress)) -> Result<(Re
             );
         }
     }
+    // Where each plan stone not placed lies in truth (a stone "not found in the map" is
+    // somewhere: the next look at why starts here).
+    if tracing::enabled!(tracing::Level::DEBUG) {
+        let scene = site.scene();
+        for (ps, outcome) in scene.plan.stones.iter().zip(&scene.outcomes).filter(|(_, o)| **o != Outcome::Placed) {
+            if let Some((t, in_jaws)) = truth.pose(ps.id.value.as_str()) {
+                tracing::debug!(
+                    stone = ps.id.value.as_str(),
+                    ?outcome,
+                    in_jaws,
+                    truth = ?cairn_drivers::geometry::xyz_rpy_degrees(&t),
+                    desired = ?cairn_drivers::geometry::xyz_rpy_degrees(&ps.t_world_stone()),
+                    "a plan stone not placed, where it lies at the end"
+                );
+            }
+        }
+    }
     let t_end = site.excavator.now() + 3.0;
     site.excavator.client.acknowledge(t_end + 0.2);
     let _ = site.excavator.client.wait_until(t_end, Duration::from_secs(30));
