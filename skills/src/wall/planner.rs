@@ -241,8 +241,8 @@ impl Courses<'_> {
             // plan's pose is the rest the release errors were tried at, not the seat it came
             // to from the drop: up to 2° from it, on a rounded underside that rest forgave 3°
             // tilts each way and the seat did not (seed 1's `b003`, tilted 3° at its seat,
-            // rolled 70 mm and 10° three ways of four, and was left in the wall 72 mm off in
-            // three builds of four).
+            // settled 69–74 mm and 7–10° off three ways of four, where the rest's own tilts
+            // came back within 25 mm and 0.1°).
             let on = if course == 0 { &[][..] } else { &self.placed[..] };
             for seat in seats {
                 if let Some(rest) = standing_rest(stone, &seat.pose, on, fp.ground, &p.release, &p.settle) {
@@ -439,11 +439,8 @@ fn settled_on_wall<'a>(
 
 /// Whether the seat forgives the placement's errors `e`: released 2 cm above it (the
 /// machine's release height), tilted each of four ways and shifted each of four ways, with the
-/// `placed` stones held, the stone lies within 3 cm and 4° of the seat (of the seat shifted
-/// so, for a shifted release) 3 s later, when the machine looks. Not where it settles in the
-/// end: a boulder on a rounded underside, tilted 3°, rocked out 5–7 cm and 4–7° and back to
-/// its seat over the seconds after (seed 1's `b003`); in the simulator it stayed out, and was
-/// left in the wall 72 mm off.
+/// `placed` stones held, the stone settles within 3 cm and 4° of the seat (of the seat shifted
+/// so, for a shifted release).
 fn forgiving(
     stone: &Stone,
     seat: &Pose,
@@ -452,12 +449,12 @@ fn forgiving(
     e: &ReleaseErrors,
     p: &SettleParams,
 ) -> bool {
-    // (`released` damps by `confirm`, else by `damping`.)
-    let damped = if e.as_simulated { p.clone() } else { SettleParams { confirm: None, ..p.clone() } };
+    let damped =
+        SettleParams { damping: if e.as_simulated { p.confirm.unwrap_or(p.damping) } else { p.damping }, ..p.clone() };
     every_release(seat, e, |release, at| {
-        released(&[(stone, *release)], placed, &Terrain::Flat { height: ground }, 3.0, &damped).is_ok_and(|now| {
-            (now[0].translation.vector - at).norm() < 0.03
-                && now[0].rotation.angle_to(&seat.rotation) < 4f64.to_radians()
+        settle(stone, release, &Terrain::Flat { height: ground }, placed, &damped).is_ok_and(|s| {
+            (s.pose.translation.vector - at).norm() < 0.03
+                && s.pose.rotation.angle_to(&seat.rotation) < 4f64.to_radians()
         })
     })
 }
@@ -1067,10 +1064,10 @@ mod tests {
 
     /// A 3 m footprint of two courses.
     /// The plan's pose of a stone is the rest whose release errors the planner tried, on the
-    /// main job's own wall (seed 1): each stone on the ground, let go 3° and 2 cm off it, lies
-    /// within 3 cm and 4° of it 3 s later. The plan took the seat the drop found instead, up to
-    /// 2° from that rest, and `b003` there rocked out 70 mm and 10° when tilted 3° three ways
-    /// of four.
+    /// main job's own wall (seed 1): each stone on the ground, let go 3° and 2 cm off it,
+    /// settles within 3 cm and 4° of it. The plan took the seat the drop found instead, up to
+    /// 2° from that rest, and `b003` there settled 69–74 mm and 7–10° off, tilted 3° three
+    /// ways of four.
     #[test]
     fn each_ground_stone_of_the_main_job_is_planned_where_its_release_errors_were_tried() {
         let build = crate::wall::scenario::generate(&crate::wall::scenario::BuildParams::default()).unwrap();
