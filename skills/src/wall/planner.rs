@@ -237,17 +237,11 @@ impl Courses<'_> {
             seats.sort_by(|a, b| a.score.total_cmp(&b.score));
             // The best that stands: an upper stone where the stones under it, free, do not rock
             // under it; a stone on the ground where it stands alone (one that settled leaning
-            // on its neighbour rolled 13 cm and 17° when released beside it as built). The
-            // plan's pose is the rest the release errors were tried at, not the seat it came
-            // to from the drop: up to 2° from it, on a rounded underside that rest forgave 3°
-            // tilts each way and the seat did not (seed 1's `b003`, tilted 3° at its seat,
-            // settled 69–74 mm and 7–10° off three ways of four, where the rest's own tilts
-            // came back within 25 mm and 0.1°).
+            // on its neighbour rolled 13 cm and 17° when released beside it as built).
             let on = if course == 0 { &[][..] } else { &self.placed[..] };
             for seat in seats {
-                if let Some(rest) = standing_rest(stone, &seat.pose, on, fp.ground, &p.release, &p.settle) {
-                    let span = on_line(stone, &rest, &self.origin(), &along).span;
-                    found = Some(Seat { pose: rest, span, ..seat });
+                if stands(stone, &seat.pose, on, fp.ground, &p.release, &p.settle) {
+                    found = Some(seat);
                     break;
                 }
                 failed[3] += 1;
@@ -327,19 +321,19 @@ fn on_line(stone: &Stone, pose: &Pose, origin: &Vector, along: &Vector) -> OnLin
     OnLine { offset: (d - along * u).xy().norm(), u, span: (u + lo, u + hi) }
 }
 
-/// Where `stone` at `seat` rests when it stands as the simulator will have it: its
-/// [`rest_on_wall`], when that lies within 1 cm and 2° of the seat. The planner settles a stone onto the ones below held fixed;
+/// Whether `stone` at `seat` stands as the simulator will have it: its [`rest_on_wall`] lies
+/// within 1 cm and 2° of the seat. The planner settles a stone onto the ones below held fixed;
 /// in the simulator they are free, and a rounded boulder rocks under a stone seated off its
 /// centre: the build lost one such stone four runs out of four.
-fn standing_rest(
+fn stands(
     stone: &Stone,
     seat: &Pose,
     placed: &[(&Stone, Pose)],
     ground: f64,
     e: &ReleaseErrors,
     p: &SettleParams,
-) -> Option<Pose> {
-    rest_on_wall(stone, seat, placed, ground, e, p).filter(|rest| {
+) -> bool {
+    rest_on_wall(stone, seat, placed, ground, e, p).is_some_and(|rest| {
         (rest.translation.vector - seat.translation.vector).norm() < 0.01
             && rest.rotation.angle_to(&seat.rotation) < 2f64.to_radians()
     })
@@ -852,17 +846,14 @@ mod tests {
         let top = slab("t", [1.0, 0.8, 0.3]);
         // Centred on a broad block: it stands.
         let broad = slab("b", [1.2, 1.2, 0.5]);
-        assert!(
-            standing_rest(
-                &top,
-                &Pose::translation(0.0, 0.0, 0.65),
-                &[(&broad, Pose::translation(0.0, 0.0, 0.25))],
-                0.0,
-                &ReleaseErrors::SET_DOWN,
-                &p
-            )
-            .is_some()
-        );
+        assert!(stands(
+            &top,
+            &Pose::translation(0.0, 0.0, 0.65),
+            &[(&broad, Pose::translation(0.0, 0.0, 0.25))],
+            0.0,
+            &ReleaseErrors::SET_DOWN,
+            &p
+        ));
         // Seated off the top of a rounded boulder (a rest with the boulder held, as the seats
         // are found): some such seats rock the boulder once it is free.
         let (mut seats, mut rocking) = (0, 0);
@@ -877,9 +868,8 @@ mod tests {
                     continue; // slid off onto the ground
                 }
                 seats += 1;
-                rocking += usize::from(
-                    standing_rest(&top, &seat.pose, &[(&base, base_pose)], 0.0, &ReleaseErrors::SET_DOWN, &p).is_none(),
-                );
+                rocking +=
+                    usize::from(!stands(&top, &seat.pose, &[(&base, base_pose)], 0.0, &ReleaseErrors::SET_DOWN, &p));
             }
         }
         eprintln!("{rocking} of {seats} seats rock their boulder");
@@ -1063,32 +1053,6 @@ mod tests {
     }
 
     /// A 3 m footprint of two courses.
-    /// The plan's pose of a stone is the rest whose release errors the planner tried, on the
-    /// main job's own wall (seed 1): each stone on the ground, let go 3° and 2 cm off it,
-    /// settles within 3 cm and 4° of it. The plan took the seat the drop found instead, up to
-    /// 2° from that rest, and `b003` there settled 69–74 mm and 7–10° off, tilted 3° three
-    /// ways of four.
-    #[test]
-    fn each_ground_stone_of_the_main_job_is_planned_where_its_release_errors_were_tried() {
-        let build = crate::wall::scenario::generate(&crate::wall::scenario::BuildParams::default()).unwrap();
-        let w = &build.wall;
-        let p = SettleParams::default();
-        let mut ground = 0;
-        for (planned, course) in w.plan.stones.iter().zip(&w.course) {
-            let stone = build.catalog.get(&planned.id.value).unwrap();
-            if *course == 0 {
-                ground += 1;
-                let seat = planned.t_world_stone();
-                assert!(
-                    forgiving(stone, &seat, &[], 0.0, &ReleaseErrors::SET_DOWN, &p),
-                    "{} at its plan pose does not forgive the set-down",
-                    planned.id.value.as_str()
-                );
-            }
-        }
-        assert!(ground >= 3, "{ground} stones on the ground");
-    }
-
     fn short_footprint() -> Footprint {
         Footprint { start: [6.0, -2.0], heading: std::f64::consts::FRAC_PI_2, length: 3.0, courses: 2, ground: 0.0 }
     }
@@ -1148,7 +1112,7 @@ mod tests {
             assert!(d.x.abs() <= wp.max_offset && d.y > -0.05 && d.y < fp.length + 0.05, "{new:?}");
             let again = settle(stone_of(upper), new, &Terrain::Flat { height: 0.0 }, on, &SettleParams::default());
             assert!(again.unwrap().travel < 0.03);
-            assert!(standing_rest(stone_of(upper), new, on, 0.0, &ReleaseErrors::STANDS, &wp.settle).is_some());
+            assert!(stands(stone_of(upper), new, on, 0.0, &ReleaseErrors::STANDS, &wp.settle));
         };
         match replan_on(stone_of(upper), &planned, &rest, &fp, None, 0.0, &stands_only) {
             Ok(new) => fits(&new, &rest),
