@@ -8,11 +8,10 @@ sets (other stones than those trained on), and writes the model and its figures.
     python scripts/train_grasp_classifier.py --train DIR... --test NAME=DIR ... --out MODEL.onnx
 
 The network (about 0.38 MFLOP per grasp): conv 2x2 stride 2 20->12 (16x16 -> 8x8), conv 3x3
-12->16, max-pool, the 16x4x4 features with the 4 scalars and 26 contact features (what each jaw's first touch
-looks like, computed from the jaw views inside the network: `contact_features`) -> 64 -> 1,
-sigmoid. Its input layout is fixed by
-skills/src/grasp/image.rs: 4 views (along z, along x, from the +y jaw, from the -y jaw) x
-(occupancy, depth, normal x, y, z) of 16x16 cells.
+12->16, max-pool, the 16x4x4 features with the 18 scalars (among them the analytic test's
+contacts read off the cloud, which the images are too coarse to show) -> 64 -> 1, sigmoid.
+Its input layout is fixed by skills/src/grasp/image.rs: 4 views (along z, along x, from the
++y jaw, from the -y jaw) x (occupancy, depth, normal x, y, z) of 16x16 cells.
 """
 
 import argparse
@@ -23,98 +22,32 @@ import numpy as np
 import torch
 from torch import nn
 
-SIDE, PER, CH, EXTRAS = 16, 5, 20, 4
-
-
-# The jaw views' geometry (skills/src/grasp/image.rs and the HEAP gripper of
-# drivers/machines/heap.yaml): cells span the closing region, x from the palm's front to the
-# jaw tips (-0.63 to 0.27 m in the grasp frame), z across the jaws' 0.6 m width; depth is the
-# gap to the jaw over the opening, which is extras[3] x the 1.8 m full aperture.
-MAX_APERTURE, X0, X_SPAN, Z_SPAN = 1.8, -0.63, 0.9, 0.6
-# The analytic test's settings (skills/src/grasp/closure.rs): patch depth, friction, and
-# the cells its 8 x 3 ray grid on each jaw face passes through (the middle ray on the line
-# between two cells: both, so that the mirrored images see the same).
-PATCH, MU = 0.02, 0.5
-RAY_ROWS, RAY_COLS = (0, 2, 4, 6, 9, 11, 13, 15), (2, 7, 8, 13)
-CONTACT_FEATURES = 26
-
-
-def contact_grid():
-    """The cells the analytic test's rays pass through (row and column indices) and their
-    centres along x and z (m), as constants of the network."""
-    rows, cols = torch.tensor(RAY_ROWS), torch.tensor(RAY_COLS)
-    xs = (X0 + (rows.float() + 0.5) * (X_SPAN / SIDE)).reshape(1, -1, 1)
-    zs = (-Z_SPAN / 2 + (cols.float() + 0.5) * (Z_SPAN / SIDE)).reshape(1, 1, -1)
-    return rows, cols, xs, zs
-
-
-def contact_features(images, extras, rows, cols, xs, zs):
-    """What the analytic test decides on, as the jaw views show it: per jaw, the patch within
-    PATCH of its first touch among the ray cells (centre, mean pushing normal, size, spread,
-    depth), and how far the line between the patches lies inside each friction cone. Fixed
-    arithmetic inside the network (so the exported model computes it too), not learned, on
-    the ray cells alone (`contact_grid`: 32 of the 256, which keeps it cheap)."""
-    a = (extras[:, 3] * MAX_APERTURE)[:, None, None]
-    out, centres, normals = [], [], []
-    # The ray cells of every channel in one gather over the flattened views (slicing the jaw
-    # views out first copied them whole: a fifth of the network's time).
-    cells = (rows[:, None] * SIDE + cols[None, :]).flatten()
-    picked = images.flatten(2).index_select(2, cells).reshape(images.shape[0], CH, len(RAY_ROWS), len(RAY_COLS))
-    for view, side in ((2, 1.0), (3, -1.0)):
-        v = picked[:, view * PER:(view + 1) * PER]
-        occupied = v[:, 0] > 0
-        gap = v[:, 1] * a
-        g = torch.where(occupied, gap, torch.full_like(gap, 10.0))
-        first = g.flatten(1).amin(1)
-        w = (occupied & (g <= first[:, None, None] + PATCH)).to(images.dtype)
-        count = w.sum((1, 2))
-        n = count.clamp(min=1.0)
-        x = (w * xs).sum((1, 2)) / n
-        z = (w * zs).sum((1, 2)) / n
-        y = side * (a[:, 0, 0] / 2 - (w * gap).sum((1, 2)) / n)
-        normal = v[:, 2:5]
-        push = torch.where(normal[:, 1] * -side < 0, -1.0, 1.0)
-        nm = (normal * (push * w)[:, None]).sum((2, 3))
-        nm = nm / (nm.norm(dim=1, keepdim=True) + 1e-6)
-        sx = ((w * (xs - x[:, None, None]) ** 2).sum((1, 2)) / n).sqrt()
-        sz = ((w * (zs - z[:, None, None]) ** 2).sum((1, 2)) / n).sqrt()
-        centres.append(torch.stack([x, y, z], 1))
-        normals.append(nm)
-        out += [x, y, z, nm[:, 0], nm[:, 1], nm[:, 2], count / 8.0, sx * 10, sz * 10,
-                (first < 5.0).to(images.dtype), first.clamp(max=2.0)]
-    line = centres[1] - centres[0]
-    line = line / (line.norm(dim=1, keepdim=True) + 1e-6)
-    c0 = (normals[0] * line).sum(1)
-    c1 = (normals[1] * -line).sum(1)
-    cone = 1.0 / (1.0 + MU * MU) ** 0.5
-    out += [c0, c1, c0 - cone, c1 - cone]
-    return torch.stack(out, 1)
+SIDE, PER, CH = 16, 5, 20
+# The scalars (skills/src/grasp/image.rs): centre of mass over the radius of gyration (3),
+# opening over the full aperture, then the analytic test on the cloud
+# (skills/src/grasp/touch.rs): epsilon, antipodal, and per jaw (+y first) contacts, cone
+# margin, patch centre x and z, squareness, gap.
+EXTRAS, JAW0, PER_JAW = 18, 6, 6
 
 
 class GraspNet(nn.Module):
     def __init__(self, mean, std):
         super().__init__()
-        # The 16x16 views at 8x8 first, 2x2 cells at a time (the contact features read the jaw
-        # views at full resolution), then 16 channels: 0.38 MFLOP, against 0.66 for a 3x3
-        # stride-2 first layer and 24 channels, at the same held-out precision and recall.
+        # The 16x16 views at 8x8 first, 2x2 cells at a time, then 16 channels: 0.38 MFLOP,
+        # against 0.66 for a 3x3 stride-2 first layer and 24 channels, at the same held-out
+        # precision and recall.
         self.conv = nn.Sequential(
             nn.Conv2d(CH, 12, 2, stride=2), nn.ReLU(),
             nn.Conv2d(12, 16, 3, padding=1), nn.ReLU(), nn.MaxPool2d(2),
         )
-        rows, cols, xs, zs = contact_grid()
-        self.register_buffer("rows", rows)
-        self.register_buffer("cols", cols)
-        self.register_buffer("xs", xs)
-        self.register_buffer("zs", zs)
-        # The contact features' scale, from the training set, fixed.
+        # The scalars' scale, from the training set, fixed.
         self.register_buffer("mean", mean)
         self.register_buffer("std", std)
-        self.fc = nn.Sequential(nn.Linear(16 * 4 * 4 + EXTRAS + CONTACT_FEATURES, 64), nn.ReLU(),
-                                nn.Linear(64, 1))
+        self.fc = nn.Sequential(nn.Linear(16 * 4 * 4 + EXTRAS, 64), nn.ReLU(), nn.Linear(64, 1))
 
     def logits(self, images, extras):
-        f = (contact_features(images, extras, self.rows, self.cols, self.xs, self.zs) - self.mean) / self.std
-        return self.fc(torch.cat([self.conv(images).flatten(1), extras, f], 1)).squeeze(1)
+        e = (extras - self.mean) / self.std
+        return self.fc(torch.cat([self.conv(images).flatten(1), e], 1)).squeeze(1)
 
     def forward(self, images, extras):
         return torch.sigmoid(self.logits(images, extras))
@@ -141,6 +74,8 @@ def flip(images, extras, axis):
         for k in range(4):
             im[:, k * PER + 4] *= -1
         ex[:, 2] *= -1
+        for j in range(2):
+            ex[:, JAW0 + j * PER_JAW + 3] *= -1
     else:
         im[:, view(0)] = im[:, view(0)].flip(-1)
         im[:, view(1)] = im[:, view(1)].flip(-2)
@@ -150,6 +85,9 @@ def flip(images, extras, axis):
         for k in range(4):
             im[:, k * PER + 3] *= -1
         ex[:, 1] *= -1
+        jaw0 = ex[:, JAW0:JAW0 + PER_JAW].clone()
+        ex[:, JAW0:JAW0 + PER_JAW] = ex[:, JAW0 + PER_JAW:JAW0 + 2 * PER_JAW]
+        ex[:, JAW0 + PER_JAW:JAW0 + 2 * PER_JAW] = jaw0
     return im, ex
 
 
@@ -211,11 +149,10 @@ def main():
     # memory, the mirrors quadrupled it: 400 cases were as many as 24 GiB took).
     print(f"train {len(tr_y)} ({int(tr_y.sum())} force-closed; each batch mirrored at random), "
           f"validation {len(va_y)}", flush=True)
-    grid = contact_grid()
-    # The contact features' scale, over every mirror state of up to 20000 training grasps.
+    # The scalars' scale, over every mirror state of up to 20000 training grasps.
     some = torch.from_numpy(rng.choice(len(tr_y), size=min(len(tr_y), 20000), replace=False))
     si, se = torch.from_numpy(tr_i)[some], torch.from_numpy(tr_e)[some]
-    f = torch.cat([contact_features(*mirrored(si, se, k), *grid) for k in range(4)])
+    f = torch.cat([mirrored(si, se, k)[1] for k in range(4)])
     model = GraspNet(f.mean(0), f.std(0) + 1e-3)
     del f, si, se
     pos = max(float(tr_y.mean()), 1e-3)
@@ -256,7 +193,7 @@ def main():
         f = figures(scores(model, i, e), y, threshold)
         f["cases"] = int(len(np.unique(c)))
         report["held_out"][name] = f
-    # Export: inputs `images` [n,15,16,16] and `extras` [n,4], output `probability` [n].
+    # Export: inputs `images` [n,20,16,16] and `extras` [n,18], output `probability` [n].
     model.eval()
     torch.onnx.export(model, (torch.zeros(2, CH, SIDE, SIDE), torch.zeros(2, EXTRAS)), a.out,
                       input_names=["images", "extras"], output_names=["probability"],

@@ -54,24 +54,28 @@ fn block_len(n: usize, min_chunk: usize) -> usize {
     n.div_ceil(BLOCKS).max(min_chunk.max(1))
 }
 
-/// [`par_chunks`] writing into `out`, which holds `per_item` values for each of its items:
-/// `f` gets each block's item range and its part of `out`, to fill in place (no block's
-/// results are gathered and copied: a plan's grasp images are 60 MB).
-pub(crate) fn par_fill<T: Send>(
-    out: &mut [T],
-    per_item: usize,
+/// [`par_chunks`] writing into two outputs, `a` holding `a.1` values for each item and `b`
+/// holding `b.1`: `f` gets each block's item range and its parts of both, to fill in place
+/// (no block's results are gathered and copied: a plan's grasp images are 60 MB).
+pub(crate) fn par_fill_pair<A: Send, B: Send>(
+    a: (&mut [A], usize),
+    b: (&mut [B], usize),
     min_chunk: usize,
-    f: impl Fn(std::ops::Range<usize>, &mut [T]) + Sync,
+    f: impl Fn(std::ops::Range<usize>, &mut [A], &mut [B]) + Sync,
 ) {
-    let per_item = per_item.max(1);
-    let n = out.len() / per_item;
+    let (per_a, per_b) = (a.1.max(1), b.1.max(1));
+    let n = (a.0.len() / per_a).min(b.0.len() / per_b);
     let block = block_len(n, min_chunk);
-    let parts: Vec<std::sync::Mutex<&mut [T]>> =
-        out[..n * per_item].chunks_mut(block * per_item).map(std::sync::Mutex::new).collect();
+    let parts: Vec<std::sync::Mutex<(&mut [A], &mut [B])>> = a.0[..n * per_a]
+        .chunks_mut(block * per_a)
+        .zip(b.0[..n * per_b].chunks_mut(block * per_b))
+        .map(std::sync::Mutex::new)
+        .collect();
     par_chunks(n, min_chunk, |r| {
         if let Some(part) = parts.get(r.start / block) {
             let mut part = part.lock().unwrap_or_else(|p| p.into_inner());
-            f(r, &mut part);
+            let (pa, pb) = &mut *part;
+            f(r, pa, pb);
         }
     });
 }
@@ -94,15 +98,17 @@ mod tests {
     }
 
     #[test]
-    fn par_fill_gives_each_block_its_own_part() {
-        let mut out = vec![0usize; 3 * 1001];
-        par_fill(&mut out, 3, 10, |r, part| {
-            assert_eq!(part.len(), 3 * r.len());
-            for (k, v) in part.iter_mut().enumerate() {
+    fn par_fill_pair_gives_each_block_its_own_parts() {
+        let (mut a, mut b) = (vec![0usize; 3 * 1001], vec![0u8; 1001]);
+        par_fill_pair((&mut a, 3), (&mut b, 1), 10, |r, pa, pb| {
+            assert_eq!((pa.len(), pb.len()), (3 * r.len(), r.len()));
+            for (k, v) in pa.iter_mut().enumerate() {
                 *v = r.start * 3 + k;
             }
+            pb.fill(1);
         });
-        assert!(out.iter().enumerate().all(|(k, v)| k == *v));
-        par_fill(&mut [0u8; 0], 4, 1, |r, _| assert!(r.is_empty()));
+        assert!(a.iter().enumerate().all(|(k, v)| k == *v));
+        assert!(b.iter().all(|&v| v == 1));
+        par_fill_pair((&mut [0u8; 0], 4), (&mut [0u8; 0], 1), 1, |r, _, _| assert!(r.is_empty()));
     }
 }

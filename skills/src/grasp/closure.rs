@@ -6,6 +6,8 @@
 //! and the Ferrari–Canny epsilon: the distance from the origin to the boundary of the convex
 //! hull of those wrenches in 6-D ([`super::hull`]). A grasp is force-closed when it is antipodal (the
 //! line between the two patches lies inside both friction cones) and epsilon is positive.
+//! The rays are cast at a [`Surface`]: the mesh here, the target cloud for the learned
+//! classifier's inputs ([`super::touch`]).
 
 use super::gripper::{GripperModel, Jaws};
 use cairn_drivers::geometry::convert::{from_glam_vector, to_glam_point, to_glam_pose, to_glam_vector};
@@ -75,20 +77,59 @@ pub fn force_closure(
     m: &GripperModel,
     p: &ClosureParams,
 ) -> Closure {
-    let pose = to_glam_pose(t_grasp_stone);
+    let surface = MeshSurface { mesh, pose: to_glam_pose(t_grasp_stone) };
+    closure_on(&surface, &(t_grasp_stone * com), rho, g, m, p)
+}
+
+/// What the jaws' rays meet, in the grasp frame: the first hit along a ray within `max` (its
+/// distance) and the surface normal there (either way round).
+pub trait Surface {
+    /// The first hit of the ray from `origin` along unit `dir`, within `max`.
+    fn cast(&self, origin: &Point, dir: &Vector, max: f64) -> Option<(f64, Vector)>;
+}
+
+/// A stone's mesh seen from a grasp frame.
+struct MeshSurface<'a> {
+    mesh: &'a parry3d::shape::TriMesh,
+    /// `T_grasp_stone`.
+    pose: parry3d::math::Pose,
+}
+
+impl Surface for MeshSurface<'_> {
+    fn cast(&self, origin: &Point, dir: &Vector, max: f64) -> Option<(f64, Vector)> {
+        let ray = Ray::new(to_glam_point(origin), to_glam_vector(dir));
+        let hit = self.mesh.cast_ray_and_get_normal(&self.pose, &ray, max as f32, false)?;
+        Some((hit.time_of_impact as f64, from_glam_vector(hit.normal)))
+    }
+}
+
+/// [`force_closure`] on any surface the rays can be cast at: the stone's centre of mass at
+/// `com` (grasp frame), radius of gyration `rho`.
+pub fn closure_on(
+    surface: &impl Surface,
+    com: &Point,
+    rho: f64,
+    g: &GripperDesc,
+    m: &GripperModel,
+    p: &ClosureParams,
+) -> Closure {
     let contacts = [0, 1].map(|j| match m.jaws {
         // Plates slide along their normals: the first touch is the least gap, as they stand.
-        Jaws::Parallel => jaw_contacts(mesh, &pose, m, j + 1, p).1,
-        Jaws::Pivoting => closing_contacts(mesh, &pose, g, m.angle, j + 1, p),
+        Jaws::Parallel => jaw_contacts(surface, m, j + 1, p).1,
+        Jaws::Pivoting => closing_contacts(surface, g, m.angle, j + 1, p),
     });
-    let com = t_grasp_stone * com;
+    verdict(contacts, com, rho, p)
+}
+
+/// The verdict on the contacts of both jaws (grasp frame), the centre of mass at `com`.
+pub fn verdict(contacts: [Vec<Contact>; 2], com: &Point, rho: f64, p: &ClosureParams) -> Closure {
     let antipodal = antipodal(&contacts, p.mu);
     // The hull only when it can decide: a grasp that is not antipodal is not force-closed
     // whatever its epsilon (most hypotheses; the hull was most of this test's time).
     let epsilon = if !antipodal || contacts.iter().any(Vec::is_empty) || !(rho > 0.0) {
         0.0
     } else {
-        ferrari_canny(&contacts, &com, rho, p)
+        ferrari_canny(&contacts, com, rho, p)
     };
     Closure { contacts, antipodal, epsilon }
 }
@@ -96,8 +137,7 @@ pub fn force_closure(
 /// The jaw closes from `open` (rad) about its pivot until its face is within `TOUCH` of the
 /// stone; its contacts there. None if it closes to its limit without touching.
 fn closing_contacts(
-    mesh: &parry3d::shape::TriMesh,
-    pose: &parry3d::math::Pose,
+    surface: &impl Surface,
     g: &GripperDesc,
     open: f64,
     part: usize,
@@ -109,7 +149,7 @@ fn closing_contacts(
     let mut angle = open;
     for _ in 0..200 {
         let m = GripperModel::at_angle(g, angle);
-        let (gap, contacts) = jaw_contacts(mesh, pose, &m, part, p);
+        let (gap, contacts) = jaw_contacts(surface, &m, part, p);
         if gap <= TOUCH {
             return contacts;
         }
@@ -126,42 +166,58 @@ fn closing_contacts(
 
 /// The least gap from jaw `part` (1 or 2 in `m.parts`) to the stone along its inward normal,
 /// and the patch within `patch` of it.
-fn jaw_contacts(
-    mesh: &parry3d::shape::TriMesh,
-    pose: &parry3d::math::Pose,
-    m: &GripperModel,
-    part: usize,
-    p: &ClosureParams,
-) -> (f64, Vec<Contact>) {
-    let jaw = &m.parts[part];
-    let other = &m.parts[3 - part];
-    // The jaw's inner side: its local y towards the other jaw.
-    let towards = jaw.pose.inverse_transform_point(&Point::from(other.pose.translation.vector)).y.signum();
-    let dir = jaw.pose.rotation * Vector::new(0.0, towards, 0.0);
-    // Far enough to cross to the other jaw's line (the stone lies between).
-    let max = (other.pose.translation.vector - jaw.pose.translation.vector).norm() + 2.0 * jaw.half.x;
-    let (nu, nv) = (p.grid.0.max(1), p.grid.1.max(1));
-    let mut hits = Vec::new();
-    for i in 0..nu {
-        for k in 0..nv {
-            // Along the jaw from pivot to tip, both ends included (tip grasps touch there).
-            let u = -jaw.half.x + 2.0 * jaw.half.x * i as f64 / (nu.max(2) - 1) as f64;
-            let v = -jaw.half.z + 2.0 * jaw.half.z * (k as f64 + 0.5) / nv as f64;
-            let origin = jaw.pose * Point::new(u, towards * jaw.half.y, v);
-            let ray = Ray::new(to_glam_point(&origin), to_glam_vector(&dir));
-            if let Some(hit) = mesh.cast_ray_and_get_normal(pose, &ray, max as f32, false) {
-                let mut n = from_glam_vector(hit.normal);
-                if n.dot(&dir) < 0.0 {
-                    n = -n;
-                }
-                let normal = n.try_normalize(1e-9).unwrap_or(dir);
-                hits.push((
-                    hit.time_of_impact as f64,
-                    Contact { point: origin + dir * hit.time_of_impact as f64, normal },
-                ));
-            }
-        }
+fn jaw_contacts(surface: &impl Surface, m: &GripperModel, part: usize, p: &ClosureParams) -> (f64, Vec<Contact>) {
+    let rays = JawRays::new(m, part, p);
+    let hits =
+        rays.origins.iter().filter_map(|o| Some(rays.contact(o, surface.cast(o, &rays.dir, rays.max)?))).collect();
+    patch(hits, p)
+}
+
+/// The rays a jaw's inner face casts: from a grid on the face, along its inward normal.
+#[derive(Debug, Clone, PartialEq)]
+pub struct JawRays {
+    /// Where they start (grasp frame), along the jaw first: `origins[i * grid.1 + k]`.
+    pub origins: Vec<Point>,
+    /// Their direction, towards the other jaw.
+    pub dir: Vector,
+    /// How far they reach: across to the other jaw's line (the stone lies between).
+    pub max: f64,
+}
+
+impl JawRays {
+    /// The rays of jaw `part` (1 or 2 in `m.parts`) on the grid `p.grid`.
+    pub fn new(m: &GripperModel, part: usize, p: &ClosureParams) -> Self {
+        let jaw = &m.parts[part];
+        let other = &m.parts[3 - part];
+        // The jaw's inner side: its local y towards the other jaw.
+        let towards = jaw.pose.inverse_transform_point(&Point::from(other.pose.translation.vector)).y.signum();
+        let dir = jaw.pose.rotation * Vector::new(0.0, towards, 0.0);
+        let max = (other.pose.translation.vector - jaw.pose.translation.vector).norm() + 2.0 * jaw.half.x;
+        let (nu, nv) = (p.grid.0.max(1), p.grid.1.max(1));
+        let origins = (0..nu)
+            .flat_map(|i| {
+                (0..nv).map(move |k| {
+                    // Along the jaw from pivot to tip, both ends included (tip grasps touch there).
+                    let u = -jaw.half.x + 2.0 * jaw.half.x * i as f64 / (nu.max(2) - 1) as f64;
+                    let v = -jaw.half.z + 2.0 * jaw.half.z * (k as f64 + 0.5) / nv as f64;
+                    jaw.pose * Point::new(u, towards * jaw.half.y, v)
+                })
+            })
+            .collect();
+        JawRays { origins, dir, max }
     }
+
+    /// The hit of the ray from `origin` at `(t, normal)` as a gap and a contact, its normal
+    /// turned the way the jaw pushes.
+    pub fn contact(&self, origin: &Point, (t, n): (f64, Vector)) -> (f64, Contact) {
+        let n = if n.dot(&self.dir) < 0.0 { -n } else { n };
+        (t, Contact { point: origin + self.dir * t, normal: n.try_normalize(1e-9).unwrap_or(self.dir) })
+    }
+}
+
+/// A jaw's contact patch from its rays' hits (gap, contact): the least gap, and the hits
+/// within `patch` of it, the first touched first, at most `contacts_per_jaw`.
+pub fn patch(mut hits: Vec<(f64, Contact)>, p: &ClosureParams) -> (f64, Vec<Contact>) {
     hits.sort_by(|a, b| a.0.total_cmp(&b.0));
     let Some(first) = hits.first().map(|h| h.0) else { return (f64::INFINITY, Vec::new()) };
     (first, hits.into_iter().filter(|h| h.0 <= first + p.patch).take(p.contacts_per_jaw).map(|h| h.1).collect())

@@ -9,15 +9,18 @@
 //!   distance from the face and its normal — what the jaw meets as it closes, the cells being
 //!   the analytic test's ray grid (contact position and normal decide antipodality).
 //!
-//! Beside the image, scalars the points cannot show: the centre of mass in the grasp frame
-//! over the radius of gyration (the analytic test's torques depend on it) and the opening over
-//! the full aperture.
+//! Beside the image, scalars: the centre of mass in the grasp frame over the radius of
+//! gyration (the analytic test's torques depend on it), the opening over the full aperture,
+//! and the analytic test's contacts read off the same points ([`super::touch`]), which 5 cm
+//! cells are too coarse to show.
 
 use super::cells::PointCells;
+use super::closure::ClosureParams;
 use super::detect::Hypothesis;
 use super::gripper::GripperModel;
 use super::scene::PlanningCloud;
-use crate::parallel::par_fill;
+use super::touch::{CloudSurface, FEATURES, features};
+use crate::parallel::par_fill_pair;
 use cairn_drivers::cloud::PointCloud;
 use cairn_drivers::geometry::{Point, Vector};
 use cairn_drivers::machine::GripperDesc;
@@ -34,8 +37,9 @@ pub const VIEWS: usize = 4;
 pub const CHANNELS: usize = VIEWS * PER_VIEW;
 /// Floats per image.
 pub const IMAGE_LEN: usize = CHANNELS * SIDE * SIDE;
-/// Scalars beside each image: centre of mass (3, over the radius of gyration), opening (1).
-pub const EXTRAS: usize = 4;
+/// Scalars beside each image: centre of mass (3, over the radius of gyration), opening (1),
+/// the contacts on the cloud ([`FEATURES`]).
+pub const EXTRAS: usize = 4 + FEATURES;
 /// Points a cell must hold to count as fully occupied.
 const FULL: f32 = 3.0;
 
@@ -52,7 +56,8 @@ pub struct Batch {
 }
 
 /// What the images are computed from: the target cloud (with normals) and its cells, the
-/// centre of mass and radius of gyration (cloud frame), the gripper's full aperture.
+/// centre of mass and radius of gyration (cloud frame), the gripper and the analytic test's
+/// settings.
 pub struct ImageSource<'a> {
     /// Target points with outward normals.
     pub target: &'a PointCloud,
@@ -62,8 +67,10 @@ pub struct ImageSource<'a> {
     pub com: Point,
     /// Radius of gyration, m.
     pub rho: f64,
-    /// The gripper's full aperture, m.
-    pub max_aperture: f64,
+    /// The gripper (its full aperture scales the opening; its jaws close for the contacts).
+    pub gripper: GripperDesc,
+    /// The analytic test's settings, for the contacts on the cloud.
+    pub closure: ClosureParams,
     /// Each point (from `origin`) and its normal (zero without normals), single precision,
     /// in the cells' order: an image reads a cell's points in one run instead of one lookup
     /// each, and turns them with single-precision products (a tenth of a micrometre off
@@ -75,8 +82,9 @@ pub struct ImageSource<'a> {
 
 impl<'a> ImageSource<'a> {
     /// The source of `target`'s images (bucketed in `cells`), for a stone of centre of mass
-    /// `com` and radius of gyration `rho`, gripped by jaws opening to `max_aperture`.
-    pub fn new(target: &'a PointCloud, cells: &'a PointCells, com: Point, rho: f64, max_aperture: f64) -> Self {
+    /// `com` and radius of gyration `rho`, gripped by `gripper` (the analytic test's default
+    /// settings; the field `closure` changes them).
+    pub fn new(target: &'a PointCloud, cells: &'a PointCells, com: Point, rho: f64, gripper: &GripperDesc) -> Self {
         let normals = target.normals.as_deref().unwrap_or(&[]);
         let origin = target.points.first().map_or(Vector::zeros(), |p| p.coords);
         let packed = cells
@@ -89,19 +97,29 @@ impl<'a> ImageSource<'a> {
                 [p.x as f32, p.y as f32, p.z as f32, n.x as f32, n.y as f32, n.z as f32]
             })
             .collect();
-        ImageSource { target, cells, com, rho, max_aperture, packed, origin }
+        let (gripper, closure) = (gripper.clone(), ClosureParams::default());
+        ImageSource { target, cells, com, rho, gripper, closure, packed, origin }
     }
 
     /// The source for a plan: its planning cloud's target (bucketed in `cells`), the stone's
     /// mass properties, gripper `g`'s aperture.
     pub fn for_plan(cloud: &'a PlanningCloud, cells: &'a PointCells, stone: &Stone, g: &GripperDesc) -> Self {
-        Self::new(&cloud.target, cells, cloud.com, stone.mass_properties().radius_of_gyration(), g.max_aperture.value)
+        Self::new(&cloud.target, cells, cloud.com, stone.mass_properties().radius_of_gyration(), g)
     }
 
     /// The image of hypothesis `h` with gripper `m` (at `h`'s opening), written over `img`
-    /// (`IMAGE_LEN` values).
-    pub fn write(&self, h: &Hypothesis, m: &GripperModel, img: &mut [f32]) {
+    /// (`IMAGE_LEN` values), and its scalars over `extras` (`EXTRAS`); `touch` is memory to
+    /// reuse.
+    pub fn write(
+        &self,
+        h: &Hypothesis,
+        m: &GripperModel,
+        img: &mut [f32],
+        extras: &mut [f32],
+        touch: &mut CloudSurface,
+    ) {
         img.fill(0.0);
+        touch.begin(m, &self.closure);
         let c = &m.closing;
         let half_y = (h.aperture / 2.0).max(1e-6);
         let (x0, x1) = (c.x.0, c.x.1.max(c.x.0 + 1e-6));
@@ -141,6 +159,7 @@ impl<'a> ImageSource<'a> {
                 if !inside {
                     continue;
                 }
+                touch.push(Point::from(q.cast::<f64>()), || (turn * Vector3::new(pn[3], pn[4], pn[5])).cast::<f64>());
                 let u = (q - lo32).component_mul(&scale);
                 // (row axis, column axis, depth axis) of each projection.
                 for (k, (r, col, d)) in [(0, 1, 2), (1, 2, 0)].into_iter().enumerate() {
@@ -188,18 +207,16 @@ impl<'a> ImageSource<'a> {
                 }
             }
         }
-    }
-
-    /// The scalars beside hypothesis `h`'s image.
-    pub fn scalars(&self, h: &Hypothesis) -> [f32; EXTRAS] {
         let com = h.pose.inverse() * self.com;
         let rho = self.rho.max(1e-6);
-        [
+        let verdict = touch.closure(&com, rho, &self.gripper, m, &self.closure);
+        extras[..4].copy_from_slice(&[
             (com.x / rho) as f32,
             (com.y / rho) as f32,
             (com.z / rho) as f32,
-            (h.aperture / self.max_aperture.max(1e-6)) as f32,
-        ]
+            (h.aperture / self.gripper.max_aperture.value.max(1e-6)) as f32,
+        ]);
+        extras[4..].copy_from_slice(&features(&verdict, h.aperture, &self.closure));
     }
 
     /// The batch of `hypotheses`, each with its gripper model from `model`, in parallel.
@@ -227,17 +244,18 @@ impl<'a> ImageSource<'a> {
         // Each image is written whole below: what the buffers held stays only until then.
         b.images.resize(n * IMAGE_LEN, 0.0);
         b.extras.resize(n * EXTRAS, 0.0);
-        par_fill(&mut b.images, IMAGE_LEN, 32, |r, images| {
-            for (h, img) in hypotheses[r].iter().zip(images.chunks_mut(IMAGE_LEN)) {
+        par_fill_pair((&mut b.images, IMAGE_LEN), (&mut b.extras, EXTRAS), 32, |r, images, extras| {
+            let mut touch = CloudSurface::default();
+            for ((h, img), e) in hypotheses[r].iter().zip(images.chunks_mut(IMAGE_LEN)).zip(extras.chunks_mut(EXTRAS)) {
                 match model(h) {
-                    Some(m) => self.write(h, m, img),
-                    None => img.fill(0.0),
+                    Some(m) => self.write(h, m, img, e, &mut touch),
+                    None => {
+                        img.fill(0.0);
+                        e.fill(0.0);
+                    }
                 }
             }
         });
-        for (h, e) in hypotheses.iter().zip(b.extras.chunks_mut(EXTRAS)) {
-            e.copy_from_slice(&model(h).map_or([0.0; EXTRAS], |_| self.scalars(h)));
-        }
     }
 }
 
@@ -256,7 +274,7 @@ mod tests {
         let d = detect(&target, &ground, None, &g, &p).unwrap();
         assert!(!d.kept.is_empty());
         let cells = PointCells::new(&target.points).unwrap();
-        let src = ImageSource::new(&target, &cells, Point::new(0.0, 0.0, 0.3), 0.3, g.max_aperture.value);
+        let src = ImageSource::new(&target, &cells, Point::new(0.0, 0.0, 0.3), 0.3, &g);
         let models: Vec<GripperModel> = crate::grasp::detect::openings(&g, p.openings)
             .into_iter()
             .map(|a| GripperModel::with_jaws(&g, a, p.jaws).unwrap())

@@ -83,7 +83,7 @@ impl GraspNet {
         Self::from_bytes(SHIPPED_MODEL, "shipped")
     }
 
-    /// A model from an ONNX file (inputs `images` [n, 15, 16, 16] and `extras` [n, 4], output
+    /// A model from an ONNX file (inputs `images` [n, 20, 16, 16] and `extras` [n, 18], output
     /// `probability` \[n\]).
     pub fn from_file(path: &Path) -> Result<Self, LearnedError> {
         let bytes = std::fs::read(path)
