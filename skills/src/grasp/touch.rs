@@ -19,7 +19,7 @@ pub const FEATURES: usize = 14;
 
 /// The points between the jaws (grasp frame, with outward normals), as the analytic test's
 /// rays meet them. For parallel jaws each point is offered to the one ray it can meet as it
-/// comes ([`RayGrid`]), and none is kept; otherwise they are kept for the rays to be cast at.
+/// comes (`RayGrid`), and none is kept; otherwise they are kept for the rays to be cast at.
 #[derive(Debug, Clone, Default)]
 pub struct CloudSurface {
     points: Vec<(Point, Vector)>,
