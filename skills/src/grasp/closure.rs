@@ -225,19 +225,23 @@ pub fn patch(mut hits: Vec<(f64, Contact)>, p: &ClosureParams) -> (f64, Vec<Cont
 
 /// The line between the two patches' centres lies inside both patches' friction cones.
 fn antipodal(contacts: &[Vec<Contact>; 2], mu: f64) -> bool {
-    let centre = |c: &[Contact]| -> Option<(Point, Vector)> {
-        let n = c.len() as f64;
-        if c.is_empty() {
-            return None;
-        }
-        let p = c.iter().fold(Vector::zeros(), |a, x| a + x.point.coords) / n;
-        let v = c.iter().fold(Vector::zeros(), |a, x| a + x.normal).try_normalize(1e-9)?;
-        Some((Point::from(p), v))
+    let (Some((p0, n0)), Some((p1, n1))) = (patch_centre(&contacts[0]), patch_centre(&contacts[1])) else {
+        return false;
     };
-    let (Some((p0, n0)), Some((p1, n1))) = (centre(&contacts[0]), centre(&contacts[1])) else { return false };
     let Some(line) = (p1 - p0).try_normalize(1e-9) else { return false };
     let half_angle = mu.atan();
     n0.angle(&line) <= half_angle && n1.angle(&-line) <= half_angle
+}
+
+/// A patch's centre and its mean pushing normal; None without contacts (or normals that
+/// cancel).
+pub fn patch_centre(c: &[Contact]) -> Option<(Point, Vector)> {
+    if c.is_empty() {
+        return None;
+    }
+    let p = c.iter().fold(Vector::zeros(), |a, x| a + x.point.coords) / c.len() as f64;
+    let v = c.iter().fold(Vector::zeros(), |a, x| a + x.normal).try_normalize(1e-9)?;
+    Some((Point::from(p), v))
 }
 
 /// Ferrari–Canny epsilon of the contacts' wrench space, torques over `rho`.

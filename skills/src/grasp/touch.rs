@@ -6,7 +6,7 @@
 //! contacts, antipodality and Ferrari–Canny epsilon follow as on the mesh
 //! ([`super::closure::closure_on`]), and a few figures of them go to the network.
 
-use super::closure::{Closure, ClosureParams, Contact, JawRays, Surface, closure_on, patch, verdict};
+use super::closure::{Closure, ClosureParams, Contact, JawRays, Surface, closure_on, patch, patch_centre, verdict};
 use super::gripper::{GripperModel, Jaws};
 use cairn_drivers::geometry::{Point, Vector};
 use cairn_drivers::machine::GripperDesc;
@@ -170,16 +170,7 @@ pub fn features(c: &Closure, aperture: f64, p: &ClosureParams) -> [f32; FEATURES
     let mut f = [0.0f32; FEATURES];
     f[0] = c.epsilon.clamp(0.0, 1.0) as f32;
     f[1] = f32::from(u8::from(c.antipodal));
-    let patch = |k: usize| -> Option<(Point, Vector)> {
-        let cs = &c.contacts[k];
-        if cs.is_empty() {
-            return None;
-        }
-        let centre = cs.iter().fold(Vector::zeros(), |a, x| a + x.point.coords) / cs.len() as f64;
-        let normal = cs.iter().fold(Vector::zeros(), |a, x| a + x.normal).try_normalize(1e-9)?;
-        Some((Point::from(centre), normal))
-    };
-    let patches = [patch(0), patch(1)];
+    let patches = [patch_centre(&c.contacts[0]), patch_centre(&c.contacts[1])];
     let line = match patches {
         [Some((a, _)), Some((b, _))] => (b - a).try_normalize(1e-9),
         _ => None,
