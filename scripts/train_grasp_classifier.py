@@ -1,17 +1,21 @@
 """Trains Cairn's learned force-closure classifier and exports it to ONNX.
 
 Reads the `.npy` sets `cairn grasp-data` writes (grasp images, scalars, analytic labels),
-trains a small CNN to predict the analytic label, picks the decision threshold on a
+trains a small network to predict the analytic label, picks the decision threshold on a
 validation split of the training cases, reports accuracy, precision and recall on held-out
 sets (other stones than those trained on), and writes the model and its figures.
 
-    python scripts/train_grasp_classifier.py --train DIR... --test NAME=DIR ... --out MODEL.onnx
+    python scripts/train_grasp_classifier.py --arch mlp|cnn --train DIR... --test NAME=DIR ... --out MODEL.onnx
 
-The network (about 0.38 MFLOP per grasp): conv 2x2 stride 2 20->12 (16x16 -> 8x8), conv 3x3
-12->16, max-pool, the 16x4x4 features with the 18 scalars (among them the analytic test's
-contacts read off the cloud, which the images are too coarse to show) -> 64 -> 1, sigmoid.
-Its input layout is fixed by skills/src/grasp/image.rs: 4 views (along z, along x, from the
-+y jaw, from the -y jaw) x (occupancy, depth, normal x, y, z) of 16x16 cells.
+Two networks (--arch):
+- mlp (the shipped default, 0.006 MFLOP per grasp): the 18 scalars (among them the analytic
+  test's contacts read off the cloud) -> 64 -> 64 -> 1, sigmoid; ONNX input `extras` only, so
+  the planner builds no images for it.
+- cnn (GPD's way, about 0.38 MFLOP per grasp): conv 2x2 stride 2 20->12 (16x16 -> 8x8), conv
+  3x3 12->16, max-pool, the 16x4x4 features with the 18 scalars -> 64 -> 1, sigmoid; inputs
+  `images` and `extras`. Its image layout is fixed by skills/src/grasp/image.rs: 4 views
+  (along z, along x, from the +y jaw, from the -y jaw) x (occupancy, depth, normal x, y, z) of
+  16x16 cells.
 """
 
 import argparse
@@ -53,16 +57,46 @@ class GraspNet(nn.Module):
         return torch.sigmoid(self.logits(images, extras))
 
 
-def load(d):
-    return (np.load(f"{d}/images.npy"), np.load(f"{d}/extras.npy"),
+class ScalarNet(nn.Module):
+    """The scalars alone: what the images add, the contacts on the cloud already say (on
+    held-out stones the CNN was no better, and the images were a third of a plan's time)."""
+
+    def __init__(self, mean, std):
+        super().__init__()
+        self.register_buffer("mean", mean)
+        self.register_buffer("std", std)
+        self.fc = nn.Sequential(nn.Linear(EXTRAS, 64), nn.ReLU(), nn.Linear(64, 64), nn.ReLU(), nn.Linear(64, 1))
+
+    def logits(self, images, extras):
+        return self.fc((extras - self.mean) / self.std).squeeze(1)
+
+    def forward(self, extras):
+        return torch.sigmoid(self.logits(None, extras))
+
+
+def load(d, images=True):
+    """A set's images (None without `images`), scalars, labels and case numbers."""
+    im = np.load(f"{d}/images.npy") if images else None
+    return (im, np.load(f"{d}/extras.npy"),
             np.load(f"{d}/label.npy").astype(np.float32), np.load(f"{d}/case.npy"))
 
 
 def flip(images, extras, axis):
-    """The gripper's mirror symmetries of a batch (torch tensors, copied): z (across the
-    jaws' width) or y (the jaws swapped)."""
-    im = images.clone()
+    """The gripper's mirror symmetries of a batch (torch tensors, copied; images may be
+    None): z (across the jaws' width) or y (the jaws swapped)."""
     ex = extras.clone()
+    if axis == "z":
+        ex[:, 2] *= -1
+        for j in range(2):
+            ex[:, JAW0 + j * PER_JAW + 3] *= -1
+    else:
+        ex[:, 1] *= -1
+        jaw0 = ex[:, JAW0:JAW0 + PER_JAW].clone()
+        ex[:, JAW0:JAW0 + PER_JAW] = ex[:, JAW0 + PER_JAW:JAW0 + 2 * PER_JAW]
+        ex[:, JAW0 + PER_JAW:JAW0 + 2 * PER_JAW] = jaw0
+    if images is None:
+        return None, ex
+    im = images.clone()
     def view(k):
         return slice(k * PER, (k + 1) * PER)
     if axis == "z":
@@ -73,9 +107,6 @@ def flip(images, extras, axis):
             im[:, view(k)] = im[:, view(k)].flip(-1)
         for k in range(4):
             im[:, k * PER + 4] *= -1
-        ex[:, 2] *= -1
-        for j in range(2):
-            ex[:, JAW0 + j * PER_JAW + 3] *= -1
     else:
         im[:, view(0)] = im[:, view(0)].flip(-1)
         im[:, view(1)] = im[:, view(1)].flip(-2)
@@ -84,10 +115,6 @@ def flip(images, extras, axis):
         im[:, view(3)] = jaw_plus
         for k in range(4):
             im[:, k * PER + 3] *= -1
-        ex[:, 1] *= -1
-        jaw0 = ex[:, JAW0:JAW0 + PER_JAW].clone()
-        ex[:, JAW0:JAW0 + PER_JAW] = ex[:, JAW0 + PER_JAW:JAW0 + 2 * PER_JAW]
-        ex[:, JAW0 + PER_JAW:JAW0 + 2 * PER_JAW] = jaw0
     return im, ex
 
 
@@ -104,8 +131,9 @@ def scores(model, images, extras, batch=4096):
     model.eval()
     out = []
     with torch.no_grad():
-        for i in range(0, len(images), batch):
-            out.append(model(torch.from_numpy(images[i:i + batch]), torch.from_numpy(extras[i:i + batch])).numpy())
+        for i in range(0, len(extras), batch):
+            im = torch.from_numpy(images[i:i + batch]) if images is not None else None
+            out.append(torch.sigmoid(model.logits(im, torch.from_numpy(extras[i:i + batch]))).numpy())
     return np.concatenate(out) if out else np.zeros(0, np.float32)
 
 
@@ -130,20 +158,24 @@ def main():
     ap.add_argument("--test", action="append", default=[], help="NAME=DIR, held-out stones")
     ap.add_argument("--out", required=True)
     ap.add_argument("--figures", required=True)
+    ap.add_argument("--arch", choices=["mlp", "cnn"], default="mlp",
+                    help="mlp: the scalars alone (shipped); cnn: grasp images and the scalars")
     ap.add_argument("--epochs", type=int, default=16)
     ap.add_argument("--seed", type=int, default=1)
     a = ap.parse_args()
     torch.manual_seed(a.seed)
     rng = np.random.default_rng(a.seed)
-    sets = [load(d) for d in a.train]
-    images, extras, labels, cases = (np.concatenate(part) for part in zip(*sets))
+    cnn = a.arch == "cnn"
+    sets = [load(d, cnn) for d in a.train]
+    images = np.concatenate([s[0] for s in sets]) if cnn else None
+    extras, labels, cases = (np.concatenate(part) for part in list(zip(*sets))[1:])
     del sets
     # Validation: a tenth of the training cases (whole cases, so whole stones).
     ids = np.unique(cases)
     val_ids = rng.choice(ids, size=max(1, len(ids) // 10), replace=False)
     val = np.isin(cases, val_ids)
-    tr_i, tr_e, tr_y = images[~val], extras[~val], labels[~val]
-    va_i, va_e, va_y = images[val], extras[val], labels[val]
+    tr_i, tr_e, tr_y = (images[~val] if cnn else None), extras[~val], labels[~val]
+    va_i, va_e, va_y = (images[val] if cnn else None), extras[val], labels[val]
     del images
     # The symmetries: each batch in one of its four mirror states, drawn at random (held in
     # memory, the mirrors quadrupled it: 400 cases were as many as 24 GiB took).
@@ -151,15 +183,16 @@ def main():
           f"validation {len(va_y)}", flush=True)
     # The scalars' scale, over every mirror state of up to 20000 training grasps.
     some = torch.from_numpy(rng.choice(len(tr_y), size=min(len(tr_y), 20000), replace=False))
-    si, se = torch.from_numpy(tr_i)[some], torch.from_numpy(tr_e)[some]
-    f = torch.cat([mirrored(si, se, k)[1] for k in range(4)])
-    model = GraspNet(f.mean(0), f.std(0) + 1e-3)
-    del f, si, se
+    se = torch.from_numpy(tr_e)[some]
+    f = torch.cat([mirrored(None, se, k)[1] for k in range(4)])
+    model = (GraspNet if cnn else ScalarNet)(f.mean(0), f.std(0) + 1e-3)
+    del f, se
     pos = max(float(tr_y.mean()), 1e-3)
     loss_fn = nn.BCEWithLogitsLoss(pos_weight=torch.tensor(min((1 - pos) / pos, 10.0) ** 0.5))
     opt = torch.optim.AdamW(model.parameters(), lr=2e-3, weight_decay=1e-4)
     sched = torch.optim.lr_scheduler.OneCycleLR(opt, max_lr=3e-3, total_steps=a.epochs * (len(tr_y) // 256 + 1))
-    ti, te, ty = torch.from_numpy(tr_i), torch.from_numpy(tr_e), torch.from_numpy(tr_y)
+    ti = torch.from_numpy(tr_i) if cnn else None
+    te, ty = torch.from_numpy(tr_e), torch.from_numpy(tr_y)
     t0 = time.time()
     for epoch in range(a.epochs):
         model.train()
@@ -168,7 +201,7 @@ def main():
         for i in range(0, len(ty), 256):
             b = order[i:i + 256]
             opt.zero_grad()
-            bi, be = mirrored(ti[b], te[b], int(torch.randint(4, (1,))))
+            bi, be = mirrored(ti[b] if cnn else None, te[b], int(torch.randint(4, (1,))))
             loss = loss_fn(model.logits(bi, be), ty[b])
             loss.backward()
             opt.step()
@@ -185,19 +218,21 @@ def main():
     cand = [(figures(pv, va_y, t), t) for t in grid]
     good = [(f["accuracy"], t) for f, t in cand if f["precision"] >= 0.9 and f["tp"] > 0]
     threshold = float(max(good)[1] if good else max((f["accuracy"], t) for f, t in cand)[1])
-    report = {"threshold": threshold, "epochs": a.epochs, "train_hypotheses": int(len(labels) - val.sum()),
+    report = {"arch": a.arch, "threshold": threshold, "epochs": a.epochs, "train_hypotheses": int(len(labels) - val.sum()),
               "train_cases": int(len(ids) - len(val_ids)), "validation": figures(pv, va_y, threshold), "held_out": {}}
     for spec in a.test:
         name, d = spec.split("=", 1)
-        i, e, y, c = load(d)
+        i, e, y, c = load(d, cnn)
         f = figures(scores(model, i, e), y, threshold)
         f["cases"] = int(len(np.unique(c)))
         report["held_out"][name] = f
-    # Export: inputs `images` [n,20,16,16] and `extras` [n,18], output `probability` [n].
+    # Export: inputs `images` [n,20,16,16] (cnn only) and `extras` [n,18], output
+    # `probability` [n].
     model.eval()
-    torch.onnx.export(model, (torch.zeros(2, CH, SIDE, SIDE), torch.zeros(2, EXTRAS)), a.out,
-                      input_names=["images", "extras"], output_names=["probability"],
-                      dynamic_axes={"images": {0: "n"}, "extras": {0: "n"}, "probability": {0: "n"}},
+    inputs = (torch.zeros(2, CH, SIDE, SIDE), torch.zeros(2, EXTRAS)) if cnn else (torch.zeros(2, EXTRAS),)
+    names = ["images", "extras"] if cnn else ["extras"]
+    torch.onnx.export(model, inputs, a.out, input_names=names, output_names=["probability"],
+                      dynamic_axes={**{k: {0: "n"} for k in names}, "probability": {0: "n"}},
                       opset_version=17, dynamo=False)
     # The chosen threshold travels with the model (skills/src/grasp/learned.rs reads it).
     import onnx

@@ -116,6 +116,11 @@ fn plan_grasp_prints_stages_and_grasps_as_json_and_refuses_bad_input() {
     assert!(ok && v["grasps_total"].as_u64().unwrap() > 0, "{v}");
     let p = v["grasps"][0]["probability"].as_f64().unwrap();
     assert!((0.0..=1.0).contains(&p) && v["grasps"][0]["epsilon"].is_null(), "{v}");
+    // ... so does the CNN over grasp images shipped beside it ...
+    let cnn = concat!(env!("CARGO_MANIFEST_DIR"), "/skills/models/grasp_closure_cnn.onnx");
+    let (ok, out, err) = cairn(&[&learned[..], &["--model", cnn]].concat());
+    let v: serde_json::Value = serde_json::from_str(&out).unwrap_or_else(|e| panic!("{e}: {err}"));
+    assert!(ok && v["grasps"][0]["probability"].as_f64().is_some(), "{v}");
     // ... and without it says how to install it, in one message.
     let out = Command::new(env!("CARGO_BIN_EXE_cairn")).args(learned).env_remove("ORT_DYLIB_PATH").output().unwrap();
     let err = String::from_utf8_lossy(&out.stderr);

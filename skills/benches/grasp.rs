@@ -2,8 +2,9 @@
 //! between two neighbours on flat ground, 2000 samples × 10 orientations × 3 openings, the
 //! planning cloud at 2 cm voxels; lying at a pick site on open ground. Timed: the planning
 //! cloud, detection, the learned classifier's stage alone (grasp images and one batched ONNX
-//! Runtime call for every detected hypothesis), centring every detected grasp between the jaws,
-//! and the whole plan with each classifier. The
+//! Runtime call for every detected hypothesis; the scalars alone, what the shipped model
+//! takes), centring every detected grasp between the jaws, and the whole plan with each
+//! classifier — the learned one also with the CNN over grasp images as the baseline. The
 //! paper: 16.08 s on an 8-thread Xeon E3-1505M.
 //!
 //! Run: `. .cairn/env && cargo bench -p cairn-skills --bench grasp` (ONNX Runtime from
@@ -81,8 +82,15 @@ fn bench(c: &mut Criterion) {
     let mut kept = src.batch(&d.kept, |h| models.of(h));
     group.bench_function("grasp_images", |b| {
         b.iter(|| {
-            src.fill(&mut kept, &d.kept, |h| models.of(h));
+            src.fill(&mut kept, &d.kept, |h| models.of(h), true);
             black_box(kept.images.len())
+        })
+    });
+    // The scalars alone, what a model without images takes (the shipped one).
+    group.bench_function("grasp_scalars", |b| {
+        b.iter(|| {
+            src.fill(&mut kept, &d.kept, |h| models.of(h), false);
+            black_box(kept.extras.len())
         })
     });
     // Centring between the jaws (a plan centres only its force-closed grasps; here every
@@ -102,6 +110,13 @@ fn bench(c: &mut Criterion) {
     group.bench_function("plan_learned", |b| {
         b.iter(|| black_box(plan_grasps(&target, &place, &map, &neighbours, None, &pick, &g, &learned)))
     });
+    // The baseline: the CNN over grasp images and the scalars (skills/models/).
+    let cnn = Arc::new(GraspNet::from_file(&cnn_model()).unwrap_or_else(|e| panic!("{e}")));
+    group.bench_function("learned_inference_cnn", |b| b.iter(|| black_box(cnn.probabilities(&batch))));
+    let with_images = PlanParams { classifier: Classifier::Learned(cnn.clone()), ..params.clone() };
+    group.bench_function("plan_learned_cnn", |b| {
+        b.iter(|| black_box(plan_grasps(&target, &place, &map, &neighbours, None, &pick, &g, &with_images)))
+    });
     group.bench_function("plan_cascade", |b| {
         b.iter(|| black_box(plan_grasps(&target, &place, &map, &neighbours, None, &pick, &g, &cascade)))
     });
@@ -117,7 +132,9 @@ fn bench(c: &mut Criterion) {
     group.bench_function("wrench_epsilon_64", |b| b.iter(|| black_box(epsilon(black_box(&wrenches)))));
     group.finish();
     // The counts and per-stage times of one plan each, for the record.
-    for (name, p) in [("learned", &learned), ("cascade", &cascade), ("analytic", &params)] {
+    for (name, p) in
+        [("learned", &learned), ("learned CNN", &with_images), ("cascade", &cascade), ("analytic", &params)]
+    {
         if let Ok(plan) = plan_grasps(&target, &place, &map, &neighbours, None, &pick, &g, p) {
             eprintln!("{name} ({} hypotheses classified):", d.kept.len());
             for s in &plan.stages {
@@ -126,6 +143,11 @@ fn bench(c: &mut Criterion) {
             eprintln!("detection dropped (start collides, foreign, too few, beyond plane): {:?}", plan.dropped);
         }
     }
+}
+
+/// The CNN shipped beside the default model.
+fn cnn_model() -> std::path::PathBuf {
+    std::path::Path::new(env!("CARGO_MANIFEST_DIR")).join("models/grasp_closure_cnn.onnx")
 }
 
 fn box_grasp_wrenches() -> Vec<W6> {

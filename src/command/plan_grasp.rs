@@ -67,9 +67,10 @@ pub struct Args {
 pub enum ClassifierArg {
     /// Contacts on the mesh, friction cones, Ferrari–Canny epsilon.
     Analytic,
-    /// The CNN over grasp images, through ONNX Runtime.
+    /// The learned classifier (the shipped network, or `--model`), through ONNX Runtime.
     Learned,
-    /// The CNN as a sieve (probability ≥ 0.1), then the analytic test on what passes.
+    /// The learned classifier as a sieve (probability ≥ 0.1), then the analytic test on what
+    /// passes.
     Cascade,
 }
 

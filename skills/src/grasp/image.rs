@@ -20,7 +20,7 @@ use super::detect::Hypothesis;
 use super::gripper::GripperModel;
 use super::scene::PlanningCloud;
 use super::touch::{CloudSurface, FEATURES, features};
-use crate::parallel::par_fill_pair;
+use crate::parallel::{par_chunks, par_fill_pair};
 use cairn_drivers::cloud::PointCloud;
 use cairn_drivers::geometry::{Point, Vector};
 use cairn_drivers::machine::GripperDesc;
@@ -108,17 +108,22 @@ impl<'a> ImageSource<'a> {
     }
 
     /// The image of hypothesis `h` with gripper `m` (at `h`'s opening), written over `img`
-    /// (`IMAGE_LEN` values), and its scalars over `extras` (`EXTRAS`); `touch` is memory to
-    /// reuse.
+    /// (`IMAGE_LEN` values) when given, and its scalars over `extras` (`EXTRAS`); `touch` is
+    /// memory to reuse. Without `img` only the scalars are computed (a model that takes no
+    /// images, [`super::learned::GraspNet`]): the enclosed points are still visited, for the
+    /// contacts, but nothing is projected.
     pub fn write(
         &self,
         h: &Hypothesis,
         m: &GripperModel,
-        img: &mut [f32],
+        mut img: Option<&mut [f32]>,
         extras: &mut [f32],
         touch: &mut CloudSurface,
     ) {
-        img.fill(0.0);
+        if let Some(img) = img.as_deref_mut() {
+            img.fill(0.0);
+        }
+        let project = img.is_some();
         touch.begin(m, &self.closure);
         let c = &m.closing;
         let half_y = (h.aperture / 2.0).max(1e-6);
@@ -130,7 +135,6 @@ impl<'a> ImageSource<'a> {
         let (turn, shift): (Matrix3<f32>, Vector3<f32>) =
             (turn64.cast(), (inv * Point::from(self.origin)).coords.cast());
         let (lo32, scale) = (lo.coords.cast::<f32>(), span.map(|s| SIDE as f64 / s).cast::<f32>());
-        let plane = SIDE * SIDE;
         let cell = |a: f32| (a as usize).min(SIDE - 1);
         // The region's bounds (turned jaws make a wedge within them), which for parallel jaws
         // are the region: between the jaws' inner faces, from the palm to short of the tips.
@@ -160,6 +164,9 @@ impl<'a> ImageSource<'a> {
                     continue;
                 }
                 touch.push(Point::from(q.cast::<f64>()), || (turn * Vector3::new(pn[3], pn[4], pn[5])).cast::<f64>());
+                if !project {
+                    continue;
+                }
                 let u = (q - lo32).component_mul(&scale);
                 // (row axis, column axis, depth axis) of each projection.
                 for (k, (r, col, d)) in [(0, 1, 2), (1, 2, 0)].into_iter().enumerate() {
@@ -180,6 +187,31 @@ impl<'a> ImageSource<'a> {
             }
             true
         });
+        if let Some(img) = img {
+            self.write_views(img, &sums, &nearest, &turn);
+        }
+        let com = h.pose.inverse() * self.com;
+        let rho = self.rho.max(1e-6);
+        let verdict = touch.closure(&com, rho, &self.gripper, m, &self.closure);
+        extras[..4].copy_from_slice(&[
+            (com.x / rho) as f32,
+            (com.y / rho) as f32,
+            (com.z / rho) as f32,
+            (h.aperture / self.gripper.max_aperture.value.max(1e-6)) as f32,
+        ]);
+        extras[4..].copy_from_slice(&features(&verdict, h.aperture, &self.closure));
+    }
+
+    /// The four views into `img` from the per-cell sums of the two projections and the
+    /// nearest point per cell of the two jaw views, normals turned into the grasp frame.
+    fn write_views(
+        &self,
+        img: &mut [f32],
+        sums: &[[[f32; PER_VIEW]; SIDE * SIDE]; 2],
+        nearest: &[[(f32, u32); SIDE * SIDE]; 2],
+        turn: &Matrix3<f32>,
+    ) {
+        let plane = SIDE * SIDE;
         let turned = |n: [f32; 3]| turn * Vector3::from(n);
         for (k, cells) in sums.iter().enumerate() {
             let base = k * PER_VIEW * plane;
@@ -207,55 +239,66 @@ impl<'a> ImageSource<'a> {
                 }
             }
         }
-        let com = h.pose.inverse() * self.com;
-        let rho = self.rho.max(1e-6);
-        let verdict = touch.closure(&com, rho, &self.gripper, m, &self.closure);
-        extras[..4].copy_from_slice(&[
-            (com.x / rho) as f32,
-            (com.y / rho) as f32,
-            (com.z / rho) as f32,
-            (h.aperture / self.gripper.max_aperture.value.max(1e-6)) as f32,
-        ]);
-        extras[4..].copy_from_slice(&features(&verdict, h.aperture, &self.closure));
     }
 
-    /// The batch of `hypotheses`, each with its gripper model from `model`, in parallel.
+    /// The batch of `hypotheses` (images and scalars), each with its gripper model from
+    /// `model`, in parallel.
     pub fn batch<'m>(
         &self,
         hypotheses: &[Hypothesis],
         model: impl Fn(&Hypothesis) -> Option<&'m GripperModel> + Sync,
     ) -> Batch {
         let mut b = Batch::default();
-        self.fill(&mut b, hypotheses, model);
+        self.fill(&mut b, hypotheses, model, true);
         b
     }
 
     /// [`ImageSource::batch`] into `b`, in place: a batch kept from plan to plan reuses its
     /// memory (the pages of 60 MB freshly mapped, zeroed and unmapped again were a third of
-    /// the images' time). A hypothesis without a model gets an empty image.
+    /// the images' time). A hypothesis without a model gets an empty image. Without `images`
+    /// the batch holds the scalars only (`b.images` empty).
     pub fn fill<'m>(
         &self,
         b: &mut Batch,
         hypotheses: &[Hypothesis],
         model: impl Fn(&Hypothesis) -> Option<&'m GripperModel> + Sync,
+        images: bool,
     ) {
         let n = hypotheses.len();
         b.n = n;
         // Each image is written whole below: what the buffers held stays only until then.
-        b.images.resize(n * IMAGE_LEN, 0.0);
-        b.extras.resize(n * EXTRAS, 0.0);
-        par_fill_pair((&mut b.images, IMAGE_LEN), (&mut b.extras, EXTRAS), 32, |r, images, extras| {
-            let mut touch = CloudSurface::default();
-            for ((h, img), e) in hypotheses[r].iter().zip(images.chunks_mut(IMAGE_LEN)).zip(extras.chunks_mut(EXTRAS)) {
-                match model(h) {
-                    Some(m) => self.write(h, m, img, e, &mut touch),
-                    None => {
-                        img.fill(0.0);
-                        e.fill(0.0);
-                    }
+        let one = |h: &Hypothesis, img: Option<&mut [f32]>, e: &mut [f32], touch: &mut CloudSurface| match model(h) {
+            Some(m) => self.write(h, m, img, e, touch),
+            None => {
+                if let Some(img) = img {
+                    img.fill(0.0);
                 }
+                e.fill(0.0);
             }
-        });
+        };
+        if images {
+            b.images.resize(n * IMAGE_LEN, 0.0);
+            b.extras.resize(n * EXTRAS, 0.0);
+            par_fill_pair((&mut b.images, IMAGE_LEN), (&mut b.extras, EXTRAS), 32, |r, images, extras| {
+                let mut touch = CloudSurface::default();
+                for ((h, img), e) in
+                    hypotheses[r].iter().zip(images.chunks_mut(IMAGE_LEN)).zip(extras.chunks_mut(EXTRAS))
+                {
+                    one(h, Some(img), e, &mut touch);
+                }
+            });
+        } else {
+            let blocks = par_chunks(n, 32, |r| {
+                let (mut touch, mut extras) = (CloudSurface::default(), vec![0.0; r.len() * EXTRAS]);
+                for (h, e) in hypotheses[r].iter().zip(extras.chunks_mut(EXTRAS)) {
+                    one(h, None, e, &mut touch);
+                }
+                extras
+            });
+            b.images.clear();
+            b.extras.clear();
+            b.extras.extend(blocks.into_iter().flatten());
+        }
     }
 }
 
@@ -396,6 +439,11 @@ mod tests {
                 .collect();
             let model = |h: &Hypothesis| models.iter().find(|m| m.aperture == h.aperture);
             let b = src.batch(&d.kept, model);
+            // The scalars alone (for a model that takes no images) are the same scalars.
+            let mut scalars = Batch::default();
+            src.fill(&mut scalars, &d.kept, model, false);
+            assert!(scalars.images.is_empty());
+            assert_eq!((scalars.n, &scalars.extras), (b.n, &b.extras));
             let (mut cells_off, mut occupied) = (0, 0);
             for (k, h) in d.kept.iter().enumerate() {
                 let want = by_definition(&src, h, model(h).unwrap());

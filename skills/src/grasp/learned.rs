@@ -1,6 +1,8 @@
-//! The learned force-closure classifier: a small CNN over grasp images ([`super::image`]),
-//! trained on the analytic test's labels (`scripts/train-grasp-classifier`), run by ONNX
-//! Runtime through `ort` — one batched call per plan.
+//! The learned force-closure classifier: a small network over each grasp's scalars — among
+//! them the analytic test's contacts read off the cloud ([`super::touch`]) — and, for a model
+//! that takes them, its grasp images ([`super::image`]); trained on the analytic test's labels
+//! (`scripts/train-grasp-classifier`), run by ONNX Runtime through `ort` — one batched call
+//! per plan. The images are built only when the model has an `images` input.
 //!
 //! ONNX Runtime is loaded at run time (`load-dynamic`): from `ORT_DYLIB_PATH`, which
 //! `scripts/setup` fetches and `scripts/run` / `scripts/test` export. The model ships inside
@@ -68,12 +70,18 @@ pub struct GraspNet {
     scratch: Mutex<Batch>,
     /// Probability at or above which a grasp counts as force-closed.
     pub threshold: f32,
+    /// Whether the model takes grasp images (input `images`) beside the scalars.
+    images: bool,
     source: String,
 }
 
 impl std::fmt::Debug for GraspNet {
     fn fmt(&self, f: &mut std::fmt::Formatter<'_>) -> std::fmt::Result {
-        f.debug_struct("GraspNet").field("source", &self.source).field("threshold", &self.threshold).finish()
+        f.debug_struct("GraspNet")
+            .field("source", &self.source)
+            .field("threshold", &self.threshold)
+            .field("images", &self.images)
+            .finish()
     }
 }
 
@@ -83,8 +91,8 @@ impl GraspNet {
         Self::from_bytes(SHIPPED_MODEL, "shipped")
     }
 
-    /// A model from an ONNX file (inputs `images` [n, 20, 16, 16] and `extras` [n, 18], output
-    /// `probability` \[n\]).
+    /// A model from an ONNX file: inputs `images` [n, 20, 16, 16] and `extras` [n, 18], or
+    /// `extras` alone; output `probability` \[n\].
     pub fn from_file(path: &Path) -> Result<Self, LearnedError> {
         let bytes = std::fs::read(path)
             .map_err(|e| LearnedError::Model { path: path.display().to_string(), message: e.to_string() })?;
@@ -102,26 +110,39 @@ impl GraspNet {
             .commit_from_memory(bytes)
             .map_err(bad)?;
         let names: Vec<&str> = session.inputs().iter().map(|i| i.name()).collect();
-        if names != ["images", "extras"] || session.outputs().len() != 1 {
+        let images = match names[..] {
+            ["images", "extras"] => true,
+            ["extras"] => false,
+            _ => {
+                return Err(LearnedError::Model {
+                    path: source.into(),
+                    message: format!("expected inputs [images, extras] or [extras], found {names:?}"),
+                });
+            }
+        };
+        if session.outputs().len() != 1 {
             return Err(LearnedError::Model {
                 path: source.into(),
-                message: format!("expected inputs [images, extras] and one output, found inputs {names:?}"),
+                message: format!("expected one output, found {}", session.outputs().len()),
             });
         }
-        // The image layout this code writes: [n, CHANNELS, SIDE, SIDE] and [n, EXTRAS].
-        let dims = |i: usize| -> Vec<i64> {
-            session.inputs()[i].dtype().tensor_shape().map(|s| s.iter().skip(1).copied().collect()).unwrap_or_default()
-        };
-        let want = [vec![CHANNELS as i64, SIDE as i64, SIDE as i64], vec![EXTRAS as i64]];
-        if dims(0) != want[0] || dims(1) != want[1] {
+        // The layout this code writes: [n, CHANNELS, SIDE, SIDE] (images) and [n, EXTRAS].
+        let dims: Vec<Vec<i64>> = session
+            .inputs()
+            .iter()
+            .map(|i| i.dtype().tensor_shape().map(|s| s.iter().skip(1).copied().collect()).unwrap_or_default())
+            .collect();
+        let mut want = vec![vec![EXTRAS as i64]];
+        if images {
+            want.insert(0, vec![CHANNELS as i64, SIDE as i64, SIDE as i64]);
+        }
+        if dims != want {
             return Err(LearnedError::Model {
                 path: source.into(),
                 message: format!(
-                    "its inputs are [n, {:?}] and [n, {:?}]; this code writes grasp images [n, {:?}] and scalars [n, {:?}] (retrain with scripts/train-grasp-classifier)",
-                    dims(0),
-                    dims(1),
-                    want[0],
-                    want[1]
+                    "its inputs are {:?} after the batch axis; this code writes {want:?} ({}; retrain with scripts/train-grasp-classifier)",
+                    dims,
+                    names.join(", ")
                 ),
             });
         }
@@ -132,12 +153,24 @@ impl GraspNet {
             .and_then(|t| t.parse::<f32>().ok())
             .filter(|t| (0.0..=1.0).contains(t))
             .unwrap_or(DEFAULT_THRESHOLD);
-        Ok(GraspNet { session: Mutex::new(session), scratch: Mutex::default(), threshold, source: source.into() })
+        Ok(GraspNet {
+            session: Mutex::new(session),
+            scratch: Mutex::default(),
+            threshold,
+            images,
+            source: source.into(),
+        })
+    }
+
+    /// Whether the model takes grasp images beside the scalars.
+    pub fn takes_images(&self) -> bool {
+        self.images
     }
 
     /// The probability that each of `hypotheses` (each with its gripper model from `model`)
-    /// is force-closed: their images from `src`, written into memory the net keeps from call
-    /// to call (while another call holds it, into fresh memory), then one call for the batch.
+    /// is force-closed: their scalars (and images, if the model takes them) from `src`,
+    /// written into memory the net keeps from call to call (while another call holds it, into
+    /// fresh memory), then one call for the batch.
     pub fn classify<'m>(
         &self,
         src: &ImageSource,
@@ -147,24 +180,30 @@ impl GraspNet {
         let mut fresh = Batch::default();
         let mut kept = self.scratch.try_lock().ok();
         let b = kept.as_deref_mut().unwrap_or(&mut fresh);
-        src.fill(b, hypotheses, model);
+        src.fill(b, hypotheses, model, self.images);
         self.probabilities(b)
     }
 
-    /// The probability that each grasp of `batch` is force-closed: one call for the batch.
+    /// The probability that each grasp of `batch` is force-closed: one call for the batch
+    /// (whose images, for a model that takes none, are not read).
     pub fn probabilities(&self, batch: &Batch) -> Result<Vec<f32>, LearnedError> {
         if batch.n == 0 {
             return Ok(Vec::new());
         }
-        if batch.images.len() != batch.n * IMAGE_LEN || batch.extras.len() != batch.n * EXTRAS {
+        if (self.images && batch.images.len() != batch.n * IMAGE_LEN) || batch.extras.len() != batch.n * EXTRAS {
             return Err(LearnedError::Inference("batch arrays do not match its count".into()));
         }
         let err = |e: ort::Error| LearnedError::Inference(e.to_string());
-        let images = ort::value::TensorRef::from_array_view(([batch.n, CHANNELS, SIDE, SIDE], &batch.images[..]))
-            .map_err(err)?;
         let extras = ort::value::TensorRef::from_array_view(([batch.n, EXTRAS], &batch.extras[..])).map_err(err)?;
         let mut session = self.session.lock().unwrap_or_else(|p| p.into_inner());
-        let out = session.run(ort::inputs!["images" => images, "extras" => extras]).map_err(err)?;
+        let out = if self.images {
+            let images = ort::value::TensorRef::from_array_view(([batch.n, CHANNELS, SIDE, SIDE], &batch.images[..]))
+                .map_err(err)?;
+            session.run(ort::inputs!["images" => images, "extras" => extras])
+        } else {
+            session.run(ort::inputs!["extras" => extras])
+        }
+        .map_err(err)?;
         let (_, p) = out[0].try_extract_tensor::<f32>().map_err(err)?;
         if p.len() != batch.n {
             return Err(LearnedError::Inference(format!("{} outputs for {} grasps", p.len(), batch.n)));
@@ -191,9 +230,28 @@ mod tests {
         assert_eq!(p.len(), 3);
         assert!(p.iter().all(|v| (0.0..=1.0).contains(v)));
         assert_eq!(p[0], p[2]);
-        let wrong = Batch { n: 2, images: vec![0.0; IMAGE_LEN], extras: vec![0.0; 2 * EXTRAS] };
+        let wrong = Batch { n: 2, images: vec![0.0; 2 * IMAGE_LEN], extras: vec![0.0; EXTRAS] };
         assert!(matches!(net.probabilities(&wrong), Err(LearnedError::Inference(_))));
         assert_eq!(net.probabilities(&Batch::default()).unwrap(), Vec::<f32>::new());
+    }
+
+    /// The CNN shipped beside the default model, over grasp images and the scalars.
+    fn cnn() -> GraspNet {
+        GraspNet::from_file(&Path::new(env!("CARGO_MANIFEST_DIR")).join("models/grasp_closure_cnn.onnx"))
+            .unwrap_or_else(|e| panic!("{e}"))
+    }
+
+    #[test]
+    fn the_images_are_fed_only_to_a_model_that_takes_them() {
+        let (net, cnn) = (shipped(), cnn());
+        assert!(!net.takes_images() && cnn.takes_images());
+        // The scalars alone are all the shipped model reads; the CNN needs its images.
+        let scalars = Batch { n: 2, images: Vec::new(), extras: vec![0.0; 2 * EXTRAS] };
+        assert_eq!(net.probabilities(&scalars).unwrap().len(), 2);
+        assert!(matches!(cnn.probabilities(&scalars), Err(LearnedError::Inference(_))));
+        let full = Batch { images: vec![0.0; 2 * IMAGE_LEN], ..scalars.clone() };
+        assert_eq!(cnn.probabilities(&full).unwrap().len(), 2);
+        assert_eq!(net.probabilities(&full).unwrap(), net.probabilities(&scalars).unwrap());
     }
 
     #[test]

@@ -3,8 +3,8 @@
 //! surface samples ([`frames`]), hypothesis detection ([`detect`]) and centring between the jaws ([`centre`]), analytic force closure on
 //! the mesh ([`closure`]) over 6-D wrench hulls ([`hull`]), the planning cloud and placement
 //! direction ([`scene`]), ranking ([`rank`]), and the whole pipeline with the way into the
-//! slot and collision at the pick pose ([`plan`]); the learned force-closure classifier: grasp images ([`image`]) with the analytic
-//! test's contacts read off the cloud beside them ([`touch`]), its ONNX Runtime inference ([`learned`]) and its training data ([`dataset`]).
+//! slot and collision at the pick pose ([`plan`]); the learned force-closure classifier: the analytic
+//! test's contacts read off the cloud ([`touch`]) and, for a model that takes them, grasp images ([`image`]), its ONNX Runtime inference ([`learned`]) and its training data ([`dataset`]).
 
 pub mod case;
 pub mod cells;

@@ -114,8 +114,8 @@ pub enum Classifier {
     /// The analytic test on the mesh ([`super::closure`]): exact for the model, slower.
     #[default]
     Analytic,
-    /// The learned classifier over grasp images ([`super::learned`]), trained on the analytic
-    /// test's labels: one batched ONNX Runtime call per plan.
+    /// The learned classifier ([`super::learned`]), trained on the analytic test's labels:
+    /// one batched ONNX Runtime call per plan.
     Learned(Arc<GraspNet>),
     /// The learned classifier as a sieve, then the analytic test on what passes it: exact
     /// verdicts on the survivors at a fraction of the analytic cost. Hypotheses with a
@@ -701,8 +701,8 @@ impl Models {
     }
 }
 
-/// The learned classifier's probability for each hypothesis: grasp images over the target
-/// cloud, one batched call.
+/// The learned classifier's probability for each hypothesis: the scalars (and the images,
+/// if the model takes them) over the target cloud, one batched call.
 fn learned_probabilities(
     net: &GraspNet,
     stone: &Stone,
