@@ -154,12 +154,13 @@ pub enum NoPlan {
     #[error("no nominal grasp: {0}")]
     NoNominal(NoGrasp),
     /// No settled pose kept the nominal grasp clear and reachable.
-    #[error("no intermediate pose after {attempts} settling attempts: {last}")]
+    #[error("no intermediate pose after {attempts} settling attempts: {why}")]
     NoIntermediate {
         /// Attempts made.
         attempts: usize,
-        /// Why the last was rejected.
-        last: String,
+        /// Why the releases tried were rejected: each kind with its count, the latest of
+        /// each in full.
+        why: String,
     },
     /// No grasp places the stone from the intermediate pose.
     #[error("no placement grasp from the intermediate pose: {0}")]
@@ -301,7 +302,7 @@ fn intermediate_pose(
     let zone_rotation = in_zone.place().rotation;
     let n0 = zone_rotation.inverse() * Vector::z();
     let detected = in_zone.detected_in_stone();
-    let mut last = String::from("no attempt");
+    let mut rejected = Rejections::default();
     // The carries to the zone planned so far, by zone pose: attempts without a flip, or with
     // the same flip axis, set the stone down in the zone the same way.
     let mut carries: Vec<(Pose, GraspPlan)> = Vec::new();
@@ -360,7 +361,7 @@ fn intermediate_pose(
                         Some((f, a))
                     }
                     Err(e) => {
-                        last = e;
+                        rejected.note(e);
                         continue;
                     }
                 },
@@ -372,10 +373,10 @@ fn intermediate_pose(
             let pose = match settle(&case.stone, &release, &terrain, &[], &p.settle) {
                 Ok(s) => s.pose,
                 Err(e @ (SettleError::Ground(_) | SettleError::Invalid(_))) => {
-                    return Err(NoPlan::NoIntermediate { attempts: attempt + 1, last: e.to_string() });
+                    return Err(NoPlan::NoIntermediate { attempts: attempt + 1, why: e.to_string() });
                 }
                 Err(e) => {
-                    last = e.to_string();
+                    rejected.note(e.to_string());
                     continue;
                 }
             };
@@ -386,11 +387,11 @@ fn intermediate_pose(
             let site = PickSite { pose, obstacles: &zone.cloud, ground: Some(zone.ground_z) };
             let placement = placing.from_pick(&site, &machine.gripper, gp);
             if let Some(why) = placement.none {
-                last = if nominal_ok {
+                rejected.note(if nominal_ok {
                     format!("no placement grasp: {why}")
                 } else {
                     format!("the nominal grasp is blocked and {why}")
-                };
+                });
                 continue;
             }
             let same = |a: &Pose| {
@@ -421,7 +422,7 @@ fn intermediate_pose(
                 }
             };
             if let Some(why) = to_zone.none {
-                last = format!("no grasp moves the stone to the flipping zone: {why}");
+                rejected.note(format!("no grasp moves the stone to the flipping zone: {why}"));
                 continue;
             }
             return Ok(Intermediate {
@@ -436,7 +437,48 @@ fn intermediate_pose(
             });
         }
     }
-    Err(NoPlan::NoIntermediate { attempts, last })
+    Err(NoPlan::NoIntermediate { attempts, why: rejected.to_string() })
+}
+
+/// Why the releases an intermediate-pose search tried (each attempt's flip axis either way
+/// round) were rejected, by kind (a message's
+/// text before its first colon), most frequent first, the latest of each kind in full: the
+/// last rejection alone hid that most attempts failed otherwise.
+#[derive(Debug, Default)]
+struct Rejections {
+    /// Kind, how often, the latest message.
+    kinds: Vec<(String, usize, String)>,
+}
+
+impl Rejections {
+    fn note(&mut self, message: String) {
+        let kind = message.split(':').next().unwrap_or_default().to_string();
+        match self.kinds.iter_mut().find(|(k, _, _)| *k == kind) {
+            Some((_, n, last)) => {
+                *n += 1;
+                *last = message;
+            }
+            None => self.kinds.push((kind, 1, message)),
+        }
+    }
+}
+
+impl std::fmt::Display for Rejections {
+    fn fmt(&self, f: &mut std::fmt::Formatter<'_>) -> std::fmt::Result {
+        if self.kinds.is_empty() {
+            return write!(f, "nothing tried");
+        }
+        let total: usize = self.kinds.iter().map(|(_, n, _)| n).sum();
+        let mut kinds: Vec<&(String, usize, String)> = self.kinds.iter().collect();
+        kinds.sort_by_key(|(_, n, _)| std::cmp::Reverse(*n));
+        for (i, (_, n, last)) in kinds.into_iter().enumerate() {
+            if i > 0 {
+                write!(f, "; ")?;
+            }
+            write!(f, "{n} of {total} tries: {last}")?;
+        }
+        Ok(())
+    }
 }
 
 /// The flip grasp planned again for a stone found at `zone_pose` in the flipping zone, not
@@ -726,4 +768,23 @@ fn flip_grasp(
         "no reorientation grasp: {}",
         reasons.iter().map(|(k, n)| format!("{n} {k}")).collect::<Vec<_>>().join(", ")
     ))
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    #[test]
+    fn rejections_are_told_by_kind_most_frequent_first_with_the_latest_of_each() {
+        assert_eq!(Rejections::default().to_string(), "nothing tried");
+        let mut r = Rejections::default();
+        r.note("no reorientation grasp: 3 unreachable".into());
+        r.note("the nominal grasp is blocked and every force-closed grasp collides at the pick pose".into());
+        r.note("no reorientation grasp: 5 unreachable, 1 not force-closed".into());
+        assert_eq!(
+            r.to_string(),
+            "2 of 3 tries: no reorientation grasp: 5 unreachable, 1 not force-closed; 1 of 3 tries: the nominal \
+             grasp is blocked and every force-closed grasp collides at the pick pose"
+        );
+    }
 }
