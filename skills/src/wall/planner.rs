@@ -635,10 +635,21 @@ pub fn as_built(
     // plan had passed, failed the test again at fetch time with nothing within a metre of it:
     // a seat near the edge of the test, whose outcome the pose's last digits can flip. It was
     // given up, and with it every stone planned over it.)
-    let untouched = built.iter().all(|(o, op)| {
-        distance(&to_glam_pose(planned), shape.as_ref(), &to_glam_pose(op), physics::stone_shape(o.mesh()).as_ref())
-            .is_ok_and(|gap| gap.distance > 0.02)
-    });
+    let gaps: Vec<f64> = built
+        .iter()
+        .map(|(o, op)| {
+            distance(&to_glam_pose(planned), shape.as_ref(), &to_glam_pose(op), physics::stone_shape(o.mesh()).as_ref())
+                .map_or(0.0, |gap| gap.distance as f64)
+        })
+        .collect();
+    let untouched = gaps.iter().all(|g| *g > 0.02);
+    tracing::debug!(
+        stone = stone.id().as_str(),
+        gaps_mm = ?gaps.iter().map(|g| (g * 1e3).round()).collect::<Vec<_>>(),
+        settled_mm = (d * 1e3).round(),
+        settled_deg = a.to_degrees(),
+        "as built: the plan pose's gap to each stone as built, and where it settles released there"
+    );
     if d <= p.keep_distance && a <= p.keep_angle && untouched {
         return Ok(AsBuilt::Planned);
     }
