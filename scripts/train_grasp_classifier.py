@@ -8,7 +8,7 @@ sets (other stones than those trained on), and writes the model and its figures.
     python scripts/train_grasp_classifier.py --arch mlp|cnn --train DIR... --test NAME=DIR ... --out MODEL.onnx
 
 Two networks (--arch):
-- mlp (the shipped default, 0.006 MFLOP per grasp): the 18 scalars (among them the analytic
+- mlp (the shipped default, 0.011 MFLOP per grasp): the 18 scalars (among them the analytic
   test's contacts read off the cloud) -> 64 -> 64 -> 1, sigmoid; ONNX input `extras` only, so
   the planner builds no images for it.
 - cnn (GPD's way, about 0.38 MFLOP per grasp): conv 2x2 stride 2 20->12 (16x16 -> 8x8), conv
