@@ -123,7 +123,6 @@ impl<'a> ImageSource<'a> {
         if let Some(img) = img.as_deref_mut() {
             img.fill(0.0);
         }
-        let project = img.is_some();
         touch.begin(m, &self.closure);
         let c = &m.closing;
         let half_y = (h.aperture / 2.0).max(1e-6);
@@ -150,8 +149,11 @@ impl<'a> ImageSource<'a> {
         let (x_start, x_end, half_z) = (c.x.0 as f32, (c.x.1 - 1e-9) as f32, c.half_z as f32);
         // Projections: count, depth and (cloud-frame) normal summed per cell, averaged and
         // turned below. Jaw views: the gap to the nearest point per cell, and which point.
-        let mut sums = [[[0.0f32; PER_VIEW]; SIDE * SIDE]; 2];
-        let mut nearest = [[(f32::INFINITY, u32::MAX); SIDE * SIDE]; 2];
+        // (Only when projecting: zeroing them for every hypothesis was a scalars-only
+        // batch's memory traffic.)
+        let mut views = img
+            .as_ref()
+            .map(|_| ([[[0.0f32; PER_VIEW]; SIDE * SIDE]; 2], [[(f32::INFINITY, u32::MAX); SIDE * SIDE]; 2]));
         self.cells.ranges_near_box(&h.pose, &blo, &bhi, |range| {
             for (i, pn) in (range.start as u32..).zip(&self.packed[range]) {
                 let q = turn * Vector3::new(pn[0], pn[1], pn[2]) + shift;
@@ -164,9 +166,7 @@ impl<'a> ImageSource<'a> {
                     continue;
                 }
                 touch.push(Point::from(q.cast::<f64>()), || (turn * Vector3::new(pn[3], pn[4], pn[5])).cast::<f64>());
-                if !project {
-                    continue;
-                }
+                let Some((sums, nearest)) = views.as_mut() else { continue };
                 let u = (q - lo32).component_mul(&scale);
                 // (row axis, column axis, depth axis) of each projection.
                 for (k, (r, col, d)) in [(0, 1, 2), (1, 2, 0)].into_iter().enumerate() {
@@ -187,8 +187,8 @@ impl<'a> ImageSource<'a> {
             }
             true
         });
-        if let Some(img) = img {
-            self.write_views(img, &sums, &nearest, &turn);
+        if let (Some(img), Some((sums, nearest))) = (img, &views) {
+            self.write_views(img, sums, nearest, &turn);
         }
         let com = h.pose.inverse() * self.com;
         let rho = self.rho.max(1e-6);
