@@ -75,7 +75,7 @@ impl Default for WallParams {
 }
 
 /// The errors of a release a seat must forgive: let go 2 cm above its seat, tilted by `tilt`
-/// each of four ways and shifted by `shift` each of four ways, the stone must settle within
+/// each of eight ways and shifted by `shift` each of four ways, the stone must settle within
 /// 3 cm and 4° of the seat (shifted).
 #[derive(Debug, Clone, Copy, PartialEq)]
 pub struct ReleaseErrors {
@@ -432,7 +432,7 @@ fn settled_on_wall<'a>(
 }
 
 /// Whether the seat forgives the placement's errors `e`: released 2 cm above it (the
-/// machine's release height), tilted each of four ways and shifted each of four ways, with the
+/// machine's release height), tilted each of eight ways and shifted each of four ways, with the
 /// `placed` stones held, the stone settles within 3 cm and 4° of the seat (of the seat shifted
 /// so, for a shifted release).
 fn forgiving(
@@ -454,13 +454,22 @@ fn forgiving(
 }
 
 /// Whether `passes` holds for every release of a stone at `seat` with the errors `e`: 2 cm
-/// above it, tilted each of four ways and shifted each of four ways (`passes` is given the
-/// release and the seat's centre shifted so). The releases run on both cores; the first that
-/// fails stops the rest.
+/// above it, tilted each of eight ways (about horizontal axes 45° apart) and shifted each of
+/// four ways (`passes` is given the release and the seat's centre shifted so). The releases
+/// run on both cores; the first that fails stops the rest.
+///
+/// Tilts about the two world axes alone let seats with a narrow rest through: settling is
+/// chaotic on a rounded underside, and seed 1's `b003`, on a seat that passed them, rolled
+/// to 70–80 mm and 10° from tilts of 1–3° about 7 of 16 axes, and did so in the simulator
+/// build after build. Its verdict flipped with a 10 µm shift of the seat.
 fn every_release(seat: &Pose, e: &ReleaseErrors, passes: impl Fn(&Pose, &Vector) -> bool + Sync) -> bool {
     let c = seat.translation.vector;
     let ways = [Vector::x_axis(), -Vector::x_axis(), Vector::y_axis(), -Vector::y_axis()];
-    let tilts = ways.iter().map(|axis| (Vector::zeros(), Rotation::from_axis_angle(axis, e.tilt)));
+    let tilts = (0..8).map(|k| {
+        let a = k as f64 * std::f64::consts::FRAC_PI_4;
+        let axis = nalgebra::Unit::new_unchecked(Vector::new(a.cos(), a.sin(), 0.0));
+        (Vector::zeros(), Rotation::from_axis_angle(&axis, e.tilt))
+    });
     let shifts = ways.iter().filter(|_| e.shift > 0.0).map(|way| (way.into_inner() * e.shift, Rotation::identity()));
     let releases: Vec<(Vector, Rotation)> = tilts.chain(shifts).collect();
     let failed = std::sync::atomic::AtomicBool::new(false);
@@ -851,6 +860,30 @@ mod tests {
     use super::*;
     use cairn_drivers::stone::procedural::{BoulderParams, boulder};
 
+    /// Seed 1's `b003` on the ground seat its plan gave it when the tilts were about the two
+    /// world axes alone: tilted 1–3° about some of the axes between, it rolls 7–8 cm and 10°
+    /// off, and the build left it so every time. Shifted by 10 µm, the seat failed that test
+    /// too: a rounded underside makes the verdict a coin toss unless many ways are tried.
+    #[test]
+    fn a_seat_that_a_tilt_between_the_axes_rolls_off_does_not_stand() {
+        let stone = boulder("b003".parse().unwrap(), 11_004_592_982_271_133_285, &BoulderParams::default()).unwrap();
+        let q = nalgebra::Quaternion::new(
+            0.441_202_136_029_752_2,
+            -0.178_053_442_399_416_6,
+            -0.295_344_364_004_281_5,
+            0.828_498_251_937_448_5,
+        );
+        let seat = Pose::from_parts(
+            nalgebra::Translation3::new(5.469_681_739_807_129, 0.669_029_176_235_199, 0.394_033_133_983_612_06),
+            nalgebra::UnitQuaternion::from_quaternion(q),
+        );
+        let p = SettleParams::default();
+        for dx in [0.0, 1e-5, 2e-5] {
+            let at = Pose::translation(dx, 0.0, 0.0) * seat;
+            assert!(!stands(&stone, &at, &[], 0.0, &ReleaseErrors::SET_DOWN, &p), "shifted {dx} m");
+        }
+    }
+
     #[test]
     fn a_stone_that_rocks_the_free_boulder_under_it_does_not_stand() {
         let p = SettleParams::default();
@@ -934,6 +967,19 @@ mod tests {
         assert!(!forgiving(&top, &on_ridge, &[(&ridge, ridge_pose)], 0.0, &ReleaseErrors::SET_DOWN, &p));
     }
 
+    /// `n` boulders, each at rest where it fell on flat ground from 1.5 m, turned some way:
+    /// as they lie in a dump.
+    fn dumped(n: usize) -> Vec<(Stone, Option<Pose>)> {
+        let terrain = Terrain::Flat { height: 0.0 };
+        let mut st = stones(n);
+        for (k, s) in st.iter_mut().enumerate() {
+            let tilt = Rotation::from_euler_angles(0.4 + k as f64, -0.3, 1.0);
+            let release = Pose::from_parts(nalgebra::Translation3::new(0.0, 0.0, 1.5), tilt);
+            s.1 = Some(settle(&s.0, &release, &terrain, &[], &SettleParams::default()).unwrap().pose);
+        }
+        st
+    }
+
     fn stones(n: usize) -> Vec<(Stone, Option<Pose>)> {
         (0..n)
             .map(|i| {
@@ -951,8 +997,9 @@ mod tests {
             courses: 2,
             ground: 0.0,
         };
-        let st = stones(5);
-        let w = plan_wall(&st, &fp, &WallParams::default()).unwrap();
+        // As they lie in a dump, each kept the way up it lies (as `cairn plan-wall` plans).
+        let st = dumped(5);
+        let w = plan_wall(&st, &fp, &WallParams { prefer_current: true, ..WallParams::default() }).unwrap();
         assert!(w.plan.stones.len() >= 4, "{:?}", w.left_out);
         let mut last_y = f64::NEG_INFINITY;
         for (ps, c) in w.plan.stones.iter().zip(&w.course) {
@@ -989,20 +1036,15 @@ mod tests {
             ground: 0.0,
         };
         // Each stone at rest on the ground in some tilted orientation, as in a dump.
-        let mut st = stones(2);
-        let terrain = Terrain::Flat { height: 0.0 };
-        for (k, s) in st.iter_mut().enumerate() {
-            let tilt = Rotation::from_euler_angles(0.4 + k as f64, -0.3, 1.0);
-            let release = Pose::from_parts(nalgebra::Translation3::new(0.0, 0.0, 1.5), tilt);
-            s.1 = Some(settle(&s.0, &release, &terrain, &[], &SettleParams::default()).unwrap().pose);
-        }
+        let st = dumped(4);
         let p = WallParams { prefer_current: true, ..Default::default() };
         let w = plan_wall(&st, &fp, &p).unwrap();
-        assert_eq!(w.plan.stones.len(), 2, "{:?}", w.left_out);
+        assert!(w.plan.stones.len() >= 3, "{:?}", w.left_out);
         // Kept, where the rest it lies in forgives a set-down's errors (else it is planned
         // lying flat, as a stone with no seat so is).
         let mut kept = 0;
-        for (ps, (stone, current)) in w.plan.stones.iter().zip(&st) {
+        for ps in &w.plan.stones {
+            let (stone, current) = st.iter().find(|s| s.0.id() == &ps.id.value).unwrap();
             let up_now = current.unwrap().rotation.inverse() * Vector::z();
             let up_wall = ps.t_world_stone().rotation.inverse() * Vector::z();
             if forgiving(stone, &current.unwrap(), &[], 0.0, &p.release, &p.settle) {
@@ -1091,8 +1133,8 @@ mod tests {
     #[test]
     fn the_plan_holds_on_a_wall_built_as_planned_and_moves_over_a_gap() {
         let fp = short_footprint();
-        let st = stones(5);
-        let w = plan_wall(&st, &fp, &WallParams::default()).unwrap();
+        let st = dumped(7);
+        let w = plan_wall(&st, &fp, &WallParams { prefer_current: true, ..WallParams::default() }).unwrap();
         let upper = w.course.iter().position(|c| *c == 1).expect("a stone in the second course");
         let stone_of = |k: usize| &st.iter().find(|s| s.0.id() == &w.plan.stones[k].id.value).unwrap().0;
         let built: Vec<(&Stone, Pose)> = (0..upper).map(|k| (stone_of(k), w.plan.stones[k].t_world_stone())).collect();

@@ -278,8 +278,9 @@ mod tests {
         for (seed, stones) in [(5, 4), (1, 10), (2, 10), (3, 10)] {
             let b = generate(&BuildParams { seed, stones, ..BuildParams::default() }).unwrap();
             // The planner seats most of the dump (it seated 5 to 7 of 10 before it tried eighths
-            // of a turn, the quarters between joints and, failing those, the stone laid flat).
-            assert!(b.wall.plan.stones.len() + 2 >= stones, "seed {seed}: {:?}", b.wall.left_out);
+            // of a turn, the quarters between joints and, failing those, the stone laid flat;
+            // 8 of seed 1's before its seats had to forgive tilts about eight axes, not four).
+            assert!(b.wall.plan.stones.len() + 3 >= stones, "seed {seed}: {:?}", b.wall.left_out);
             let stones = cairn_drivers::sim::world_stones(&b.scenario.world, &b.catalog).unwrap();
             let d = b.scenario.world.physics.rolling_damping;
             let free = SettleParams { damping: (d, 0.0), max_time: 30.0, confirm: None, ..SettleParams::default() };
