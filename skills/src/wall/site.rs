@@ -32,6 +32,11 @@ pub struct SiteConfig {
     pub reorient: ReorientParams,
     /// Arm poses the scan takes its captures from.
     pub views: Vec<JointState>,
+    /// Arm poses a scan adds while a plan stone is missing ([`SceneModel::missing`]): the rest
+    /// of the circle round the machine. Stones dropped on the swing lay beyond the views over
+    /// the dump, the wall and the flipping zone — behind the cabin, past the zone — and were
+    /// given up as not found (5 of the 27 stones not placed over seeds 1–12).
+    pub search_views: Vec<JointState>,
     /// Voxel of the map, m.
     pub voxel: f64,
     /// A placement counts when the stone rests within this distance (m) …
@@ -65,6 +70,7 @@ impl Default for SiteConfig {
             // of the tallest boulder. (Views lower over the dump, with the tool 0.7 m up, swept
             // the gripper through the stones and knocked them metres away.)
             views: vec![view(-2.2, -0.8), view(-1.5, -0.8), view(-0.8, -0.8), view(0.1, -0.8), view(1.2, -0.8)],
+            search_views: vec![view(1.9, -0.8), view(2.6, -0.8), view(3.3, -0.8)],
             voxel: 0.03,
             place_distance: 0.05,
             place_angle: 5f64.to_radians(),
@@ -320,10 +326,19 @@ impl Site {
         self.scene().apply(Update::Failed(id.clone(), reason.into()));
     }
 
-    /// Scans the site and makes the result the map.
+    /// Scans the site and makes the result the map (looking all round the machine while a
+    /// plan stone is missing).
     pub fn scan(&self, c: Cancelled<'_>) -> Result<(), String> {
-        let hm = self.scene().height_map();
-        let (map, time) = self.excavator.scan(&self.config.views, &hm, self.config.voxel, c).map_err(act)?;
+        let (hm, missing) = {
+            let scene = self.scene();
+            (scene.height_map(), scene.missing())
+        };
+        let mut views = self.config.views.clone();
+        if missing {
+            tracing::info!("a plan stone is missing: the scan looks all round the machine");
+            views.extend(self.config.search_views.iter().cloned());
+        }
+        let (map, time) = self.excavator.scan(&views, &hm, self.config.voxel, c).map_err(act)?;
         lock(&self.tally).machine_time.scan += time;
         self.scene().apply(Update::Scanned(map));
         Ok(())
