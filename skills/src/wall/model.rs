@@ -262,18 +262,6 @@ impl SceneModel {
         }
     }
 
-    /// Whether a pending plan stone is missing: believed nowhere, with no survey pose and no
-    /// point it was last seen near (dropped where the arm swung, knocked away), so that only
-    /// a scan that sees where it lies can find it.
-    pub fn missing(&self) -> bool {
-        (0..self.plan.stones.len()).filter(|k| self.outcomes[*k] == Outcome::Pending).any(|k| {
-            let id = &self.plan.stones[k].id.value;
-            !matches!(self.stones.get(id), Some(Whereabouts::Held))
-                && self.prior(id).is_none()
-                && !self.near.contains_key(id)
-        })
-    }
-
     /// The plan's index of a stone.
     pub fn plan_index(&self, id: &StoneId) -> Option<usize> {
         self.plan.stones.iter().position(|s| s.id.value == *id)
@@ -748,26 +736,6 @@ mod tests {
         let apart = Pose::translation(desired.translation.x + r + 0.5, desired.translation.y, 0.3);
         assert_eq!(m.placed_beside(&other, &apart), None);
         assert_eq!(m.placed_beside(&id, &desired), None, "not beside itself");
-    }
-
-    #[test]
-    fn a_stone_lost_with_no_point_to_look_near_is_missing_until_found_or_given_up() {
-        let b = generate(&BuildParams { stones: 2, ..BuildParams::default() }).unwrap();
-        let mut m = SceneModel::new(b.catalog.clone(), b.wall.plan.clone(), PerceptionParams::default());
-        let id = m.plan.stones[0].id.value.clone();
-        assert!(!m.missing(), "untouched: looked for at its survey pose");
-        m.apply(Update::Localized(id.clone(), Pose::translation(1.0, -5.0, 0.3), 0.9));
-        m.apply(Update::Picked(id.clone()));
-        assert!(!m.missing(), "in the jaws");
-        m.apply(Update::SetDown(id.clone(), Some(Point::new(2.5, 3.0, 0.3))));
-        assert!(!m.missing(), "set down: looked for where it was");
-        m.apply(Update::SetDown(id.clone(), None));
-        assert!(m.missing(), "lost, nowhere to look");
-        m.apply(Update::Localized(id.clone(), Pose::translation(-4.0, -2.9, 0.3), 0.9));
-        assert!(!m.missing(), "found");
-        m.apply(Update::SetDown(id.clone(), None));
-        m.apply(Update::Failed(id.clone(), "not found".into()));
-        assert!(!m.missing(), "given up: no more looking");
     }
 
     /// A map of `stone` lying at `truth` on flat ground at z = 0, as vertical rays every 2 cm

@@ -32,11 +32,6 @@ pub struct SiteConfig {
     pub reorient: ReorientParams,
     /// Arm poses the scan takes its captures from.
     pub views: Vec<JointState>,
-    /// Arm poses a scan adds while a plan stone is missing ([`SceneModel::missing`]): the rest
-    /// of the circle round the machine. Stones dropped on the swing lay beyond the views over
-    /// the dump, the wall and the flipping zone — behind the cabin, past the zone — and were
-    /// given up as not found (5 of the 27 stones not placed over seeds 1–12).
-    pub search_views: Vec<JointState>,
     /// Voxel of the map, m.
     pub voxel: f64,
     /// A placement counts when the stone rests within this distance (m) …
@@ -70,7 +65,6 @@ impl Default for SiteConfig {
             // of the tallest boulder. (Views lower over the dump, with the tool 0.7 m up, swept
             // the gripper through the stones and knocked them metres away.)
             views: vec![view(-2.2, -0.8), view(-1.5, -0.8), view(-0.8, -0.8), view(0.1, -0.8), view(1.2, -0.8)],
-            search_views: vec![view(1.9, -0.8), view(2.6, -0.8), view(3.3, -0.8)],
             voxel: 0.03,
             place_distance: 0.05,
             place_angle: 5f64.to_radians(),
@@ -326,19 +320,10 @@ impl Site {
         self.scene().apply(Update::Failed(id.clone(), reason.into()));
     }
 
-    /// Scans the site and makes the result the map (looking all round the machine while a
-    /// plan stone is missing).
+    /// Scans the site and makes the result the map.
     pub fn scan(&self, c: Cancelled<'_>) -> Result<(), String> {
-        let (hm, missing) = {
-            let scene = self.scene();
-            (scene.height_map(), scene.missing())
-        };
-        let mut views = self.config.views.clone();
-        if missing {
-            tracing::info!("a plan stone is missing: the scan looks all round the machine");
-            views.extend(self.config.search_views.iter().cloned());
-        }
-        let (map, time) = self.excavator.scan(&views, &hm, self.config.voxel, c).map_err(act)?;
+        let hm = self.scene().height_map();
+        let (map, time) = self.excavator.scan(&self.config.views, &hm, self.config.voxel, c).map_err(act)?;
         lock(&self.tally).machine_time.scan += time;
         self.scene().apply(Update::Scanned(map));
         Ok(())
@@ -952,13 +937,23 @@ impl Site {
         }
     }
 
-    /// After a slip: lowers the stone to the ground, opens, backs off; the stone must then be
-    /// localized again (its old belief is dropped).
+    /// After a slip: lowers the stone to the ground (one the jaws still bear, on a spot beside
+    /// the machine), opens, backs off; the stone must then be localized again (its old belief
+    /// is dropped).
     pub fn relocalize_after_slip(&self, c: Cancelled<'_>) -> Result<(), String> {
         let held = lock(&self.held).clone();
         if let Some((id, h, _)) = held {
             let stone = self.scene().stone(&id).cloned().ok_or("stone not in the catalog")?;
             let ex = &self.excavator;
+            // Still borne by the jaws (it moved in them, as the opening showed): set down on a
+            // spot beside the machine, not below the tool. A slip seen on the way into the
+            // wall set its stone down against the wall, where its next grasp knocked a placed
+            // stone 13 cm off its seat (seed 12).
+            let borne = ex.client.gripper().is_some_and(|g| g.load >= ex.params.min_load_share * h.expected_load);
+            if borne {
+                tracing::info!(stone = id.as_str(), "slipped but still held: set down on a spot beside the machine");
+                return self.set_down(&id, &h, &stone, c);
+            }
             let tcp = ex.motion.tcp(&ex.joints().map_err(act)?).map_err(|e| e.to_string())?;
             let lowest = lowest(&stone, &h, &tcp.rotation);
             let ground = self.scene().ground;
