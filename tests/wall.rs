@@ -1,7 +1,7 @@
 //! The wall build end to end: a 4-stone wall with a fixed seed, the simulation driver behind
 //! a real loopback zenoh session, the shipped tree ticked to its end — every stone placed or
 //! given up with a reason, no stone lost, the wall standing, and the report's counts adding
-//! up as the paper's do.
+//! up as the paper's do; and the recovery from a slip, against the same simulator.
 
 use cairn_skills::wall::run::{RunOptions, run};
 use std::path::Path;
@@ -56,4 +56,67 @@ fn a_four_stone_wall_builds_and_its_report_adds_up() {
     assert_eq!(report.stones.iter().map(|s| s.attempts).sum::<usize>(), report.grasps[0]);
     assert!(report.machine_time.total() > 0.0 && report.planner_seconds.is_some());
     assert!(svg.contains("<polygon"));
+}
+
+/// After a slip that leaves the stone borne by the jaws (it moved in them), the recovery sets
+/// it down on a spot beside the machine, not below the tool: one seen on the way into the wall
+/// was set down against it, and its next grasp knocked a placed stone off its seat.
+#[test]
+fn a_stone_still_borne_after_a_slip_is_set_down_beside_the_machine() {
+    use cairn_drivers::client::{MachineClient, Pacing};
+    use cairn_drivers::format::scenario::Source;
+    use cairn_drivers::link::{LinkConfig, free_loopback_endpoint};
+    use cairn_drivers::machine::MachineDescription;
+    use cairn_drivers::sim::world::Surroundings;
+    use cairn_drivers::sim::{SimDriver, SimOptions, world_stones};
+    use cairn_skills::excavator::Excavator;
+    use cairn_skills::kinematics::ArmIk;
+    use cairn_skills::wall::model::{PerceptionParams, SceneModel};
+    use cairn_skills::wall::scenario::{BuildParams, generate};
+    use cairn_skills::wall::site::{Site, SiteConfig};
+    use cairn_skills::wall::truth::TruthWatch;
+    use std::sync::Arc;
+    use std::time::Duration;
+
+    let b = generate(&BuildParams { seed: 2, stones: 3, ..BuildParams::default() }).unwrap();
+    let Source::Inline(plan) = &b.scenario.task.wall_plan else { panic!("the generated plan is inline") };
+    let machine = MachineDescription::heap().unwrap();
+    let ep = free_loopback_endpoint().unwrap();
+    let ds = LinkConfig::listening(&ep).open().unwrap();
+    let world = &b.scenario.world;
+    let so = SimOptions {
+        machine_name: "slip".into(),
+        dt: 1.0 / world.physics.step_hz,
+        around: Surroundings { terrain: world.terrain.clone(), physics: world.physics.clone() },
+        noise: world.sensor_noise.clone(),
+        seed: world.seed,
+        ..SimOptions::default()
+    };
+    let _driver = SimDriver::spawn(&ds, machine.clone(), &world_stones(world, &b.catalog).unwrap(), so).unwrap();
+    let cs = LinkConfig::connecting(&ep).open().unwrap();
+    let truth = TruthWatch::new(&cs, "slip").unwrap();
+    let client = MachineClient::connect(&cs, "slip", Pacing::Acknowledged, Duration::from_secs(30)).unwrap();
+    let ik = Arc::new(ArmIk::new(&machine).unwrap());
+    let excavator = Excavator::new(client, machine, ik.clone()).unwrap();
+    let mut config = SiteConfig::default();
+    config.grasp.reach = Some(ik);
+    config.grasp.detect.samples = 1000;
+    let spots = config.set_down_spots.clone();
+    let scene = SceneModel::new(b.catalog.clone(), plan.clone(), PerceptionParams::default());
+    let site = Site::new(excavator, scene, config);
+    let go_on = || false;
+    site.scan(&go_on).unwrap();
+    // The first plan stone that a direct grasp lifts.
+    let held = plan.stones.iter().map(|s| s.id.value.clone()).find(|id| {
+        site.localize(id).is_ok()
+            && site.plan_grasp(id).is_ok_and(|g| site.execute_grasp(&g, &go_on).is_ok() && site.holding())
+    });
+    let id = held.expect("a plan stone lifted");
+    let (before, _) = truth.pose(id.as_str()).unwrap();
+    site.relocalize_after_slip(&go_on).unwrap();
+    let (after, _) = truth.pose(id.as_str()).unwrap();
+    let at = after.translation.vector.xy();
+    let spot = spots.iter().map(|s| (at - nalgebra::Vector2::new(s[0], s[1])).norm()).fold(f64::INFINITY, f64::min);
+    assert!(spot < 0.8, "set down {spot:.2} m from the nearest spot, at {at:?}");
+    assert!((at - before.translation.vector.xy()).norm() > 1.0, "set down where it was lifted");
 }
