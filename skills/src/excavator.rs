@@ -515,9 +515,14 @@ impl Excavator {
     /// the whole load in the jaws).
     pub fn holding(&self, held: &Held, tolerance: f64) -> bool {
         self.client.gripper().is_some_and(|g| {
-            g.load >= self.params.min_load_share * held.expected_load
-                && (!held.refined || (g.opening - held.closed_opening).abs() / 2.0 <= tolerance)
+            self.bears(held, g.load) && (!held.refined || (g.opening - held.closed_opening).abs() / 2.0 <= tolerance)
         })
+    }
+
+    /// Whether a load `load` (N) is enough of `held`'s expected load for the jaws to bear it:
+    /// at least [`ActParams::min_load_share`] of it.
+    pub fn bears(&self, held: &Held, load: f64) -> bool {
+        load >= self.params.min_load_share * held.expected_load
     }
 
     /// The set-down's way points for the held stone's `t_world_place`, arriving along the

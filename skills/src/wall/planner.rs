@@ -460,8 +460,8 @@ fn forgiving(
 ///
 /// Tilts about the two world axes alone let seats with a narrow rest through: settling is
 /// chaotic on a rounded underside, and seed 1's `b003`, on a seat that passed them, rolled
-/// to 70–80 mm and 10° from tilts of 1–3° about 7 of 16 axes, and did so in the simulator
-/// build after build. Its verdict flipped with a 10 µm shift of the seat.
+/// to 57–89 mm and 7–10° from tilts of 1–3° about 7 of 16 axes, and to 75 mm and 10° in the
+/// simulator build after build. Its verdict flipped with a 10 µm shift of the seat.
 fn every_release(seat: &Pose, e: &ReleaseErrors, passes: impl Fn(&Pose, &Vector) -> bool + Sync) -> bool {
     let c = seat.translation.vector;
     let ways = [Vector::x_axis(), -Vector::x_axis(), Vector::y_axis(), -Vector::y_axis()];

@@ -949,8 +949,7 @@ impl Site {
             // spot beside the machine, not below the tool. A slip seen on the way into the
             // wall set its stone down against the wall, where its next grasp knocked a placed
             // stone 13 cm off its seat (seed 12).
-            let borne = ex.client.gripper().is_some_and(|g| g.load >= ex.params.min_load_share * h.expected_load);
-            if borne {
+            if ex.client.gripper().is_some_and(|g| ex.bears(&h, g.load)) {
                 tracing::info!(stone = id.as_str(), "slipped but still held: set down on a spot beside the machine");
                 return self.set_down(&id, &h, &stone, c);
             }
