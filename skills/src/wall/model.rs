@@ -267,11 +267,38 @@ impl SceneModel {
         self.plan.stones.iter().position(|s| s.id.value == *id)
     }
 
-    /// The next plan stone still pending: in plan order, deferred stones after the others.
+    /// The next plan stone still pending: in plan order, deferred stones after the others, and
+    /// a stone whose seat rests on one still pending ([`SceneModel::rests_on_pending`]) after
+    /// both. A stone is deferred when it was not found or its set-down was not executed; the
+    /// stones planned over it, fetched meanwhile, found their seats over a gap and were given
+    /// up (seeds 1, 4, 8, 11 and 12 of one 12-seed run: 7 upper stones), or were re-planned into
+    /// its place, which then was taken when its turn came.
     pub fn next_pending(&self) -> Option<&PlannedStone> {
         let pending = || (0..self.plan.stones.len()).filter(|k| self.outcomes[*k] == Outcome::Pending);
         let deferred = |k: &usize| self.deferred.contains(&self.plan.stones[*k].id.value);
-        pending().find(|k| !deferred(k)).or_else(|| pending().next()).map(|k| &self.plan.stones[k])
+        let ready = |k: &usize| !self.rests_on_pending(*k);
+        pending()
+            .find(|k| !deferred(k) && ready(k))
+            .or_else(|| pending().find(ready))
+            .or_else(|| pending().next())
+            .map(|k| &self.plan.stones[k])
+    }
+
+    /// Whether plan stone `k`'s seat, as the wall plan gave it, rests on a stone still
+    /// pending: one planned before it, lower, whose planned pose comes within 3 cm of it.
+    pub fn rests_on_pending(&self, k: usize) -> bool {
+        let shape_at = |j: usize| {
+            let stone = self.stone(&self.plan.stones[j].id.value)?;
+            Some((stone, self.first_plan.get(j)?))
+        };
+        let Some((stone, pose)) = shape_at(k) else { return false };
+        (0..k).filter(|j| self.outcomes[*j] == Outcome::Pending).any(|j| {
+            let Some((other, at)) = shape_at(j) else { return false };
+            let apart = (pose.translation.vector - at.translation.vector).norm();
+            at.translation.z < pose.translation.z
+                && apart < stone.bounding_radius() + other.bounding_radius() + 0.03
+                && crate::physics::gap(stone, pose, other, at) < 0.03
+        })
     }
 
     fn model(&self, id: &StoneId) -> Option<&Model> {
@@ -697,7 +724,38 @@ pub fn default_placement() -> Vector {
 #[cfg(test)]
 mod tests {
     use super::*;
+    use crate::grasp::case::resting;
     use crate::wall::scenario::{BuildParams, generate};
+
+    /// A stone planned on one that was deferred waits for it: fetched first, it would find
+    /// its seat over a gap and be given up (seed 1's `b007`, on `b005`, which a carry to the
+    /// flipping zone had lost from the map).
+    #[test]
+    fn a_stone_waits_for_a_deferred_stone_under_it() {
+        let b = generate(&BuildParams { stones: 3, ..BuildParams::default() }).unwrap();
+        let ids: Vec<StoneId> = b.catalog.iter().map(|s| s.id().clone()).take(3).collect();
+        let stone = |k: usize| b.catalog.get(&ids[k]).unwrap();
+        let under = resting(stone(0), &Pose::translation(5.0, 0.0, 0.0), 0.0);
+        let aside = resting(stone(1), &Pose::translation(5.0, 4.0, 0.0), 0.0);
+        // The third stone lowered onto the first until less than 2 cm apart.
+        let over = (0..600)
+            .map(|i| Pose::translation(0.0, 0.0, 3.0 - i as f64 * 0.005) * under)
+            .find(|p| crate::physics::gap(stone(2), p, stone(0), &under) < 0.02)
+            .unwrap();
+        let poses = [under, aside, over];
+        let plan = WallPlan::new((0..3).map(|k| PlannedStone::new(ids[k].clone(), &poses[k], None)).collect());
+        let mut m = SceneModel::new(b.catalog.clone(), plan, PerceptionParams::default());
+        let next = |m: &SceneModel| m.next_pending().map(|s| s.id.value.clone());
+        assert!(m.rests_on_pending(2) && !m.rests_on_pending(1) && !m.rests_on_pending(0));
+        assert_eq!(next(&m), Some(ids[0].clone()));
+        m.apply(Update::Deferred(ids[0].clone()));
+        assert_eq!(next(&m), Some(ids[1].clone()), "the stone aside goes first");
+        m.apply(Update::Placed(ids[1].clone(), aside));
+        assert_eq!(next(&m), Some(ids[0].clone()), "the deferred stone before the one on it");
+        m.apply(Update::Failed(ids[0].clone(), "not found".into()));
+        assert!(!m.rests_on_pending(2));
+        assert_eq!(next(&m), Some(ids[2].clone()), "given up under it: its turn comes");
+    }
 
     #[test]
     fn the_update_rule_keeps_each_stones_outcome_with_its_belief() {

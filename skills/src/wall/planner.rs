@@ -21,7 +21,7 @@ use cairn_drivers::geometry::{Pose, Rotation, UnitVector, Vector};
 use cairn_drivers::physics;
 use cairn_drivers::scene::lying_flat;
 use cairn_drivers::stone::{Stone, StoneId};
-use parry3d::query::{distance, intersection_test};
+use parry3d::query::intersection_test;
 use rand::{Rng, SeedableRng};
 
 /// Where the wall goes: a straight footprint on flat ground.
@@ -644,13 +644,7 @@ pub fn as_built(
     // plan had passed, failed the test again at fetch time with nothing within a metre of it:
     // a seat near the edge of the test, whose outcome the pose's last digits can flip. It was
     // given up, and with it every stone planned over it.)
-    let gaps: Vec<f64> = built
-        .iter()
-        .map(|(o, op)| {
-            distance(&to_glam_pose(planned), shape.as_ref(), &to_glam_pose(op), physics::stone_shape(o.mesh()).as_ref())
-                .map_or(0.0, |gap| gap.distance as f64)
-        })
-        .collect();
+    let gaps: Vec<f64> = built.iter().map(|(o, op)| crate::physics::gap(stone, planned, o, op)).collect();
     let untouched = gaps.iter().all(|g| *g > 0.02);
     tracing::debug!(
         stone = stone.id().as_str(),
