@@ -40,11 +40,12 @@ impl Default for BuildParams {
             seed: 1,
             stones: 10,
             // In front of the machine, along +y from y = -1 m, 5.5 m out: every slot within
-            // 7 m of the turn axis.
+            // 7.5 m of the turn axis. 6 m long: 5 m took only 95 of seeds 1-12's 120 stones
+            // (seed 1: 7 of 10), 6 m takes 105, and the build placed 72 of them, not 61-68.
             footprint: Footprint {
                 start: [5.5, -1.0],
                 heading: std::f64::consts::FRAC_PI_2,
-                length: 5.0,
+                length: 6.0,
                 courses: 3,
                 ground: 0.0,
             },
