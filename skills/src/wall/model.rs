@@ -310,14 +310,19 @@ impl SceneModel {
         self.catalog.get(id)
     }
 
-    /// A placed stone that stone `id`, lying at `at`, may touch: their centres closer across
-    /// the ground than their bounding radii and 10 cm together.
+    /// A placed stone that stone `id`, lying at `at`, may touch: their surfaces, as believed,
+    /// less than 10 cm apart. (Their centres closer than their bounding radii and 10 cm
+    /// together, the test this replaces, took in stones half a metre from an elongated
+    /// neighbour's face, and gave them up.)
     pub fn placed_beside(&self, id: &StoneId, at: &Pose) -> Option<&StoneId> {
-        let r = self.stone(id)?.bounding_radius();
+        let stone = self.stone(id)?;
         self.stones.iter().find_map(|(other, w)| {
             let (Whereabouts::Placed { pose }, Some(o)) = (w, self.stone(other)) else { return None };
-            let d = (pose.translation.vector - at.translation.vector).xy().norm();
-            (other != id && d < r + o.bounding_radius() + 0.1).then_some(other)
+            let d = (pose.translation.vector - at.translation.vector).norm();
+            (other != id
+                && d < stone.bounding_radius() + o.bounding_radius() + 0.1
+                && crate::physics::gap(stone, at, o, pose) < 0.1)
+                .then_some(other)
         })
     }
 
@@ -786,11 +791,21 @@ mod tests {
         m.apply(Update::Placed(id.clone(), desired));
         assert!(matches!(&m.outcomes[0], Outcome::Failed(w) if w == "why"));
         assert_eq!(m.stones.get(&id), Some(&Whereabouts::Placed { pose: desired }), "in the wall as built");
-        // Another stone lying against it is beside the wall; one in the dump is not.
+        // Another stone lying against it is beside the wall; one a hand's breadth off its face,
+        // though within its bounding radius, is not, nor is one in the dump.
         let other = m.plan.stones[1].id.value.clone();
-        let r = m.stone(&id).unwrap().bounding_radius() + m.stone(&other).unwrap().bounding_radius();
-        let against = Pose::translation(desired.translation.x + r * 0.9, desired.translation.y, 0.3);
-        assert_eq!(m.placed_beside(&other, &against), Some(&id));
+        let (a, b) = (m.stone(&id).unwrap(), m.stone(&other).unwrap());
+        let r = a.bounding_radius() + b.bounding_radius();
+        let slid = |gap: f64| {
+            (0..600)
+                .map(|i| Pose::translation(r + 0.5 - i as f64 * 0.005, 0.0, 0.0) * desired)
+                .find(|p| crate::physics::gap(b, p, a, &desired) < gap)
+                .unwrap()
+        };
+        assert_eq!(m.placed_beside(&other, &slid(0.03)), Some(&id));
+        let off_its_face = slid(0.2);
+        assert!((off_its_face.translation.vector - desired.translation.vector).norm() < r + 0.1);
+        assert_eq!(m.placed_beside(&other, &off_its_face), None);
         let apart = Pose::translation(desired.translation.x + r + 0.5, desired.translation.y, 0.3);
         assert_eq!(m.placed_beside(&other, &apart), None);
         assert_eq!(m.placed_beside(&id, &desired), None, "not beside itself");
