@@ -373,10 +373,15 @@ impl SceneModel {
         let Some(hint) = hint else {
             return Err(LocateError::NotFound(id.as_str().into(), " (not identified in the dump)".into()));
         };
-        // The segments near the belief, nearest first.
+        // The segments near the belief, nearest first; without a belief, not those another
+        // stone's belief explains: a stone lost beside a placed one and looked for near where
+        // it was lost was fitted to the placed one's segment (fitness 0.51, test
+        // `a_stone_lost_beside_a_placed_one_is_not_found_as_it`), and its grasps would close
+        // on the wall.
         let mut order: Vec<(f64, &Segment)> = segments
             .iter()
             .filter(|s| s.len() >= self.params.min_points)
+            .filter(|s| prior.is_some() || !self.explained(&s.centroid, Some(id)))
             .map(|s| ((s.centroid - hint).xy().norm(), s))
             .filter(|(d, _)| *d < r + 1.0)
             .collect();
@@ -852,6 +857,31 @@ mod tests {
                 );
                 assert!(d < 0.05 && a < 10.0, "stone {k}, turned over by {over}: found {d:.3} m, {a:.0}° off");
             }
+        }
+    }
+
+    /// A stone lost beside a placed one (a slip over the wall) is not found as the placed one:
+    /// where the map shows only the placed stone, it is not found at all. (Found so, its next
+    /// grasp closes on the wall.)
+    #[test]
+    fn a_stone_lost_beside_a_placed_one_is_not_found_as_it() {
+        let b = generate(&BuildParams { stones: 3, ..BuildParams::default() }).unwrap();
+        let mut m = SceneModel::new(b.catalog.clone(), b.wall.plan.clone(), PerceptionParams::default());
+        let ids: Vec<StoneId> = b.catalog.iter().map(|s| s.id().clone()).collect();
+        for (placed, lost) in [(0, 1), (1, 2), (2, 0)] {
+            let (a, lost) = (ids[placed].clone(), ids[lost].clone());
+            let stone = m.stone(&a).unwrap().clone();
+            let r = cairn_drivers::scene::lying_flat(&stone, 0.3);
+            let lowest = stone.mesh().vertices().iter().map(|v| (r * v).z).fold(f64::INFINITY, f64::min);
+            let at = Pose::from_parts(nalgebra::Translation3::new(2.0, 3.0, -lowest), r);
+            m.stones.clear();
+            m.apply(Update::Picked(a.clone()));
+            m.apply(Update::Placed(a.clone(), at));
+            m.apply(Update::Scanned(seen_from_above(&stone, &at)));
+            m.apply(Update::Picked(lost.clone()));
+            m.apply(Update::SetDown(lost.clone(), Some(Point::new(2.2, 3.1, 0.5))));
+            let found = m.locate(&lost, None);
+            assert!(found.is_err(), "{} found as {}: {found:?}", lost.as_str(), a.as_str());
         }
     }
 
