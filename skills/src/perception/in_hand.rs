@@ -51,17 +51,18 @@ pub fn refine_in_hand(
         let axis = nalgebra::Unit::new_unchecked(nalgebra::Vector3::ith(k, 1.0));
         Pose::from_parts(Default::default(), nalgebra::UnitQuaternion::from_axis_angle(&axis, a))
     };
-    let near = std::iter::once(Pose::identity()).chain((0..3).flat_map(|k| [-TURN, TURN].map(|a| about(k, a))));
+    let near: Vec<Pose> =
+        std::iter::once(Pose::identity()).chain((0..3).flat_map(|k| [-TURN, TURN].map(|a| about(k, a)))).collect();
     // A belief turned over (a stone seen from one side in the dump, or after a slip, fitted
     // upside down: seed 4's `b005`, held 126° off, was set down on the wall and knocked four
     // stones off it) is the belief half a turn about one of its axes: refined from there too,
     // and taken only when it fits clearly better than the belief refined.
-    let over = (0..3).map(|k| about(k, std::f64::consts::PI));
+    let over: Vec<Pose> = (0..3).map(|k| about(k, std::f64::consts::PI)).collect();
     let mut last_error = None;
-    let mut best_of = |turns: &mut dyn Iterator<Item = Pose>| {
+    let mut best_of = |turns: &[Pose]| {
         let mut best: Option<IcpResult> = None;
         for turn in turns {
-            match point_to_plane(&stone_only, model, index, &(believed * turn).inverse(), params) {
+            match point_to_plane(&stone_only, model, index, &(believed * *turn).inverse(), params) {
                 Ok(icp) => {
                     let better = best.as_ref().is_none_or(|b| {
                         icp.fitness > b.fitness + 1e-9 || (icp.fitness > b.fitness - 1e-9 && icp.rmse < b.rmse)
@@ -75,8 +76,7 @@ pub fn refine_in_hand(
         }
         best
     };
-    let near = best_of(&mut { near });
-    let over = best_of(&mut { over });
+    let (near, over) = (best_of(&near), best_of(&over));
     let icp = match (near, over) {
         (Some(n), Some(o)) => {
             if o.fitness > n.fitness + OVER_MARGIN {

@@ -21,3 +21,10 @@ pub fn gap(a: &Stone, pose_a: &Pose, b: &Stone, pose_b: &Pose) -> f64 {
     )
     .map_or(0.0, |d| d.distance as f64)
 }
+
+/// Whether two stones at their poses come within `d` of each other: their bounding spheres
+/// first (cheap), then [`gap`].
+pub fn within(a: &Stone, pose_a: &Pose, b: &Stone, pose_b: &Pose, d: f64) -> bool {
+    let apart = (pose_a.translation.vector - pose_b.translation.vector).norm();
+    apart < a.bounding_radius() + b.bounding_radius() + d && gap(a, pose_a, b, pose_b) < d
+}

@@ -294,10 +294,7 @@ impl SceneModel {
         let Some((stone, pose)) = shape_at(k) else { return false };
         (0..k).filter(|j| self.outcomes[*j] == Outcome::Pending).any(|j| {
             let Some((other, at)) = shape_at(j) else { return false };
-            let apart = (pose.translation.vector - at.translation.vector).norm();
-            at.translation.z < pose.translation.z
-                && apart < stone.bounding_radius() + other.bounding_radius() + 0.03
-                && crate::physics::gap(stone, pose, other, at) < 0.03
+            at.translation.z < pose.translation.z && crate::physics::within(stone, pose, other, at, 0.03)
         })
     }
 
@@ -318,11 +315,7 @@ impl SceneModel {
         let stone = self.stone(id)?;
         self.stones.iter().find_map(|(other, w)| {
             let (Whereabouts::Placed { pose }, Some(o)) = (w, self.stone(other)) else { return None };
-            let d = (pose.translation.vector - at.translation.vector).norm();
-            (other != id
-                && d < stone.bounding_radius() + o.bounding_radius() + 0.1
-                && crate::physics::gap(stone, at, o, pose) < 0.1)
-                .then_some(other)
+            (other != id && crate::physics::within(stone, at, o, pose, 0.1)).then_some(other)
         })
     }
 

@@ -41,7 +41,8 @@ impl Default for BuildParams {
             stones: 10,
             // In front of the machine, along +y from y = -1 m, 5.5 m out: every slot within
             // 7.5 m of the turn axis. 6 m long: 5 m took only 95 of seeds 1-12's 120 stones
-            // (seed 1: 7 of 10), 6 m takes 105, and the build placed 72 of them, not 61-68.
+            // (seed 1: 7 of 10), 6 m takes 105, and four runs of the build placed 66-72 of them
+            // (61-68 before).
             footprint: Footprint {
                 start: [5.5, -1.0],
                 heading: std::f64::consts::FRAC_PI_2,
