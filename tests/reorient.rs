@@ -24,7 +24,7 @@ use cairn_drivers::machine::MachineDescription;
 use cairn_drivers::scene::{SceneParams, generate};
 use cairn_skills::grasp::case::case_from_scene;
 use cairn_skills::grasp::detect::DetectParams;
-use cairn_skills::grasp::plan::PlanParams;
+use cairn_skills::grasp::plan::{PlanParams, plan_grasps};
 use cairn_skills::physics::{SettleParams, settle};
 use cairn_skills::reorient::{ReorientParams, StonePlan, plan_stone, replan_flip};
 
@@ -87,7 +87,7 @@ fn stones_that_cannot_be_placed_directly_are_reoriented_into_stable_poses() {
                 // needs, not on top of the plan's own raise.
                 if r.flip.is_some() {
                     let bottom = |pose: &Pose| case.stone.lowest_at(pose);
-                    if let Ok((_, release)) = replan_flip(&case.stone, &r.zone, &r, &m, &p) {
+                    if let Ok((_, release)) = replan_flip(&case.stone, &r.zone, &r, &m, &p, &|_, _| true) {
                         let over = bottom(&release) - bottom(&r.zone) - p.drop_height;
                         assert!(
                             (-1e-6..=0.5 + 1e-6).contains(&over),
@@ -115,6 +115,80 @@ fn stones_that_cannot_be_placed_directly_are_reoriented_into_stable_poses() {
     assert!(unstable.is_empty(), "intermediate poses that do not stay: seeds {unstable:?}");
     assert!(needing > 0, "no case needed reorientation");
     assert!(reoriented as f64 >= 0.8 * needing as f64, "{reoriented} of {needing} reoriented");
+}
+
+/// A stone the carry set down in the flipping zone on another face than its plan's (here:
+/// its zone pose turned a quarter turn about a horizontal axis and settled) is flipped from
+/// where it lies: planned afresh, the release is the stone turned about a horizontal axis by
+/// the flip, over where it lies, raised only as far as the jaws need; and where the map
+/// blocks every grasp there is no flip. (Replanned only towards the plan's release, flips of
+/// the 12-seed builds found no grasp or only blocked ones 11 times in 29.)
+#[test]
+fn a_stone_lying_otherwise_in_the_zone_is_flipped_from_where_it_lies() {
+    use cairn_drivers::geometry::{Rotation, Vector};
+    use cairn_skills::grasp::case::ground_grid;
+    use cairn_skills::reorient::plan_flip_from;
+    let m = MachineDescription::heap().unwrap();
+    let p = ReorientParams::default();
+    let (mut tried, mut flipped) = (0, 0);
+    for seed in 2..=13 {
+        if tried == 3 {
+            break;
+        }
+        let scene = generate(&SceneParams { seed, ..SceneParams::default() }).unwrap();
+        let case = case_from_scene(&scene, None).unwrap();
+        let Ok(StonePlan::Reorient(r)) = plan_stone(&case, &m, &ReorientParams { seed, ..p.clone() }) else { continue };
+        let ground = case.stone.lowest_at(&r.zone);
+        let turned = Rotation::from_axis_angle(&Vector::x_axis(), std::f64::consts::FRAC_PI_2) * r.zone.rotation;
+        let dropped = Pose::from_parts(r.zone.translation, turned);
+        let dropped = Pose::translation(0.0, 0.0, ground + 0.05 - case.stone.lowest_at(&dropped)) * dropped;
+        let rolling = cairn_drivers::format::scenario::Physics::default().rolling_damping;
+        let free = SettleParams { damping: (rolling, 0.0), confirm: None, ..SettleParams::default() };
+        let lying = settle(&case.stone, &dropped, &Terrain::Flat { height: ground }, &[], &free).unwrap().pose;
+        let t = lying.translation.vector;
+        let lying_case = cairn_skills::grasp::case::GraspCase {
+            pick: lying,
+            pick_obstacles: ground_grid(t.x, t.y, ground, 2.0, 0.05),
+            pick_ground: Some(ground),
+            ..case.clone()
+        };
+        tried += 1;
+        match plan_flip_from(&lying_case, &m, &ReorientParams { seed, ..p.clone() }, &|_, _| true) {
+            Ok((f, release)) => {
+                flipped += 1;
+                let up = |pose: &Pose| pose.rotation.inverse() * Vector::z();
+                let turn = up(&lying).angle(&up(&release));
+                assert!((turn - f.flip).abs() < 1f64.to_radians(), "seed {seed}: turned {turn}, flip {}", f.flip);
+                assert!(turn > 10f64.to_radians(), "seed {seed}: no flip");
+                assert!((release.translation.vector - t).xy().norm() < 1e-6, "seed {seed}: released elsewhere");
+                let over = case.stone.lowest_at(&release) - ground - p.drop_height;
+                assert!((-1e-6..=0.5 + 1e-6).contains(&over), "seed {seed}: released {over} m up");
+                // Let go there, it settles where a placement grasp takes it to its desired pose.
+                let settled = settle(&case.stone, &release, &Terrain::Flat { height: ground }, &[], &p.settle).unwrap();
+                let reach = Some(std::sync::Arc::new(cairn_skills::kinematics::ArmIk::new(&m).unwrap()));
+                let gp = PlanParams { reach, ..p.grasp.clone() };
+                let from = cairn_skills::grasp::plan::PickSite {
+                    pose: settled.pose,
+                    obstacles: &lying_case.pick_obstacles,
+                    ground: Some(ground),
+                };
+                let c = &case;
+                let placing =
+                    plan_grasps(&c.stone, &c.place, &c.map, &c.neighbour_refs(), c.placement, &from, &m.gripper, &gp);
+                assert!(placing.unwrap().none.is_none(), "seed {seed}: no placement grasp after the flip");
+                let asked = std::cell::Cell::new(0);
+                let blocked = |_: &Pose, _: f64| {
+                    asked.set(asked.get() + 1);
+                    false
+                };
+                let none = plan_flip_from(&lying_case, &m, &ReorientParams { seed, ..p.clone() }, &blocked);
+                assert!(none.is_err() && asked.get() > 0, "seed {seed}: a flip with every grasp blocked");
+            }
+            Err(e) => eprintln!("seed {seed}: no flip from where it lies: {e}"),
+        }
+    }
+    assert_eq!(tried, 3, "too few cases needing reorientation");
+    assert!(flipped >= 2, "{flipped} of {tried} flipped from where they lie");
 }
 
 /// A measurement for the notes: on the default build's scenario (`CAIRN_SEEDS`, default 1),

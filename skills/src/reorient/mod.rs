@@ -190,24 +190,7 @@ pub fn plan_stone(case: &GraspCase, machine: &MachineDescription, p: &ReorientPa
     // IV-A: the nominal grasps, collisions at the pick allowed (reachable at the desired pose):
     // the best few by cost that approach from directions 30° apart or more (the best grasps
     // are often one grasp shifted a little), the one that turns the stone least first.
-    let at_place = PickSite { pose: case.place, obstacles: &[], ground: None };
-    let nominal_plan = placing.from_pick(&at_place, g, &gp);
-    if nominal_plan.grasps.is_empty() {
-        return Err(NoPlan::NoNominal(nominal_plan.none.unwrap_or(NoGrasp::NoneDetected)));
-    }
-    let up_at_pick = case.pick.rotation.inverse() * Vector::z();
-    let flip_of = |g: &PlannedGrasp| up_at_pick.dot(&-(g.t_stone_grasp.rotation * Vector::x())).clamp(-1.0, 1.0).acos();
-    let approach_of = |g: &PlannedGrasp| g.t_stone_grasp.rotation * Vector::x();
-    let mut nominals: Vec<PlannedGrasp> = Vec::new();
-    for g in &nominal_plan.grasps {
-        if nominals.len() >= p.nominals.max(1) {
-            break;
-        }
-        if nominals.iter().all(|n| approach_of(n).dot(&approach_of(g)) < 30f64.to_radians().cos()) {
-            nominals.push(g.clone());
-        }
-    }
-    nominals.sort_by(|a, b| flip_of(a).total_cmp(&flip_of(b)));
+    let nominals = nominal_grasps(case, &placing, g, &gp, p)?;
     // The zone: the stone set down there as it lies at the pick.
     let ground_z = case.stone.lowest_at(&case.pick);
     let fz = &machine.flipping_zone;
@@ -230,9 +213,11 @@ pub fn plan_stone(case: &GraspCase, machine: &MachineDescription, p: &ReorientPa
     // the stone at the pick: only the grasps the arm reaches there are classified.)
     let in_zone =
         AtPlace::plan_held_at(&case.stone, &zone_pose, &zone.cloud, &[], Some(-Vector::z()), g, &gp, &case.pick)?;
-    let found = intermediate_pose(case, &placing, &in_zone, &nominals, &zone, radial, &ik, machine, &gp, p)?;
+    let start = Start::Carried { in_zone: &in_zone, radial };
+    let found = intermediate_pose(case, &placing, &start, &nominals, &zone, &ik, machine, &gp, p, &|_, _| true)?;
+    let to_zone = found.to_zone.ok_or_else(|| NoPlan::Machine("a carried start was planned no carry".into()))?;
     Ok(StonePlan::Reorient(Box::new(ReorientPlan {
-        to_zone: found.to_zone,
+        to_zone,
         zone: found.zone,
         nominal: found.nominal,
         intermediate: found.pose,
@@ -241,6 +226,81 @@ pub fn plan_stone(case: &GraspCase, machine: &MachineDescription, p: &ReorientPa
         flip: found.flip.map(|(f, _)| f),
         placement: found.placement,
     })))
+}
+
+/// IV-A: the nominal grasps, collisions at the pick allowed (reachable at the desired pose):
+/// the best few by cost that approach from directions 30° apart or more (the best grasps are
+/// often one grasp shifted a little), the one that turns the stone least from `case.pick`
+/// first.
+fn nominal_grasps(
+    case: &GraspCase,
+    placing: &AtPlace,
+    g: &cairn_drivers::machine::GripperDesc,
+    gp: &PlanParams,
+    p: &ReorientParams,
+) -> Result<Vec<PlannedGrasp>, NoPlan> {
+    let at_place = PickSite { pose: case.place, obstacles: &[], ground: None };
+    let nominal_plan = placing.from_pick(&at_place, g, gp);
+    if nominal_plan.grasps.is_empty() {
+        return Err(NoPlan::NoNominal(nominal_plan.none.unwrap_or(NoGrasp::NoneDetected)));
+    }
+    let up_at_pick = case.pick.rotation.inverse() * Vector::z();
+    let flip_of = |g: &PlannedGrasp| up_at_pick.dot(&-(g.t_stone_grasp.rotation * Vector::x())).clamp(-1.0, 1.0).acos();
+    let approach_of = |g: &PlannedGrasp| g.t_stone_grasp.rotation * Vector::x();
+    let mut nominals: Vec<PlannedGrasp> = Vec::new();
+    for g in &nominal_plan.grasps {
+        if nominals.len() >= p.nominals.max(1) {
+            break;
+        }
+        if nominals.iter().all(|n| approach_of(n).dot(&approach_of(g)) < 30f64.to_radians().cos()) {
+            nominals.push(g.clone());
+        }
+    }
+    nominals.sort_by(|a, b| flip_of(a).total_cmp(&flip_of(b)));
+    Ok(nominals)
+}
+
+/// A flip planned afresh for a stone lying at `case.pick` in the flipping zone, set down
+/// there otherwise than its plan set it (the carry's release lets it settle its own way):
+/// the intermediate-pose search of [`plan_stone`] with the flip starting where the stone
+/// lies, and no carry. `clear` says whether the gripper, at a world pose and opening, is
+/// clear of what the map shows around the stone (the search's zone is flat ground). The
+/// flip grasp and its release pose. Replanned only towards its plan's release orientation,
+/// 6 of the 29 flips of a 12-seed run found no grasp, and 5 more only grasps the map
+/// blocked; every one of those stones was given up in the zone.
+pub fn plan_flip_from(
+    case: &GraspCase,
+    machine: &MachineDescription,
+    p: &ReorientParams,
+    clear: &dyn Fn(&Pose, f64) -> bool,
+) -> Result<(FlipGrasp, Pose), NoPlan> {
+    let ik = std::sync::Arc::new(ArmIk::new(machine).map_err(|e| NoPlan::Machine(e.to_string()))?);
+    let gp = PlanParams { reach: Some(ik.clone()), ..p.grasp.clone() };
+    let g = &machine.gripper;
+    let placing = AtPlace::plan(&case.stone, &case.place, &case.map, &case.neighbour_refs(), case.placement, g, &gp)?;
+    let nominals = nominal_grasps(case, &placing, g, &gp, p)?;
+    let ground_z = case.stone.lowest_at(&case.pick);
+    let t = case.pick.translation.vector;
+    let centre = Point::new(t.x, t.y, ground_z);
+    let zone = Zone { centre, ground_z, cloud: ground_grid(centre.x, centre.y, ground_z, 2.2, 0.02) };
+    let detected =
+        AtPlace::plan(&case.stone, &case.pick, &zone.cloud, &[], Some(-Vector::z()), g, &p.grasp)?.detected_in_stone();
+    let start = Start::Lying { pose: case.pick, detected };
+    let found = intermediate_pose(case, &placing, &start, &nominals, &zone, &ik, machine, &gp, p, clear)?;
+    let (flip, _) =
+        found.flip.ok_or_else(|| NoPlan::Machine("a flip from where the stone lies was planned no flip".into()))?;
+    Ok((flip, found.release))
+}
+
+/// Where an intermediate-pose search starts the flip from.
+enum Start<'a> {
+    /// The stone carried to the zone from its pick and set down as it lay there, turned about
+    /// the vertical so that the flip axis points along `radial` (away from the machine);
+    /// `in_zone` is detection in the zone, from which the carry is planned.
+    Carried { in_zone: &'a AtPlace, radial: Vector },
+    /// The stone lying in the zone at `pose` already; `detected` is detection there, in
+    /// the stone's frame.
+    Lying { pose: Pose, detected: Vec<(Pose, f64)> },
 }
 
 /// `pose` turned about the vertical through its origin so that the stone-frame direction
@@ -256,9 +316,10 @@ struct Intermediate {
     pose: Pose,
     /// The nominal grasp it was settled for.
     nominal: PlannedGrasp,
-    /// The zone pose the flip starts from, and the grasps that carry the stone there.
+    /// The zone pose the flip starts from, and the grasps that carry the stone there (none
+    /// for a stone lying in the zone already).
     zone: Pose,
-    to_zone: GraspPlan,
+    to_zone: Option<GraspPlan>,
     /// Where the flip releases the stone.
     release: Pose,
     attempts: usize,
@@ -280,28 +341,31 @@ fn turn_between(from: &Vector, to: &Vector) -> Rotation {
 /// the settled pose (turned about the vertical so that the flip axis points along `radial`)
 /// keeps the nominal grasp clear of the ground and reachable — or, failing that, until a
 /// placement grasp from it exists — and a reorientation grasp reaches it from the zone pose.
-/// Each attempt tries the flip axis either way round, the first with a flip grasp, a
-/// placement grasp from where it settles and a grasp that carries the stone to the zone
-/// winning.
+/// Each attempt tries the flip axis either way round, the first with a flip grasp (one
+/// `clear` passes), a placement grasp from where it settles and a grasp that carries the
+/// stone to the zone winning. A stone lying in the zone already (`Start::Lying`) is flipped
+/// from where it lies, about its own flip axis, and needs no carry.
 #[allow(clippy::too_many_arguments)] // the plan's parts, each once
 fn intermediate_pose(
     case: &GraspCase,
     placing: &AtPlace,
-    in_zone: &AtPlace,
+    start: &Start<'_>,
     nominals: &[PlannedGrasp],
     zone: &Zone,
-    radial: Vector,
     ik: &ArmIk,
     machine: &MachineDescription,
     gp: &PlanParams,
     p: &ReorientParams,
+    clear: &dyn Fn(&Pose, f64) -> bool,
 ) -> Result<Intermediate, NoPlan> {
     let mut rng = rand_chacha::ChaCha8Rng::seed_from_u64(p.seed);
     let index = crate::perception::index::PointIndex::new(&zone.cloud);
     let terrain = Terrain::Flat { height: zone.ground_z };
-    let zone_rotation = in_zone.place().rotation;
+    let (zone_rotation, detected) = match start {
+        Start::Carried { in_zone, .. } => (in_zone.place().rotation, in_zone.detected_in_stone()),
+        Start::Lying { pose, detected } => (pose.rotation, detected.clone()),
+    };
     let n0 = zone_rotation.inverse() * Vector::z();
-    let detected = in_zone.detected_in_stone();
     let mut rejected = Rejections::default();
     // The carries to the zone planned so far, by zone pose: attempts without a flip, or with
     // the same flip axis, set the stone down in the zone the same way.
@@ -346,25 +410,45 @@ fn intermediate_pose(
             None => vec![None],
         };
         for axis in axes {
-            let (zone_pose, mut release) = match axis {
-                Some(a) => (align(&at_zone(zone_rotation), &a, &radial), align(&at_zone(r), &a, &radial)),
-                None => (at_zone(zone_rotation), at_zone(r)),
+            let (zone_pose, mut release) = match (start, axis) {
+                (Start::Carried { radial, .. }, Some(a)) => {
+                    (align(&at_zone(zone_rotation), &a, radial), align(&at_zone(r), &a, radial))
+                }
+                (Start::Carried { .. }, None) => (at_zone(zone_rotation), at_zone(r)),
+                // Where it lies, the flip axis is where the stone's pose puts it: the release
+                // is the stone turned about it until `n1` points up, over where it lies.
+                (Start::Lying { pose, .. }, Some(a)) => {
+                    // (`a` is across both normals, so the shortest turn is about it; a half
+                    // turn has no shortest one.)
+                    let up = pose.rotation * n1;
+                    let turn = UnitQuaternion::rotation_between(&up, &Vector::z()).unwrap_or_else(|| {
+                        UnitQuaternion::from_axis_angle(&nalgebra::Unit::new_normalize(pose.rotation * a), PI)
+                    });
+                    (
+                        *pose,
+                        resting(&case.stone, &Pose::from_parts(pose.translation, turn * pose.rotation), zone.ground_z),
+                    )
+                }
+                // Already lying as the release would leave it: nothing to flip from here.
+                (Start::Lying { .. }, None) => continue,
             };
             release.translation.vector.z += p.drop_height;
             // IV-B: the reorientation grasp; the stone is released from it high enough for
             // the jaws to clear the ground.
             let flip = match axis {
                 None => None,
-                Some(a) => match flip_grasp(&case.stone, &zone_pose, &release, &a, zone, &detected, ik, machine, p) {
-                    Ok((f, raise)) => {
-                        release.translation.vector.z += raise;
-                        Some((f, a))
+                Some(a) => {
+                    match flip_grasp(&case.stone, &zone_pose, &release, &a, zone, &detected, ik, machine, p, clear) {
+                        Ok((f, raise)) => {
+                            release.translation.vector.z += raise;
+                            Some((f, a))
+                        }
+                        Err(e) => {
+                            rejected.note(e);
+                            continue;
+                        }
                     }
-                    Err(e) => {
-                        rejected.note(e);
-                        continue;
-                    }
-                },
+                }
             };
             // The intermediate pose and a placement grasp from it before the carry to the
             // zone: settling and the placement check take milliseconds, the carry a whole
@@ -398,9 +482,10 @@ fn intermediate_pose(
                 (a.translation.vector - zone_pose.translation.vector).norm() < 1e-6
                     && a.rotation.angle_to(&zone_pose.rotation) < 1e-6
             };
-            let to_zone = match carries.iter().find(|(z, _)| same(z)) {
-                Some((_, plan)) => plan.clone(),
-                None => {
+            let to_zone = match (start, carries.iter().find(|(z, _)| same(z))) {
+                (Start::Lying { .. }, _) => None,
+                (_, Some((_, plan))) => Some(plan.clone()),
+                (Start::Carried { in_zone, .. }, None) => {
                     // The zone's plan carried to this zone pose; it is one draw of detection's
                     // samples, so where it finds no carry, a plan made afresh here (the stone
                     // sampled anew) has a second.
@@ -418,10 +503,10 @@ fn intermediate_pose(
                         )?;
                     }
                     carries.push((zone_pose, plan.clone()));
-                    plan
+                    Some(plan)
                 }
             };
-            if let Some(why) = to_zone.none {
+            if let Some(why) = to_zone.as_ref().and_then(|t| t.none.as_ref()) {
                 rejected.note(format!("no grasp moves the stone to the flipping zone: {why}"));
                 continue;
             }
@@ -483,7 +568,8 @@ impl std::fmt::Display for Rejections {
 
 /// The flip grasp planned again for a stone found at `zone_pose` in the flipping zone, not
 /// where `plan` set it down (it settles a little differently from the carry's release): from
-/// there to the plan's release orientation, so the intermediate pose stays the plan's. The
+/// there to the plan's release orientation, so the intermediate pose stays the plan's; only
+/// grasps `clear` passes (the gripper at a world pose and opening clear of the map). The
 /// grasp and the release pose (raised as far as the jaws need), or why there is none.
 pub fn replan_flip(
     stone: &Stone,
@@ -491,6 +577,7 @@ pub fn replan_flip(
     plan: &ReorientPlan,
     machine: &MachineDescription,
     p: &ReorientParams,
+    clear: &dyn Fn(&Pose, f64) -> bool,
 ) -> Result<(FlipGrasp, Pose), String> {
     let ik = ArmIk::new(machine).map_err(|e| e.to_string())?;
     let ground_z = stone.lowest_at(zone_pose);
@@ -509,7 +596,7 @@ pub fn replan_flip(
     let release = Pose::translation(0.0, 0.0, ground_z + p.drop_height - bottom) * plan.release;
     let mut last = String::new();
     for a in [axis, -axis] {
-        match flip_grasp(stone, zone_pose, &release, &a, &zone, &detected, &ik, machine, p) {
+        match flip_grasp(stone, zone_pose, &release, &a, &zone, &detected, &ik, machine, p, clear) {
             Ok((f, raise)) => return Ok((f, Pose::translation(0.0, 0.0, raise) * release)),
             Err(e) => last = e,
         }
@@ -564,6 +651,7 @@ fn flip_grasp(
     ik: &ArmIk,
     machine: &MachineDescription,
     p: &ReorientParams,
+    clear: &dyn Fn(&Pose, f64) -> bool,
 ) -> Result<(FlipGrasp, f64), String> {
     // The ground's normal in the stone's frame, before and after.
     let n0 = zone_pose.rotation.inverse() * Vector::z();
@@ -747,6 +835,10 @@ fn flip_grasp(
             [lifted(zone_pose, 0.0), lifted(zone_pose, p.lift), lifted(release, p.lift), lifted(release, raise)];
         if poses.iter().any(|t| !ik.reachable(t)) {
             *reasons.entry("unreachable").or_default() += 1;
+            continue;
+        }
+        if !clear(&(zone_pose * t_stone_grasp), model.aperture) {
+            *reasons.entry("blocked in the map").or_default() += 1;
             continue;
         }
         let c = force_closure(&mesh, &t_stone_grasp.inverse(), &Point::origin(), rho, g, &model, &p.grasp.closure);

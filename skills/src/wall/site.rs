@@ -14,7 +14,7 @@ use crate::motion::{HeightMap, Load};
 use crate::perception::icp::IcpParams;
 use crate::perception::identify::Model;
 use crate::perception::in_hand::refine_in_hand;
-use crate::reorient::{FlipGrasp, ReorientParams, ReorientPlan, StonePlan, plan_stone, replan_flip};
+use crate::reorient::{FlipGrasp, ReorientParams, ReorientPlan, StonePlan, plan_flip_from, plan_stone, replan_flip};
 use cairn_drivers::geometry::{Point, Pose, Vector, xyz_rpy_degrees};
 use cairn_drivers::machine::JointState;
 use cairn_drivers::stone::{Stone, StoneId};
@@ -1011,21 +1011,54 @@ impl Site {
             Some(mut g) => {
                 // Set down off the planned zone pose (the carry's release lets it settle its
                 // own way), the planned flip grasp may not fit: plan it for where it lies.
-                let (pose, stone) = {
+                let (pose, stone, obstacles, ground) = {
                     let scene = self.scene();
-                    (scene.loose_pose(&r.stone), scene.stone(&r.stone).cloned())
+                    let pose = scene.loose_pose(&r.stone);
+                    let obstacles = pose.map_or_else(Vec::new, |p| {
+                        scene.pick_obstacles(&r.stone, &p, &Point::from(p.translation.vector), 2.6)
+                    });
+                    (pose, scene.stone(&r.stone).cloned(), obstacles, scene.ground)
                 };
+                // A flip grasp is planned on the zone's flat ground; the map says what else is
+                // there (a stone given up earlier, a neighbour the carry set it against).
+                let index = crate::perception::index::PointIndex::new(&obstacles);
+                let clear = |t_world_grasp: &Pose, aperture: f64| {
+                    let Some(pose) = pose else { return false };
+                    let site = PickSite { pose, obstacles: &obstacles, ground: Some(ground) };
+                    let gripper = &self.excavator.machine.gripper;
+                    site.approach_opening(&index, gripper, aperture, t_world_grasp, &self.config.grasp).is_some()
+                };
+                // Planned again where the stone lies: towards the plan's release orientation,
+                // else afresh (a release the stone can be flipped into from there).
                 let replan = |g: &mut Grasps| {
                     let (Some(pose), Some(stone)) = (pose, stone.as_ref()) else { return false };
                     let m = &self.excavator.machine;
-                    match replan_flip(stone, &pose, &r.plan, m, &self.config.reorient) {
+                    let p = &self.config.reorient;
+                    let why = match replan_flip(stone, &pose, &r.plan, m, p, &clear) {
                         Ok((f, release)) => {
                             tracing::info!(stone = r.stone.as_str(), "flip grasp planned again where the stone lies");
+                            *g = flip_grasps_of(r, &f, release);
+                            return true;
+                        }
+                        Err(e) => e,
+                    };
+                    let afresh = self
+                        .case(&r.stone)
+                        .and_then(|(_, case)| plan_flip_from(&case, m, p, &clear).map_err(|e| e.to_string()));
+                    match afresh {
+                        Ok((f, release)) => {
+                            tracing::info!(
+                                stone = r.stone.as_str(),
+                                "flip planned afresh where the stone lies ({why})"
+                            );
                             *g = flip_grasps_of(r, &f, release);
                             true
                         }
                         Err(e) => {
-                            tracing::info!(stone = r.stone.as_str(), "flip grasp not planned again: {e}");
+                            tracing::info!(
+                                stone = r.stone.as_str(),
+                                "flip grasp not planned again: {why}; afresh: {e}"
+                            );
                             false
                         }
                     }
@@ -1034,12 +1067,12 @@ impl Site {
                     (pose.translation.vector - r.plan.zone.translation.vector).norm() > 0.02
                         || pose.rotation.angle_to(&r.plan.zone.rotation) > 3f64.to_radians()
                 });
-                let replanned = off && replan(&mut g);
+                let replanned = off.then(|| replan(&mut g));
                 // Within a few centimetres of the zone pose the planned flip grasp is kept,
                 // unless the map there now blocks it (seed 3: its one grasp collided, and the
                 // stone was given up in the zone).
                 if let Err(e) = self.execute_grasp(&g, c) {
-                    if replanned || !e.starts_with(NO_GRASP_LEFT) || !replan(&mut g) {
+                    if replanned.is_some() || !e.starts_with(NO_GRASP_LEFT) || !replan(&mut g) {
                         return Err(e);
                     }
                     self.execute_grasp(&g, c)?;
