@@ -73,7 +73,7 @@ fn stones_that_cannot_be_placed_directly_are_reoriented_into_stable_poses() {
                 // Stable: released again as the simulator holds it, it settles within 1 cm and
                 // 2° (a stone let go rocks onto its rest by a few millimetres and about a
                 // degree: seed 7 measured 4.8 mm, 1.1°; a toppling pose moves decimetres).
-                assert!(!r.placement.grasps.is_empty() && !r.to_zone.grasps.is_empty());
+                assert!(!r.placement.grasps.is_empty() && r.to_zone.as_ref().is_some_and(|t| !t.grasps.is_empty()));
                 if !(moved < 0.01 && turned < 2f64.to_radians()) {
                     eprintln!(
                         "seed {seed}: unstable: moved {moved:.4} m, {:.2}° when released again",
@@ -119,13 +119,14 @@ fn stones_that_cannot_be_placed_directly_are_reoriented_into_stable_poses() {
 
 /// A stone the carry set down in the flipping zone on another face than its plan's (here:
 /// its zone pose turned a quarter turn about a horizontal axis and settled) is flipped from
-/// where it lies: planned afresh, the release is the stone turned about a horizontal axis by
-/// the flip, over where it lies, raised only as far as the jaws need; and where the map
-/// blocks every grasp there is no flip. (Replanned only towards the plan's release, flips of
-/// the 12-seed builds found no grasp or only blocked ones 11 times in 29.)
+/// where it lies, with no carry: the release is the stone turned about a horizontal axis by
+/// the flip, over where it lies, raised only as far as the jaws need, and let go there it
+/// settles where a placement grasp takes it to its desired pose. A stone the map boxes in
+/// has no flip. (Replanned only towards the plan's release, flips of the 12-seed builds
+/// found no grasp or only blocked ones 11 times in 29.)
 #[test]
 fn a_stone_lying_otherwise_in_the_zone_is_flipped_from_where_it_lies() {
-    use cairn_drivers::geometry::{Rotation, Vector};
+    use cairn_drivers::geometry::{Point, Rotation, Vector};
     use cairn_skills::grasp::case::ground_grid;
     use cairn_skills::reorient::plan_flip_from;
     let m = MachineDescription::heap().unwrap();
@@ -137,7 +138,8 @@ fn a_stone_lying_otherwise_in_the_zone_is_flipped_from_where_it_lies() {
         }
         let scene = generate(&SceneParams { seed, ..SceneParams::default() }).unwrap();
         let case = case_from_scene(&scene, None).unwrap();
-        let Ok(StonePlan::Reorient(r)) = plan_stone(&case, &m, &ReorientParams { seed, ..p.clone() }) else { continue };
+        let p = ReorientParams { seed, ..p.clone() };
+        let Ok(StonePlan::Reorient(r)) = plan_stone(&case, &m, &p) else { continue };
         let ground = case.stone.lowest_at(&r.zone);
         let turned = Rotation::from_axis_angle(&Vector::x_axis(), std::f64::consts::FRAC_PI_2) * r.zone.rotation;
         let dropped = Pose::from_parts(r.zone.translation, turned);
@@ -153,39 +155,61 @@ fn a_stone_lying_otherwise_in_the_zone_is_flipped_from_where_it_lies() {
             ..case.clone()
         };
         tried += 1;
-        match plan_flip_from(&lying_case, &m, &ReorientParams { seed, ..p.clone() }, &|_, _| true) {
-            Ok((f, release)) => {
-                flipped += 1;
-                let up = |pose: &Pose| pose.rotation.inverse() * Vector::z();
-                let turn = up(&lying).angle(&up(&release));
-                assert!((turn - f.flip).abs() < 1f64.to_radians(), "seed {seed}: turned {turn}, flip {}", f.flip);
-                assert!(turn > 10f64.to_radians(), "seed {seed}: no flip");
-                assert!((release.translation.vector - t).xy().norm() < 1e-6, "seed {seed}: released elsewhere");
-                let over = case.stone.lowest_at(&release) - ground - p.drop_height;
-                assert!((-1e-6..=0.5 + 1e-6).contains(&over), "seed {seed}: released {over} m up");
-                // Let go there, it settles where a placement grasp takes it to its desired pose.
-                let settled = settle(&case.stone, &release, &Terrain::Flat { height: ground }, &[], &p.settle).unwrap();
-                let reach = Some(std::sync::Arc::new(cairn_skills::kinematics::ArmIk::new(&m).unwrap()));
-                let gp = PlanParams { reach, ..p.grasp.clone() };
-                let from = cairn_skills::grasp::plan::PickSite {
-                    pose: settled.pose,
-                    obstacles: &lying_case.pick_obstacles,
-                    ground: Some(ground),
-                };
-                let c = &case;
-                let placing =
-                    plan_grasps(&c.stone, &c.place, &c.map, &c.neighbour_refs(), c.placement, &from, &m.gripper, &gp);
-                assert!(placing.unwrap().none.is_none(), "seed {seed}: no placement grasp after the flip");
-                let asked = std::cell::Cell::new(0);
-                let blocked = |_: &Pose, _: f64| {
-                    asked.set(asked.get() + 1);
-                    false
-                };
-                let none = plan_flip_from(&lying_case, &m, &ReorientParams { seed, ..p.clone() }, &blocked);
-                assert!(none.is_err() && asked.get() > 0, "seed {seed}: a flip with every grasp blocked");
+        let plan = match plan_flip_from(&lying_case, &m, &p) {
+            Ok(plan) => plan,
+            Err(e) => {
+                eprintln!("seed {seed}: no flip from where it lies: {e}");
+                continue;
             }
-            Err(e) => eprintln!("seed {seed}: no flip from where it lies: {e}"),
+        };
+        flipped += 1;
+        assert!(plan.to_zone.is_none(), "seed {seed}: carried within the zone");
+        // So the planner plans a stone it finds in the zone (unless it can be placed as it lies).
+        if m.flipping_zone.contains(t.x, t.y)
+            && let Ok(StonePlan::Reorient(r)) = plan_stone(&lying_case, &m, &p)
+        {
+            assert!(r.to_zone.is_none(), "seed {seed}: planned a carry from the zone to the zone");
         }
+        let f = plan.flip.expect("a flip");
+        let release = plan.release;
+        let up = |pose: &Pose| pose.rotation.inverse() * Vector::z();
+        let turn = up(&lying).angle(&up(&release));
+        assert!((turn - f.flip).abs() < 1f64.to_radians(), "seed {seed}: turned {turn}, flip {}", f.flip);
+        assert!(turn > 10f64.to_radians(), "seed {seed}: no flip");
+        assert!((release.translation.vector - t).xy().norm() < 1e-6, "seed {seed}: released elsewhere");
+        let over = case.stone.lowest_at(&release) - ground - p.drop_height;
+        assert!((-1e-6..=0.5 + 1e-6).contains(&over), "seed {seed}: released {over} m up");
+        // Let go there, it settles where a placement grasp takes it to its desired pose.
+        let settled = settle(&case.stone, &release, &Terrain::Flat { height: ground }, &[], &p.settle).unwrap();
+        let reach = Some(std::sync::Arc::new(cairn_skills::kinematics::ArmIk::new(&m).unwrap()));
+        let gp = PlanParams { reach, ..p.grasp.clone() };
+        let from = cairn_skills::grasp::plan::PickSite {
+            pose: settled.pose,
+            obstacles: &lying_case.pick_obstacles,
+            ground: Some(ground),
+        };
+        let c = &case;
+        let placing = plan_grasps(&c.stone, &c.place, &c.map, &c.neighbour_refs(), c.placement, &from, &m.gripper, &gp);
+        assert!(placing.unwrap().none.is_none(), "seed {seed}: no placement grasp after the flip");
+        // Boxed in: the map shows shells 5 to 65 cm off the stone's surface, 3 cm apart (its
+        // surface samples pushed out from its centre), which every grasp's jaws meet on their
+        // way in.
+        let surface = cairn_skills::grasp::scene::surface_cloud(&case.stone, &lying, 0.05, 1).unwrap();
+        let shell: Vec<Point> = (0..21)
+            .flat_map(|k| {
+                let off = 0.05 + 0.03 * k as f64;
+                surface.points.iter().map(move |q| {
+                    let out = q.coords - t;
+                    Point::from(t + out * (1.0 + off / out.norm().max(1e-6)))
+                })
+            })
+            .filter(|q| q.z > ground + 0.02)
+            .collect();
+        let boxed = cairn_skills::grasp::case::GraspCase {
+            pick_obstacles: lying_case.pick_obstacles.iter().copied().chain(shell).collect(),
+            ..lying_case.clone()
+        };
+        assert!(plan_flip_from(&boxed, &m, &p).is_err(), "seed {seed}: a flip through the map");
     }
     assert_eq!(tried, 3, "too few cases needing reorientation");
     assert!(flipped >= 2, "{flipped} of {tried} flipped from where they lie");

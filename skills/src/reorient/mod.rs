@@ -29,6 +29,9 @@
 //!   ground).
 //! - The whole ([`plan_stone`]): a direct plan when one exists; else pick → flipping zone →
 //!   reorientation grasp → intermediate pose → grasp for the final placement; or the reason.
+//!   A stone lying in the zone already (set down there otherwise than planned, or flipped
+//!   into a pose it cannot be placed from) is flipped where it lies ([`plan_flip_from`]),
+//!   each flip grasp checked against the map around it.
 //!   Detection and force closure run once at the desired pose and once in the zone: the
 //!   zone is open flat ground, so every zone pose an attempt tries (the stone turned about
 //!   the vertical) has the zone's hypotheses in the stone's frame, and each attempt only
@@ -112,9 +115,10 @@ pub struct FlipGrasp {
 /// A reorientation plan.
 #[derive(Debug, Clone, PartialEq)]
 pub struct ReorientPlan {
-    /// Grasps from the pick to the flipping zone.
-    pub to_zone: GraspPlan,
-    /// `T_world_stone` set down in the zone (its pick orientation).
+    /// Grasps from the pick to the flipping zone; `None` for a stone lying in the zone already
+    /// (it is flipped where it lies).
+    pub to_zone: Option<GraspPlan>,
+    /// `T_world_stone` set down in the zone (its pick orientation), or where it lies there.
     pub zone: Pose,
     /// The nominal grasp (best by cost with collisions at the pick allowed).
     pub nominal: PlannedGrasp,
@@ -187,13 +191,14 @@ pub fn plan_stone(case: &GraspCase, machine: &MachineDescription, p: &ReorientPa
     if direct.none.is_none() {
         return Ok(StonePlan::Direct(direct));
     }
-    // IV-A: the nominal grasps, collisions at the pick allowed (reachable at the desired pose):
-    // the best few by cost that approach from directions 30° apart or more (the best grasps
-    // are often one grasp shifted a little), the one that turns the stone least first.
+    // A stone in the flipping zone already is flipped where it lies.
+    let fz = &machine.flipping_zone;
+    if fz.contains(case.pick.translation.x, case.pick.translation.y) {
+        return flip_where_it_lies(case, &placing, &ik, machine, &gp, p).map(|r| StonePlan::Reorient(Box::new(r)));
+    }
     let nominals = nominal_grasps(case, &placing, g, &gp, p)?;
     // The zone: the stone set down there as it lies at the pick.
     let ground_z = case.stone.lowest_at(&case.pick);
-    let fz = &machine.flipping_zone;
     let centre = Point::new(fz.center[0], fz.center[1], ground_z);
     let zone = Zone { centre, ground_z, cloud: ground_grid(centre.x, centre.y, ground_z, 2.2, 0.02) };
     let zone_pose = resting(
@@ -215,17 +220,7 @@ pub fn plan_stone(case: &GraspCase, machine: &MachineDescription, p: &ReorientPa
         AtPlace::plan_held_at(&case.stone, &zone_pose, &zone.cloud, &[], Some(-Vector::z()), g, &gp, &case.pick)?;
     let start = Start::Carried { in_zone: &in_zone, radial };
     let found = intermediate_pose(case, &placing, &start, &nominals, &zone, &ik, machine, &gp, p, &|_, _| true)?;
-    let to_zone = found.to_zone.ok_or_else(|| NoPlan::Machine("a carried start was planned no carry".into()))?;
-    Ok(StonePlan::Reorient(Box::new(ReorientPlan {
-        to_zone,
-        zone: found.zone,
-        nominal: found.nominal,
-        intermediate: found.pose,
-        release: found.release,
-        settle_attempts: found.attempts,
-        flip: found.flip.map(|(f, _)| f),
-        placement: found.placement,
-    })))
+    Ok(StonePlan::Reorient(Box::new(found.into())))
 }
 
 /// IV-A: the nominal grasps, collisions at the pick allowed (reachable at the desired pose):
@@ -260,25 +255,40 @@ fn nominal_grasps(
     Ok(nominals)
 }
 
-/// A flip planned afresh for a stone lying at `case.pick` in the flipping zone, set down
-/// there otherwise than its plan set it (the carry's release lets it settle its own way):
-/// the intermediate-pose search of [`plan_stone`] with the flip starting where the stone
-/// lies, and no carry. `clear` says whether the gripper, at a world pose and opening, is
-/// clear of what the map shows around the stone (the search's zone is flat ground). The
-/// flip grasp and its release pose. Replanned only towards its plan's release orientation,
-/// 6 of the 29 flips of a 12-seed run found no grasp, and 5 more only grasps the map
-/// blocked; every one of those stones was given up in the zone.
+/// A flip planned for a stone lying at `case.pick` in the flipping zone already: set down
+/// there otherwise than its plan set it (the carry's release lets it settle its own way),
+/// or given up there, or flipped into a pose it cannot be placed from. The
+/// intermediate-pose search of [`plan_stone`] with the flip starting where the stone lies,
+/// each flip grasp checked against what lies around it (`case.pick_site()`: the search's
+/// zone is flat ground), and no carry (`to_zone` is `None`).
+/// - Replanned only towards its plan's release orientation, 6 of the 29 flips of a 12-seed
+///   run found no grasp, and 5 more only grasps the map blocked; every one of those stones
+///   was given up in the zone.
+/// - Planned as from the dump, a stone flipped into a pose it could not be placed from was
+///   carried from the zone into the zone before its next flip.
 pub fn plan_flip_from(
     case: &GraspCase,
     machine: &MachineDescription,
     p: &ReorientParams,
-    clear: &dyn Fn(&Pose, f64) -> bool,
-) -> Result<(FlipGrasp, Pose), NoPlan> {
+) -> Result<ReorientPlan, NoPlan> {
     let ik = std::sync::Arc::new(ArmIk::new(machine).map_err(|e| NoPlan::Machine(e.to_string()))?);
     let gp = PlanParams { reach: Some(ik.clone()), ..p.grasp.clone() };
     let g = &machine.gripper;
     let placing = AtPlace::plan(&case.stone, &case.place, &case.map, &case.neighbour_refs(), case.placement, g, &gp)?;
-    let nominals = nominal_grasps(case, &placing, g, &gp, p)?;
+    flip_where_it_lies(case, &placing, &ik, machine, &gp, p)
+}
+
+/// [`plan_flip_from`] with detection at the desired pose done.
+fn flip_where_it_lies(
+    case: &GraspCase,
+    placing: &AtPlace,
+    ik: &ArmIk,
+    machine: &MachineDescription,
+    gp: &PlanParams,
+    p: &ReorientParams,
+) -> Result<ReorientPlan, NoPlan> {
+    let g = &machine.gripper;
+    let nominals = nominal_grasps(case, placing, g, gp, p)?;
     let ground_z = case.stone.lowest_at(&case.pick);
     let t = case.pick.translation.vector;
     let centre = Point::new(t.x, t.y, ground_z);
@@ -286,10 +296,11 @@ pub fn plan_flip_from(
     let detected =
         AtPlace::plan(&case.stone, &case.pick, &zone.cloud, &[], Some(-Vector::z()), g, &p.grasp)?.detected_in_stone();
     let start = Start::Lying { pose: case.pick, detected };
-    let found = intermediate_pose(case, &placing, &start, &nominals, &zone, &ik, machine, &gp, p, clear)?;
-    let (flip, _) =
-        found.flip.ok_or_else(|| NoPlan::Machine("a flip from where the stone lies was planned no flip".into()))?;
-    Ok((flip, found.release))
+    let site = case.pick_site();
+    let index = crate::perception::index::PointIndex::new(&case.pick_obstacles);
+    let clear =
+        |t_world_grasp: &Pose, aperture: f64| site.approach_opening(&index, g, aperture, t_world_grasp, gp).is_some();
+    Ok(intermediate_pose(case, placing, &start, &nominals, &zone, ik, machine, gp, p, &clear)?.into())
 }
 
 /// Where an intermediate-pose search starts the flip from.
@@ -326,6 +337,21 @@ struct Intermediate {
     /// The flip grasp and the flip axis (stone frame), if a flip is needed.
     flip: Option<(FlipGrasp, Vector)>,
     placement: GraspPlan,
+}
+
+impl From<Intermediate> for ReorientPlan {
+    fn from(found: Intermediate) -> Self {
+        ReorientPlan {
+            to_zone: found.to_zone,
+            zone: found.zone,
+            nominal: found.nominal,
+            intermediate: found.pose,
+            release: found.release,
+            settle_attempts: found.attempts,
+            flip: found.flip.map(|(f, _)| f),
+            placement: found.placement,
+        }
+    }
 }
 
 /// The rotation taking unit `from` to unit `to` (any half turn when they are opposite).

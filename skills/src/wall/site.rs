@@ -453,16 +453,16 @@ impl Site {
         r
     }
 
-    /// The grasps that carry a stone to the flipping zone.
-    pub fn zone_grasps(&self, r: &Reorientation) -> Grasps {
-        Grasps {
+    /// The grasps that carry a stone to the flipping zone; `None` when it lies there already.
+    pub fn zone_grasps(&self, r: &Reorientation) -> Option<Grasps> {
+        Some(Grasps {
             stone: r.stone.clone(),
-            plan: Arc::new(r.plan.to_zone.clone()),
+            plan: Arc::new(r.plan.to_zone.clone()?),
             next: 0,
             target: r.plan.zone,
             placement: default_placement(),
             kind: AttemptKind::ToZone,
-        }
+        })
     }
 
     /// The grasp that turns the stone over, releasing it at the plan's release pose; `None`
@@ -995,9 +995,13 @@ impl Site {
 
     /// Carries the stone to the flipping zone by the plan's zone grasps and sets it down there.
     pub fn move_to_flipping_zone(&self, r: &Reorientation, c: Cancelled<'_>) -> Result<(), String> {
+        let Some(grasps) = self.zone_grasps(r) else {
+            tracing::debug!(stone = r.stone.as_str(), "it lies in the flipping zone already");
+            return Ok(());
+        };
         // ExecuteGrasp goes down the ranked zone grasps itself while the arm cannot move to
         // one; any other failure (not held: the stone is then localized afresh) ends the move.
-        self.execute_grasp(&self.zone_grasps(r), c)?;
+        self.execute_grasp(&grasps, c)?;
         self.carry(c)?;
         self.place(c)
     }
@@ -1044,7 +1048,8 @@ impl Site {
                     };
                     let afresh = self
                         .case(&r.stone)
-                        .and_then(|(_, case)| plan_flip_from(&case, m, p, &clear).map_err(|e| e.to_string()));
+                        .and_then(|(_, case)| plan_flip_from(&case, m, p).map_err(|e| e.to_string()))
+                        .and_then(|plan| Ok((plan.flip.ok_or("no flip from where it lies")?, plan.release)));
                     match afresh {
                         Ok((f, release)) => {
                             tracing::info!(
