@@ -217,13 +217,17 @@ fn a_stone_lying_otherwise_in_the_zone_is_flipped_from_where_it_lies() {
 
 /// A measurement for the notes: on the default build's scenario (`CAIRN_SEEDS`, default 1),
 /// each plan stone from the ground truth — direct, reoriented, or no plan with the reason.
-/// `CAIRN_NOMINALS=N` sets how many nominal grasps the attempts take turns with.
+/// `CAIRN_NOMINALS=N` sets how many nominal grasps the attempts take turns with;
+/// `CAIRN_ZONE=X,Y` moves the flipping zone's centre.
 /// `cargo test --release --test tests build_stones_reoriented -- --ignored --nocapture`
 #[test]
 #[ignore = "a measurement (minutes)"]
 fn build_stones_reoriented() {
     use cairn_skills::wall::scenario::{BuildParams, generate as build, truth_case};
-    let m = MachineDescription::heap().unwrap();
+    let mut m = MachineDescription::heap().unwrap();
+    if let Some((x, y)) = std::env::var("CAIRN_ZONE").ok().as_deref().and_then(|v| v.split_once(',')) {
+        m.flipping_zone.center = [x.parse().unwrap(), y.parse().unwrap()];
+    }
     let nominals = std::env::var("CAIRN_NOMINALS").ok().and_then(|v| v.parse().ok()).unwrap_or(3);
     let (mut direct, mut reoriented, mut failed) = (0, 0, 0);
     for seed in std::env::var("CAIRN_SEEDS").map_or(1..=1, |_| seeds()) {

@@ -601,6 +601,38 @@ impl SceneModel {
         Ok(found)
     }
 
+    /// Localizes stone `id` in the latest map and believes it there: from its belief; else
+    /// (no belief, or not found near it: knocked further than the belief's gate) by the
+    /// survey of the stones not believed anywhere, which takes only well-seen segments; else
+    /// near where it was last believed, which takes a partial view (a stone rolled in
+    /// towards the machine, where the cabin LiDARs see only its top): forgotten there, such a
+    /// stone was given up as "not identified in the dump".
+    pub fn find(&mut self, id: &StoneId) -> Result<(), LocateError> {
+        if self.loose_pose(id).is_some() || self.near.contains_key(id) {
+            match self.locate(id, None) {
+                Ok((pose, fit)) => {
+                    self.apply(Update::Localized(id.clone(), pose, fit));
+                    return Ok(());
+                }
+                Err(e) => {
+                    tracing::info!(stone = id.as_str(), "not where it was believed ({e}): identifying it afresh");
+                    let was = self.loose_pose(id).map(|p| Point::from(p.translation.vector));
+                    self.apply(Update::SetDown(id.clone(), was));
+                }
+            }
+        }
+        let found = self.survey()?;
+        let named = found.iter().any(|f| f.0 == *id);
+        for (sid, pose, fit) in found {
+            self.apply(Update::Localized(sid, pose, fit));
+        }
+        if !named {
+            let (pose, fit) = self.locate(id, None)?;
+            self.apply(Update::Localized(id.clone(), pose, fit));
+        }
+        Ok(())
+    }
+
     /// A loose stone's registration score: its fitness, less what the pose gets physically
     /// wrong — a loose stone rests on the ground (its lowest point there), and its top is the
     /// segment's top (the top is what the elevated LiDARs always see). A partial view fits
@@ -876,6 +908,53 @@ mod tests {
             let found = m.locate(&lost, None);
             assert!(found.is_err(), "{} found as {}: {found:?}", lost.as_str(), a.as_str());
         }
+    }
+
+    /// A stone knocked further than its belief's gate, and seen only in part (fewer points
+    /// than the survey takes: a stone rolled in towards the machine, its top alone in the
+    /// cabin LiDARs' beams), is found near where it was believed, not forgotten.
+    #[test]
+    fn a_stone_knocked_past_its_belief_and_seen_in_part_is_found_near_it() {
+        let b = generate(&BuildParams { stones: 3, ..BuildParams::default() }).unwrap();
+        let mut found = 0;
+        for id in b.catalog.iter().map(|s| s.id().clone()) {
+            let mut m = SceneModel::new(b.catalog.clone(), b.wall.plan.clone(), PerceptionParams::default());
+            let stone = m.stone(&id).unwrap().clone();
+            let r = cairn_drivers::scene::lying_flat(&stone, 0.3);
+            let lowest = stone.mesh().vertices().iter().map(|v| (r * v).z).fold(f64::INFINITY, f64::min);
+            let believed = Pose::from_parts(nalgebra::Translation3::new(2.0, 3.0, -lowest), r);
+            let truth = Pose::from_parts(nalgebra::Translation3::new(2.7, 3.0, -lowest), r);
+            m.apply(Update::Localized(id.clone(), believed, 0.9));
+            // The stone's points thinned to about 70, the ground's kept.
+            let full = seen_from_above(&stone, &truth);
+            let on = full.points.iter().filter(|q| q.z > 0.02).count();
+            let every = (on / 70).max(1);
+            let mut n = 0;
+            let points = full
+                .points
+                .into_iter()
+                .filter(|q| {
+                    if q.z <= 0.02 {
+                        return true;
+                    }
+                    n += 1;
+                    n % every == 0
+                })
+                .collect();
+            m.apply(Update::Scanned(PointCloud { points, ..Default::default() }));
+            let seen = m.segments().unwrap().iter().map(|s| s.len()).max().unwrap_or(0);
+            assert!(seen < m.params.survey_points, "{}: {seen} points, enough for the survey", id.as_str());
+            if seen < m.params.min_points {
+                continue;
+            }
+            m.find(&id).unwrap_or_else(|e| panic!("{}: {e}", id.as_str()));
+            let pose = m.loose_pose(&id).unwrap();
+            let off = (pose.translation.vector - truth.translation.vector).norm();
+            let turned = pose.rotation.angle_to(&truth.rotation).to_degrees();
+            assert!(off < 0.05 && turned < 5.0, "{}: found {off:.3} m and {turned:.1}° off", id.as_str());
+            found += 1;
+        }
+        assert!(found >= 2, "{found} of 3 stones tried");
     }
 
     /// A placed stone nudged since its placement is believed where the next scan sees it; one

@@ -329,34 +329,9 @@ impl Site {
         Ok(())
     }
 
-    /// Localizes a stone in the latest map: from its belief, else (no belief, or not found
-    /// near it) by the survey of the stones not believed anywhere.
+    /// Localizes a stone in the latest map ([`SceneModel::find`]).
     pub fn localize(&self, id: &StoneId) -> Result<(), String> {
-        let mut scene = self.scene();
-        if scene.loose_pose(id).is_some() || scene.near.contains_key(id) {
-            match scene.locate(id, None) {
-                Ok((pose, fit)) => {
-                    scene.apply(Update::Localized(id.clone(), pose, fit));
-                    return Ok(());
-                }
-                // Knocked further than the belief's gate: forget the belief, identify it.
-                Err(e) => {
-                    tracing::info!(stone = id.as_str(), "not where it was believed ({e}): identifying it afresh");
-                    scene.apply(Update::SetDown(id.clone(), None));
-                }
-            }
-        }
-        let found = scene.survey().map_err(|e| e.to_string())?;
-        let named = found.iter().any(|f| f.0 == *id);
-        for (sid, pose, fit) in found {
-            scene.apply(Update::Localized(sid, pose, fit));
-        }
-        if named {
-            return Ok(()); // just localized by the survey, on this map
-        }
-        let (pose, fit) = scene.locate(id, None).map_err(|e| e.to_string())?;
-        scene.apply(Update::Localized(id.clone(), pose, fit));
-        Ok(())
+        self.scene().find(id).map_err(|e| e.to_string())
     }
 
     fn case(&self, id: &StoneId) -> Result<(usize, GraspCase), String> {
