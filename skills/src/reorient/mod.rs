@@ -262,8 +262,8 @@ fn nominal_grasps(
 /// each flip grasp checked against what lies around it (`case.pick_site()`: the search's
 /// zone is flat ground), and no carry (`to_zone` is `None`).
 /// - Replanned only towards its plan's release orientation, 6 of the 29 flips of a 12-seed
-///   run found no grasp, and 5 more only grasps the map blocked; every one of those stones
-///   was given up in the zone.
+///   run found no grasp, and 5 more only grasps the map blocked; each of those flips
+///   failed, and three of the stones were given up in the zone.
 /// - Planned as from the dump, a stone flipped into a pose it could not be placed from was
 ///   carried from the zone into the zone before its next flip.
 pub fn plan_flip_from(
