@@ -42,6 +42,17 @@ impl GraspCase {
         PickSite { pose: self.pick, obstacles: &self.pick_obstacles, ground: self.pick_ground }
     }
 
+    /// The test `ExecuteGrasp` makes before the arm moves, for gripper `g` at the pick:
+    /// whether it approaches a world pose, opened to an aperture, clear of what lies around
+    /// the stone. The point index is built once, for every pose tested.
+    pub fn pick_clearance<'a>(&'a self, g: &'a GripperDesc, p: &'a PlanParams) -> impl Fn(&Pose, f64) -> bool + 'a {
+        let site = self.pick_site();
+        let index = crate::perception::index::PointIndex::new(&self.pick_obstacles);
+        move |t_world_grasp: &Pose, aperture: f64| {
+            site.approach_opening(&index, g, aperture, t_world_grasp, p).is_some()
+        }
+    }
+
     /// The neighbours as the planner takes them.
     pub fn neighbour_refs(&self) -> Vec<(&Stone, Pose)> {
         self.neighbours.iter().map(|(s, p)| (s, *p)).collect()

@@ -296,10 +296,7 @@ fn flip_where_it_lies(
     let detected =
         AtPlace::plan(&case.stone, &case.pick, &zone.cloud, &[], Some(-Vector::z()), g, &p.grasp)?.detected_in_stone();
     let start = Start::Lying { pose: case.pick, detected };
-    let site = case.pick_site();
-    let index = crate::perception::index::PointIndex::new(&case.pick_obstacles);
-    let clear =
-        |t_world_grasp: &Pose, aperture: f64| site.approach_opening(&index, g, aperture, t_world_grasp, gp).is_some();
+    let clear = case.pick_clearance(g, gp);
     Ok(intermediate_pose(case, placing, &start, &nominals, &zone, ik, machine, gp, p, &clear)?.into())
 }
 

@@ -990,30 +990,25 @@ impl Site {
             Some(mut g) => {
                 // Set down off the planned zone pose (the carry's release lets it settle its
                 // own way), the planned flip grasp may not fit: plan it for where it lies.
-                let (pose, stone, obstacles, ground) = {
-                    let scene = self.scene();
-                    let pose = scene.loose_pose(&r.stone);
-                    let obstacles = pose.map_or_else(Vec::new, |p| {
-                        scene.pick_obstacles(&r.stone, &p, &Point::from(p.translation.vector), 2.6)
-                    });
-                    (pose, scene.stone(&r.stone).cloned(), obstacles, scene.ground)
-                };
-                // A flip grasp is planned on the zone's flat ground; the map says what else is
-                // there (a stone given up earlier, a neighbour the carry set it against).
-                let index = crate::perception::index::PointIndex::new(&obstacles);
-                let clear = |t_world_grasp: &Pose, aperture: f64| {
-                    let Some(pose) = pose else { return false };
-                    let site = PickSite { pose, obstacles: &obstacles, ground: Some(ground) };
-                    let gripper = &self.excavator.machine.gripper;
-                    site.approach_opening(&index, gripper, aperture, t_world_grasp, &self.config.grasp).is_some()
-                };
+                // The stone where it lies (localized just now), and what lies around it there.
+                let case = self.case(&r.stone).map(|(_, case)| case);
+                let pose = case.as_ref().ok().map(|case| case.pick);
+                let m = &self.excavator.machine;
                 // Planned again where the stone lies: towards the plan's release orientation,
-                // else afresh (a release the stone can be flipped into from there).
+                // else afresh (a release the stone can be flipped into from there). A flip
+                // grasp is planned on the zone's flat ground; the map says what else is there
+                // (a stone given up earlier, a neighbour the carry set it against).
                 let replan = |g: &mut Grasps| {
-                    let (Some(pose), Some(stone)) = (pose, stone.as_ref()) else { return false };
-                    let m = &self.excavator.machine;
+                    let case = match &case {
+                        Ok(case) => case,
+                        Err(e) => {
+                            tracing::info!(stone = r.stone.as_str(), "flip grasp not planned again: {e}");
+                            return false;
+                        }
+                    };
                     let p = &self.config.reorient;
-                    let why = match replan_flip(stone, &pose, &r.plan, m, p, &clear) {
+                    let clear = case.pick_clearance(&m.gripper, &self.config.grasp);
+                    let why = match replan_flip(&case.stone, &case.pick, &r.plan, m, p, &clear) {
                         Ok((f, release)) => {
                             tracing::info!(stone = r.stone.as_str(), "flip grasp planned again where the stone lies");
                             *g = flip_grasps_of(r, &f, release);
@@ -1021,9 +1016,8 @@ impl Site {
                         }
                         Err(e) => e,
                     };
-                    let afresh = self
-                        .case(&r.stone)
-                        .and_then(|(_, case)| plan_flip_from(&case, m, p).map_err(|e| e.to_string()))
+                    let afresh = plan_flip_from(case, m, p)
+                        .map_err(|e| e.to_string())
                         .and_then(|plan| Ok((plan.flip.ok_or("no flip from where it lies")?, plan.release)));
                     match afresh {
                         Ok((f, release)) => {
