@@ -142,6 +142,12 @@ pub struct ActParams {
     pub check_lift: f64,
     /// A hold needs at least this share of the expected load.
     pub min_load_share: f64,
+    /// How far the stone may give way in the jaws on the check lift, m (each face follows it
+    /// by half the change of the opening): past it the stone is set back down and the grasp
+    /// counts as not held (the paper's slip: 3 cm relative to the tool). In a 12-seed run, 8
+    /// lifts gave way 4–15 cm with the load borne, and 6 of those stones slipped or fell
+    /// later: two fell off the carry to the flipping zone and were lost from the map.
+    pub lift_give: f64,
     /// Height over the desired pose at which the stone arrives along the placement
     /// direction before the descent straight down, m.
     pub hover_height: f64,
@@ -183,12 +189,40 @@ pub struct ActParams {
     pub command_slack: f64,
 }
 
+/// What the check lift says of a grasp.
+#[derive(Debug, Clone, Copy, PartialEq)]
+pub enum LiftCheck {
+    /// The jaws bear the stone as they closed on it.
+    Held,
+    /// They bear less than [`ActParams::min_load_share`] of it.
+    Light,
+    /// They bear it, but it gave way in them this far (m): past [`ActParams::lift_give`].
+    GaveWay(f64),
+}
+
+impl ActParams {
+    /// The check lift's verdict: the jaws closed to `closed_at` on the ground and `opening`
+    /// after the lift, bearing `load` of the `expected` (N). Each jaw face follows the stone
+    /// by half the change of the opening.
+    pub fn lift_check(&self, closed_at: f64, opening: f64, load: f64, expected: f64) -> LiftCheck {
+        let give = (closed_at - opening).abs() / 2.0;
+        if load < self.min_load_share * expected {
+            LiftCheck::Light
+        } else if give > self.lift_give {
+            LiftCheck::GaveWay(give)
+        } else {
+            LiftCheck::Held
+        }
+    }
+}
+
 impl Default for ActParams {
     fn default() -> Self {
         ActParams {
             clamp_force: 60_000.0,
             check_lift: 0.3,
             min_load_share: 0.5,
+            lift_give: 0.03,
             overshoot: 0.03,
             hover_height: 0.1,
             seated_load_share: 0.85,
@@ -482,6 +516,7 @@ impl Excavator {
         if g.opening < 0.05 {
             return Err(ActError::NotHeld(format!("the jaws closed to {:.3} m: nothing between them", g.opening)));
         }
+        let closed_at = g.opening;
         let up = Pose::translation(0.0, 0.0, self.params.check_lift) * t_world_tcp;
         let lift = self.motion.straight(&self.joints()?, &up, "the check lift")?;
         time += self.follow(&lift, cancelled)?;
@@ -495,12 +530,31 @@ impl Excavator {
             planned_opening: aperture,
             refined: false,
         };
-        if g.load < self.params.min_load_share * expected {
-            return Err(ActError::NotHeld(format!(
-                "after the lift the load is {:.1} kN of the {:.1} kN expected",
-                g.load / 1e3,
-                expected / 1e3
-            )));
+        match self.params.lift_check(closed_at, g.opening, g.load, expected) {
+            LiftCheck::Held => {}
+            LiftCheck::Light => {
+                return Err(ActError::NotHeld(format!(
+                    "after the lift the load is {:.1} kN of the {:.1} kN expected",
+                    g.load / 1e3,
+                    expected / 1e3
+                )));
+            }
+            LiftCheck::GaveWay(give) => {
+                // Turning or sliding in the jaws, the stone is set back where it was picked,
+                // not carried off to fall somewhere on the swing: down to where the jaws
+                // closed, stopped as the ground takes it (it hangs lower in them than it was).
+                if let Ok(down) = self.motion.straight(&self.joints()?, &t_world_tcp, "the set-back") {
+                    let set =
+                        || self.client.gripper().is_some_and(|g| g.load < self.params.seated_load_share * expected);
+                    let ros = down.to_ros(self.motion.ik().joint_names());
+                    self.execute_until(Action::Trajectory(ros), down.duration(), 0.03, &set, cancelled)?;
+                }
+                return Err(ActError::NotHeld(format!(
+                    "on the check lift the stone gave way {:.0} mm in the jaws (at most {:.0} mm)",
+                    give * 1e3,
+                    self.params.lift_give * 1e3
+                )));
+            }
         }
         Ok((held, time))
     }
@@ -869,6 +923,23 @@ impl Excavator {
 
 #[cfg(test)]
 mod tests {
+    #[test]
+    fn a_stone_that_gives_way_on_the_check_lift_is_not_held() {
+        let p = super::ActParams::default();
+        let w = 10_000.0;
+        use super::LiftCheck::*;
+        // Jaws that close 1.2 cm on the lift (each face 6 mm): held, as 157 of 169 lifts were.
+        assert_eq!(p.lift_check(0.700, 0.688, w, w), Held);
+        assert_eq!(p.lift_check(0.700, 0.712, 0.6 * w, w), Held);
+        // 4 cm a face, either way: given way, though the jaws bear it all.
+        let GaveWay(give) = p.lift_check(0.958, 0.878, w, w) else { panic!() };
+        assert!((give - 0.04).abs() < 1e-9);
+        assert!(matches!(p.lift_check(0.60, 0.70, 1.2 * w, w), GaveWay(_)));
+        // Too light is too light, however the jaws moved.
+        assert_eq!(p.lift_check(0.958, 0.5, 0.3 * w, w), Light);
+        assert_eq!(p.lift_check(0.7, 0.7, 0.0, w), Light);
+    }
+
     use super::*;
 
     #[test]

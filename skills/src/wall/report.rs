@@ -261,7 +261,8 @@ impl Report {
              refinement and release (before it, the refinement measures where a stone that moved sits).\n- An **out-of-wall placement** is a successful lift whose placement is not \
              executed (no safe motion to the desired pose), so the stone is set down and replanned.\n- A \
              **normalized cost** is the cost divided by the mean of that cost over the ranked grasps of the same \
-             planning call.\n- A grasp **succeeded** when the stone was held after closing and a 0.3 m check lift.\n\
+             planning call.\n- A grasp **succeeded** when the stone was held after closing and a 0.3 m check lift, \
+             having given way at most 3 cm in the jaws on the lift (else it is set back down).\n\
              - **Placed** means the stone, localized after release, lies within 5 cm and 5° of its desired pose; \
              the true error above is the simulator's ground truth at the end, against the desired pose.\n\
              - Before each stone is fetched, its desired pose is **re-planned** on the wall as built: dropped \
