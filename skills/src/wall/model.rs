@@ -138,6 +138,11 @@ pub struct SceneModel {
     pub touched: std::collections::BTreeSet<StoneId>,
     /// Where a stone set down or lost was last known to be, until it is localized again.
     pub near: BTreeMap<StoneId, Point>,
+    /// The pose a loose stone was believed at when its belief was dropped (a grasp that
+    /// closed on it and did not hold it, a belief the map did not bear out), until it is
+    /// localized or picked: fitted from, it is found where a segment alone does not say
+    /// which stone it is (in a heap, beside others).
+    pub last_pose: BTreeMap<StoneId, Pose>,
     /// Plan stones put back in the queue.
     pub deferred: std::collections::BTreeSet<StoneId>,
     /// Each plan stone's desired pose as the wall plan gave it (the plan's poses follow the
@@ -187,6 +192,7 @@ impl SceneModel {
             scans: 0,
             touched: Default::default(),
             near: BTreeMap::new(),
+            last_pose: BTreeMap::new(),
             ids,
             models,
             params,
@@ -207,6 +213,7 @@ impl SceneModel {
             Update::Localized(id, pose, fitness) => {
                 self.unplace(&id);
                 self.near.remove(&id);
+                self.last_pose.remove(&id);
                 self.stones.insert(id, Whereabouts::Loose { pose, fitness });
             }
             Update::Picked(id) => {
@@ -216,6 +223,7 @@ impl SceneModel {
                     self.near.insert(id.clone(), Point::from(pose.translation.vector));
                 }
                 self.touched.insert(id.clone());
+                self.last_pose.remove(&id);
                 self.stones.insert(id, Whereabouts::Held);
             }
             Update::Placed(id, pose) => {
@@ -230,7 +238,10 @@ impl SceneModel {
             Update::SetDown(id, near) => {
                 self.unplace(&id);
                 self.touched.insert(id.clone());
-                self.stones.remove(&id);
+                match self.stones.remove(&id) {
+                    Some(Whereabouts::Loose { pose, .. }) => self.last_pose.insert(id.clone(), pose),
+                    _ => self.last_pose.remove(&id),
+                };
                 match near {
                     Some(p) => self.near.insert(id, p),
                     None => self.near.remove(&id),
@@ -601,13 +612,24 @@ impl SceneModel {
         Ok(found)
     }
 
-    /// Localizes stone `id` in the latest map and believes it there: from its belief; else
+    /// Localizes stone `id` in the latest map and believes it there: from its belief, or
+    /// from the pose it was believed at when its belief was dropped ([`Self::last_pose`]); else
     /// (no belief, or not found near it: knocked further than the belief's gate) by the
     /// survey of the stones not believed anywhere, which takes only well-seen segments; else
     /// near where it was last believed, which takes a partial view (a stone rolled in
     /// towards the machine, where the cabin LiDARs see only its top): forgotten there, such a
     /// stone was given up as "not identified in the dump".
     pub fn find(&mut self, id: &StoneId) -> Result<(), LocateError> {
+        // Fitted from where it was last believed (a grasp that did not hold it moved it by
+        // centimetres): seed 2's b006, let go on the check lift, lay 9 cm from there among
+        // other stones and was not identified by its segment.
+        if let Some(was) = self.last_pose.get(id).copied()
+            && let Some((pose, fit)) = self.fit_from(id, &was)
+            && (pose.translation.vector - was.translation.vector).norm() < self.params.prior_gate
+        {
+            self.apply(Update::Localized(id.clone(), pose, fit));
+            return Ok(());
+        }
         if self.loose_pose(id).is_some() || self.near.contains_key(id) {
             match self.locate(id, None) {
                 Ok((pose, fit)) => {
@@ -858,6 +880,73 @@ mod tests {
             }
         }
         PointCloud { points, ..Default::default() }
+    }
+
+    /// [`seen_from_above`] of several stones, around `centre`.
+    fn heap_seen_from_above(stones: &[(&Stone, Pose)], centre: &Point) -> PointCloud {
+        use cairn_drivers::geometry::convert::{to_glam_point, to_glam_pose, to_glam_vector};
+        use parry3d::query::{Ray, RayCast};
+        let meshes: Vec<_> = stones
+            .iter()
+            .map(|(s, pose)| (crate::grasp::closure::ray_mesh(s.mesh()).unwrap(), to_glam_pose(pose)))
+            .collect();
+        let mut points = Vec::new();
+        for i in -80..=80 {
+            for j in -80..=80 {
+                let (x, y) = (centre.x + i as f64 * 0.02, centre.y + j as f64 * 0.02);
+                let ray = Ray::new(to_glam_point(&Point::new(x, y, 5.0)), to_glam_vector(&-Vector::z()));
+                let t = meshes.iter().filter_map(|(m, pose)| m.cast_ray(pose, &ray, 10.0, true)).fold(5.0, f32::min);
+                points.push(Point::new(x, y, 5.0 - t as f64));
+            }
+        }
+        PointCloud { points, ..Default::default() }
+    }
+
+    /// A stone whose grasp did not hold it (its belief dropped, as `ExecuteGrasp` drops it)
+    /// and that lies a few centimetres from where it was, against another stone of the heap
+    /// — one segment for the two, too big to be either — is found fitted from its last pose.
+    #[test]
+    fn a_stone_a_grasp_let_go_in_a_heap_is_found_from_where_it_was() {
+        let b = generate(&BuildParams { stones: 3, ..BuildParams::default() }).unwrap();
+        let ids: Vec<StoneId> = b.catalog.iter().map(|s| s.id().clone()).collect();
+        for (k, id) in ids.iter().enumerate() {
+            let other = &ids[(k + 1) % ids.len()];
+            let mut m = SceneModel::new(b.catalog.clone(), b.wall.plan.clone(), PerceptionParams::default());
+            let (stone, beside) = (m.stone(id).unwrap().clone(), m.stone(other).unwrap().clone());
+            let lying = |s: &Stone, x: f64, yaw: f64| {
+                let r = nalgebra::UnitQuaternion::from_axis_angle(&Vector::z_axis(), yaw)
+                    * cairn_drivers::scene::lying_flat(s, 0.3);
+                let lowest = s.mesh().vertices().iter().map(|v| (r * v).z).fold(f64::INFINITY, f64::min);
+                Pose::from_parts(nalgebra::Translation3::new(x, 3.0, -lowest), r)
+            };
+            let believed = lying(&stone, 2.0, 0.0);
+            // Pushed 8 cm towards its neighbour and turned 6°; the neighbour's near side 5 cm
+            // from its own.
+            let truth = lying(&stone, 2.08, 6f64.to_radians());
+            let reach = |s: &Stone, pose: &Pose, dir: f64| {
+                s.mesh().vertices().iter().map(|v| dir * (pose * v).x).fold(f64::NEG_INFINITY, f64::max)
+            };
+            let mut neighbour = lying(&beside, 0.0, 0.0);
+            let gap = reach(&stone, &truth, 1.0) + 0.05 + reach(&beside, &neighbour, -1.0);
+            neighbour.translation.vector.x = gap;
+            m.apply(Update::Localized(id.clone(), believed, 0.9));
+            m.apply(Update::Localized(other.clone(), neighbour, 0.9));
+            m.apply(Update::SetDown(id.clone(), Some(Point::from(believed.translation.vector))));
+            let centre = Point::new(2.5, 3.0, 0.0);
+            m.apply(Update::Scanned(heap_seen_from_above(&[(&stone, truth), (&beside, neighbour)], &centre)));
+            let joined = m.segments().unwrap().iter().any(|s| {
+                let size = s.cloud(&m.map).aabb().map_or(0.0, |b| b.extents().norm());
+                size > m.model(id).unwrap().diameter * 1.2
+                    && (s.centroid - Point::from(truth.translation.vector)).xy().norm() < 1.0
+            });
+            assert!(joined, "{}: the two stones are not one segment", id.as_str());
+            m.find(id).unwrap_or_else(|e| panic!("{}: {e}", id.as_str()));
+            let pose = m.loose_pose(id).unwrap();
+            let off = (pose.translation.vector - truth.translation.vector).norm();
+            let turned = pose.rotation.angle_to(&truth.rotation).to_degrees();
+            assert!(off < 0.02 && turned < 2.0, "{}: found {off:.3} m and {turned:.1}° off", id.as_str());
+            assert!(m.last_pose.is_empty());
+        }
     }
 
     #[test]
