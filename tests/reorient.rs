@@ -259,3 +259,148 @@ fn build_stones_reoriented() {
     }
     eprintln!("{direct} direct, {reoriented} reoriented, {failed} without a plan");
 }
+
+/// Where a flip's stone lands against where the plan said: each reorientation plan of seeds
+/// 2–13 (`CAIRN_SEEDS`) flown in the simulator's own world with the gripper alone: closed on
+/// the stone in the zone by the flip grasp, lifted, turned to the release, let go as the
+/// excavator lets go (clamp eased, jaws opened by the release gap, backed out along the
+/// approach), stepped until still, against the plan's intermediate pose; and the stone
+/// dropped from the release with no jaws near it. `CAIRN_RELEASE` names the variant: with
+/// `refined` the tool is turned at the release for where the stone sits in the jaws (as the
+/// in-hand refinement has it), `open` skips the easing, `wide` opens the jaws all the way
+/// (`refined-open-wide` is what the excavator does), `stay` leaves the tool where it let go.
+/// Measured: as planned and eased, 0 of 10 flips land within 10 cm and 10° of the plan;
+/// `refined` 0, `refined-wide` 1, `open-wide` 0, `refined-open-wide` 5; dropped free, 10.
+#[test]
+#[ignore = "a measurement (a minute)"]
+fn flip_drops_land_where_planned() {
+    use cairn_drivers::sim::world::{JawDrive, PHYSICS_DT, SimWorld};
+    let m = MachineDescription::heap().unwrap();
+    let p = ReorientParams::default();
+    let release = std::env::var("CAIRN_RELEASE").unwrap_or_default();
+    let t_gripper_tcp = Pose::translation(m.gripper.tcp.xyz[0], m.gripper.tcp.xyz[1], m.gripper.tcp.xyz[2]);
+    let (mut near, mut near_free, mut total) = (0, 0, 0);
+    for seed in seeds() {
+        let scene = generate(&SceneParams { seed, ..SceneParams::default() }).unwrap();
+        let case = case_from_scene(&scene, None).unwrap();
+        let Ok(StonePlan::Reorient(r)) = plan_stone(&case, &m, &ReorientParams { seed, ..p.clone() }) else { continue };
+        let Some(f) = r.flip.clone() else { continue };
+        let ground = case.stone.lowest_at(&r.zone);
+        let lowered = |pose: &Pose| Pose::translation(0.0, 0.0, -ground) * pose;
+        let still_after = |w: &mut SimWorld| {
+            let (mut still, mut last) = (0.0, w.stone_pose(0));
+            for _ in 0..(20.0 / PHYSICS_DT) as usize {
+                w.step();
+                let now = w.stone_pose(0);
+                let moved =
+                    (now.translation.vector - last.translation.vector).norm() + now.rotation.angle_to(&last.rotation);
+                still = if moved < 0.01 * PHYSICS_DT { still + PHYSICS_DT } else { 0.0 };
+                last = now;
+                if still > 0.5 {
+                    break;
+                }
+            }
+            last
+        };
+        let want = lowered(&r.intermediate);
+        let off = |pose: &Pose| {
+            (
+                (pose.translation.vector - want.translation.vector).norm(),
+                pose.rotation.angle_to(&want.rotation).to_degrees(),
+            )
+        };
+        // Dropped with no jaws near it.
+        let away = Pose::translation(0.0, 0.0, 50.0);
+        let mut w =
+            SimWorld::gripper_only(&m, &away, &[(case.stone.clone(), lowered(&r.release))], 0.8, PHYSICS_DT).unwrap();
+        let free = off(&still_after(&mut w));
+        // Flown by the gripper.
+        let tcp0 = lowered(&r.zone) * f.t_stone_grasp;
+        let mut tcp1 = lowered(&r.release) * f.t_stone_grasp;
+        let gripper = |tcp: &Pose| tcp * t_gripper_tcp.inverse();
+        let open = m.gripper.angle_for_aperture((f.aperture + 0.2).min(m.gripper.max_aperture.value)).unwrap();
+        let mut w =
+            SimWorld::gripper_only(&m, &gripper(&tcp0), &[(case.stone.clone(), lowered(&r.zone))], open, PHYSICS_DT)
+                .unwrap();
+        let run = |w: &mut SimWorld, secs: f64, path: &dyn Fn(f64) -> Pose| {
+            let n = (secs / PHYSICS_DT).round() as usize;
+            for k in 1..=n {
+                let s = k as f64 / n as f64;
+                w.set_gripper_pose(&gripper(&path(0.5 - 0.5 * (std::f64::consts::PI * s).cos())));
+                w.step();
+            }
+        };
+        let lerp = |a: Pose, b: Pose| move |s: f64| a.lerp_slerp(&b, s);
+        let in_jaws = |w: &SimWorld, tcp: &Pose| {
+            let planned = f.t_stone_grasp.inverse();
+            let now = tcp.inverse() * w.stone_pose(0);
+            format!(
+                "{:.3} m {:.1}° (load {:.1} kN, aperture {:.2})",
+                (now.translation.vector - planned.translation.vector).norm(),
+                now.rotation.angle_to(&planned.rotation).to_degrees(),
+                w.load() / 1e3,
+                w.aperture()
+            )
+        };
+        run(&mut w, 0.5, &|_| tcp0);
+        w.drive_jaws(JawDrive::Clamp(60_000.0));
+        run(&mut w, 2.5, &|_| tcp0);
+        let closed = in_jaws(&w, &tcp0);
+        let up = Pose::translation(0.0, 0.0, 0.3) * tcp0;
+        run(&mut w, 1.5, &lerp(tcp0, up));
+        let lifted = in_jaws(&w, &up);
+        if release.contains("refined") {
+            // The tool turned so that the stone, as it sits in the jaws now, reaches the release.
+            let t_tcp_stone = up.inverse() * w.stone_pose(0);
+            tcp1 = lowered(&r.release) * t_tcp_stone.inverse();
+        }
+        let over = Pose::translation(0.0, 0.0, 0.3) * tcp1;
+        run(&mut w, 5.0, &lerp(up, over));
+        let turned = in_jaws(&w, &over);
+        run(&mut w, 1.5, &lerp(over, tcp1));
+        eprintln!(
+            "seed {seed}: flip {:.0}°, down {:.0}°, aperture {:.2}: in the jaws closed {closed}; lifted {lifted}; turned {turned}",
+            f.flip.to_degrees(),
+            f.approach_down.to_degrees(),
+            f.aperture
+        );
+        let held = !w.held().is_empty();
+        let there = w.stone_pose(0);
+        let rel = lowered(&r.release);
+        eprintln!(
+            "seed {seed}: at the release the stone is {:.3} m and {:.1}° off the plan's",
+            (there.translation.vector - rel.translation.vector).norm(),
+            there.rotation.angle_to(&rel.rotation).to_degrees()
+        );
+        let at = w.aperture();
+        if !release.contains("open") {
+            w.drive_jaws(JawDrive::Clamp(5_000.0));
+            run(&mut w, 1.0, &|_| tcp1);
+        }
+        let to = if release.contains("wide") {
+            m.gripper.max_aperture.value
+        } else {
+            (at + 0.15).min(f.aperture).max(at + 0.05)
+        };
+        w.drive_jaws(JawDrive::Angle(
+            m.gripper.angle_for_aperture(to.min(m.gripper.max_aperture.value)).unwrap_or(open),
+        ));
+        run(&mut w, 1.5, &|_| tcp1);
+        let back = Pose::from_parts(
+            (tcp1.translation.vector - tcp1.rotation * nalgebra::Vector3::x() * 0.6 + nalgebra::Vector3::z() * 0.3)
+                .into(),
+            tcp1.rotation,
+        );
+        let back = if release.contains("stay") { tcp1 } else { back };
+        run(&mut w, 2.0, &lerp(tcp1, back));
+        let flown = off(&still_after(&mut w));
+        total += 1;
+        near += usize::from(flown.0 < 0.1 && flown.1 < 10.0);
+        near_free += usize::from(free.0 < 0.1 && free.1 < 10.0);
+        eprintln!(
+            "seed {seed}: held to the release {held}; flown, it landed {:.2} m and {:.0}° from the plan; dropped free, {:.2} m and {:.0}°",
+            flown.0, flown.1, free.0, free.1
+        );
+    }
+    eprintln!("of {total} flips, {near} flown and {near_free} dropped free land within 10 cm and 10° of the plan");
+}

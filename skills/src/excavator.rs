@@ -739,6 +739,17 @@ impl Excavator {
             believed = ?believed.map(|b| xyz_rpy_degrees(&b)),
             "set-down ended (the stone as believed held, against its place)"
         );
+        if !seat {
+            // Let go in the air, the jaws open at once and all the way: eased first, or opened
+            // only by the release gap, the stone slides out along the plates and they turn it
+            // as it falls. Flips flown in the simulator's world (`flip_drops_land_where_planned`
+            // in tests/reorient.rs), the stone where the plan has it in the jaws, landed within
+            // 10 cm and 10° of the intermediate pose in 0 of 10 scenes eased and opened by the
+            // gap, 1 eased and opened all the way, 5 opened at once all the way; dropped with
+            // no jaws near, in 10 of 10.
+            time += self.open_and_retreat(self.machine.gripper.max_aperture.value, cancelled)?;
+            return Ok(time);
+        }
         let opening = self.client.gripper().map_or(0.0, |g| g.opening);
         time += self.release_and_retreat(release_opening(held, opening), cancelled)?;
         Ok(time)
@@ -838,8 +849,14 @@ impl Excavator {
     /// Eases the clamp, opens the jaws to `opening` and backs out along the approach by the
     /// pre-distance, then up.
     pub fn release_and_retreat(&self, opening: f64, cancelled: Cancelled<'_>) -> Result<f64, ActError> {
-        let mut time = self.ease_clamp(cancelled)?;
-        time += self.open(opening, cancelled)?;
+        let time = self.ease_clamp(cancelled)?;
+        Ok(time + self.open_and_retreat(opening, cancelled)?)
+    }
+
+    /// Opens the jaws to `opening` and backs out along the approach by the pre-distance, then
+    /// up.
+    fn open_and_retreat(&self, opening: f64, cancelled: Cancelled<'_>) -> Result<f64, ActError> {
+        let mut time = self.open(opening, cancelled)?;
         let reached = || self.client.gripper().map_or(0.0, |g| g.opening);
         tracing::debug!(asked = opening, reached = reached(), "opened");
         if reached() < opening.min(self.machine.gripper.max_aperture.value) - 0.03 {

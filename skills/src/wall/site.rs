@@ -1051,6 +1051,12 @@ impl Site {
                     }
                     self.execute_grasp(&g, c)?;
                 }
+                // Where the stone sits in the jaws (closing on it moves it: 10–15 cm in builds),
+                // so that it reaches the release as planned. Flown in the simulator's world and
+                // let go with the jaws opened at once, 5 flips of 10 landed within 10 cm and
+                // 10° of their intermediate pose with the tool turned for where the stone sat,
+                // none with the tool as planned.
+                self.in_hand_refine(c)?;
                 self.carry(c)?;
                 self.place(c)
             }
