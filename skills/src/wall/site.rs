@@ -63,8 +63,17 @@ impl Default for SiteConfig {
             reorient: ReorientParams::default(),
             // High over the dump, the wall and the flipping zone: the tool centre 1.85 m up, clear
             // of the tallest boulder. (Views lower over the dump, with the tool 0.7 m up, swept
-            // the gripper through the stones and knocked them metres away.)
-            views: vec![view(-2.2, -0.8), view(-1.5, -0.8), view(-0.8, -0.8), view(0.1, -0.8), view(1.2, -0.8)],
+            // the gripper through the stones and knocked them metres away.) The last looks past
+            // the zone, away from the wall: of the stones lost from the map in a 12-seed run, 5
+            // of 8 lay there (turned 1.96–2.33 rad from the wall, 2–4 m out), rolled off the zone.
+            views: vec![
+                view(-2.2, -0.8),
+                view(-1.5, -0.8),
+                view(-0.8, -0.8),
+                view(0.1, -0.8),
+                view(1.2, -0.8),
+                view(2.1, -0.8),
+            ],
             voxel: 0.03,
             place_distance: 0.05,
             place_angle: 5f64.to_radians(),
