@@ -385,7 +385,36 @@ fn flip_drops_land_where_planned() {
         w.drive_jaws(JawDrive::Angle(
             m.gripper.angle_for_aperture(to.min(m.gripper.max_aperture.value)).unwrap_or(open),
         ));
-        run(&mut w, 1.5, &|_| tcp1);
+        let pull = release.contains("pull").then(|| {
+            // The lower jaw drawn out from under the stone, level: along the horizontal part
+            // of its own outward direction.
+            let y = tcp1.rotation * nalgebra::Vector3::y();
+            let out = if y.z < 0.0 { y } else { -y };
+            let level = nalgebra::Vector3::new(out.x, out.y, 0.0).try_normalize(1e-6).unwrap_or(out);
+            Pose::from_parts((tcp1.translation.vector + level * 0.5).into(), tcp1.rotation)
+        });
+        if let Some(to) = pull {
+            run(&mut w, 0.25, &|_| tcp1);
+            run(&mut w, 0.8, &lerp(tcp1, to));
+            tcp1 = to;
+        }
+        if std::env::var("CAIRN_TRACE").is_ok() {
+            let z0 = w.stone_pose(0);
+            for k in 0..15 {
+                run(&mut w, 0.1, &|_| tcp1);
+                let now = w.stone_pose(0);
+                let touching: Vec<String> = w.machine_contacts().iter().map(|(p, o)| format!("{p:?}-{o:?}")).collect();
+                eprintln!(
+                    "  seed {seed} t={:.1}: moved {:.2} m, turned {:.0}°, aperture {:.2}, contacts {touching:?}",
+                    (k + 1) as f64 * 0.1,
+                    (now.translation.vector - z0.translation.vector).norm(),
+                    now.rotation.angle_to(&z0.rotation).to_degrees(),
+                    w.aperture()
+                );
+            }
+        } else {
+            run(&mut w, 1.5, &|_| tcp1);
+        }
         let back = Pose::from_parts(
             (tcp1.translation.vector - tcp1.rotation * nalgebra::Vector3::x() * 0.6 + nalgebra::Vector3::z() * 0.3)
                 .into(),

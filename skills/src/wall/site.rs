@@ -560,10 +560,16 @@ impl Site {
     /// Refines how the held stone sits in the jaws: holds it before the cabin LiDARs and
     /// registers its model to their scan. Keeps the belief when the scan says too little.
     pub fn in_hand_refine(&self, c: Cancelled<'_>) -> Result<(), String> {
-        let Some((id, held, _)) = lock(&self.held).clone() else { return Err("nothing is held".into()) };
+        let Some((id, held, grasps)) = lock(&self.held).clone() else { return Err("nothing is held".into()) };
         let stone = self.scene().stone(&id).cloned().ok_or("stone not in the catalog")?;
         let hm = self.scene().height_map();
-        let view = self.refine_view(&held, &stone, &hm);
+        // A flip's stone is looked at where the arm is turned now, over the flipping zone:
+        // at the configured view, towards the wall, a flipped stone knocked a placed one.
+        let turn = match grasps.kind {
+            AttemptKind::Flip => self.excavator.joints().ok().and_then(|q| q.0.first().copied()),
+            _ => None,
+        };
+        let view = self.refine_view(&held, &stone, &hm, turn);
         let time = self.excavator.move_joints(&view, &hm, held.carry(&stone), c).map_err(act)?;
         lock(&self.tally).machine_time.refine += time;
         let ex = &self.excavator;
@@ -668,14 +674,19 @@ impl Site {
         }
     }
 
-    /// The view the held stone is refined at: the configured one, or where the stone would
+    /// The view the held stone is refined at: the configured one (turned to `turn` when
+    /// given), or where the stone would
     /// meet what the map holds there, the same turned by 0.35 or 0.7 rad either way (the cabin
     /// LiDARs turn with it), or with the boom raised: the first where the stone's lowest point
     /// clears the map under it by 0.15 m. A stone that slipped at the view is set down right
     /// there, and every later stone pressed on it (seed 3: the map 0.8 m high where the held
     /// stones reached down to 0.56 m), its load fell to nothing, and it was set down too.
-    fn refine_view(&self, held: &Held, stone: &Stone, hm: &HeightMap) -> JointState {
-        let base = &self.config.refine_view;
+    fn refine_view(&self, held: &Held, stone: &Stone, hm: &HeightMap, turn: Option<f64>) -> JointState {
+        let mut base = self.config.refine_view.clone();
+        if let Some(t) = turn {
+            base.0[0] = t;
+        }
+        let base = &base;
         let clear = |q: &JointState| {
             self.excavator.motion.tcp(q).is_ok_and(|t| {
                 let at = t * held.t_tcp_stone;
