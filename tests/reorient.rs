@@ -270,7 +270,11 @@ fn build_stones_reoriented() {
 /// in-hand refinement has it), `open` skips the easing, `wide` opens the jaws all the way
 /// (`refined-open-wide` is what the excavator does), `stay` leaves the tool where it let go.
 /// Measured: as planned and eased, 0 of 10 flips land within 10 cm and 10° of the plan;
-/// `refined` 0, `refined-wide` 1, `open-wide` 0, `refined-open-wide` 5; dropped free, 10.
+/// `refined` 0, `refined-wide` 1, `open-wide` 0, `refined-open-wide` 5; dropped free, 10. The
+/// rest roll off the lower jaw (`CAIRN_TRACE` shows it touching stone and ground as they go).
+/// A planner that preferred releases the jaws let go cleanly (each candidate let go by the
+/// gripper in the simulator's world; tried, not kept) replanned 5 of the 10: 3 then landed as
+/// planned and 2 slipped out on this flight, so 5 of 10 again.
 #[test]
 #[ignore = "a measurement (a minute)"]
 fn flip_drops_land_where_planned() {

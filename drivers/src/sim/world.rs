@@ -545,15 +545,6 @@ impl SimWorld {
         from_glam_pose(self.physics.bodies[self.stones[i].handle].position())
     }
 
-    /// Puts stone `i` at `pose`, at rest (for a planner holding a stone still while the jaws
-    /// close on it).
-    pub fn set_stone_pose(&mut self, i: usize, pose: &Pose) {
-        let b = &mut self.physics.bodies[self.stones[i].handle];
-        b.set_position(to_glam_pose(pose), true);
-        b.set_linvel(Default::default(), true);
-        b.set_angvel(Default::default(), true);
-    }
-
     /// The true pose of the stone with this id.
     pub fn pose_of(&self, id: &StoneId) -> Option<Pose> {
         self.stones.iter().position(|s| s.id == *id).map(|i| self.stone_pose(i))

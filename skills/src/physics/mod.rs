@@ -1,8 +1,6 @@
 //! Physics for the planners: where a stone comes to rest ([`settle()`]), in a rapier world built
-//! from the same colliders as the simulator's (`cairn_drivers::physics`), and where the jaws
-//! let one go in the air ([`release::let_go_in_air`], the simulator's own world).
+//! from the same colliders as the simulator's (`cairn_drivers::physics`).
 
-pub mod release;
 pub mod settle;
 
 pub use settle::{SettleError, SettleParams, Settled, settle};

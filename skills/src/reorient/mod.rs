@@ -300,11 +300,6 @@ fn flip_where_it_lies(
     Ok(intermediate_pose(case, placing, &start, &nominals, &zone, ik, machine, gp, p, &clear)?.into())
 }
 
-/// How far (m, °) a stone let go by the jaws may land from where its drop from the same
-/// release comes to rest: the settling's own spread (a drop lands within 3 cm and 9° of it
-/// in the simulator's world).
-const JAWS_LANDING: (f64, f64) = (0.1, 10.0);
-
 /// Where an intermediate-pose search starts the flip from.
 enum Start<'a> {
     /// The stone carried to the zone from its pick and set down as it lay there, turned about
@@ -398,9 +393,6 @@ fn intermediate_pose(
     // The carries to the zone planned so far, by zone pose: attempts without a flip, or with
     // the same flip axis, set the stone down in the zone the same way.
     let mut carries: Vec<(Pose, GraspPlan)> = Vec::new();
-    // The first intermediate pose found whose stone the jaws turn as they let it go: taken
-    // when no attempt finds one they let go cleanly.
-    let mut fallback: Option<Intermediate> = None;
     let attempts = p.attempts.max(1);
     let rounds = attempts.div_ceil(nominals.len().max(1));
     for attempt in 0..attempts {
@@ -509,29 +501,6 @@ fn intermediate_pose(
                 });
                 continue;
             }
-            // Let go by the jaws, does the stone land where its drop does? (A lower jaw under
-            // it slid and rolled 5 of 10 flips off their rest, up to 2.4 m.)
-            let jaws_turn_it = flip.as_ref().and_then(|(f, _)| {
-                let tcp = release * f.t_stone_grasp;
-                let landed =
-                    crate::physics::release::let_go_in_air(machine, &case.stone, &release, &tcp, zone.ground_z);
-                let off = landed.map(|l| {
-                    ((l.translation.vector - pose.translation.vector).norm(), l.rotation.angle_to(&pose.rotation))
-                });
-                match off {
-                    Some((d, a)) if d < JAWS_LANDING.0 && a < JAWS_LANDING.1.to_radians() => None,
-                    Some((d, a)) => Some(format!(
-                        "the jaws turn the stone as they let it go: it lands {:.0} mm and {:.0}° from its drop's rest",
-                        d * 1e3,
-                        a.to_degrees()
-                    )),
-                    None => Some("the jaws turn the stone as they let it go: it is still moving after 20 s".into()),
-                }
-            });
-            if let Some(why) = jaws_turn_it.as_ref().filter(|_| fallback.is_some()) {
-                rejected.note(why.clone());
-                continue;
-            }
             let same = |a: &Pose| {
                 (a.translation.vector - zone_pose.translation.vector).norm() < 1e-6
                     && a.rotation.angle_to(&zone_pose.rotation) < 1e-6
@@ -564,7 +533,7 @@ fn intermediate_pose(
                 rejected.note(format!("no grasp moves the stone to the flipping zone: {why}"));
                 continue;
             }
-            let found = Intermediate {
+            return Ok(Intermediate {
                 pose,
                 nominal: nominal.clone(),
                 zone: zone_pose,
@@ -573,19 +542,8 @@ fn intermediate_pose(
                 attempts: attempt + 1,
                 flip,
                 placement,
-            };
-            match jaws_turn_it {
-                None => return Ok(found),
-                Some(why) => {
-                    rejected.note(why);
-                    fallback = Some(found);
-                }
-            }
+            });
         }
-    }
-    if let Some(found) = fallback {
-        tracing::debug!(attempts, "intermediate pose: none the jaws let go cleanly ({rejected})");
-        return Ok(found);
     }
     Err(NoPlan::NoIntermediate { attempts, why: rejected.to_string() })
 }
