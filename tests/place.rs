@@ -138,3 +138,32 @@ fn a_load_the_driver_will_not_move_is_let_go_where_it_is_not_held_for_good() {
     assert!(!in_jaws);
     assert!((now.translation.z - 0.5).abs() < 0.05, "on the ground again: z {:.3} m", now.translation.z);
 }
+
+#[test]
+fn jaws_a_stone_has_left_are_not_lowered_after_the_slip() {
+    let (_driver, _ds, ex, truth) = site("place-d");
+    let held = pick(&ex);
+    let never = || false;
+    // The stone drops out of the jaws (opened under it), onto the ground below the tool.
+    ex.open(1.5, &never).unwrap();
+    std::thread::sleep(Duration::from_millis(300));
+    let (lying, in_jaws) = truth.pose("blk").unwrap();
+    assert!(!in_jaws);
+    let before = ex.motion.tcp(&ex.joints().unwrap()).unwrap().translation.vector;
+    // The set-down of the slip, the stone believed to reach 0.1 m below the tool centre
+    // (lowered for that, the jaws would come down over the block, the palm onto it).
+    let lowest = std::sync::Mutex::new(f64::INFINITY);
+    let watch = || {
+        if let Some(z) = ex.joints().ok().and_then(|q| ex.motion.tcp(&q).ok()).map(|t| t.translation.z) {
+            let mut l = lowest.lock().unwrap();
+            *l = l.min(z);
+        }
+        false
+    };
+    ex.let_go_after_slip(&held, 0.1, 0.0, &watch).unwrap();
+    let low = *lowest.lock().unwrap();
+    assert!(low > before.z - 0.01, "lowered from {:.2} m to {low:.2} m", before.z);
+    std::thread::sleep(Duration::from_millis(300));
+    let (now, _) = truth.pose("blk").unwrap();
+    assert!((now.translation.vector - lying.translation.vector).norm() < 0.01, "the jaws moved the stone below them");
+}

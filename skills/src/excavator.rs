@@ -89,6 +89,9 @@ pub struct Held {
 /// placed stones 10 and 12 cm off their seats.
 pub const RELEASE_GAP: f64 = 0.15;
 
+/// Jaws bearing less than this share of a held stone's weight hold none of it.
+const EMPTY_SHARE: f64 = 0.1;
+
 /// The set-down stops when the jaws bear more than this many times the stone's weight: the
 /// stone caught on its way in (seed 8's `b010`, moved into its slot under a neighbour's edge,
 /// read 1.5 MN, and with the driver refusing every motion under more than the machine's
@@ -883,6 +886,25 @@ impl Excavator {
         };
         time += self.follow(&traj, cancelled)?;
         Ok(time)
+    }
+
+    /// The answer to a slip: what is left of `held` in the jaws is set down below the tool
+    /// ([`Excavator::set_down`]); jaws the stone has left (bearing under a tenth of it) are
+    /// opened where they are and backed out, not lowered. Lowered empty after a slip on the
+    /// swing to the wall, they came down on it and pushed three placed stones 7–45 cm off
+    /// their seats (seed 8), and the wall fell.
+    pub fn let_go_after_slip(
+        &self,
+        held: &Held,
+        lowest_below_tcp: f64,
+        ground_z: f64,
+        cancelled: Cancelled<'_>,
+    ) -> Result<f64, ActError> {
+        if self.client.gripper().is_some_and(|g| g.load < EMPTY_SHARE * held.expected_load) {
+            tracing::debug!("the stone has left the jaws: opened where they are");
+            return self.release_wide_and_retreat(cancelled);
+        }
+        self.set_down(lowest_below_tcp, ground_z, cancelled)
     }
 
     /// Lowers the held stone straight down until it rests near the ground (`ground_z` below

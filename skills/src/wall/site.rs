@@ -952,7 +952,7 @@ impl Site {
             let lowest = lowest(&stone, &h, &tcp.rotation);
             let ground = self.scene().ground;
             let at = self.held_stone_centre(&h).ok();
-            let time = ex.set_down(-lowest, ground, c).map_err(act)?;
+            let time = ex.let_go_after_slip(&h, -lowest, ground, c).map_err(act)?;
             lock(&self.tally).machine_time.recover += time;
             *lock(&self.held) = None;
             self.scene().apply(Update::SetDown(id, at));
